@@ -1,0 +1,37 @@
+cmake_minimum_required(VERSION 3.22)
+project(tra_station LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+
+find_program(CCACHE_PROGRAM ccache)
+if(CCACHE_PROGRAM)
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${CCACHE_PROGRAM})
+endif()
+
+# strict warnings on our own code only; third-party headers come in as SYSTEM
+set(TRA_WARNINGS -Wall -Wextra -Wshadow -Wnon-virtual-dtor -Wpedantic -Werror)
+
+find_package(mujoco REQUIRED)
+find_package(Eigen3 REQUIRED NO_MODULE)
+find_package(OpenGL REQUIRED COMPONENTS EGL)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio)
+find_package(nlohmann_json REQUIRED)
+find_package(Threads REQUIRED)
+
+# the scenes folder every binary finds by default; overridable at run time with TRA_SCENES
+set(TRA_SCENES_DIR "${CMAKE_CURRENT_SOURCE_DIR}/scenes")
+
+enable_testing()
+find_package(GTest REQUIRED)
+find_package(benchmark REQUIRED)
+include(GoogleTest)
+
+add_subdirectory(sim)
+add_subdirectory(station)
+add_subdirectory(tests)

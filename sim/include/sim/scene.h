@@ -1,0 +1,66 @@
+#pragma once
+
+#include <array>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace tra::sim {
+
+/// What an object in a scene is, which decides how it is randomised and which predicates apply.
+enum class ObjectKind {
+  kRigid,      ///< a free body that can be grasped (has a `NAME_grasp` site)
+  kContainer,  ///< a free body with an inside (`NAME_region` site): bowl, pot
+  kSurface,    ///< a free body things go on (`NAME_region` site): plate
+  kCloth,      ///< a MuJoCo cloth composite with bodies `NAMEB<i>_<j>`
+  kDrawer,     ///< a sliding drawer: a slide joint, 0 = closed, opening towards the robot
+};
+
+/// A closed interval [lo, hi].
+struct Range {
+  double lo = 0.0;
+  double hi = 0.0;
+};
+
+/// One object of a scene manifest, with the ranges its start pose is drawn from.
+struct SceneObject {
+  std::string name;
+  ObjectKind kind = ObjectKind::kRigid;
+  double radius_m = 0.0;         ///< footprint radius used to keep sampled starts apart
+  Range start_x_m, start_y_m;    ///< start position ranges (world frame, or relative, see below)
+  Range start_yaw_rad;           ///< start yaw range about world z
+  std::optional<std::string> on; ///< start is relative to this object's sampled offset
+  std::optional<std::string> in; ///< start ranges are offsets from this drawer's body
+  std::array<int, 2> cloth_count = {0, 0};  ///< grid size of a cloth
+  std::string drawer_joint;      ///< slide joint of a drawer
+  double drawer_travel_m = 0.0;  ///< how far a drawer opens
+
+  bool movable() const { return kind != ObjectKind::kDrawer; }
+};
+
+/// A scene manifest (scenes/NAME.json): the MJCF file and the objects and their start ranges.
+struct Scene {
+  std::string name;
+  std::string description;
+  std::filesystem::path manifest_path;
+  std::filesystem::path mjcf_path;
+  std::vector<SceneObject> objects;
+
+  /// The object called `name`; throws InputError naming the scene and the object if absent.
+  const SceneObject& object(const std::string& name) const;
+  /// Whether the scene has an object called `name`.
+  bool has_object(const std::string& name) const;
+};
+
+/// The folder scenes are read from: $TRA_SCENES if set, else the source tree's scenes/.
+std::filesystem::path scenes_dir();
+
+/// Loads a scene manifest by name ("drawer") or by path ("path/to/x.json"). Throws InputError
+/// naming the file and what is wrong with it (missing, bad JSON, missing or ill-typed key).
+Scene load_scene(const std::string& name_or_path);
+
+/// The names of the scenes that have a manifest in scenes_dir(), sorted.
+std::vector<std::string> list_scenes();
+
+}  // namespace tra::sim

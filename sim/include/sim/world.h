@@ -1,0 +1,179 @@
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <mujoco/mujoco.h>
+
+#include "sim/scene.h"
+
+namespace tra::sim {
+
+/// A Bridge-style action: dx, dy, dz (m, base frame), droll, dpitch, dyaw (rad, base frame),
+/// gripper (0 = closed, 1 = open).
+using Action = std::array<double, 7>;
+
+/// Proprioception: end-effector position (m), orientation roll/pitch/yaw (rad), gripper opening
+/// (0 = closed, 1 = fully open).
+using Proprio = std::array<double, 7>;
+
+/// Per-step bounds on an action; a component outside them is rejected, not clipped.
+struct ActionLimits {
+  double max_translation_m = 0.05;
+  double max_rotation_rad = 0.25;
+};
+
+/// The end-effector's reachable box in the base frame (Bridge's bounds), metres.
+struct Workspace {
+  Eigen::Vector3d lo{0.10, -0.15, -0.10};
+  Eigen::Vector3d hi{0.45, 0.25, 0.18};
+};
+
+struct WorldOptions {
+  double control_hz = 5.0;
+  ActionLimits action_limits;
+  Workspace workspace;
+  double settle_s = 0.4;  ///< physics run after placing objects, before the first control step
+};
+
+/// Everything needed to re-simulate bit for bit on the same build: MuJoCo's integration state
+/// (time, qpos, qvel, act, ctrl, mocap, warm start) and the controller's own state.
+struct WorldState {
+  std::vector<double> values;
+  bool operator==(const WorldState&) const = default;
+};
+
+/// The pose of a scene object in the world frame. For a cloth the position is its centroid and
+/// the orientation identity; for a drawer, the drawer body's pose.
+struct ObjectPose {
+  Eigen::Vector3d position_m = Eigen::Vector3d::Zero();
+  Eigen::Quaterniond orientation = Eigen::Quaterniond::Identity();
+};
+
+namespace internal {
+struct ModelDeleter {
+  void operator()(mjModel* m) const { mj_deleteModel(m); }
+};
+struct DataDeleter {
+  void operator()(mjData* d) const { mj_deleteData(d); }
+};
+}  // namespace internal
+using ModelPtr = std::unique_ptr<mjModel, internal::ModelDeleter>;
+using DataPtr = std::unique_ptr<mjData, internal::DataDeleter>;
+
+/// Loads an MJCF file; throws InputError naming the file and quoting MuJoCo's message.
+ModelPtr load_mjcf(const std::string& path);
+
+/// The simulated WidowX 250 tabletop of one scene: reset to a seeded random start, step at the
+/// control rate with an end-effector delta action (damped least-squares IK onto the arm's
+/// position servos, gravity compensated), observe, save and restore.
+///
+/// Deterministic: the same build, scene, seed and actions give a bit-identical state trajectory.
+/// Movable, not copyable. Not thread-safe.
+class World final {
+ public:
+  /// Loads the scene's MJCF and resolves every name the manifest mentions; throws InputError.
+  explicit World(Scene scene, WorldOptions options = {});
+  World(World&&) noexcept;
+  World& operator=(World&&) noexcept;
+  World(const World&) = delete;
+  World& operator=(const World&) = delete;
+  ~World();
+
+  /// Puts the arm at home with the gripper open, draws every movable object's start pose from
+  /// the manifest's ranges with `seed` (rejecting overlapping draws), applies `joint_init`
+  /// (joint name -> position, e.g. a drawer's opening), and lets the objects settle.
+  void reset(std::uint64_t seed, const std::map<std::string, double>& joint_init = {});
+
+  /// Advances one control period (1 / control_hz s). Throws InputError for a NaN or out-of-range
+  /// action (naming the component) and SimulationError if the physics diverges (naming the scene
+  /// and step); after a SimulationError the world must be reset before it is stepped again.
+  void step(const Action& action);
+
+  /// Control steps taken since the last reset.
+  int step_index() const { return step_index_; }
+  std::uint64_t seed() const { return seed_; }
+  double time_s() const;
+
+  Proprio proprio() const;
+  Eigen::Vector3d ee_position() const;
+  Eigen::Matrix3d ee_rotation() const;
+  /// Where the controller is steering the end-effector (clamped to the workspace).
+  Eigen::Vector3d ee_target_position() const { return target_position_; }
+  /// Mean finger opening, 0 = closed, 1 = open.
+  double gripper_opening() const;
+
+  /// Pose of a scene object; throws InputError if the scene has no such object.
+  ObjectPose object_pose(const std::string& name) const;
+  /// Positions of every body of a cloth, row-major over its grid; throws InputError for others.
+  std::vector<Eigen::Vector3d> cloth_points(const std::string& name) const;
+  /// One body of a cloth's grid, (row, column).
+  Eigen::Vector3d cloth_point(const std::string& name, int row, int column) const;
+  /// A drawer's opening in metres (0 = closed).
+  double drawer_opening(const std::string& name) const;
+  /// Pose and half extents of a box site (e.g. `bowl_region`); throws InputError if absent.
+  struct Box {
+    Eigen::Vector3d center;
+    Eigen::Matrix3d rotation;
+    Eigen::Vector3d half_size;
+    bool contains(const Eigen::Vector3d& p, double margin_m = 0.0) const;
+  };
+  Box site_box(const std::string& site) const;
+  bool has_site(const std::string& site) const;
+  Eigen::Vector3d site_position(const std::string& site) const;
+  Eigen::Matrix3d site_rotation(const std::string& site) const;
+
+  WorldState save_state() const;
+  /// Restores a state from save_state() of a world of the same scene; throws InputError if the
+  /// state does not fit this model.
+  void restore_state(const WorldState& state);
+
+  const Scene& scene() const { return scene_; }
+  const WorldOptions& options() const { return options_; }
+  const mjModel* model() const { return model_.get(); }
+  const mjData* data() const { return data_.get(); }
+  int substeps_per_control() const { return substeps_; }
+
+ private:
+  struct Ids;
+  int body_id(const std::string& name) const;
+  void place_objects(std::uint64_t seed);
+  void settle(double seconds);
+  void physics_substep(const Eigen::Matrix<double, 6, 1>& arm_target, double finger_target);
+  void check_finite(const char* where) const;
+  void validate(const Action& action) const;
+
+  Scene scene_;
+  WorldOptions options_;
+  ModelPtr model_;
+  DataPtr data_;
+  DataPtr ik_data_;  // scratch for inverse kinematics; never stepped
+  std::unique_ptr<Ids> ids_;
+  int substeps_ = 100;
+  int step_index_ = 0;
+  std::uint64_t seed_ = 0;
+  bool diverged_ = false;
+  Eigen::Vector3d target_position_ = Eigen::Vector3d::Zero();
+  Eigen::Quaterniond target_orientation_ = Eigen::Quaterniond::Identity();
+  Eigen::Matrix<double, 6, 1> arm_command_ = Eigen::Matrix<double, 6, 1>::Zero();
+  double finger_command_ = 0.037;
+};
+
+/// Home joint positions of the arm (waist .. wrist_rotate), radians: ROBOT.md's usable home with
+/// the wrist pitched so that the gripper points straight down, as Bridge episodes start.
+inline constexpr std::array<double, 6> kArmHome = {0.0, -0.96, 1.16, 0.0, 1.3708, 0.0};
+/// Finger slide joint limits (m from the gripper centre line).
+inline constexpr double kFingerClosedM = 0.015;
+inline constexpr double kFingerOpenM = 0.037;
+
+/// Rotation from roll/pitch/yaw (extrinsic x, then y, then z) and back.
+Eigen::Matrix3d rotation_from_rpy(double roll, double pitch, double yaw);
+Eigen::Vector3d rpy_from_rotation(const Eigen::Matrix3d& rotation);
+
+}  // namespace tra::sim

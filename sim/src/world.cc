@@ -1,0 +1,542 @@
+#include "sim/world.h"
+
+#include <algorithm>
+#include <bit>
+#include <cmath>
+#include <random>
+#include <sstream>
+
+#include "sim/error.h"
+
+namespace tra::sim {
+namespace {
+
+constexpr std::array<const char*, 6> kArmJoints = {"waist",       "shoulder",    "elbow",
+                                                   "forearm_roll", "wrist_angle", "wrist_rotate"};
+constexpr std::array<const char*, 7> kActionNames = {"dx",     "dy",   "dz",     "droll",
+                                                     "dpitch", "dyaw", "gripper"};
+constexpr double kFingerCommandClosedM = 0.005;  // below the joint limit, so a grasp squeezes
+constexpr double kStateVersion = 1.0;
+
+using Vector6d = Eigen::Matrix<double, 6, 1>;
+using Matrix6d = Eigen::Matrix<double, 6, 6>;
+
+// uniform in [lo, hi] from the top 53 bits: identical on every platform, unlike <random>'s
+double uniform(std::mt19937_64& rng, const Range& range) {
+  const double unit = static_cast<double>(rng() >> 11) * 0x1.0p-53;
+  return range.lo + (range.hi - range.lo) * unit;
+}
+
+Eigen::Vector3d vec3(const mjtNum* p) { return {p[0], p[1], p[2]}; }
+
+Eigen::Matrix3d mat3(const mjtNum* m) {
+  Eigen::Matrix3d r;
+  r << m[0], m[1], m[2], m[3], m[4], m[5], m[6], m[7], m[8];
+  return r;
+}
+
+}  // namespace
+
+struct World::Ids {
+  std::array<int, 6> arm_qpos{};
+  std::array<int, 6> arm_dof{};
+  std::array<int, 6> arm_actuator{};
+  std::array<double, 6> arm_kp{};
+  std::array<double, 6> arm_lo{}, arm_hi{};
+  std::array<int, 2> finger_qpos{};
+  std::array<int, 2> finger_actuator{};
+  int ee_site = -1;
+  std::map<std::string, int> free_qpos;                  // movable object -> qpos address
+  std::map<std::string, std::vector<int>> cloth_bodies;  // cloth -> bodies, row-major
+  std::map<std::string, int> drawer_qpos;                // drawer -> qpos address
+};
+
+ModelPtr load_mjcf(const std::string& path) {
+  char error[1024] = "";
+  ModelPtr model(mj_loadXML(path.c_str(), nullptr, error, sizeof error));
+  if (!model) throw InputError("MJCF '" + path + "': " + error);
+  return model;
+}
+
+World::World(Scene scene, WorldOptions options)
+    : scene_(std::move(scene)), options_(options), ids_(std::make_unique<Ids>()) {
+  const std::string context = "scene '" + scene_.name + "'";
+  model_ = load_mjcf(scene_.mjcf_path.string());
+  data_.reset(mj_makeData(model_.get()));
+  ik_data_.reset(mj_makeData(model_.get()));
+  const mjModel* m = model_.get();
+
+  const double substeps = 1.0 / (options_.control_hz * m->opt.timestep);
+  substeps_ = static_cast<int>(std::lround(substeps));
+  if (options_.control_hz <= 0 || std::abs(substeps - substeps_) > 1e-6 || substeps_ < 1) {
+    throw InputError(context + ": control rate " + std::to_string(options_.control_hz) +
+                     " Hz is not a whole divisor of the physics rate");
+  }
+
+  auto joint = [&](const std::string& name) {
+    const int id = mj_name2id(m, mjOBJ_JOINT, name.c_str());
+    if (id < 0) throw InputError(context + ": MJCF has no joint '" + name + "'");
+    return id;
+  };
+  auto actuator = [&](const std::string& name) {
+    const int id = mj_name2id(m, mjOBJ_ACTUATOR, name.c_str());
+    if (id < 0) throw InputError(context + ": MJCF has no actuator '" + name + "'");
+    return id;
+  };
+  for (int i = 0; i < 6; ++i) {
+    const int j = joint(kArmJoints[i]);
+    ids_->arm_qpos[i] = m->jnt_qposadr[j];
+    ids_->arm_dof[i] = m->jnt_dofadr[j];
+    ids_->arm_lo[i] = m->jnt_range[2 * j];
+    ids_->arm_hi[i] = m->jnt_range[2 * j + 1];
+    ids_->arm_actuator[i] = actuator(kArmJoints[i]);
+    ids_->arm_kp[i] = m->actuator_gainprm[ids_->arm_actuator[i] * mjNGAIN];
+  }
+  const std::array<const char*, 2> fingers = {"left_finger", "right_finger"};
+  for (int i = 0; i < 2; ++i) {
+    ids_->finger_qpos[i] = m->jnt_qposadr[joint(fingers[i])];
+    ids_->finger_actuator[i] = actuator(fingers[i]);
+  }
+  ids_->ee_site = mj_name2id(m, mjOBJ_SITE, "ee");
+  if (ids_->ee_site < 0) throw InputError(context + ": MJCF has no site 'ee'");
+
+  for (const auto& object : scene_.objects) {
+    const std::string object_context = context + ": object '" + object.name + "'";
+    switch (object.kind) {
+      case ObjectKind::kDrawer:
+        ids_->drawer_qpos[object.name] = m->jnt_qposadr[joint(object.drawer_joint)];
+        break;
+      case ObjectKind::kCloth: {
+        std::vector<int> bodies;
+        int free_joint = -1;
+        for (int r = 0; r < object.cloth_count[0]; ++r) {
+          for (int c = 0; c < object.cloth_count[1]; ++c) {
+            const std::string body =
+                object.name + "B" + std::to_string(r) + "_" + std::to_string(c);
+            const int id = mj_name2id(m, mjOBJ_BODY, body.c_str());
+            if (id < 0) throw InputError(object_context + ": MJCF has no cloth body '" + body + "'");
+            bodies.push_back(id);
+            for (int k = 0; k < m->body_jntnum[id]; ++k) {
+              const int jnt = m->body_jntadr[id] + k;
+              if (m->jnt_type[jnt] == mjJNT_FREE) free_joint = jnt;
+            }
+          }
+        }
+        if (free_joint < 0) throw InputError(object_context + ": cloth has no free root body");
+        ids_->cloth_bodies[object.name] = std::move(bodies);
+        ids_->free_qpos[object.name] = m->jnt_qposadr[free_joint];
+        break;
+      }
+      default: {
+        const int j = joint(object.name);
+        if (m->jnt_type[j] != mjJNT_FREE) {
+          throw InputError(object_context + ": joint '" + object.name + "' is not a free joint");
+        }
+        ids_->free_qpos[object.name] = m->jnt_qposadr[j];
+        body_id(object.name);
+        break;
+      }
+    }
+  }
+  reset(0);
+}
+
+World::World(World&&) noexcept = default;
+World& World::operator=(World&&) noexcept = default;
+World::~World() = default;
+
+int World::body_id(const std::string& name) const {
+  const int id = mj_name2id(model_.get(), mjOBJ_BODY, name.c_str());
+  if (id < 0) throw InputError("scene '" + scene_.name + "': MJCF has no body '" + name + "'");
+  return id;
+}
+
+double World::time_s() const { return data_->time; }
+
+void World::reset(std::uint64_t seed, const std::map<std::string, double>& joint_init) {
+  const mjModel* m = model_.get();
+  mjData* d = data_.get();
+  mj_resetData(m, d);
+  for (int i = 0; i < 6; ++i) d->qpos[ids_->arm_qpos[i]] = kArmHome[i];
+  for (int q : ids_->finger_qpos) d->qpos[q] = kFingerOpenM;
+  place_objects(seed);
+  for (const auto& [name, value] : joint_init) {
+    const int j = mj_name2id(m, mjOBJ_JOINT, name.c_str());
+    if (j < 0) {
+      throw InputError("scene '" + scene_.name + "': initial state names unknown joint '" + name +
+                       "'");
+    }
+    d->qpos[m->jnt_qposadr[j]] = value;
+  }
+  mj_forward(m, d);
+
+  seed_ = seed;
+  step_index_ = 0;
+  diverged_ = false;
+  for (int i = 0; i < 6; ++i) arm_command_[i] = kArmHome[i];
+  finger_command_ = kFingerOpenM;
+  settle(options_.settle_s);
+  target_position_ = ee_position();
+  target_orientation_ = Eigen::Quaterniond(ee_rotation());
+}
+
+void World::place_objects(std::uint64_t seed) {
+  const mjModel* m = model_.get();
+  mjData* d = data_.get();
+  std::mt19937_64 rng(seed);
+
+  struct Placement {
+    Eigen::Vector2d xy;
+    Eigen::Vector2d offset;  // from the MJCF position
+    double radius;
+  };
+  std::map<std::string, Placement> placed;
+  auto place = [&](const SceneObject& o, const Eigen::Vector2d& xy, double yaw) {
+    const int adr = ids_->free_qpos.at(o.name);
+    const Eigen::Vector2d original(m->qpos0[adr], m->qpos0[adr + 1]);
+    d->qpos[adr] = xy.x();
+    d->qpos[adr + 1] = xy.y();
+    const Eigen::Quaterniond q0(m->qpos0[adr + 3], m->qpos0[adr + 4], m->qpos0[adr + 5],
+                                m->qpos0[adr + 6]);
+    const Eigen::Quaterniond q =
+        Eigen::Quaterniond(Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ())) * q0;
+    d->qpos[adr + 3] = q.w();
+    d->qpos[adr + 4] = q.x();
+    d->qpos[adr + 5] = q.y();
+    d->qpos[adr + 6] = q.z();
+    placed[o.name] = {xy, xy - original, o.radius_m};
+  };
+
+  // independent objects first, kept apart by rejection sampling; dependents ride on their parent
+  constexpr int kMaxTries = 2000;
+  for (const auto& o : scene_.objects) {
+    if (!o.movable() || o.on || o.in) continue;
+    int tries = 0;
+    for (;; ++tries) {
+      if (tries == kMaxTries) {
+        throw InputError("scene '" + scene_.name + "': cannot place object '" + o.name +
+                         "' apart from the others within its start ranges (seed " +
+                         std::to_string(seed) + ")");
+      }
+      const Eigen::Vector2d xy(uniform(rng, o.start_x_m), uniform(rng, o.start_y_m));
+      const double yaw = uniform(rng, o.start_yaw_rad);
+      const bool clear = std::all_of(placed.begin(), placed.end(), [&](const auto& other) {
+        return (other.second.xy - xy).norm() >= other.second.radius + o.radius_m;
+      });
+      if (clear) {
+        place(o, xy, yaw);
+        break;
+      }
+    }
+  }
+  for (const auto& o : scene_.objects) {
+    if (!o.movable() || !(o.on || o.in)) continue;
+    Eigen::Vector2d xy(uniform(rng, o.start_x_m), uniform(rng, o.start_y_m));
+    const double yaw = uniform(rng, o.start_yaw_rad);
+    if (o.on) {
+      xy += placed.at(*o.on).offset;
+    } else {
+      const int drawer_body = body_id(*o.in);
+      mj_kinematics(m, d);
+      xy += Eigen::Vector2d(d->xpos[3 * drawer_body], d->xpos[3 * drawer_body + 1]);
+    }
+    place(o, xy, yaw);
+  }
+}
+
+void World::settle(double seconds) {
+  const int steps = static_cast<int>(std::lround(seconds / model_->opt.timestep));
+  for (int i = 0; i < steps; ++i) physics_substep(arm_command_, finger_command_);
+  check_finite("settling");
+}
+
+void World::physics_substep(const Vector6d& arm_target, double finger_target) {
+  const mjModel* m = model_.get();
+  mjData* d = data_.get();
+  // step1 computes the bias forces of the current state; the servo targets are shifted by
+  // them so that gravity is compensated exactly and the result depends on the state alone
+  mj_step1(m, d);
+  for (int i = 0; i < 6; ++i) {
+    const int a = ids_->arm_actuator[i];
+    const double ctrl = arm_target[i] + d->qfrc_bias[ids_->arm_dof[i]] / ids_->arm_kp[i];
+    d->ctrl[a] = std::clamp(ctrl, m->actuator_ctrlrange[2 * a], m->actuator_ctrlrange[2 * a + 1]);
+  }
+  for (int a : ids_->finger_actuator) d->ctrl[a] = finger_target;
+  mj_step2(m, d);
+}
+
+void World::validate(const Action& action) const {
+  for (int i = 0; i < 7; ++i) {
+    const double v = action[i];
+    const double limit = i < 3 ? options_.action_limits.max_translation_m
+                               : options_.action_limits.max_rotation_rad;
+    const double lo = i < 6 ? -limit : 0.0;
+    const double hi = i < 6 ? limit : 1.0;
+    if (!std::isfinite(v) || v < lo || v > hi) {
+      std::ostringstream message;
+      message << "scene '" << scene_.name << "': step " << step_index_ << ": action[" << i
+              << "] (" << kActionNames[i] << ") = " << v << " is "
+              << (std::isfinite(v) ? "outside" : "not a number in") << " [" << lo << ", " << hi
+              << "]" << (i < 3 ? " m" : (i < 6 ? " rad" : ""));
+      throw InputError(message.str());
+    }
+  }
+}
+
+void World::step(const Action& action) {
+  if (diverged_) {
+    throw SimulationError("scene '" + scene_.name + "': the simulation diverged at step " +
+                          std::to_string(step_index_) + "; reset before stepping again");
+  }
+  validate(action);
+  const mjModel* m = model_.get();
+  mjData* d = data_.get();
+
+  // re-anchor a target the arm could not follow (blocked, out of reach), so it cannot wind up
+  const Eigen::Vector3d position = ee_position();
+  if ((target_position_ - position).norm() > 0.03) target_position_ = position;
+  const Eigen::Quaterniond orientation(ee_rotation());
+  if (target_orientation_.angularDistance(orientation) > 0.2) target_orientation_ = orientation;
+
+  target_position_ = (target_position_ + Eigen::Vector3d(action[0], action[1], action[2]))
+                         .cwiseMax(options_.workspace.lo)
+                         .cwiseMin(options_.workspace.hi);
+  target_orientation_ =
+      Eigen::Quaterniond(rotation_from_rpy(action[3], action[4], action[5])) * target_orientation_;
+  target_orientation_.normalize();
+
+  // damped least squares from the last command, on a scratch copy of the state
+  mjData* ik = ik_data_.get();
+  mju_copy(ik->qpos, d->qpos, m->nq);
+  Vector6d q = arm_command_;
+  const Eigen::Matrix3d target_rotation = target_orientation_.toRotationMatrix();
+  std::vector<mjtNum> jacp(3 * m->nv), jacr(3 * m->nv);
+  constexpr int kMaxIterations = 30;
+  constexpr double kDamping = 0.02;
+  for (int iteration = 0; iteration < kMaxIterations; ++iteration) {
+    for (int i = 0; i < 6; ++i) ik->qpos[ids_->arm_qpos[i]] = q[i];
+    mj_kinematics(m, ik);
+    mj_comPos(m, ik);
+    Vector6d error;
+    error.head<3>() = target_position_ - vec3(ik->site_xpos + 3 * ids_->ee_site);
+    const Eigen::AngleAxisd rotation_error(target_rotation *
+                                           mat3(ik->site_xmat + 9 * ids_->ee_site).transpose());
+    error.tail<3>() = rotation_error.angle() * rotation_error.axis();
+    if (error.head<3>().norm() < 1e-4 && error.tail<3>().norm() < 1e-3) break;
+    mj_jacSite(m, ik, jacp.data(), jacr.data(), ids_->ee_site);
+    Matrix6d jacobian;
+    for (int i = 0; i < 6; ++i) {
+      for (int r = 0; r < 3; ++r) {
+        jacobian(r, i) = jacp[r * m->nv + ids_->arm_dof[i]];
+        jacobian(r + 3, i) = jacr[r * m->nv + ids_->arm_dof[i]];
+      }
+    }
+    const Matrix6d damped =
+        jacobian * jacobian.transpose() + kDamping * kDamping * Matrix6d::Identity();
+    Vector6d dq = jacobian.transpose() * damped.ldlt().solve(error);
+    const double largest = dq.cwiseAbs().maxCoeff();
+    if (largest > 0.3) dq *= 0.3 / largest;
+    q += dq;
+    for (int i = 0; i < 6; ++i) q[i] = std::clamp(q[i], ids_->arm_lo[i], ids_->arm_hi[i]);
+  }
+
+  const double finger_target =
+      kFingerCommandClosedM + action[6] * (kFingerOpenM - kFingerCommandClosedM);
+  // ramp the servo targets over most of the period for smooth motion, then hold
+  const Vector6d start = arm_command_;
+  const int ramp = std::max(1, substeps_ * 3 / 4);
+  for (int k = 1; k <= substeps_; ++k) {
+    const double alpha = std::min(1.0, static_cast<double>(k) / ramp);
+    physics_substep(start + alpha * (q - start), finger_target);
+  }
+  arm_command_ = q;
+  finger_command_ = finger_target;
+  check_finite("stepping");
+  ++step_index_;
+}
+
+void World::check_finite(const char* where) const {
+  const mjData* d = data_.get();
+  const mjModel* m = model_.get();
+  std::string problem;
+  for (int w : {mjWARN_BADQPOS, mjWARN_BADQVEL, mjWARN_BADQACC}) {
+    if (d->warning[w].number > 0) problem = "MuJoCo reset the state after a bad value";
+  }
+  for (int i = 0; i < m->nv && problem.empty(); ++i) {
+    if (!std::isfinite(d->qvel[i]) || std::abs(d->qvel[i]) > 1e3) {
+      problem = "velocity of dof " + std::to_string(i) + " is " + std::to_string(d->qvel[i]);
+    }
+  }
+  for (int i = 0; i < m->nq && problem.empty(); ++i) {
+    if (!std::isfinite(d->qpos[i])) problem = "position " + std::to_string(i) + " is not finite";
+  }
+  if (problem.empty()) return;
+  const_cast<World*>(this)->diverged_ = true;
+  throw SimulationError("scene '" + scene_.name + "': step " + std::to_string(step_index_) +
+                        ": simulation diverged while " + where + " (" + problem + ")");
+}
+
+Eigen::Vector3d World::ee_position() const {
+  return vec3(data_->site_xpos + 3 * ids_->ee_site);
+}
+
+Eigen::Matrix3d World::ee_rotation() const { return mat3(data_->site_xmat + 9 * ids_->ee_site); }
+
+double World::gripper_opening() const {
+  const double mean = 0.5 * (data_->qpos[ids_->finger_qpos[0]] + data_->qpos[ids_->finger_qpos[1]]);
+  return std::clamp((mean - kFingerClosedM) / (kFingerOpenM - kFingerClosedM), 0.0, 1.0);
+}
+
+Proprio World::proprio() const {
+  const Eigen::Vector3d p = ee_position();
+  const Eigen::Vector3d rpy = rpy_from_rotation(ee_rotation());
+  return {p.x(), p.y(), p.z(), rpy.x(), rpy.y(), rpy.z(), gripper_opening()};
+}
+
+ObjectPose World::object_pose(const std::string& name) const {
+  const SceneObject& object = scene_.object(name);
+  ObjectPose pose;
+  if (object.kind == ObjectKind::kCloth) {
+    for (const auto& p : cloth_points(name)) pose.position_m += p;
+    pose.position_m /= static_cast<double>(ids_->cloth_bodies.at(name).size());
+    return pose;
+  }
+  const int body = body_id(name);
+  pose.position_m = vec3(data_->xpos + 3 * body);
+  const mjtNum* q = data_->xquat + 4 * body;
+  pose.orientation = Eigen::Quaterniond(q[0], q[1], q[2], q[3]);
+  return pose;
+}
+
+std::vector<Eigen::Vector3d> World::cloth_points(const std::string& name) const {
+  auto it = ids_->cloth_bodies.find(name);
+  if (it == ids_->cloth_bodies.end()) {
+    throw InputError("scene '" + scene_.name + "': '" + name + "' is not a cloth");
+  }
+  std::vector<Eigen::Vector3d> points;
+  points.reserve(it->second.size());
+  for (int body : it->second) points.push_back(vec3(data_->xpos + 3 * body));
+  return points;
+}
+
+Eigen::Vector3d World::cloth_point(const std::string& name, int row, int column) const {
+  const SceneObject& object = scene_.object(name);
+  if (object.kind != ObjectKind::kCloth || row < 0 || column < 0 ||
+      row >= object.cloth_count[0] || column >= object.cloth_count[1]) {
+    throw InputError("scene '" + scene_.name + "': cloth '" + name + "' has no point (" +
+                     std::to_string(row) + ", " + std::to_string(column) + ")");
+  }
+  const int body = ids_->cloth_bodies.at(name)[row * object.cloth_count[1] + column];
+  return vec3(data_->xpos + 3 * body);
+}
+
+double World::drawer_opening(const std::string& name) const {
+  auto it = ids_->drawer_qpos.find(name);
+  if (it == ids_->drawer_qpos.end()) {
+    throw InputError("scene '" + scene_.name + "': '" + name + "' is not a drawer");
+  }
+  return data_->qpos[it->second];
+}
+
+bool World::Box::contains(const Eigen::Vector3d& p, double margin_m) const {
+  const Eigen::Vector3d local = rotation.transpose() * (p - center);
+  return (local.cwiseAbs().array() <= (half_size.array() + margin_m)).all();
+}
+
+bool World::has_site(const std::string& site) const {
+  return mj_name2id(model_.get(), mjOBJ_SITE, site.c_str()) >= 0;
+}
+
+World::Box World::site_box(const std::string& site) const {
+  const int id = mj_name2id(model_.get(), mjOBJ_SITE, site.c_str());
+  if (id < 0) throw InputError("scene '" + scene_.name + "': MJCF has no site '" + site + "'");
+  return {vec3(data_->site_xpos + 3 * id), mat3(data_->site_xmat + 9 * id),
+          vec3(model_->site_size + 3 * id)};
+}
+
+Eigen::Vector3d World::site_position(const std::string& site) const {
+  return site_box(site).center;
+}
+
+Eigen::Matrix3d World::site_rotation(const std::string& site) const {
+  return site_box(site).rotation;
+}
+
+WorldState World::save_state() const {
+  const mjModel* m = model_.get();
+  const mjData* d = data_.get();
+  WorldState state;
+  auto& v = state.values;
+  v.reserve(16 + 2 * m->nq + 2 * m->nv + m->na + m->nu + 7 * m->nmocap + 20);
+  auto put = [&](const mjtNum* p, int n) { v.insert(v.end(), p, p + n); };
+  v.insert(v.end(), {kStateVersion, double(m->nq), double(m->nv), double(m->na), double(m->nu),
+                     double(m->nmocap), d->time});
+  put(d->qpos, m->nq);
+  put(d->qvel, m->nv);
+  put(d->act, m->na);
+  put(d->ctrl, m->nu);
+  put(d->qacc_warmstart, m->nv);
+  put(d->mocap_pos, 3 * m->nmocap);
+  put(d->mocap_quat, 4 * m->nmocap);
+  v.push_back(static_cast<double>(step_index_));
+  v.push_back(std::bit_cast<double>(seed_));
+  v.push_back(diverged_ ? 1.0 : 0.0);
+  v.insert(v.end(), target_position_.data(), target_position_.data() + 3);
+  v.insert(v.end(), target_orientation_.coeffs().data(), target_orientation_.coeffs().data() + 4);
+  v.insert(v.end(), arm_command_.data(), arm_command_.data() + 6);
+  v.push_back(finger_command_);
+  return state;
+}
+
+void World::restore_state(const WorldState& state) {
+  const mjModel* m = model_.get();
+  mjData* d = data_.get();
+  const auto& v = state.values;
+  const std::size_t expected =
+      7 + m->nq + 2 * m->nv + m->na + m->nu + 7 * m->nmocap + 3 + 3 + 4 + 6 + 1;
+  if (v.size() != expected || v[0] != kStateVersion || v[1] != m->nq || v[2] != m->nv ||
+      v[3] != m->na || v[4] != m->nu || v[5] != m->nmocap) {
+    throw InputError("scene '" + scene_.name + "': state of " + std::to_string(v.size()) +
+                     " values does not fit this model (expected " + std::to_string(expected) +
+                     ")");
+  }
+  std::size_t at = 6;
+  d->time = v[at++];
+  auto get = [&](mjtNum* p, int n) {
+    std::copy(v.begin() + static_cast<long>(at), v.begin() + static_cast<long>(at + n), p);
+    at += static_cast<std::size_t>(n);
+  };
+  get(d->qpos, m->nq);
+  get(d->qvel, m->nv);
+  get(d->act, m->na);
+  get(d->ctrl, m->nu);
+  get(d->qacc_warmstart, m->nv);
+  get(d->mocap_pos, 3 * m->nmocap);
+  get(d->mocap_quat, 4 * m->nmocap);
+  step_index_ = static_cast<int>(v[at++]);
+  seed_ = std::bit_cast<std::uint64_t>(v[at++]);
+  diverged_ = v[at++] != 0.0;
+  get(target_position_.data(), 3);
+  get(target_orientation_.coeffs().data(), 4);
+  get(arm_command_.data(), 6);
+  finger_command_ = v[at++];
+  mj_forward(m, d);
+  // forward overwrote the warm start with its own solve; put the saved one back
+  std::copy(v.begin() + static_cast<long>(7 + m->nq + m->nv + m->na + m->nu),
+            v.begin() + static_cast<long>(7 + m->nq + 2 * m->nv + m->na + m->nu),
+            d->qacc_warmstart);
+}
+
+Eigen::Matrix3d rotation_from_rpy(double roll, double pitch, double yaw) {
+  return (Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) *
+          Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitY()) *
+          Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitX()))
+      .toRotationMatrix();
+}
+
+Eigen::Vector3d rpy_from_rotation(const Eigen::Matrix3d& r) {
+  const double pitch = std::asin(std::clamp(-r(2, 0), -1.0, 1.0));
+  return {std::atan2(r(2, 1), r(2, 2)), pitch, std::atan2(r(1, 0), r(0, 0))};
+}
+
+}  // namespace tra::sim

@@ -1,0 +1,1 @@
+# tests and benchmarks that span folders
