@@ -1,2 +1,67 @@
+// The `station` executable: one binary for rendering, demonstrations, expert evaluation,
+// benchmarks and (from the next issue) the server.
+
+#include <cstdio>
+#include <exception>
 #include <iostream>
-int main() { std::cout << "station\n"; }
+#include <map>
+#include <stdexcept>
+#include <string>
+
+#include "commands.h"
+#include "sim/error.h"
+
+namespace {
+
+struct Command {
+  int (*run)(int argc, char** argv);
+  const char* summary;
+};
+
+const std::map<std::string, Command>& commands() {
+  using namespace tra::station;
+  static const std::map<std::string, Command> table = {
+      {"scenes", {run_scenes, "list the scenes and their objects"}},
+      {"tasks", {run_tasks, "list a scene's tasks: --scene S"}},
+      {"render", {run_render, "render one frame: --scene S --camera C --size WxH --seed N --out F.png"}},
+      {"demos", {run_demos, "expert demonstrations: --scene S --task T --episodes N --out DIR"}},
+      {"expert-eval", {run_expert_eval, "expert success table: [--scene S] [--task T] [--seeds N]"}},
+      {"showcase", {run_showcase, "video + contact sheet of an expert episode: --out DIR"}},
+      {"bench", {run_bench, "simulation, rendering and expert throughput as JSON"}},
+  };
+  return table;
+}
+
+void usage(std::FILE* out) {
+  std::fprintf(out, "usage: station COMMAND [flags]\n\ncommands:\n");
+  for (const auto& [name, command] : commands()) {
+    std::fprintf(out, "  %-12s %s\n", name.c_str(), command.summary);
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2 || std::string(argv[1]) == "--help" || std::string(argv[1]) == "help") {
+    usage(argc < 2 ? stderr : stdout);
+    return argc < 2 ? 2 : 0;
+  }
+  const auto it = commands().find(argv[1]);
+  if (it == commands().end()) {
+    std::fprintf(stderr, "station: unknown command '%s'\n", argv[1]);
+    usage(stderr);
+    return 2;
+  }
+  try {
+    return it->second.run(argc, argv);
+  } catch (const std::invalid_argument& e) {
+    std::fprintf(stderr, "station %s: %s\n", argv[1], e.what());
+    return 2;
+  } catch (const tra::sim::InputError& e) {
+    std::fprintf(stderr, "station %s: %s\n", argv[1], e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "station %s: error: %s\n", argv[1], e.what());
+    return 1;
+  }
+}

@@ -11,7 +11,7 @@
 
   <!-- Bridge-like fixed camera behind and above the arm's right shoulder -->
   <body name="camera_target" pos="0.30 0.05 -0.08"/>
-  <camera name="over_shoulder" pos="-0.22 -0.30 0.42" mode="targetbody" target="camera_target" fovy="55"/>
+  <camera name="over_shoulder" pos="0.0 -0.62 0.58" mode="targetbody" target="camera_target" fovy="55"/>
 
   <body name="base_link" pos="0 0 0" childclass="arm">
     <geom name="base" type="box" pos="0 0 0.02" size="0.05 0.05 0.02" material="arm_grey" mass="0.8"/>

@@ -1,0 +1,66 @@
+#pragma once
+
+#include <filesystem>
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "sim/task.h"
+#include "sim/world.h"
+
+namespace tra::sim {
+
+/// Whatever chooses the actions of an episode: the scripted expert, a policy, a teleoperator.
+class Driver {
+ public:
+  virtual ~Driver() = default;
+  /// The action for the world's current state.
+  virtual Action act(const World& world) = 0;
+  /// Whether the driver has nothing more to do (a plan ran out); a policy never finishes.
+  virtual bool finished() const { return false; }
+  /// A label for logs and records, e.g. "expert" or "policy:tra-0042".
+  virtual std::string name() const = 0;
+};
+
+struct EpisodeOptions {
+  using StepCallback = std::function<void(const World&, const Action&, const TaskProgress&)>;
+
+  /// Control steps at most; 0 takes the task's own limit.
+  int step_limit = 0;
+  /// End as soon as the task succeeds (policies); otherwise run until the driver finishes.
+  bool stop_on_success = true;
+  /// Keep every state, action and proprio reading in the result.
+  bool record = true;
+  /// Called after every step, e.g. to render frames.
+  StepCallback on_step;
+};
+
+/// What an episode did: its length, automatic score and, when recorded, its trajectory.
+/// `states` holds the state before each action and the final one (steps + 1 entries).
+struct EpisodeResult {
+  std::string scene, task, instruction, driver;
+  std::uint64_t seed = 0;
+  int steps = 0;
+  TaskProgress progress;  ///< at the end of the episode
+  std::optional<std::string> error;  ///< a SimulationError that ended the episode
+  double wall_s = 0.0;
+  std::vector<Action> actions;
+  std::vector<Proprio> proprio;
+  std::vector<WorldState> states;
+};
+
+/// Resets `world` with `seed` and the task's initial joints, then lets `driver` act until the
+/// task succeeds (if stop_on_success), the driver finishes, or the step limit. A simulation
+/// error ends the episode and is reported in the result; the caller's process keeps running.
+EpisodeResult run_episode(World& world, const Task& task, Driver& driver, std::uint64_t seed,
+                          const EpisodeOptions& options = {});
+
+/// Writes an episode as one JSON file (the interim episode format), to a temporary name renamed
+/// into place when complete. Throws InputError naming the path on failure.
+void write_episode_json(const EpisodeResult& episode, const std::filesystem::path& path);
+
+/// Reads an episode written by write_episode_json; throws InputError naming the file.
+EpisodeResult read_episode_json(const std::filesystem::path& path);
+
+}  // namespace tra::sim

@@ -1,0 +1,45 @@
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "sim/episode.h"
+
+namespace tra::sim {
+
+/// Scripted motion-primitive expert: runs a task's plan (pick and place, open or close a
+/// drawer, sweep a cloth by pinching and dragging its leading edge, fold a cloth corner) as a
+/// sequence of end-effector waypoints, each primitive planned from the world's state when it
+/// starts. Produces only in-range actions.
+class ScriptedExpert final : public Driver {
+ public:
+  explicit ScriptedExpert(std::vector<ExpertStep> plan);
+  Action act(const World& world) override;
+  bool finished() const override { return finished_; }
+  std::string name() const override { return "expert"; }
+  /// The primitive and waypoint being executed, e.g. "pick_place mushroom: descend".
+  std::string phase() const;
+
+ private:
+  struct Waypoint {
+    Eigen::Vector3d position;
+    double yaw = 0.0;
+    double gripper = 1.0;
+    double tolerance_m = 0.01;
+    int hold_steps = 0;  ///< steps to stay once reached (grasps, releases)
+    int max_steps = 15;
+    std::string label;
+  };
+  std::vector<Waypoint> plan_primitive(const ExpertStep& step, const World& world) const;
+
+  std::vector<ExpertStep> plan_;
+  std::size_t primitive_ = 0;
+  std::vector<Waypoint> waypoints_;
+  std::size_t waypoint_ = 0;
+  int steps_on_waypoint_ = 0;
+  int held_ = 0;
+  bool planned_ = false;
+  bool finished_ = false;
+};
+
+}  // namespace tra::sim

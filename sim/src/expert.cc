@@ -1,0 +1,232 @@
+#include "sim/expert.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include "sim/error.h"
+
+namespace tra::sim {
+namespace {
+
+constexpr double kTableZ = -0.08;
+// the finger pads reach this far below the end-effector site
+constexpr double kPadReachM = 0.024;
+constexpr double kLowestEeZ = kTableZ + kPadReachM + 0.003;
+constexpr double kCarryZ = 0.05;
+constexpr double kHoverM = 0.07;
+constexpr double kOpen = 1.0;
+constexpr double kClosed = 0.0;
+
+double wrap_angle(double a) { return std::remainder(a, 2.0 * std::numbers::pi); }
+
+// a yaw that makes the fingers close along `axis_yaw`'s y; of the two, the one nearer zero
+double finger_yaw(double axis_yaw) {
+  const double a = wrap_angle(axis_yaw);
+  const double b = wrap_angle(axis_yaw + std::numbers::pi);
+  return std::abs(a) <= std::abs(b) ? a : b;
+}
+
+double yaw_of(const Eigen::Matrix3d& r) { return std::atan2(r(1, 0), r(0, 0)); }
+
+Eigen::Vector3d at(const Eigen::Vector3d& xy, double z) { return {xy.x(), xy.y(), z}; }
+
+// where in a region to put `moving` down: the candidate spot farthest from the other objects.
+// In a drawer only its front part, which is out of the cabinet when the drawer is open, counts.
+Eigen::Vector3d free_spot(const World& world, const World::Box& region, const std::string& moving,
+                          bool front_only) {
+  std::vector<Eigen::Vector3d> candidates;
+  const double hx = region.half_size.x() * 0.5, hy = region.half_size.y() * 0.5;
+  for (double fx : {0.0, -1.0, 1.0}) {
+    for (double fy : {0.0, -1.0, 1.0}) {
+      double local_x = fx * hx;
+      if (front_only) local_x = -region.half_size.x() + 0.04 + (fx + 1.0) * 0.005;
+      candidates.push_back(region.center + region.rotation * Eigen::Vector3d(local_x, fy * hy, 0));
+    }
+  }
+  Eigen::Vector3d best = candidates.front();
+  double best_clearance = -1.0;
+  for (const auto& c : candidates) {
+    double clearance = 1e9;
+    for (const auto& o : world.scene().objects) {
+      if (o.kind != ObjectKind::kRigid || o.name == moving) continue;
+      const Eigen::Vector3d p = world.object_pose(o.name).position_m;
+      if (!region.contains(p, 0.02)) continue;
+      clearance = std::min(clearance, (p - c).head<2>().norm());
+    }
+    // prefer the middle unless another spot is clearly freer
+    if (clearance > best_clearance + 0.015) {
+      best_clearance = clearance;
+      best = c;
+    }
+  }
+  return best;
+}
+
+}  // namespace
+
+ScriptedExpert::ScriptedExpert(std::vector<ExpertStep> plan) : plan_(std::move(plan)) {
+  if (plan_.empty()) throw InputError("scripted expert: the plan is empty");
+}
+
+std::string ScriptedExpert::phase() const {
+  if (finished_) return "finished";
+  static constexpr const char* kNames[] = {"pick_place", "open_drawer", "close_drawer", "sweep",
+                                           "fold"};
+  const ExpertStep& s = plan_[primitive_];
+  std::string text = std::string(kNames[static_cast<int>(s.kind)]) + " " + s.object;
+  if (planned_ && waypoint_ < waypoints_.size()) text += ": " + waypoints_[waypoint_].label;
+  return text;
+}
+
+std::vector<ScriptedExpert::Waypoint> ScriptedExpert::plan_primitive(const ExpertStep& s,
+                                                                     const World& world) const {
+  std::vector<Waypoint> w;
+  auto add = [&](Eigen::Vector3d p, double yaw, double gripper, std::string label,
+                 double tolerance = 0.01, int hold = 0, int max_steps = 15) {
+    p.z() = std::max(p.z(), kLowestEeZ);
+    w.push_back({p, yaw, gripper, tolerance, hold, max_steps, std::move(label)});
+  };
+
+  switch (s.kind) {
+    case ExpertStep::Kind::kPickPlace: {
+      const Eigen::Vector3d grasp = world.site_position(s.object + "_grasp");
+      const double yaw = finger_yaw(yaw_of(world.site_rotation(s.object + "_grasp")));
+      const double grasp_z = std::max(grasp.z(), kLowestEeZ);
+      const double height_above_support = grasp_z - kTableZ;
+
+      Eigen::Vector3d place;
+      double support_z = kTableZ;
+      if (s.area) {
+        place = {0.5 * (s.area->x_m.lo + s.area->x_m.hi), 0.5 * (s.area->y_m.lo + s.area->y_m.hi),
+                 0.0};
+      } else if (world.scene().object(s.target).kind == ObjectKind::kCloth) {
+        place = world.object_pose(s.target).position_m;
+        for (const auto& p : world.cloth_points(s.target)) support_z = std::max(support_z, p.z());
+      } else {
+        const World::Box region = world.site_box(s.target + "_region");
+        place = free_spot(world, region, s.object,
+                          world.scene().object(s.target).kind == ObjectKind::kDrawer);
+        support_z = region.center.z() - region.half_size.z();
+      }
+      const double place_z = support_z + height_above_support + 0.015;
+      const double carry_z = std::max({kCarryZ, grasp_z + 0.08, place_z + 0.04});
+
+      add(at(grasp, grasp_z + kHoverM), yaw, kOpen, "above");
+      add(at(grasp, grasp_z), yaw, kOpen, "descend", 0.006);
+      add(at(grasp, grasp_z), yaw, kClosed, "grasp", 0.02, 3);
+      add(at(grasp, carry_z), yaw, kClosed, "lift", 0.02);
+      add(at(place, carry_z), yaw, kClosed, "carry", 0.015, 0, 20);
+      add(at(place, place_z), yaw, kClosed, "lower", 0.01);
+      add(at(place, place_z), yaw, kOpen, "release", 0.03, 2);
+      add(at(place, carry_z), yaw, kOpen, "retreat", 0.02);
+      break;
+    }
+    case ExpertStep::Kind::kOpenDrawer:
+    case ExpertStep::Kind::kCloseDrawer: {
+      const Eigen::Vector3d handle = world.site_position(s.object + "_handle");
+      const double opening = world.drawer_opening(s.object);
+      const double travel = world.scene().object(s.object).drawer_travel_m;
+      // the handle moves in -x as the drawer opens
+      const double goal_opening = s.kind == ExpertStep::Kind::kOpenDrawer ? travel : 0.0;
+      const double overshoot = s.kind == ExpertStep::Kind::kOpenDrawer ? 0.005 : -0.005;
+      const Eigen::Vector3d goal =
+          handle - Eigen::Vector3d(goal_opening - opening + overshoot, 0.0, 0.0);
+      add(at(handle, handle.z() + kHoverM), 0.0, kOpen, "above handle");
+      add(handle, 0.0, kOpen, "descend", 0.006);
+      add(handle, 0.0, kClosed, "grasp handle", 0.02, 3);
+      add(goal, 0.0, kClosed, s.kind == ExpertStep::Kind::kOpenDrawer ? "pull" : "push", 0.008, 1,
+          20);
+      add(goal, 0.0, kOpen, "release", 0.03, 2);
+      add(at(goal, goal.z() + kHoverM), 0.0, kOpen, "retreat", 0.02);
+      break;
+    }
+    case ExpertStep::Kind::kSweep:
+    case ExpertStep::Kind::kFoldCorner: {
+      const Eigen::Vector3d centroid = world.object_pose(s.object).position_m;
+      Eigen::Vector3d pinch, goal;
+      if (s.kind == ExpertStep::Kind::kSweep) {
+        // pull the leading edge, at the point of it nearest the cloth's middle line
+        const auto points = world.cloth_points(s.object);
+        double lead = -1e9;
+        for (const auto& p : points) lead = std::max(lead, p.head<2>().dot(s.direction));
+        double best = 1e9;
+        for (const auto& p : points) {
+          if (p.head<2>().dot(s.direction) < lead - 0.01) continue;
+          const double off_middle = (p - centroid).head<2>().dot(
+              Eigen::Vector2d(-s.direction.y(), s.direction.x()));
+          if (std::abs(off_middle) < best) {
+            best = std::abs(off_middle);
+            pinch = p;
+          }
+        }
+        goal = pinch;
+        goal.head<2>() += s.direction * (s.distance_m + 0.02);
+      } else {
+        const auto& cloth = world.scene().object(s.object);
+        pinch = world.cloth_point(s.object, s.corner[0], s.corner[1]);
+        goal = s.fold_to == "center"
+                   ? centroid
+                   : world.cloth_point(s.object, cloth.cloth_count[0] - 1 - s.corner[0],
+                                       cloth.cloth_count[1] - 1 - s.corner[1]);
+      }
+      const Eigen::Vector2d along = (goal - pinch).head<2>().normalized();
+      // fingers close along the pull, so the pads sandwich the edge
+      const double yaw = finger_yaw(std::atan2(along.y(), along.x()) - std::numbers::pi / 2);
+      const double drag_z = s.kind == ExpertStep::Kind::kSweep ? kLowestEeZ + 0.004 : kTableZ + 0.06;
+      add(at(pinch, kLowestEeZ + kHoverM), yaw, kOpen, "above edge");
+      add(at(pinch, kLowestEeZ), yaw, kOpen, "descend", 0.006);
+      add(at(pinch, kLowestEeZ), yaw, kClosed, "pinch", 0.02, 3);
+      if (s.kind == ExpertStep::Kind::kFoldCorner) {
+        add(at(pinch, drag_z), yaw, kClosed, "lift corner", 0.015);
+      }
+      add(at(goal, drag_z), yaw, kClosed, s.kind == ExpertStep::Kind::kSweep ? "drag" : "fold over",
+          0.01, 0, 25);
+      add(at(goal, kLowestEeZ + 0.01), yaw, kClosed, "lay down", 0.012);
+      add(at(goal, kLowestEeZ + 0.01), yaw, kOpen, "release", 0.03, 2);
+      add(at(goal, kLowestEeZ + kHoverM), yaw, kOpen, "retreat", 0.02);
+      break;
+    }
+  }
+  return w;
+}
+
+Action ScriptedExpert::act(const World& world) {
+  const double gripper_now = world.gripper_opening() > 0.5 ? kOpen : kClosed;
+  if (finished_) return {0, 0, 0, 0, 0, 0, gripper_now};
+  if (!planned_) {
+    waypoints_ = plan_primitive(plan_[primitive_], world);
+    waypoint_ = 0;
+    steps_on_waypoint_ = held_ = 0;
+    planned_ = true;
+  }
+
+  // advance past waypoints that are reached (and held) or that take too long
+  for (;;) {
+    const Waypoint& wp = waypoints_[waypoint_];
+    const bool reached = (world.ee_position() - wp.position).norm() < wp.tolerance_m;
+    const bool done = reached ? held_++ >= wp.hold_steps : steps_on_waypoint_++ >= wp.max_steps;
+    if (!done) break;
+    steps_on_waypoint_ = held_ = 0;
+    if (++waypoint_ < waypoints_.size()) continue;
+    if (++primitive_ == plan_.size()) {
+      finished_ = true;
+      return {0, 0, 0, 0, 0, 0, gripper_now};
+    }
+    waypoints_ = plan_primitive(plan_[primitive_], world);
+    waypoint_ = 0;
+  }
+
+  const Waypoint& wp = waypoints_[waypoint_];
+  const ActionLimits& limits = world.options().action_limits;
+  const double max_move = limits.max_translation_m * 0.999;
+  const double max_turn = limits.max_rotation_rad * 0.999;
+  const Eigen::Vector3d move =
+      (wp.position - world.ee_target_position()).cwiseMax(-max_move).cwiseMin(max_move);
+  const Eigen::Vector3d rpy = rpy_from_rotation(world.ee_rotation());
+  auto turn = [&](double angle) { return std::clamp(angle, -max_turn, max_turn); };
+  return {move.x(),        move.y(),        move.z(), turn(-rpy.x()), turn(-rpy.y()),
+          turn(wrap_angle(wp.yaw - rpy.z())), wp.gripper};
+}
+
+}  // namespace tra::sim

@@ -1,0 +1,91 @@
+#include "args.h"
+
+#include <charconv>
+#include <stdexcept>
+
+namespace tra::station {
+namespace {
+
+std::string list(const std::set<std::string>& a, const std::set<std::string>& b) {
+  std::string out;
+  for (const auto* s : {&a, &b}) {
+    for (const auto& f : *s) out += (out.empty() ? "--" : ", --") + f;
+  }
+  return out.empty() ? "none" : out;
+}
+
+}  // namespace
+
+Args::Args(int argc, char** argv, int first, const std::set<std::string>& flags,
+           const std::set<std::string>& switches) {
+  for (int i = first; i < argc; ++i) {
+    const std::string arg = argv[i];
+    if (arg.rfind("--", 0) != 0) {
+      throw std::invalid_argument("unexpected argument '" + arg + "' (flags: " +
+                                  list(flags, switches) + ")");
+    }
+    std::string name = arg.substr(2);
+    std::optional<std::string> inline_value;
+    if (const auto eq = name.find('='); eq != std::string::npos) {
+      inline_value = name.substr(eq + 1);
+      name = name.substr(0, eq);
+    }
+    if (switches.count(name)) {
+      if (inline_value) throw std::invalid_argument("--" + name + " takes no value");
+      switches_.insert(name);
+    } else if (flags.count(name)) {
+      if (!inline_value && i + 1 >= argc) {
+        throw std::invalid_argument("--" + name + " needs a value");
+      }
+      values_[name] = inline_value ? *inline_value : argv[++i];
+    } else {
+      throw std::invalid_argument("unknown flag --" + name + " (flags: " +
+                                  list(flags, switches) + ")");
+    }
+  }
+}
+
+std::string Args::text(const std::string& flag, const std::optional<std::string>& fallback) const {
+  if (auto it = values_.find(flag); it != values_.end()) return it->second;
+  if (fallback) return *fallback;
+  throw std::invalid_argument("--" + flag + " is required");
+}
+
+long long Args::integer(const std::string& flag, std::optional<long long> fallback, long long lo,
+                        long long hi) const {
+  auto it = values_.find(flag);
+  if (it == values_.end()) {
+    if (fallback) return *fallback;
+    throw std::invalid_argument("--" + flag + " is required");
+  }
+  const std::string& s = it->second;
+  long long value = 0;
+  const auto [end, error] = std::from_chars(s.data(), s.data() + s.size(), value);
+  if (error != std::errc() || end != s.data() + s.size()) {
+    throw std::invalid_argument("--" + flag + ": expected a whole number, got '" + s + "'");
+  }
+  if (value < lo || value > hi) {
+    throw std::invalid_argument("--" + flag + ": " + s + " is outside [" + std::to_string(lo) +
+                                ", " + std::to_string(hi) + "]");
+  }
+  return value;
+}
+
+std::pair<int, int> Args::size(const std::string& flag, std::pair<int, int> fallback) const {
+  auto it = values_.find(flag);
+  if (it == values_.end()) return fallback;
+  const std::string& s = it->second;
+  const auto x = s.find('x');
+  int w = 0, h = 0;
+  bool ok = x != std::string::npos;
+  if (ok) {
+    const auto [e1, r1] = std::from_chars(s.data(), s.data() + x, w);
+    const auto [e2, r2] = std::from_chars(s.data() + x + 1, s.data() + s.size(), h);
+    ok = r1 == std::errc() && r2 == std::errc() && e1 == s.data() + x &&
+         e2 == s.data() + s.size() && w >= 1 && h >= 1 && w <= 8192 && h <= 8192;
+  }
+  if (!ok) throw std::invalid_argument("--" + flag + ": expected WxH like 256x256, got '" + s + "'");
+  return {w, h};
+}
+
+}  // namespace tra::station

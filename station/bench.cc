@@ -1,0 +1,124 @@
+// `station bench`: throughput of the simulation, the renderer and the expert, as JSON. Costs
+// that are compared are measured interleaved in one run, so machine noise hits both alike.
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "args.h"
+#include "commands.h"
+#include "sim/episode.h"
+#include "sim/expert.h"
+#include "sim/renderer.h"
+#include "sim/world.h"
+
+namespace tra::station {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
+template <typename F>
+double time_s(F&& f) {
+  const auto start = Clock::now();
+  f();
+  return std::chrono::duration<double>(Clock::now() - start).count();
+}
+
+// World::step against the same number of raw mj_step calls on the same model and state
+nlohmann::json bench_step_overhead(const std::string& scene_name, int rounds) {
+  sim::World world(sim::load_scene(scene_name));
+  world.reset(0);
+  const mjModel* m = world.model();
+  sim::DataPtr raw(mj_copyData(nullptr, m, world.data()));
+  const int substeps = world.substeps_per_control();
+  std::vector<double> world_s, raw_s;
+  for (int r = 0; r < rounds; ++r) {
+    if (r % 10 == 0) {
+      world.reset(static_cast<std::uint64_t>(r));
+      mj_copyData(raw.get(), m, world.data());
+    }
+    const double sign = (r % 2 == 0) ? 1.0 : -1.0;
+    world_s.push_back(time_s([&] { world.step({0.01 * sign, 0.01 * sign, 0, 0, 0, 0.05, 1}); }));
+    raw_s.push_back(time_s([&] {
+      for (int k = 0; k < substeps; ++k) mj_step(m, raw.get());
+    }));
+  }
+  const double w = median(world_s), r = median(raw_s);
+  return {{"scene", scene_name},
+          {"world_step_ms", 1e3 * w},
+          {"raw_mj_step_x" + std::to_string(substeps) + "_ms", 1e3 * r},
+          {"overhead", w / r - 1.0},
+          {"physics_steps_per_s", substeps / r},
+          {"real_time_factor", 1.0 / (w * world.options().control_hz)}};
+}
+
+nlohmann::json bench_render(int frames) {
+  sim::World world(sim::load_scene("drawer"));
+  sim::Renderer renderer(world.model());
+  nlohmann::json out = {{"egl", renderer.description()}};
+  sim::Image image;
+  for (const auto& [w, h] : std::vector<std::pair<int, int>>{{128, 128}, {256, 256}, {640, 480}}) {
+    renderer.render_into(world.data(), "over_shoulder", w, h, image);  // warm up
+    const double s = time_s([&] {
+      for (int i = 0; i < frames; ++i) renderer.render_into(world.data(), "over_shoulder", w, h, image);
+    });
+    out[std::to_string(w) + "x" + std::to_string(h) + "_fps"] = frames / s;
+  }
+  return out;
+}
+
+nlohmann::json bench_expert(const std::string& scene_name, const std::string& task_id, int episodes) {
+  const sim::Scene scene = sim::load_scene(scene_name);
+  const sim::Task task = sim::find_task(scene, task_id);
+  sim::World world(scene);
+  int steps = 0, successes = 0;
+  const double s = time_s([&] {
+    for (int i = 0; i < episodes; ++i) {
+      sim::ScriptedExpert expert(task.expert);
+      sim::EpisodeOptions options;
+      options.stop_on_success = false;
+      const auto e = sim::run_episode(world, task, expert, static_cast<std::uint64_t>(i), options);
+      steps += e.steps;
+      successes += e.progress.success ? 1 : 0;
+    }
+  });
+  return {{"scene", scene_name},       {"task", task_id},
+          {"episodes", episodes},      {"successes", successes},
+          {"episodes_per_s", episodes / s}, {"control_steps_per_s", steps / s}};
+}
+
+}  // namespace
+
+int run_bench(int argc, char** argv) {
+  Args args(argc, argv, 2, {"out"}, {"quick"});
+  const bool quick = args.on("quick");
+  nlohmann::json report;
+  for (const char* scene : {"empty", "drawer", "semantic_generalization", "dependency",
+                            "task_generalization"}) {
+    report["step_overhead"].push_back(bench_step_overhead(scene, quick ? 10 : 60));
+  }
+  report["render"] = bench_render(quick ? 10 : 100);
+  const std::vector<std::pair<const char*, const char*>> experts = {
+      {"drawer", "open_drawer"},
+      {"semantic_generalization", "put_corn_in_bowl"},
+      {"dependency", "corn_plate_then_sushi_pot"},
+      {"task_generalization", "sweep_towel_a_right"}};
+  for (const auto& [scene, task] : experts) {
+    report["expert"].push_back(bench_expert(scene, task, quick ? 1 : 5));
+  }
+  const std::string text = report.dump(2);
+  std::printf("%s\n", text.c_str());
+  if (args.has("out")) std::ofstream(args.text("out")) << text << "\n";
+  return 0;
+}
+
+}  // namespace tra::station

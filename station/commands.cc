@@ -1,0 +1,235 @@
+#include "commands.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <numeric>
+
+#include <nlohmann/json.hpp>
+
+#include "args.h"
+#include "sim/episode.h"
+#include "sim/expert.h"
+#include "sim/renderer.h"
+#include "sim/scene.h"
+#include "sim/task.h"
+#include "sim/video.h"
+#include "sim/world.h"
+
+namespace tra::station {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+namespace fs = std::filesystem;
+
+double seconds_since(Clock::time_point start) {
+  return std::chrono::duration<double>(Clock::now() - start).count();
+}
+
+sim::RendererOptions renderer_options(const Args& args) {
+  sim::RendererOptions options;
+  options.egl_platform = sim::parse_egl_platform(args.text("egl", "auto"));
+  return options;
+}
+
+// the tasks selected by --scene / --task (all scenes' tasks when neither is given)
+std::vector<sim::Task> selected_tasks(const Args& args) {
+  std::vector<std::string> scenes;
+  if (args.has("scene")) {
+    scenes.push_back(args.text("scene"));
+  } else {
+    for (const auto& name : sim::list_scenes()) {
+      if (fs::exists(sim::scenes_dir() / "tasks" / (name + ".json"))) scenes.push_back(name);
+    }
+  }
+  std::vector<sim::Task> tasks;
+  for (const auto& name : scenes) {
+    const sim::Scene scene = sim::load_scene(name);
+    if (args.has("task")) {
+      tasks.push_back(sim::find_task(scene, args.text("task")));
+    } else {
+      for (auto& t : sim::load_tasks(scene)) tasks.push_back(std::move(t));
+    }
+  }
+  return tasks;
+}
+
+sim::EpisodeResult expert_episode(sim::World& world, const sim::Task& task, std::uint64_t seed,
+                                  bool record, const sim::EpisodeOptions::StepCallback& on_step = {}) {
+  sim::ScriptedExpert expert(task.expert);
+  sim::EpisodeOptions options;
+  options.stop_on_success = false;
+  options.record = record;
+  options.on_step = on_step;
+  return sim::run_episode(world, task, expert, seed, options);
+}
+
+}  // namespace
+
+int run_scenes(int argc, char** argv) {
+  Args args(argc, argv, 2, {});
+  for (const auto& name : sim::list_scenes()) {
+    const sim::Scene scene = sim::load_scene(name);
+    std::printf("%-26s %s\n", scene.name.c_str(), scene.description.c_str());
+    std::string objects;
+    for (const auto& o : scene.objects) objects += (objects.empty() ? "" : ", ") + o.name;
+    std::printf("%-26s objects: %s\n", "", objects.empty() ? "(none)" : objects.c_str());
+  }
+  return 0;
+}
+
+int run_tasks(int argc, char** argv) {
+  Args args(argc, argv, 2, {"scene", "task"});
+  for (const auto& t : selected_tasks(args)) {
+    std::printf("%-24s %-30s %-26s %3d steps  \"%s\"\n    success: %s\n", t.scene.c_str(),
+                t.id.c_str(), t.set.c_str(), t.step_limit, t.instruction.c_str(),
+                t.success.describe().c_str());
+  }
+  return 0;
+}
+
+int run_render(int argc, char** argv) {
+  Args args(argc, argv, 2, {"scene", "camera", "size", "seed", "out", "task", "egl"});
+  const sim::Scene scene = sim::load_scene(args.text("scene"));
+  const auto [width, height] = args.size("size", {256, 256});
+  const auto seed = static_cast<std::uint64_t>(args.integer("seed", 0));
+  const std::string out = args.text("out");
+  sim::World world(scene);
+  std::map<std::string, double> joints;
+  if (args.has("task")) joints = sim::find_task(scene, args.text("task")).initial_joints;
+  world.reset(seed, joints);
+  sim::Renderer renderer(world.model(), renderer_options(args));
+  const sim::Image image =
+      renderer.render(world.data(), args.text("camera", "over_shoulder"), width, height);
+  sim::write_png(image, out);
+  std::printf("%s (%dx%d, %s)\n", out.c_str(), width, height, renderer.description().c_str());
+  return 0;
+}
+
+int run_demos(int argc, char** argv) {
+  Args args(argc, argv, 2, {"scene", "task", "episodes", "out", "seed-start"});
+  const sim::Scene scene = sim::load_scene(args.text("scene"));
+  const sim::Task task = sim::find_task(scene, args.text("task"));
+  const long long episodes = args.integer("episodes", 10, 1, 1000000);
+  const long long first_seed = args.integer("seed-start", 0);
+  const fs::path out = args.text("out");
+  fs::create_directories(out);
+  sim::World world(scene);
+  int successes = 0;
+  for (long long i = 0; i < episodes; ++i) {
+    const auto seed = static_cast<std::uint64_t>(first_seed + i);
+    const sim::EpisodeResult e = expert_episode(world, task, seed, true);
+    const fs::path file = out / (scene.name + "-" + task.id + "-seed" + std::to_string(seed) + ".json");
+    sim::write_episode_json(e, file);
+    successes += e.progress.success ? 1 : 0;
+    std::printf("%s  steps %3d  success %d  partial %.2f%s\n", file.string().c_str(), e.steps,
+                e.progress.success, e.progress.partial,
+                e.error ? ("  error: " + *e.error).c_str() : "");
+  }
+  std::printf("%d/%lld successful\n", successes, episodes);
+  return 0;
+}
+
+int run_expert_eval(int argc, char** argv) {
+  Args args(argc, argv, 2, {"scene", "task", "seeds", "seed-start", "json"});
+  const long long seeds = args.integer("seeds", 50, 1, 100000);
+  const long long first_seed = args.integer("seed-start", 0);
+  nlohmann::json table = nlohmann::json::array();
+  std::printf("%-24s %-34s %-26s %8s %8s %6s %7s\n", "scene", "task", "set", "success",
+              "partial", "steps", "ep/s");
+  std::unique_ptr<sim::World> world;
+  for (const auto& task : selected_tasks(args)) {
+    if (!world || world->scene().name != task.scene) {
+      world = std::make_unique<sim::World>(sim::load_scene(task.scene));
+    }
+    int successes = 0;
+    double partial = 0, steps = 0;
+    std::vector<std::uint64_t> failed;
+    const auto start = Clock::now();
+    for (long long i = 0; i < seeds; ++i) {
+      const auto seed = static_cast<std::uint64_t>(first_seed + i);
+      const sim::EpisodeResult e = expert_episode(*world, task, seed, false);
+      successes += e.progress.success ? 1 : 0;
+      if (!e.progress.success) failed.push_back(seed);
+      partial += e.progress.partial;
+      steps += e.steps;
+    }
+    const double elapsed = seconds_since(start);
+    const double rate = static_cast<double>(successes) / static_cast<double>(seeds);
+    std::printf("%-24s %-34s %-26s %7.0f%% %8.2f %6.1f %7.2f\n", task.scene.c_str(),
+                task.id.c_str(), task.set.c_str(), 100 * rate, partial / seeds, steps / seeds,
+                seeds / elapsed);
+    std::fflush(stdout);
+    table.push_back({{"scene", task.scene}, {"task", task.id}, {"set", task.set},
+                     {"compositional", task.compositional}, {"seeds", seeds},
+                     {"success_rate", rate}, {"mean_partial", partial / seeds},
+                     {"mean_steps", steps / seeds}, {"failed_seeds", failed},
+                     {"episodes_per_s", seeds / elapsed}});
+  }
+  if (args.has("json")) {
+    std::ofstream(args.text("json")) << table.dump(1) << "\n";
+  }
+  return 0;
+}
+
+int run_showcase(int argc, char** argv) {
+  Args args(argc, argv, 2, {"out", "scene", "task", "seed", "size", "egl"});
+  const fs::path out = args.text("out", "recordings");
+  const sim::Scene scene = sim::load_scene(args.text("scene", "drawer"));
+  const sim::Task task = sim::find_task(scene, args.text("task", "put_mushroom_in_drawer"));
+  const auto seed = static_cast<std::uint64_t>(args.integer("seed", 0));
+  const auto [width, height] = args.size("size", {640, 480});
+  fs::create_directories(out);
+
+  sim::World world(scene);
+  sim::Renderer renderer(world.model(), renderer_options(args));
+  const std::string stem = scene.name + "-" + task.id + "-seed" + std::to_string(seed);
+  sim::VideoWriter video(out / (stem + ".mp4"), world.options().control_hz, width, height);
+  std::vector<sim::Image> frames;
+  std::vector<std::string> captions;
+  sim::Image frame;
+  auto capture = [&](const sim::World& w, const std::string& caption) {
+    renderer.render_into(w.data(), "over_shoulder", width, height, frame);
+    video.write(frame);
+    frames.push_back(frame);
+    captions.push_back(caption);
+  };
+  sim::ScriptedExpert expert(task.expert);
+  sim::EpisodeOptions options;
+  options.stop_on_success = false;
+  options.on_step = [&](const sim::World& w, const sim::Action&, const sim::TaskProgress& p) {
+    capture(w, "step " + std::to_string(w.step_index()) + (p.success ? "  success" : ""));
+  };
+  world.reset(seed, task.initial_joints);
+  capture(world, "step 0");
+  const sim::EpisodeResult e = sim::run_episode(world, task, expert, seed, options);
+  video.close();
+
+  // twelve frames spread over the episode, first and last included
+  std::vector<sim::Image> picked;
+  std::vector<std::string> picked_captions;
+  const std::size_t tiles = std::min<std::size_t>(12, frames.size());
+  for (std::size_t i = 0; i < tiles; ++i) {
+    const std::size_t k = tiles == 1 ? 0 : i * (frames.size() - 1) / (tiles - 1);
+    picked.push_back(frames[k]);
+    picked_captions.push_back(captions[k]);
+  }
+  const fs::path sheet = out / (stem + "-sheet.png");
+  sim::write_png(sim::contact_sheet(picked, 4, picked_captions), sheet.string());
+  const fs::path episode = out / (stem + ".json");
+  sim::write_episode_json(e, episode);
+
+  std::printf("task     %s: \"%s\"\n", task.id.c_str(), task.instruction.c_str());
+  std::printf("result   %s after %d steps (partial %.2f)\n",
+              e.progress.success ? "success" : "failure", e.steps, e.progress.partial);
+  std::printf("video    %s (%s, %d frames)\n", video.path().c_str(), video.codec().c_str(),
+              video.frames());
+  std::printf("sheet    %s\n", sheet.c_str());
+  std::printf("episode  %s\n", episode.c_str());
+  return 0;
+}
+
+}  // namespace tra::station

@@ -1,0 +1,15 @@
+#pragma once
+
+namespace tra::station {
+
+// Each subcommand parses argv from index 2 and returns the process exit code. Bad flags throw
+// std::invalid_argument, bad scene or task input tra::sim::InputError; main reports them.
+int run_scenes(int argc, char** argv);
+int run_tasks(int argc, char** argv);
+int run_render(int argc, char** argv);
+int run_demos(int argc, char** argv);
+int run_expert_eval(int argc, char** argv);
+int run_showcase(int argc, char** argv);
+int run_bench(int argc, char** argv);
+
+}  // namespace tra::station
