@@ -159,7 +159,7 @@ void World::reset(std::uint64_t seed, const std::map<std::string, double>& joint
   mj_resetData(m, d);
   for (int i = 0; i < 6; ++i) d->qpos[ids_->arm_qpos[i]] = kArmHome[i];
   for (int q : ids_->finger_qpos) d->qpos[q] = kFingerOpenM;
-  place_objects(seed);
+  // joints first, so that objects placed in a drawer ride in it where it starts
   for (const auto& [name, value] : joint_init) {
     const int j = mj_name2id(m, mjOBJ_JOINT, name.c_str());
     if (j < 0) {
@@ -168,6 +168,7 @@ void World::reset(std::uint64_t seed, const std::map<std::string, double>& joint
     }
     d->qpos[m->jnt_qposadr[j]] = value;
   }
+  place_objects(seed);
   mj_forward(m, d);
 
   seed_ = seed;
@@ -207,27 +208,35 @@ void World::place_objects(std::uint64_t seed) {
     placed[o.name] = {xy, xy - original, o.radius_m};
   };
 
-  // independent objects first, kept apart by rejection sampling; dependents ride on their parent
-  constexpr int kMaxTries = 2000;
-  for (const auto& o : scene_.objects) {
-    if (!o.movable() || o.on || o.in) continue;
-    int tries = 0;
-    for (;; ++tries) {
-      if (tries == kMaxTries) {
-        throw InputError("scene '" + scene_.name + "': cannot place object '" + o.name +
-                         "' apart from the others within its start ranges (seed " +
-                         std::to_string(seed) + ")");
+  // independent objects first, kept apart by rejection sampling (starting over when an object
+  // finds no room); dependents ride on their parent
+  constexpr int kAttempts = 200;
+  constexpr int kTriesPerObject = 100;
+  bool complete = false;
+  for (int attempt = 0; attempt < kAttempts && !complete; ++attempt) {
+    placed.clear();
+    complete = true;
+    for (const auto& o : scene_.objects) {
+      if (!o.movable() || o.on || o.in) continue;
+      bool fitted = false;
+      for (int tries = 0; tries < kTriesPerObject && !fitted; ++tries) {
+        const Eigen::Vector2d xy(uniform(rng, o.start_x_m), uniform(rng, o.start_y_m));
+        const double yaw = uniform(rng, o.start_yaw_rad);
+        fitted = std::all_of(placed.begin(), placed.end(), [&](const auto& other) {
+          return (other.second.xy - xy).norm() >= other.second.radius + o.radius_m;
+        });
+        if (fitted) place(o, xy, yaw);
       }
-      const Eigen::Vector2d xy(uniform(rng, o.start_x_m), uniform(rng, o.start_y_m));
-      const double yaw = uniform(rng, o.start_yaw_rad);
-      const bool clear = std::all_of(placed.begin(), placed.end(), [&](const auto& other) {
-        return (other.second.xy - xy).norm() >= other.second.radius + o.radius_m;
-      });
-      if (clear) {
-        place(o, xy, yaw);
+      if (!fitted) {
+        complete = false;
         break;
       }
     }
+  }
+  if (!complete) {
+    throw InputError("scene '" + scene_.name +
+                     "': cannot place the objects apart from each other within their start "
+                     "ranges (seed " + std::to_string(seed) + ")");
   }
   for (const auto& o : scene_.objects) {
     if (!o.movable() || !(o.on || o.in)) continue;
@@ -460,6 +469,38 @@ Eigen::Vector3d World::site_position(const std::string& site) const {
 
 Eigen::Matrix3d World::site_rotation(const std::string& site) const {
   return site_box(site).rotation;
+}
+
+void World::place_object(const std::string& name, const Eigen::Vector3d& position_m,
+                         const Eigen::Quaterniond& orientation) {
+  auto it = ids_->free_qpos.find(name);
+  if (it == ids_->free_qpos.end()) {
+    throw InputError("scene '" + scene_.name + "': '" + name + "' is not a free object");
+  }
+  const mjModel* m = model_.get();
+  mjData* d = data_.get();
+  const int adr = it->second;
+  const Eigen::Quaterniond q = orientation.normalized();
+  const double values[7] = {position_m.x(), position_m.y(), position_m.z(), q.w(), q.x(), q.y(),
+                            q.z()};
+  std::copy(values, values + 7, d->qpos + adr);
+  for (int j = 0; j < m->njnt; ++j) {
+    if (m->jnt_qposadr[j] == adr) mju_zero(d->qvel + m->jnt_dofadr[j], 6);
+  }
+  mj_forward(m, d);
+}
+
+void World::set_joint_position(const std::string& joint, double value) {
+  const mjModel* m = model_.get();
+  const int j = mj_name2id(m, mjOBJ_JOINT, joint.c_str());
+  if (j < 0) throw InputError("scene '" + scene_.name + "': MJCF has no joint '" + joint + "'");
+  if (m->jnt_limited[j] && (value < m->jnt_range[2 * j] || value > m->jnt_range[2 * j + 1])) {
+    throw InputError("scene '" + scene_.name + "': joint '" + joint + "' position " +
+                     std::to_string(value) + " is outside its range");
+  }
+  data_->qpos[m->jnt_qposadr[j]] = value;
+  data_->qvel[m->jnt_dofadr[j]] = 0.0;
+  mj_forward(m, data_.get());
 }
 
 WorldState World::save_state() const {

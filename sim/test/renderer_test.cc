@@ -381,6 +381,177 @@ TEST(RendererProjectionTest, PointsBehindTheCameraOrOutsideTheImageHaveNoPixel) 
 
 // ---------------------------------------------------------------------------------------------
 
+// the four boxes, each in its own body, on a floor of the world body; an invisible (alpha 0)
+// body "ghost" hangs between the "top" camera and the red box; `offsamples` sets multisampling
+std::string bodies_xml(int offsamples) {
+  std::string xml = R"(
+<mujoco>
+  <visual>
+    <global offwidth="640" offheight="480"/>
+    <quality shadowsize="1024" offsamples=")" +
+                    std::to_string(offsamples) + R"("/>
+  </visual>
+  <worldbody>
+    <light pos="0.4 -0.4 2" dir="-0.2 0.2 -1" castshadow="true"/>
+    <geom name="floor" type="plane" size="2 2 0.1" rgba="0.5 0.5 0.5 1"/>
+    <camera name="top" pos="0 0 1.6"/>
+    <camera name="side" pos="1.2 -1.2 0.9" xyaxes="1 1 0 -0.9 0.9 2.4"/>
+    <body name="ghost" pos="0.2 0 0.6">
+      <geom type="box" size="0.15 0.15 0.01" rgba="1 1 1 0"/>
+    </body>
+)";
+  for (const Box& box : kBoxes) {
+    xml += "    <body name=\"" + std::string(box.name) + "\" pos=\"" +
+           std::to_string(box.position[0]) + " " + std::to_string(box.position[1]) + " " +
+           std::to_string(box.position[2]) + "\">\n      <geom type=\"box\" size=\"0.06 0.06 0.06\"" +
+           " rgba=\"" + std::to_string(box.rgb[0]) + " " + std::to_string(box.rgb[1]) + " " +
+           std::to_string(box.rgb[2]) + " 1\"/>\n    </body>\n";
+  }
+  xml += "  </worldbody>\n</mujoco>\n";
+  return xml;
+}
+
+class RendererSegmentationAtSizeTest : public testing::TestWithParam<Size> {};
+
+TEST_P(RendererSegmentationAtSizeTest, ProjectedBoxCentresShowTheBoxBodies) {
+  const World world(bodies_xml(/*offsamples=*/0));
+  const mjModel* m = world.model.get();
+  Renderer renderer(m);
+  const Size size = GetParam();
+  for (const char* camera : {"top", "side"}) {
+    const BodySegmentation segmentation =
+        renderer.render_segmentation(world.data.get(), camera, size.width, size.height);
+    ASSERT_EQ(segmentation.width, size.width);
+    ASSERT_EQ(segmentation.height, size.height);
+    ASSERT_EQ(segmentation.body_ids.size(), static_cast<std::size_t>(size.width) * size.height);
+    for (const Box& box : kBoxes) {
+      const std::optional<PixelPoint> pixel = project_to_pixel(
+          m, world.data.get(), camera, size.width, size.height, box.position);
+      ASSERT_TRUE(pixel.has_value()) << camera << " " << box.name;
+      EXPECT_EQ(segmentation.at(static_cast<int>(pixel->column), static_cast<int>(pixel->row)),
+                mj_name2id(m, mjOBJ_BODY, box.name))
+          << "camera " << camera << ", box " << box.name << " at pixel (" << pixel->column
+          << ", " << pixel->row << ")";
+    }
+    // the floor between the boxes belongs to the world body
+    const double between[3] = {0.15, -0.15, 0};
+    const std::optional<PixelPoint> floor =
+        project_to_pixel(m, world.data.get(), camera, size.width, size.height, between);
+    ASSERT_TRUE(floor.has_value());
+    EXPECT_EQ(segmentation.at(static_cast<int>(floor->column), static_cast<int>(floor->row)), 0)
+        << camera;
+  }
+  // the side camera sees past the floor's far edge at the top of the image
+  const BodySegmentation side =
+      renderer.render_segmentation(world.data.get(), "side", size.width, size.height);
+  EXPECT_EQ(side.at(0, 0), kNoBody);
+  EXPECT_EQ(side.at(size.width / 2, size.height - 1), 0);
+}
+
+INSTANTIATE_TEST_SUITE_P(Sizes, RendererSegmentationAtSizeTest,
+                         testing::Values(Size{128, 128}, Size{640, 480}, Size{101, 75}),
+                         size_name);
+
+TEST(RendererSegmentationTest, InvisibleGeomsAreSeenThrough) {
+  // from "top" the alpha-0 ghost covers the red box; render() does not show it, nor may this
+  const World world(bodies_xml(/*offsamples=*/0));
+  const mjModel* m = world.model.get();
+  Renderer renderer(m);
+  const BodySegmentation segmentation =
+      renderer.render_segmentation(world.data.get(), "top", 256, 256);
+  const int ghost = mj_name2id(m, mjOBJ_BODY, "ghost");
+  for (int id : segmentation.body_ids) ASSERT_NE(id, ghost);
+}
+
+TEST(RendererSegmentationTest, EdgesAreExactUnderMultisampling) {
+  // with 4x multisampling a blended edge colour would decode to a wrong body or throw
+  const World plain(bodies_xml(/*offsamples=*/0));
+  const World multisampled(bodies_xml(/*offsamples=*/4));
+  Renderer plain_renderer(plain.model.get());
+  Renderer multisampled_renderer(multisampled.model.get());
+  const BodySegmentation expected =
+      plain_renderer.render_segmentation(plain.data.get(), "side", 256, 256);
+  const BodySegmentation actual =
+      multisampled_renderer.render_segmentation(multisampled.data.get(), "side", 256, 256);
+  EXPECT_EQ(actual.body_ids, expected.body_ids);
+  // and the colour image is still antialiased afterwards: multisampling was restored
+  const Image smooth = multisampled_renderer.render(multisampled.data.get(), "side", 256, 256);
+  const Image sharp = plain_renderer.render(plain.data.get(), "side", 256, 256);
+  EXPECT_GT(mean_abs_difference(smooth, sharp), 0.0);
+}
+
+TEST(RendererSegmentationTest, NormalRenderIsTheSameBeforeAndAfter) {
+  for (int offsamples : {0, 4}) {
+    const World world(bodies_xml(offsamples));
+    Renderer renderer(world.model.get());
+    const Image before = renderer.render(world.data.get(), "side", 320, 240);
+    renderer.render_segmentation(world.data.get(), "side", 320, 240);
+    renderer.render_segmentation(world.data.get(), "top", 640, 480);
+    const Image after = renderer.render(world.data.get(), "side", 320, 240);
+    EXPECT_EQ(after.rgb, before.rgb) << "offsamples " << offsamples;
+  }
+}
+
+TEST(RendererSegmentationTest, ThrowsLikeRenderAndLeavesTheOutputUnchanged) {
+  const World world(bodies_xml(/*offsamples=*/0));
+  Renderer renderer(world.model.get());
+  BodySegmentation out = renderer.render_segmentation(world.data.get(), "top", 64, 48);
+  const BodySegmentation before = out;
+  EXPECT_THROW(renderer.render_segmentation_into(world.data.get(), "front", 64, 48, out),
+               RenderError);
+  EXPECT_THROW(renderer.render_segmentation_into(world.data.get(), "top", 800, 600, out),
+               RenderError);
+  EXPECT_THROW(renderer.render_segmentation_into(nullptr, "top", 64, 48, out), RenderError);
+  EXPECT_EQ(out.body_ids, before.body_ids);
+  EXPECT_EQ(out.width, 64);
+  EXPECT_THROW(out.at(64, 0), RenderError);
+  EXPECT_THROW(out.at(0, -1), RenderError);
+}
+
+TEST(RendererSegmentationTest, ClothSkinPixelsBelongToTheNearestBone) {
+  // a 5x5 cloth composite (rendered as a skin; its capsules are in hidden group 3) flat on the
+  // floor, seen at a slant: the pixel of each bone's body shows that body
+  const World world(R"(
+<mujoco>
+  <visual><global offwidth="640" offheight="480"/><quality offsamples="0"/></visual>
+  <worldbody>
+    <geom name="floor" type="plane" size="2 2 0.1" rgba="0.5 0.5 0.5 1"/>
+    <camera name="slant" pos="0 -0.5 0.5" xyaxes="1 0 0 0 0.7 0.7"/>
+    <body name="clothB2_2" pos="0 0 0.01">
+      <freejoint/>
+      <composite type="cloth" count="5 5 1" spacing="0.05" prefix="cloth">
+        <geom type="capsule" size="0.01 0.003" group="3"/>
+        <skin rgba="0.5 0.78 1 1" inflate="0.003" subgrid="2"/>
+      </composite>
+    </body>
+  </worldbody>
+</mujoco>)");
+  const mjModel* m = world.model.get();
+  ASSERT_EQ(m->nskin, 1);
+  Renderer renderer(m);
+  for (const Size size : {Size{640, 480}, Size{256, 256}}) {
+    const BodySegmentation segmentation =
+        renderer.render_segmentation(world.data.get(), "slant", size.width, size.height);
+    // the corner bones' pixels lie on the skin's edge; the inner 3x3 must match exactly
+    for (int i = 1; i <= 3; ++i) {
+      for (int j = 1; j <= 3; ++j) {
+        const std::string name = "clothB" + std::to_string(i) + "_" + std::to_string(j);
+        const int body = mj_name2id(m, mjOBJ_BODY, name.c_str());
+        ASSERT_GE(body, 0) << name;
+        const std::optional<PixelPoint> pixel = project_to_pixel(
+            m, world.data.get(), "slant", size.width, size.height, world.data->xpos + 3 * body);
+        ASSERT_TRUE(pixel.has_value()) << name;
+        EXPECT_EQ(segmentation.at(static_cast<int>(pixel->column), static_cast<int>(pixel->row)),
+                  body)
+            << name << " at pixel (" << pixel->column << ", " << pixel->row << ") of "
+            << size.width << "x" << size.height;
+      }
+    }
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+
 TEST(RendererEglPlatformTest, SurfacelessAndDeviceEachWorkAndRenderTheSameImage) {
   const World world(boxes_xml(/*flat=*/false));
   Renderer surfaceless(world.model.get(), {.egl_platform = EglPlatform::kSurfaceless});

@@ -6,6 +6,7 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "sim/image.h"
 
@@ -54,6 +55,28 @@ struct PixelPoint {
   double row = 0;
 };
 
+/// The value of a BodySegmentation pixel that shows no body: background (the clear colour where a
+/// skybox would be drawn) or nothing but decorations.
+inline constexpr int kNoBody = -1;
+
+/// Which MuJoCo body is seen at each pixel of a camera image. Pixels are stored like Image's:
+/// row by row from the top of the picture, each row left to right, one `int` per pixel, so the
+/// pixel at (column, row) is `body_ids[row * width + column]`. A well-formed segmentation has
+/// `body_ids.size() == width * height`. Copyable and movable like any value type.
+struct BodySegmentation {
+  /// Width in pixels.
+  int width = 0;
+  /// Height in pixels.
+  int height = 0;
+  /// Per pixel: a body id (an index into the model's body arrays; 0 is the world body, which
+  /// owns the floor, the table and other fixed geoms of `<worldbody>`) or kNoBody.
+  std::vector<int> body_ids;
+
+  /// The body id at (column, row); throws RenderError naming the pixel and the size when it is
+  /// outside the image.
+  int at(int column, int row) const;
+};
+
 /// Renders a MuJoCo model's fixed cameras into RGB images off screen through EGL with desktop
 /// OpenGL (no display, no window surface; MuJoCo draws into its own offscreen framebuffer).
 ///
@@ -94,6 +117,25 @@ class Renderer final {
   /// capacity for `3 * width * height` bytes no memory is allocated. On a throw `out` is left
   /// unchanged.
   void render_into(const mjData* data, std::string_view camera, int width, int height, Image& out);
+
+  /// Renders the same view as render() (same camera, size, geom and site groups, same state
+  /// `data`) as a body segmentation: each pixel holds the body that owns the nearest opaque
+  /// thing drawn there, or kNoBody. A geom's pixels belong to `m->geom_bodyid`, a site's to
+  /// `m->site_bodyid`; a skin's (a cloth composite's surface) to that skin's bone body nearest in
+  /// space to the surface point seen at the pixel (recovered from the depth buffer). Geoms with
+  /// alpha 0 are left out (they are invisible in render()), partly transparent ones count as
+  /// opaque, and decorations and other non-body visuals (tendons, contact markers) are left
+  /// out, so whatever lies behind them shows. Antialiasing is off for this pass, so edges are
+  /// exact to the pixel (no blended ids). `data` is not modified and later render() calls are
+  /// unaffected: the visual scene's flags are restored. Throws as render() does, and
+  /// RenderError if MuJoCo's segmentation colours cannot be decoded.
+  BodySegmentation render_segmentation(const mjData* data, std::string_view camera, int width,
+                                       int height);
+
+  /// As render_segmentation(), but writes into `out`, reusing its buffer. On a throw `out` is
+  /// left unchanged.
+  void render_segmentation_into(const mjData* data, std::string_view camera, int width,
+                                int height, BodySegmentation& out);
 
   /// The EGL platform actually in use (never kAuto).
   EglPlatform egl_platform() const;

@@ -129,6 +129,14 @@ class World final {
   Eigen::Vector3d site_position(const std::string& site) const;
   Eigen::Matrix3d site_rotation(const std::string& site) const;
 
+  /// Puts a free object (rigid, container, surface, or a cloth's root) at a pose, at rest, and
+  /// recomputes the derived state. For tests, teleop resets and hand-built states.
+  void place_object(const std::string& name, const Eigen::Vector3d& position_m,
+                    const Eigen::Quaterniond& orientation = Eigen::Quaterniond::Identity());
+  /// Sets a joint's position (e.g. a drawer's `drawer_slide`), at rest; throws InputError if
+  /// there is no such joint or the value is outside its range.
+  void set_joint_position(const std::string& joint, double value);
+
   WorldState save_state() const;
   /// Restores a state from save_state() of a world of the same scene; throws InputError if the
   /// state does not fit this model.

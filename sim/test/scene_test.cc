@@ -1,0 +1,193 @@
+#include "sim/scene.h"
+
+#include <fstream>
+
+#include <gtest/gtest.h>
+
+#include "sim/error.h"
+#include "sim/expert.h"
+#include "sim/world.h"
+
+namespace tra::sim {
+namespace {
+
+const std::vector<std::string> kScenes = {"drawer", "task_generalization",
+                                          "semantic_generalization", "dependency"};
+
+class EveryScene : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(EveryScene, ResetsWithinTheDeclaredRangesWithObjectsApartAndAtRest) {
+  World world(load_scene(GetParam()));
+  for (std::uint64_t seed : {0, 1, 2, 3}) {
+    world.reset(seed);
+    std::vector<const SceneObject*> independent;
+    for (const auto& o : world.scene().objects) {
+      if (!o.movable()) continue;
+      const Eigen::Vector3d p = world.object_pose(o.name).position_m;
+      EXPECT_GT(p.z(), -0.09) << o.name << " fell off the table, seed " << seed;
+      if (o.on || o.in) continue;
+      independent.push_back(&o);
+      constexpr double kSettleSlack = 0.01;
+      EXPECT_GE(p.x(), o.start_x_m.lo - kSettleSlack) << o.name << " seed " << seed;
+      EXPECT_LE(p.x(), o.start_x_m.hi + kSettleSlack) << o.name << " seed " << seed;
+      EXPECT_GE(p.y(), o.start_y_m.lo - kSettleSlack) << o.name << " seed " << seed;
+      EXPECT_LE(p.y(), o.start_y_m.hi + kSettleSlack) << o.name << " seed " << seed;
+    }
+    for (std::size_t i = 0; i < independent.size(); ++i) {
+      for (std::size_t j = i + 1; j < independent.size(); ++j) {
+        const auto& a = *independent[i];
+        const auto& b = *independent[j];
+        const double d = (world.object_pose(a.name).position_m - world.object_pose(b.name).position_m)
+                             .head<2>()
+                             .norm();
+        EXPECT_GE(d, a.radius_m + b.radius_m - 0.01) << a.name << " / " << b.name << " seed " << seed;
+      }
+    }
+    double fastest = 0;
+    for (int i = 0; i < world.model()->nv; ++i) fastest = std::max(fastest, std::abs(world.data()->qvel[i]));
+    EXPECT_LT(fastest, 0.5) << "still moving after settling, seed " << seed;
+  }
+}
+
+TEST_P(EveryScene, SampledStartsDoNotInterpenetrate) {
+  WorldOptions no_settling;
+  no_settling.settle_s = 0.0;
+  World world(load_scene(GetParam()), no_settling);
+  const mjModel* m = world.model();
+  // the free joint of every movable object is named after it; map root bodies to objects
+  std::map<int, std::string> root_of;
+  for (const auto& o : world.scene().objects) {
+    if (!o.movable()) continue;
+    const int joint = mj_name2id(m, mjOBJ_JOINT, o.name.c_str());
+    ASSERT_GE(joint, 0) << o.name;
+    root_of[m->jnt_bodyid[joint]] = o.name;
+  }
+  for (std::uint64_t seed = 0; seed < 20; ++seed) {
+    world.reset(seed);
+    const mjData* d = world.data();
+    for (int i = 0; i < d->ncon; ++i) {
+      const mjContact& c = d->contact[i];
+      const auto a = root_of.find(m->body_rootid[m->geom_bodyid[c.geom1]]);
+      const auto b = root_of.find(m->body_rootid[m->geom_bodyid[c.geom2]]);
+      if (a == root_of.end() || b == root_of.end() || a->second == b->second) continue;
+      const auto& oa = world.scene().object(a->second);
+      const auto& ob = world.scene().object(b->second);
+      if (oa.on == ob.name || ob.on == oa.name) continue;  // resting on its parent by design
+      EXPECT_GT(c.dist, -0.002) << a->second << " and " << b->second
+                                << " start inside each other, seed " << seed;
+    }
+  }
+}
+
+TEST_P(EveryScene, DifferentSeedsGiveDifferentStarts) {
+  World world(load_scene(GetParam()));
+  world.reset(10);
+  const WorldState a = world.save_state();
+  world.reset(11);
+  EXPECT_NE(a, world.save_state());
+  world.reset(10);
+  EXPECT_EQ(a.values.size(), world.save_state().values.size());
+  // the step and seed fields aside, the same seed gives the same start bit for bit
+  EXPECT_EQ(a, world.save_state());
+}
+
+TEST_P(EveryScene, SameSeedAndActionsGiveBitIdenticalStates) {
+  const Scene scene = load_scene(GetParam());
+  const Task task = load_tasks(scene).front();
+  World first(scene), second(scene);
+  first.reset(7, task.initial_joints);
+  second.reset(7, task.initial_joints);
+  ScriptedExpert expert(task.expert);
+  std::vector<Action> actions;
+  for (int i = 0; i < 25 && !expert.finished(); ++i) {
+    const Action a = expert.act(first);
+    actions.push_back(a);
+    first.step(a);
+    second.step(a);
+    ASSERT_EQ(first.save_state(), second.save_state()) << "diverged at step " << i;
+  }
+  // replaying the recorded actions from the same start reproduces the trajectory
+  const WorldState end = first.save_state();
+  first.reset(7, task.initial_joints);
+  for (const auto& a : actions) first.step(a);
+  EXPECT_EQ(first.save_state(), end);
+}
+
+INSTANTIATE_TEST_SUITE_P(Scenes, EveryScene, ::testing::ValuesIn(kScenes));
+
+// --- bad scene input ---
+
+class BadSceneTest : public ::testing::Test {
+ protected:
+  std::filesystem::path dir_ = [] {
+    auto d = std::filesystem::temp_directory_path() / ("tra_scene_" + std::to_string(::getpid()));
+    std::filesystem::create_directories(d);
+    return d;
+  }();
+  std::filesystem::path write(const std::string& name, const std::string& text) {
+    std::ofstream(dir_ / name) << text;
+    return dir_ / name;
+  }
+  std::string error_loading(const std::filesystem::path& manifest) {
+    try {
+      World world(load_scene(manifest.string()));
+    } catch (const InputError& e) {
+      return e.what();
+    }
+    return "";
+  }
+  void TearDown() override { std::filesystem::remove_all(dir_); }
+};
+
+TEST_F(BadSceneTest, MalformedManifestIsNamed) {
+  const auto path = write("broken.json", R"({"name": "broken", "mjcf": )");
+  const std::string e = error_loading(path);
+  EXPECT_NE(e.find(path.string()), std::string::npos) << e;
+  EXPECT_NE(e.find("malformed JSON"), std::string::npos) << e;
+}
+
+TEST_F(BadSceneTest, MissingMjcfFileIsNamed) {
+  const auto path = write("nomjcf.json", R"({"name": "nomjcf", "mjcf": "absent.xml", "objects": []})");
+  const std::string e = error_loading(path);
+  EXPECT_NE(e.find("absent.xml"), std::string::npos) << e;
+}
+
+TEST_F(BadSceneTest, MjcfTypoIsReportedWithMujocosMessage) {
+  write("typo.xml", "<mujoco>\n<worldbody>\n<geom type=\"box\" szie=\"1 1 1\"/>\n</worldbody>\n</mujoco>\n");
+  const auto path = write("typo.json", R"({"name": "typo", "mjcf": "typo.xml", "objects": []})");
+  const std::string e = error_loading(path);
+  EXPECT_NE(e.find("typo.xml"), std::string::npos) << e;
+  EXPECT_NE(e.find("szie"), std::string::npos) << e;
+  EXPECT_NE(e.find("line 3"), std::string::npos) << e;
+}
+
+TEST_F(BadSceneTest, ObjectMissingFromTheMjcfIsNamed) {
+  // MuJoCo resolves includes relative to the model's folder
+  std::filesystem::copy(scenes_dir() / "common", dir_ / "common");
+  write("arm.xml",
+        "<mujoco><include file=\"common/base.xml\"/><worldbody>"
+        "<include file=\"common/tabletop.xml\"/></worldbody></mujoco>");
+  const auto path = write("ghost.json", R"({"name": "ghost", "mjcf": "arm.xml", "objects": [
+      {"name": "ghost", "kind": "rigid", "radius_m": 0.02,
+       "start": {"x": [0.2, 0.3], "y": [0, 0.1], "yaw": [0, 0]}}]})");
+  const std::string e = error_loading(path);
+  EXPECT_NE(e.find("ghost"), std::string::npos) << e;
+  EXPECT_NE(e.find("MJCF has no joint"), std::string::npos) << e;
+}
+
+TEST_F(BadSceneTest, BadObjectEntriesAreNamed) {
+  auto manifest = [&](const std::string& object) {
+    return write("bad.json", R"({"name": "bad", "mjcf": ")" + (scenes_dir() / "empty.xml").string() +
+                                 R"(", "objects": [)" + object + "]}");
+  };
+  std::string e = error_loading(manifest(R"({"name": "x", "kind": "jelly"})"));
+  EXPECT_NE(e.find("unknown kind 'jelly'"), std::string::npos) << e;
+  e = error_loading(manifest(R"({"name": "x", "kind": "rigid", "radius_m": 0.02,
+      "start": {"x": [0.3, 0.2], "y": [0, 0.1], "yaw": [0, 0]}})"));
+  EXPECT_NE(e.find("lo <= hi"), std::string::npos) << e;
+  e = error_loading(manifest(R"({"name": "x", "kind": "rigid", "radius_m": "big"})"));
+  EXPECT_NE(e.find("'radius_m' has the wrong type"), std::string::npos) << e;
+}
+
+}  // namespace
+}  // namespace tra::sim
