@@ -98,9 +98,9 @@ int run_render(int argc, char** argv) {
   const auto seed = static_cast<std::uint64_t>(args.integer("seed", 0));
   const std::string out = args.text("out");
   sim::World world(scene);
-  std::map<std::string, double> joints;
-  if (args.has("task")) joints = sim::find_task(scene, args.text("task")).initial_joints;
-  world.reset(seed, joints);
+  sim::StartConditions start;
+  if (args.has("task")) start = sim::find_task(scene, args.text("task")).start;
+  world.reset(seed, start);
   sim::Renderer renderer(world.model(), renderer_options(args));
   const sim::Image image =
       renderer.render(world.data(), args.text("camera", "over_shoulder"), width, height);
@@ -203,7 +203,7 @@ int run_showcase(int argc, char** argv) {
   options.on_step = [&](const sim::World& w, const sim::Action&, const sim::TaskProgress& p) {
     capture(w, "step " + std::to_string(w.step_index()) + (p.success ? "  success" : ""));
   };
-  world.reset(seed, task.initial_joints);
+  world.reset(seed, task.start);
   capture(world, "step 0");
   const sim::EpisodeResult e = sim::run_episode(world, task, expert, seed, options);
   video.close();

@@ -18,7 +18,7 @@ EpisodeResult run_episode(World& world, const Task& task, Driver& driver, std::u
   result.driver = driver.name();
   result.seed = seed;
 
-  world.reset(seed, task.initial_joints);
+  world.reset(seed, task.start);
   TaskMonitor monitor(task, world);
   result.progress = monitor.update(world);
   const int limit = options.step_limit > 0 ? options.step_limit : task.step_limit;

@@ -233,8 +233,8 @@ void Renderer::Impl::render_segmentation_into(const mjData* d, std::string_view 
   bool has_skin = false;
   for (int i = 0; i < scn.ngeom; ++i) {
     const mjvGeom& geom = scn.geoms[i];
-    const bool of_body = geom.objtype == mjOBJ_GEOM || geom.objtype == mjOBJ_SITE ||
-                         geom.objtype == mjOBJ_SKIN;
+    const bool of_body =
+        geom.objtype == mjOBJ_GEOM || geom.objtype == mjOBJ_SITE || geom.objtype == mjOBJ_SKIN;
     if (!of_body || geom.objid < 0 || geom.rgba[3] <= 0) continue;
     if (kept != i) scn.geoms[kept] = geom;
     scn.geoms[kept].segid = kept;
@@ -277,8 +277,9 @@ void Renderer::Impl::render_segmentation_into(const mjData* d, std::string_view 
     const double z_m = near_m * far_m / (far_m - depth[index] * (far_m - near_m));
     double point[3];
     for (int axis = 0; axis < 3; ++axis) {
-      point[axis] = eye.pos[axis] + z_m / near_m * (eye.forward[axis] * near_m +
-                                                    right[axis] * x + eye.up[axis] * y);
+      point[axis] =
+          eye.pos[axis] +
+          z_m / near_m * (eye.forward[axis] * near_m + right[axis] * x + eye.up[axis] * y);
     }
     int best_body = kNoBody;
     double best_distance = 0;
@@ -306,12 +307,11 @@ void Renderer::Impl::render_segmentation_into(const mjData* d, std::string_view 
     if (code > 0) {
       const int segid = code - 1;
       if (segid >= scn.ngeom) {
-        throw RenderError("camera '" + std::string(camera_name) + "': segmentation colour (" +
-                          std::to_string(rgb[0]) + ", " + std::to_string(rgb[1]) + ", " +
-                          std::to_string(rgb[2]) + ") at pixel " +
-                          gl_pixel_text(index, width, height) + " decodes to geom " +
-                          std::to_string(segid) + " but the scene has " +
-                          std::to_string(scn.ngeom));
+        throw RenderError(
+            "camera '" + std::string(camera_name) + "': segmentation colour (" +
+            std::to_string(rgb[0]) + ", " + std::to_string(rgb[1]) + ", " + std::to_string(rgb[2]) +
+            ") at pixel " + gl_pixel_text(index, width, height) + " decodes to geom " +
+            std::to_string(segid) + " but the scene has " + std::to_string(scn.ngeom));
       }
       const mjvGeom& geom = scn.geoms[segid];
       if (geom.objtype == mjOBJ_GEOM) {
@@ -323,8 +323,8 @@ void Renderer::Impl::render_segmentation_into(const mjData* d, std::string_view 
       }
     }
     // OpenGL reads rows bottom-up; segmentation rows run top to bottom
-    const std::size_t row = static_cast<std::size_t>(height - 1) -
-                            index / static_cast<std::size_t>(width);
+    const std::size_t row =
+        static_cast<std::size_t>(height - 1) - index / static_cast<std::size_t>(width);
     ids[row * static_cast<std::size_t>(width) + index % static_cast<std::size_t>(width)] = body;
   }
   out.body_ids = std::move(ids);

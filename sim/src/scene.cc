@@ -4,6 +4,7 @@
 #include <cstdlib>
 
 #include "json_util.h"
+#include "scene_json.h"
 #include "sim/error.h"
 
 namespace tra::sim {
@@ -27,6 +28,27 @@ Range parse_range(const nlohmann::json& start, const std::string& key, const std
   return {values[0], values[1]};
 }
 
+}  // namespace
+
+StartRanges parse_start_ranges(const nlohmann::json& start, const std::string& context,
+                               const StartRanges* fallback) {
+  if (!start.is_object()) throw InputError(context + ": expected an object with x, y, yaw");
+  for (const auto& [key, value] : start.items()) {
+    if (key != "x" && key != "y" && key != "yaw") {
+      throw InputError(context + ": unknown key '" + key + "' (expected x, y, yaw)");
+    }
+  }
+  auto range = [&](const char* key, const Range* otherwise) {
+    if (otherwise != nullptr && !start.contains(key)) return *otherwise;
+    return parse_range(start, key, context);
+  };
+  return {range("x", fallback ? &fallback->x_m : nullptr),
+          range("y", fallback ? &fallback->y_m : nullptr),
+          range("yaw", fallback ? &fallback->yaw_rad : nullptr)};
+}
+
+namespace {
+
 SceneObject parse_object(const nlohmann::json& j, const std::string& scene_context) {
   SceneObject object;
   object.name = json_util::require<std::string>(j, "name", scene_context + ": object");
@@ -39,9 +61,7 @@ SceneObject parse_object(const nlohmann::json& j, const std::string& scene_conte
   }
   object.radius_m = json_util::require<double>(j, "radius_m", context);
   const auto start = json_util::require<nlohmann::json>(j, "start", context);
-  object.start_x_m = parse_range(start, "x", context + ": start");
-  object.start_y_m = parse_range(start, "y", context + ": start");
-  object.start_yaw_rad = parse_range(start, "yaw", context + ": start");
+  object.start = parse_start_ranges(start, context + ": start", nullptr);
   if (j.contains("on")) object.on = json_util::require<std::string>(j, "on", context);
   if (j.contains("in")) object.in = json_util::require<std::string>(j, "in", context);
   if (object.kind == ObjectKind::kCloth) {

@@ -4,6 +4,7 @@
 #include <sstream>
 
 #include "json_util.h"
+#include "scene_json.h"
 #include "sim/error.h"
 #include "sim/world.h"
 
@@ -199,8 +200,19 @@ class Parser {
     }
     t.step_limit = require<int>(j, "step_limit", here);
     if (t.step_limit < 1) throw InputError(here + ": 'step_limit' must be positive");
-    t.initial_joints =
+    t.start.joints =
         json_util::optional<std::map<std::string, double>>(j, "initial_joints", {}, here);
+    if (j.contains("start")) {
+      const auto start = require<json>(j, "start", here);
+      if (!start.is_object()) throw InputError(here + ": 'start' must map objects to ranges");
+      for (const auto& [name, ranges] : start.items()) {
+        const std::string entry = here + ": start: '" + name + "'";
+        if (!scene_.has_object(name) || !scene_.object(name).movable()) {
+          throw InputError(entry + ": not a movable object of scene '" + scene_.name + "'");
+        }
+        t.start.objects[name] = parse_start_ranges(ranges, entry, &scene_.object(name).start);
+      }
+    }
     t.success = predicate(require<json>(j, "success", here), here + ": success");
     const auto expert = require<json>(j, "expert", here);
     if (!expert.is_array() || expert.empty()) {

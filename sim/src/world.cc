@@ -153,14 +153,14 @@ int World::body_id(const std::string& name) const {
 
 double World::time_s() const { return data_->time; }
 
-void World::reset(std::uint64_t seed, const std::map<std::string, double>& joint_init) {
+void World::reset(std::uint64_t seed, const StartConditions& start) {
   const mjModel* m = model_.get();
   mjData* d = data_.get();
   mj_resetData(m, d);
   for (int i = 0; i < 6; ++i) d->qpos[ids_->arm_qpos[i]] = kArmHome[i];
   for (int q : ids_->finger_qpos) d->qpos[q] = kFingerOpenM;
   // joints first, so that objects placed in a drawer ride in it where it starts
-  for (const auto& [name, value] : joint_init) {
+  for (const auto& [name, value] : start.joints) {
     const int j = mj_name2id(m, mjOBJ_JOINT, name.c_str());
     if (j < 0) {
       throw InputError("scene '" + scene_.name + "': initial state names unknown joint '" + name +
@@ -168,7 +168,7 @@ void World::reset(std::uint64_t seed, const std::map<std::string, double>& joint
     }
     d->qpos[m->jnt_qposadr[j]] = value;
   }
-  place_objects(seed);
+  place_objects(seed, start);
   mj_forward(m, d);
 
   seed_ = seed;
@@ -181,10 +181,20 @@ void World::reset(std::uint64_t seed, const std::map<std::string, double>& joint
   target_orientation_ = Eigen::Quaterniond(ee_rotation());
 }
 
-void World::place_objects(std::uint64_t seed) {
+void World::place_objects(std::uint64_t seed, const StartConditions& start) {
   const mjModel* m = model_.get();
   mjData* d = data_.get();
   std::mt19937_64 rng(seed);
+  for (const auto& [name, ranges] : start.objects) {
+    if (!scene_.has_object(name) || !scene_.object(name).movable()) {
+      throw InputError("scene '" + scene_.name + "': start ranges given for '" + name +
+                       "', which is not a movable object of the scene");
+    }
+  }
+  auto ranges_of = [&](const SceneObject& o) -> const StartRanges& {
+    const auto it = start.objects.find(o.name);
+    return it == start.objects.end() ? o.start : it->second;
+  };
 
   struct Placement {
     Eigen::Vector2d xy;
@@ -210,7 +220,7 @@ void World::place_objects(std::uint64_t seed) {
 
   // independent objects first, kept apart by rejection sampling (starting over when an object
   // finds no room); dependents ride on their parent
-  constexpr int kAttempts = 200;
+  constexpr int kAttempts = 1000;
   constexpr int kTriesPerObject = 100;
   bool complete = false;
   for (int attempt = 0; attempt < kAttempts && !complete; ++attempt) {
@@ -220,8 +230,9 @@ void World::place_objects(std::uint64_t seed) {
       if (!o.movable() || o.on || o.in) continue;
       bool fitted = false;
       for (int tries = 0; tries < kTriesPerObject && !fitted; ++tries) {
-        const Eigen::Vector2d xy(uniform(rng, o.start_x_m), uniform(rng, o.start_y_m));
-        const double yaw = uniform(rng, o.start_yaw_rad);
+        const StartRanges& r = ranges_of(o);
+        const Eigen::Vector2d xy(uniform(rng, r.x_m), uniform(rng, r.y_m));
+        const double yaw = uniform(rng, r.yaw_rad);
         fitted = std::all_of(placed.begin(), placed.end(), [&](const auto& other) {
           return (other.second.xy - xy).norm() >= other.second.radius + o.radius_m;
         });
@@ -240,8 +251,9 @@ void World::place_objects(std::uint64_t seed) {
   }
   for (const auto& o : scene_.objects) {
     if (!o.movable() || !(o.on || o.in)) continue;
-    Eigen::Vector2d xy(uniform(rng, o.start_x_m), uniform(rng, o.start_y_m));
-    const double yaw = uniform(rng, o.start_yaw_rad);
+    const StartRanges& r = ranges_of(o);
+    Eigen::Vector2d xy(uniform(rng, r.x_m), uniform(rng, r.y_m));
+    const double yaw = uniform(rng, r.yaw_rad);
     if (o.on) {
       xy += placed.at(*o.on).offset;
     } else {

@@ -403,8 +403,9 @@ std::string bodies_xml(int offsamples) {
   for (const Box& box : kBoxes) {
     xml += "    <body name=\"" + std::string(box.name) + "\" pos=\"" +
            std::to_string(box.position[0]) + " " + std::to_string(box.position[1]) + " " +
-           std::to_string(box.position[2]) + "\">\n      <geom type=\"box\" size=\"0.06 0.06 0.06\"" +
-           " rgba=\"" + std::to_string(box.rgb[0]) + " " + std::to_string(box.rgb[1]) + " " +
+           std::to_string(box.position[2]) +
+           "\">\n      <geom type=\"box\" size=\"0.06 0.06 0.06\"" + " rgba=\"" +
+           std::to_string(box.rgb[0]) + " " + std::to_string(box.rgb[1]) + " " +
            std::to_string(box.rgb[2]) + " 1\"/>\n    </body>\n";
   }
   xml += "  </worldbody>\n</mujoco>\n";
@@ -425,13 +426,13 @@ TEST_P(RendererSegmentationAtSizeTest, ProjectedBoxCentresShowTheBoxBodies) {
     ASSERT_EQ(segmentation.height, size.height);
     ASSERT_EQ(segmentation.body_ids.size(), static_cast<std::size_t>(size.width) * size.height);
     for (const Box& box : kBoxes) {
-      const std::optional<PixelPoint> pixel = project_to_pixel(
-          m, world.data.get(), camera, size.width, size.height, box.position);
+      const std::optional<PixelPoint> pixel =
+          project_to_pixel(m, world.data.get(), camera, size.width, size.height, box.position);
       ASSERT_TRUE(pixel.has_value()) << camera << " " << box.name;
       EXPECT_EQ(segmentation.at(static_cast<int>(pixel->column), static_cast<int>(pixel->row)),
                 mj_name2id(m, mjOBJ_BODY, box.name))
-          << "camera " << camera << ", box " << box.name << " at pixel (" << pixel->column
-          << ", " << pixel->row << ")";
+          << "camera " << camera << ", box " << box.name << " at pixel (" << pixel->column << ", "
+          << pixel->row << ")";
     }
     // the floor between the boxes belongs to the world body
     const double between[3] = {0.15, -0.15, 0};
@@ -449,8 +450,7 @@ TEST_P(RendererSegmentationAtSizeTest, ProjectedBoxCentresShowTheBoxBodies) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Sizes, RendererSegmentationAtSizeTest,
-                         testing::Values(Size{128, 128}, Size{640, 480}, Size{101, 75}),
-                         size_name);
+                         testing::Values(Size{128, 128}, Size{640, 480}, Size{101, 75}), size_name);
 
 TEST(RendererSegmentationTest, InvisibleGeomsAreSeenThrough) {
   // from "top" the alpha-0 ghost covers the red box; render() does not show it, nor may this
@@ -543,8 +543,8 @@ TEST(RendererSegmentationTest, ClothSkinPixelsBelongToTheNearestBone) {
         ASSERT_TRUE(pixel.has_value()) << name;
         EXPECT_EQ(segmentation.at(static_cast<int>(pixel->column), static_cast<int>(pixel->row)),
                   body)
-            << name << " at pixel (" << pixel->column << ", " << pixel->row << ") of "
-            << size.width << "x" << size.height;
+            << name << " at pixel (" << pixel->column << ", " << pixel->row << ") of " << size.width
+            << "x" << size.height;
       }
     }
   }

@@ -28,10 +28,10 @@ TEST_P(EveryScene, ResetsWithinTheDeclaredRangesWithObjectsApartAndAtRest) {
       if (o.on || o.in) continue;
       independent.push_back(&o);
       constexpr double kSettleSlack = 0.01;
-      EXPECT_GE(p.x(), o.start_x_m.lo - kSettleSlack) << o.name << " seed " << seed;
-      EXPECT_LE(p.x(), o.start_x_m.hi + kSettleSlack) << o.name << " seed " << seed;
-      EXPECT_GE(p.y(), o.start_y_m.lo - kSettleSlack) << o.name << " seed " << seed;
-      EXPECT_LE(p.y(), o.start_y_m.hi + kSettleSlack) << o.name << " seed " << seed;
+      EXPECT_GE(p.x(), o.start.x_m.lo - kSettleSlack) << o.name << " seed " << seed;
+      EXPECT_LE(p.x(), o.start.x_m.hi + kSettleSlack) << o.name << " seed " << seed;
+      EXPECT_GE(p.y(), o.start.y_m.lo - kSettleSlack) << o.name << " seed " << seed;
+      EXPECT_LE(p.y(), o.start.y_m.hi + kSettleSlack) << o.name << " seed " << seed;
     }
     for (std::size_t i = 0; i < independent.size(); ++i) {
       for (std::size_t j = i + 1; j < independent.size(); ++j) {
@@ -46,6 +46,26 @@ TEST_P(EveryScene, ResetsWithinTheDeclaredRangesWithObjectsApartAndAtRest) {
     double fastest = 0;
     for (int i = 0; i < world.model()->nv; ++i) fastest = std::max(fastest, std::abs(world.data()->qvel[i]));
     EXPECT_LT(fastest, 0.5) << "still moving after settling, seed " << seed;
+  }
+}
+
+TEST_P(EveryScene, GraspPointsAndPlacesAreInsideTheWorkspace) {
+  World world(load_scene(GetParam()));
+  const Workspace& box = world.options().workspace;
+  constexpr double kMargin = 0.01;
+  for (std::uint64_t seed = 0; seed < 20; ++seed) {
+    world.reset(seed);
+    for (const auto& o : world.scene().objects) {
+      if (o.in) continue;  // inside a closed drawer: reachable once it is open
+      std::string site;
+      if (o.kind == ObjectKind::kRigid) site = o.name + "_grasp";
+      if (o.kind == ObjectKind::kContainer || o.kind == ObjectKind::kSurface) site = o.name + "_region";
+      if (site.empty()) continue;
+      const Eigen::Vector3d p = world.site_position(site);
+      EXPECT_TRUE(p.x() >= box.lo.x() + kMargin && p.x() <= box.hi.x() - kMargin &&
+                  p.y() >= box.lo.y() + kMargin && p.y() <= box.hi.y() - kMargin)
+          << site << " at " << p.transpose() << ", seed " << seed;
+    }
   }
 }
 
@@ -95,8 +115,8 @@ TEST_P(EveryScene, SameSeedAndActionsGiveBitIdenticalStates) {
   const Scene scene = load_scene(GetParam());
   const Task task = load_tasks(scene).front();
   World first(scene), second(scene);
-  first.reset(7, task.initial_joints);
-  second.reset(7, task.initial_joints);
+  first.reset(7, task.start);
+  second.reset(7, task.start);
   ScriptedExpert expert(task.expert);
   std::vector<Action> actions;
   for (int i = 0; i < 25 && !expert.finished(); ++i) {
@@ -108,7 +128,7 @@ TEST_P(EveryScene, SameSeedAndActionsGiveBitIdenticalStates) {
   }
   // replaying the recorded actions from the same start reproduces the trajectory
   const WorldState end = first.save_state();
-  first.reset(7, task.initial_joints);
+  first.reset(7, task.start);
   for (const auto& a : actions) first.step(a);
   EXPECT_EQ(first.save_state(), end);
 }

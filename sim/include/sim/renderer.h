@@ -134,8 +134,8 @@ class Renderer final {
 
   /// As render_segmentation(), but writes into `out`, reusing its buffer. On a throw `out` is
   /// left unchanged.
-  void render_segmentation_into(const mjData* data, std::string_view camera, int width,
-                                int height, BodySegmentation& out);
+  void render_segmentation_into(const mjData* data, std::string_view camera, int width, int height,
+                                BodySegmentation& out);
 
   /// The EGL platform actually in use (never kAuto).
   EglPlatform egl_platform() const;

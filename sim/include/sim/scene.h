@@ -23,13 +23,18 @@ struct Range {
   double hi = 0.0;
 };
 
+/// The ranges a movable object's start pose is drawn from, uniformly.
+struct StartRanges {
+  Range x_m, y_m;    ///< start position (world frame, or relative: see SceneObject::on / in)
+  Range yaw_rad;     ///< rotation about world z
+};
+
 /// One object of a scene manifest, with the ranges its start pose is drawn from.
 struct SceneObject {
   std::string name;
   ObjectKind kind = ObjectKind::kRigid;
   double radius_m = 0.0;         ///< footprint radius used to keep sampled starts apart
-  Range start_x_m, start_y_m;    ///< start position ranges (world frame, or relative, see below)
-  Range start_yaw_rad;           ///< start yaw range about world z
+  StartRanges start;
   std::optional<std::string> on; ///< start is relative to this object's sampled offset
   std::optional<std::string> in; ///< start ranges are offsets from this drawer's body
   std::array<int, 2> cloth_count = {0, 0};  ///< grid size of a cloth

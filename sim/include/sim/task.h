@@ -10,10 +10,9 @@
 #include <Eigen/Core>
 
 #include "sim/scene.h"
+#include "sim/world.h"
 
 namespace tra::sim {
-
-class World;
 
 /// An axis-aligned box over the table, world frame, metres (z unbounded unless given).
 struct Area {
@@ -77,7 +76,7 @@ struct Task {
   std::string instruction;
   std::vector<std::string> paraphrases;  ///< at least 5
   int step_limit = 60;                   ///< control steps
-  std::map<std::string, double> initial_joints;
+  StartConditions start;  ///< joints and object start ranges that differ from the scene's
   Predicate success;
   std::vector<ExpertStep> expert;
 };

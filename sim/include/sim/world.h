@@ -29,10 +29,20 @@ struct ActionLimits {
   double max_rotation_rad = 0.25;
 };
 
-/// The end-effector's reachable box in the base frame (Bridge's bounds), metres.
+/// The box the end-effector target is kept in, base frame, metres: Bridge's bounds (x 0.10..0.45,
+/// y -0.15..0.25, z -0.10..0.18) widened in y to the simulated table's span that the arm reaches
+/// pointing down. Corners far from the base (x > 0.42 with |y| > 0.2, high up) are not reachable.
 struct Workspace {
-  Eigen::Vector3d lo{0.10, -0.15, -0.10};
-  Eigen::Vector3d hi{0.45, 0.25, 0.18};
+  Eigen::Vector3d lo{0.10, -0.22, -0.10};
+  Eigen::Vector3d hi{0.45, 0.28, 0.18};
+};
+
+/// How an episode starts beyond the seed: joint positions (e.g. a drawer's opening) and, for
+/// some objects, start ranges that replace the scene's (e.g. a towel that must have room to be
+/// swept right).
+struct StartConditions {
+  std::map<std::string, double> joints;
+  std::map<std::string, StartRanges> objects;
 };
 
 struct WorldOptions {
@@ -86,10 +96,11 @@ class World final {
   World& operator=(const World&) = delete;
   ~World();
 
-  /// Puts the arm at home with the gripper open, draws every movable object's start pose from
-  /// the manifest's ranges with `seed` (rejecting overlapping draws), applies `joint_init`
-  /// (joint name -> position, e.g. a drawer's opening), and lets the objects settle.
-  void reset(std::uint64_t seed, const std::map<std::string, double>& joint_init = {});
+  /// Puts the arm at home with the gripper open, sets the start joints, draws every movable
+  /// object's start pose with `seed` from its ranges (the start's, else the manifest's),
+  /// rejecting overlapping draws, and lets the objects settle. Throws InputError for a start
+  /// that names an unknown joint or object, or ranges in which the objects cannot be placed.
+  void reset(std::uint64_t seed, const StartConditions& start = {});
 
   /// Advances one control period (1 / control_hz s). Throws InputError for a NaN or out-of-range
   /// action (naming the component) and SimulationError if the physics diverges (naming the scene
@@ -151,7 +162,7 @@ class World final {
  private:
   struct Ids;
   int body_id(const std::string& name) const;
-  void place_objects(std::uint64_t seed);
+  void place_objects(std::uint64_t seed, const StartConditions& start);
   void settle(double seconds);
   void physics_substep(const Eigen::Matrix<double, 6, 1>& arm_target, double finger_target);
   void check_finite(const char* where) const;
