@@ -52,10 +52,10 @@
          named P (the loader moves the cloth through that freejoint). Capsules lie along the body's x;
          radius 8 mm so an edge element (1.6 cm) can be pinched by the closed gripper (1 cm). -->
     <!-- towel: 5x5 cloth, 2.8 cm pitch, ~14 cm square -->
-    <body name="towelB2_2" pos="0.296 -0.0686 -0.072">
+    <body name="towelB2_2" pos="0.296 -0.0686 -0.074">
       <freejoint name="towel"/>
       <composite type="cloth" count="5 5 1" spacing="0.028" flatinertia="0.01" prefix="towel">
-        <geom type="capsule" size="0.008 0.0045" mass="0.003" rgba="0.5 0.78 1 1" group="3" condim="3" friction="0.9 0.005 0.0001" solref="0.005 1" solimp="0.95 0.99 0.001"/>
+        <geom type="capsule" size="0.006 0.0045" mass="0.003" rgba="0.5 0.78 1 1" group="3" condim="3" friction="0.9 0.005 0.0001" solref="0.005 1" solimp="0.95 0.99 0.001"/>
         <joint kind="main" damping="0.001"/>
         <skin rgba="0.5 0.78 1 1" inflate="0.003" subgrid="2"/>
       </composite>
@@ -73,8 +73,8 @@
     <!-- pot: dark grey, 11 cm inside, 6.3 cm tall, two side handles; region = interior up to rim + 1.5 cm -->
     <body name="pot" pos="0.4109 -0.1891 -0.08" childclass="object">
       <freejoint name="pot"/>
-      <geom name="pot_col0" type="box" size="0.058 0.058 0.004" pos="0 0 0.004" mass="0.07875" rgba="0.22 0.22 0.24 1"/>
-      <geom name="pot_col1" type="box" size="0.058 0.058 0.004" pos="0 0 0.004" mass="0.07875" rgba="0.22 0.22 0.24 1" quat="0.9239 0 0 0.3827"/>
+      <geom name="pot_col0" type="box" size="0.0382 0.0382 0.004" pos="0 0 0.004" mass="0.07875" rgba="0.22 0.22 0.24 1"/>
+      <geom name="pot_col1" type="box" size="0.0382 0.0382 0.004" pos="0 0 0.004" mass="0.07875" rgba="0.22 0.22 0.24 1" quat="0.9239 0 0 0.3827"/>
       <geom name="pot_wall0" type="box" size="0.003 0.0117 0.0275" pos="0.058 0 0.0355" mass="0.012" rgba="0.22 0.22 0.24 1" quat="1 0 0 0"/>
       <geom name="pot_wall1" type="box" size="0.003 0.0117 0.0275" pos="0.0536 0.0222 0.0355" mass="0.012" rgba="0.22 0.22 0.24 1" quat="0.9808 0 0 0.1951"/>
       <geom name="pot_wall2" type="box" size="0.003 0.0117 0.0275" pos="0.041 0.041 0.0355" mass="0.012" rgba="0.22 0.22 0.24 1" quat="0.9239 0 0 0.3827"/>

@@ -11,8 +11,8 @@
     <!-- bowl: blue, floor 12 cm, rim 15 cm + walls, 5.1 cm tall; region = interior up to rim + 2 cm -->
     <body name="bowl" pos="0.301 -0.0298 -0.08" childclass="object">
       <freejoint name="bowl"/>
-      <geom name="bowl_col0" type="box" size="0.062 0.062 0.003" pos="0 0 0.003" mass="0.05625" rgba="0.1 0.35 0.9 1"/>
-      <geom name="bowl_col1" type="box" size="0.062 0.062 0.003" pos="0 0 0.003" mass="0.05625" rgba="0.1 0.35 0.9 1" quat="0.9239 0 0 0.3827"/>
+      <geom name="bowl_col0" type="box" size="0.0472 0.0472 0.003" pos="0 0 0.003" mass="0.05625" rgba="0.1 0.35 0.9 1"/>
+      <geom name="bowl_col1" type="box" size="0.0472 0.0472 0.003" pos="0 0 0.003" mass="0.05625" rgba="0.1 0.35 0.9 1" quat="0.9239 0 0 0.3827"/>
       <geom name="bowl_wall0" type="box" size="0.003 0.0144 0.0239" pos="0.0708 0 0.0275" mass="0.0086" rgba="0.1 0.35 0.9 1" quat="0.9854 0 0.17 0"/>
       <geom name="bowl_wall1" type="box" size="0.003 0.0144 0.0239" pos="0.0654 0.0271 0.0275" mass="0.0086" rgba="0.1 0.35 0.9 1" quat="0.9665 -0.0332 0.1667 0.1923"/>
       <geom name="bowl_wall2" type="box" size="0.003 0.0144 0.0239" pos="0.0501 0.0501 0.0275" mass="0.0086" rgba="0.1 0.35 0.9 1" quat="0.9104 -0.065 0.157 0.3771"/>

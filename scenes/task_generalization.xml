@@ -26,19 +26,19 @@
       </composite>
     </body>
     <!-- towel_a: 5x5 cloth, 2.6 cm pitch, ~13 cm square -->
-    <body name="towel_aB2_2" pos="0.3711 -0.1891 -0.072" quat="0.9998 0 0 -0.0218">
+    <body name="towel_aB2_2" pos="0.3711 -0.1891 -0.074" quat="0.9998 0 0 -0.0218">
       <freejoint name="towel_a"/>
       <composite type="cloth" count="5 5 1" spacing="0.026" flatinertia="0.01" prefix="towel_a">
-        <geom type="capsule" size="0.008 0.0035" mass="0.003" rgba="0.5 0.78 1 1" group="3" condim="3" friction="0.9 0.005 0.0001" solref="0.005 1" solimp="0.95 0.99 0.001"/>
+        <geom type="capsule" size="0.006 0.0035" mass="0.003" rgba="0.5 0.78 1 1" group="3" condim="3" friction="0.9 0.005 0.0001" solref="0.005 1" solimp="0.95 0.99 0.001"/>
         <joint kind="main" damping="0.001"/>
         <skin rgba="0.5 0.78 1 1" inflate="0.003" subgrid="2"/>
       </composite>
     </body>
     <!-- towel_b: 5x5 cloth, 2.6 cm pitch, ~13 cm square -->
-    <body name="towel_bB2_2" pos="0.1741 -0.1827 -0.072" quat="0.9812 0 0 -0.193">
+    <body name="towel_bB2_2" pos="0.1741 -0.1827 -0.074" quat="0.9812 0 0 -0.193">
       <freejoint name="towel_b"/>
       <composite type="cloth" count="5 5 1" spacing="0.026" flatinertia="0.01" prefix="towel_b">
-        <geom type="capsule" size="0.008 0.0035" mass="0.003" rgba="1 0.55 0.1 1" group="3" condim="3" friction="0.9 0.005 0.0001" solref="0.005 1" solimp="0.95 0.99 0.001"/>
+        <geom type="capsule" size="0.006 0.0035" mass="0.003" rgba="1 0.55 0.1 1" group="3" condim="3" friction="0.9 0.005 0.0001" solref="0.005 1" solimp="0.95 0.99 0.001"/>
         <joint kind="main" damping="0.001"/>
         <skin rgba="1 0.55 0.1 1" inflate="0.003" subgrid="2"/>
       </composite>

@@ -9,7 +9,7 @@
     <!-- software rendering: no MSAA, a small shadow map -->
     <quality offsamples="0" shadowsize="1024"/>
     <global offwidth="640" offheight="480" fovy="45"/>
-    <headlight ambient="0.35 0.35 0.35" diffuse="0.45 0.45 0.45" specular="0.05 0.05 0.05"/>
+    <headlight ambient="0.3 0.3 0.3" diffuse="0.3 0.3 0.3" specular="0.05 0.05 0.05"/>
     <map znear="0.01" zfar="20"/>
   </visual>
 

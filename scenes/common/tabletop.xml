@@ -2,8 +2,8 @@
      World frame = the arm's base frame: x forward, y to the arm's left, z up; the table top
      is at z = -0.08 m. -->
 <mujocoinclude>
-  <light name="key" pos="0.1 -0.3 1.2" dir="0.1 0.25 -1" diffuse="0.55 0.55 0.55" castshadow="true"/>
-  <light name="fill" pos="0.6 0.6 1.0" dir="-0.3 -0.4 -1" diffuse="0.25 0.25 0.25" castshadow="false"/>
+  <light name="key" pos="0.1 -0.3 1.2" dir="0.1 0.25 -1" diffuse="0.45 0.45 0.45" castshadow="true"/>
+  <light name="fill" pos="0.6 0.6 1.0" dir="-0.3 -0.4 -1" diffuse="0.15 0.15 0.15" castshadow="false"/>
   <geom name="floor" type="plane" pos="0 0 -0.8" size="3 3 0.05" material="floor" contype="0" conaffinity="0"/>
   <geom name="table" class="fixture" type="box" pos="0.25 0.05 -0.1" size="0.37 0.42 0.02" material="table"/>
   <geom name="table_leg" type="box" pos="0.25 0.05 -0.45" size="0.05 0.05 0.33" rgba="0.3 0.3 0.3 1" contype="0" conaffinity="0"/>

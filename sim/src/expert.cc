@@ -17,6 +17,10 @@ constexpr double kCarryZ = 0.05;
 constexpr double kHoverM = 0.07;
 constexpr double kOpen = 1.0;
 constexpr double kClosed = 0.0;
+// gripper opening that lets go of a pinched cloth element without touching its neighbours
+constexpr double kClothRelease = 0.55;
+// distance from the gripper's centre line to the middle of a pad when the fingers are open
+constexpr double kOpenPadCentreM = kFingerOpenM - 0.006;
 
 double wrap_angle(double a) { return std::remainder(a, 2.0 * std::numbers::pi); }
 
@@ -141,50 +145,68 @@ std::vector<ScriptedExpert::Waypoint> ScriptedExpert::plan_primitive(const Exper
       add(at(goal, goal.z() + kHoverM), 0.0, kOpen, "retreat", 0.02);
       break;
     }
-    case ExpertStep::Kind::kSweep:
-    case ExpertStep::Kind::kFoldCorner: {
-      const Eigen::Vector3d centroid = world.object_pose(s.object).position_m;
-      Eigen::Vector3d pinch, goal;
-      if (s.kind == ExpertStep::Kind::kSweep) {
-        // pull the leading edge, at the point of it nearest the cloth's middle line
-        const auto points = world.cloth_points(s.object);
-        double lead = -1e9;
-        for (const auto& p : points) lead = std::max(lead, p.head<2>().dot(s.direction));
-        double best = 1e9;
-        for (const auto& p : points) {
-          if (p.head<2>().dot(s.direction) < lead - 0.01) continue;
-          const double off_middle = (p - centroid).head<2>().dot(
-              Eigen::Vector2d(-s.direction.y(), s.direction.x()));
-          if (std::abs(off_middle) < best) {
-            best = std::abs(off_middle);
-            pinch = p;
-          }
+    case ExpertStep::Kind::kSweep: {
+      // pinch the middle element of the cloth's side that faces the sweep and drag it. The
+      // fingers close across that side, centred just outside it: the outer pad lands on the
+      // table, the inner one in the gap behind the edge row instead of on top of an element
+      const auto& cloth = world.scene().object(s.object);
+      const int last_row = cloth.cloth_count[0] - 1, last_column = cloth.cloth_count[1] - 1;
+      const int mid_row = last_row / 2, mid_column = last_column / 2;
+      const std::array<std::array<int, 4>, 4> sides = {
+          {{0, mid_column, 1, mid_column},
+           {last_row, mid_column, last_row - 1, mid_column},
+           {mid_row, 0, mid_row, 1},
+           {mid_row, last_column, mid_row, last_column - 1}}};
+      Eigen::Vector3d pinch = Eigen::Vector3d::Zero();
+      Eigen::Vector2d normal = s.direction;
+      double spacing = 0.0, best = -2.0;
+      for (const auto& [r, c, inner_r, inner_c] : sides) {
+        const Eigen::Vector3d edge = world.cloth_point(s.object, r, c);
+        const Eigen::Vector2d out = (edge - world.cloth_point(s.object, inner_r, inner_c)).head<2>();
+        if (out.normalized().dot(s.direction) > best) {
+          best = out.normalized().dot(s.direction);
+          normal = out.normalized();
+          spacing = out.norm();
+          pinch = edge;
         }
-        goal = pinch;
-        goal.head<2>() += s.direction * (s.distance_m + 0.02);
-      } else {
-        const auto& cloth = world.scene().object(s.object);
-        pinch = world.cloth_point(s.object, s.corner[0], s.corner[1]);
-        goal = s.fold_to == "center"
-                   ? centroid
-                   : world.cloth_point(s.object, cloth.cloth_count[0] - 1 - s.corner[0],
-                                       cloth.cloth_count[1] - 1 - s.corner[1]);
       }
-      const Eigen::Vector2d along = (goal - pinch).head<2>().normalized();
-      // fingers close along the pull, so the pads sandwich the edge
-      const double yaw = finger_yaw(std::atan2(along.y(), along.x()) - std::numbers::pi / 2);
-      const double drag_z = s.kind == ExpertStep::Kind::kSweep ? kLowestEeZ + 0.004 : kTableZ + 0.06;
+      // the inner pad midway between the edge row and the next
+      pinch.head<2>() += normal * (kOpenPadCentreM - 0.5 * spacing);
+      Eigen::Vector3d goal = pinch;
+      goal.head<2>() += s.direction * (s.distance_m + 0.02);
+      const double yaw = finger_yaw(std::atan2(normal.y(), normal.x()) - std::numbers::pi / 2);
+      const double drag_z = kLowestEeZ + 0.004;
       add(at(pinch, kLowestEeZ + kHoverM), yaw, kOpen, "above edge");
-      add(at(pinch, kLowestEeZ), yaw, kOpen, "descend", 0.006);
+      add(at(pinch, kLowestEeZ), yaw, kOpen, "descend", 0.006, 0, 6);
       add(at(pinch, kLowestEeZ), yaw, kClosed, "pinch", 0.02, 3);
-      if (s.kind == ExpertStep::Kind::kFoldCorner) {
-        add(at(pinch, drag_z), yaw, kClosed, "lift corner", 0.015);
-      }
-      add(at(goal, drag_z), yaw, kClosed, s.kind == ExpertStep::Kind::kSweep ? "drag" : "fold over",
-          0.01, 0, 25);
+      add(at(goal, drag_z), yaw, kClosed, "drag", 0.012, 0, 25);
+      w.back().max_move_m = 0.03;  // slowly, so the element does not slip out
+      // open only a little: fully open pads would press into the next row and lift the cloth
+      add(at(goal, drag_z), yaw, kClothRelease, "release", 0.03, 2);
+      add(at(goal, kLowestEeZ + kHoverM), yaw, kClothRelease, "retreat", 0.02);
+      break;
+    }
+    case ExpertStep::Kind::kFoldCorner: {
+      const auto& cloth = world.scene().object(s.object);
+      const Eigen::Vector3d pinch = world.cloth_point(s.object, s.corner[0], s.corner[1]);
+      const Eigen::Vector3d goal =
+          s.fold_to == "center"
+              ? world.object_pose(s.object).position_m
+              : world.cloth_point(s.object, cloth.cloth_count[0] - 1 - s.corner[0],
+                                  cloth.cloth_count[1] - 1 - s.corner[1]);
+      // fingers close along the fold, so the pads sandwich the corner element
+      const Eigen::Vector2d along = (goal - pinch).head<2>().normalized();
+      const double yaw = finger_yaw(std::atan2(along.y(), along.x()) - std::numbers::pi / 2);
+      const double carry_z = kTableZ + 0.06;
+      add(at(pinch, kLowestEeZ + kHoverM), yaw, kOpen, "above corner");
+      add(at(pinch, kLowestEeZ), yaw, kOpen, "descend", 0.006, 0, 6);
+      add(at(pinch, kLowestEeZ), yaw, kClosed, "pinch", 0.02, 3);
+      add(at(pinch, carry_z), yaw, kClosed, "lift corner", 0.015);
+      add(at(goal, carry_z), yaw, kClosed, "fold over", 0.01, 0, 25);
       add(at(goal, kLowestEeZ + 0.01), yaw, kClosed, "lay down", 0.012);
-      add(at(goal, kLowestEeZ + 0.01), yaw, kOpen, "release", 0.03, 2);
-      add(at(goal, kLowestEeZ + kHoverM), yaw, kOpen, "retreat", 0.02);
+      // open only a little: fully open pads would press into the next row and lift the cloth
+      add(at(goal, kLowestEeZ + 0.01), yaw, kClothRelease, "release", 0.03, 2);
+      add(at(goal, kLowestEeZ + kHoverM), yaw, kClothRelease, "retreat", 0.02);
       break;
     }
   }
@@ -219,7 +241,7 @@ Action ScriptedExpert::act(const World& world) {
 
   const Waypoint& wp = waypoints_[waypoint_];
   const ActionLimits& limits = world.options().action_limits;
-  const double max_move = limits.max_translation_m * 0.999;
+  const double max_move = std::min(wp.max_move_m, limits.max_translation_m * 0.999);
   const double max_turn = limits.max_rotation_rad * 0.999;
   const Eigen::Vector3d move =
       (wp.position - world.ee_target_position()).cwiseMax(-max_move).cwiseMin(max_move);

@@ -29,6 +29,7 @@ class ScriptedExpert final : public Driver {
     int hold_steps = 0;  ///< steps to stay once reached (grasps, releases)
     int max_steps = 15;
     std::string label;
+    double max_move_m = 1.0;  ///< per step, below the action limit
   };
   std::vector<Waypoint> plan_primitive(const ExpertStep& step, const World& world) const;
 
