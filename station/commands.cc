@@ -12,6 +12,7 @@
 
 #include "args.h"
 #include "sim/episode.h"
+#include "sim/error.h"
 #include "sim/expert.h"
 #include "sim/renderer.h"
 #include "sim/scene.h"
@@ -31,7 +32,11 @@ double seconds_since(Clock::time_point start) {
 
 sim::RendererOptions renderer_options(const Args& args) {
   sim::RendererOptions options;
-  options.egl_platform = sim::parse_egl_platform(args.text("egl", "auto"));
+  try {
+    options.egl_platform = sim::parse_egl_platform(args.text("egl", "auto"));
+  } catch (const sim::RenderError& e) {
+    throw std::invalid_argument(std::string("--egl: ") + e.what());
+  }
   return options;
 }
 

@@ -1,0 +1,72 @@
+// The scripted expert's success over many seeds, one test per task: >= 90% on single-step tasks
+// over 50 seeds, >= 80% on compositional tasks over 20 seeds (chained primitives).
+
+#include <cstdio>
+
+#include <gtest/gtest.h>
+
+#include "sim/expert.h"
+#include "sim/task.h"
+
+namespace tra::sim {
+namespace {
+
+struct TaskCase {
+  std::string scene;
+  std::string task;
+};
+
+void PrintTo(const TaskCase& c, std::ostream* os) { *os << c.scene << "/" << c.task; }
+
+std::vector<TaskCase> every_task() {
+  std::vector<TaskCase> cases;
+  for (const auto& name : list_scenes()) {
+    if (!std::filesystem::exists(scenes_dir() / "tasks" / (name + ".json"))) continue;
+    for (const auto& t : load_tasks(load_scene(name))) cases.push_back({name, t.id});
+  }
+  return cases;
+}
+
+class ExpertSuccess : public ::testing::TestWithParam<TaskCase> {};
+
+TEST_P(ExpertSuccess, MeetsTheSuccessBar) {
+  const Scene scene = load_scene(GetParam().scene);
+  const Task task = find_task(scene, GetParam().task);
+  const int seeds = task.compositional ? 20 : 50;
+  const double bar = task.compositional ? 0.80 : 0.90;
+  World world(scene);
+  int successes = 0;
+  double partial = 0.0;
+  std::string failed;
+  for (int seed = 0; seed < seeds; ++seed) {
+    ScriptedExpert expert(task.expert);
+    EpisodeOptions options;
+    options.stop_on_success = false;
+    options.record = false;
+    const EpisodeResult e = run_episode(world, task, expert, static_cast<std::uint64_t>(seed), options);
+    ASSERT_FALSE(e.error) << "seed " << seed << ": " << *e.error;
+    successes += e.progress.success;
+    partial += e.progress.partial;
+    if (!e.progress.success) {
+      failed += ' ';
+      failed += std::to_string(seed);
+    }
+  }
+  const double rate = static_cast<double>(successes) / seeds;
+  std::printf("| %-24s | %-30s | %-26s | %3d/%-3d | %5.1f%% | partial %.2f |%s",
+              scene.name.c_str(), task.id.c_str(), task.set.c_str(), successes, seeds, 100 * rate,
+              partial / seeds, failed.empty() ? "" : " failed seeds:");
+  std::printf("%s\n", failed.c_str());
+  EXPECT_GE(rate, bar) << task.id << ": " << successes << "/" << seeds << "; failed seeds:" << failed;
+}
+
+INSTANTIATE_TEST_SUITE_P(EveryTask, ExpertSuccess, ::testing::ValuesIn(every_task()),
+                         [](const ::testing::TestParamInfo<TaskCase>& param) {
+                           std::string name = param.param.scene;
+                           name += "__";
+                           name += param.param.task;
+                           return name;
+                         });
+
+}  // namespace
+}  // namespace tra::sim
