@@ -1,6 +1,8 @@
 #include "sim/renderer.h"
 
 #include <gtest/gtest.h>
+
+#include "image_test_util.h"
 #include <mujoco/mujoco.h>
 #include <unistd.h>
 
@@ -22,6 +24,9 @@
 
 namespace tra::sim {
 namespace {
+
+using test::grey_variance;
+using test::pixel_at;
 
 struct ModelDeleter {
   void operator()(mjModel* m) const { mj_deleteModel(m); }
@@ -109,22 +114,7 @@ std::string boxes_xml(bool flat) {
   return xml;
 }
 
-const std::uint8_t* pixel_at(const Image& image, int column, int row) {
-  return image.rgb.data() + 3 * (static_cast<std::size_t>(row) * image.width + column);
-}
 
-double grey_variance(const Image& image) {
-  double sum = 0;
-  double sum_squares = 0;
-  const std::size_t n = image.rgb.size() / 3;
-  for (std::size_t i = 0; i < n; ++i) {
-    const double grey = (image.rgb[3 * i] + image.rgb[3 * i + 1] + image.rgb[3 * i + 2]) / 3.0;
-    sum += grey;
-    sum_squares += grey * grey;
-  }
-  const double mean = sum / n;
-  return sum_squares / n - mean * mean;
-}
 
 double mean_abs_difference(const Image& a, const Image& b) {
   double total = 0;

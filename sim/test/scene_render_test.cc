@@ -2,6 +2,8 @@
 // images show agrees with where the simulator puts things.
 
 #include <gtest/gtest.h>
+
+#include "image_test_util.h"
 #include <mujoco/mujoco.h>
 
 #include <Eigen/Core>
@@ -26,6 +28,9 @@
 
 namespace tra::sim {
 namespace {
+
+using test::grey_variance;
+using test::pixel_at;
 
 const std::string kScenes[] = {"empty", "drawer", "task_generalization", "semantic_generalization",
                                "dependency"};
@@ -228,23 +233,10 @@ double shaded_distance(const Rgb& seen, const Rgb& colour, double max_gain) {
 }
 
 Rgb pixel_colour(const Image& image, int column, int row) {
-  const std::uint8_t* p =
-      image.rgb.data() + 3 * (static_cast<std::size_t>(row) * image.width + column);
+  const std::uint8_t* p = test::pixel_at(image, column, row);
   return {p[0] / 255.0, p[1] / 255.0, p[2] / 255.0};
 }
 
-double grey_variance(const Image& image) {
-  double sum = 0;
-  double sum_squares = 0;
-  const std::size_t n = image.rgb.size() / 3;
-  for (std::size_t i = 0; i < n; ++i) {
-    const double grey = (image.rgb[3 * i] + image.rgb[3 * i + 1] + image.rgb[3 * i + 2]) / 3.0;
-    sum += grey;
-    sum_squares += grey * grey;
-  }
-  const double mean = sum / n;
-  return sum_squares / n - mean * mean;
-}
 
 std::size_t distinct_colours(const Image& image) {
   std::set<std::uint32_t> colours;
@@ -443,13 +435,16 @@ TEST_P(SceneRenderTest, WristFrameIsNotBlankAndSeesBeyondTheArm) {
   EXPECT_GT(not_arm, static_cast<long>(seg.body_ids.size() / 4));
 }
 
-TEST_P(SceneRenderTest, ObjectJustBelowTheOpenGripperFillsTheWristImageCentre) {
+// the scenes with a rigid object on the table (all but `empty`)
+class SceneWithObjectsRenderTest : public SceneRenderTest {};
+
+TEST_P(SceneWithObjectsRenderTest, ObjectJustBelowTheOpenGripperFillsTheWristImageCentre) {
   const mjModel* m = model();
   const Scene& scene = world_.scene();
   const auto rigid = std::find_if(scene.objects.begin(), scene.objects.end(), [](const auto& o) {
     return o.kind == ObjectKind::kRigid && !o.in;
   });
-  if (rigid == scene.objects.end()) GTEST_SKIP() << "no rigid object on the table";
+  ASSERT_NE(rigid, scene.objects.end()) << "no rigid object on the table";
   world_.reset(0);
   // bring the end-effector 4 cm above the grasp point, gripper open and pointing down
   Eigen::Vector3d target = world_.site_position(rigid->name + "_grasp");
@@ -499,6 +494,10 @@ TEST_P(SceneRenderTest, ObjectJustBelowTheOpenGripperFillsTheWristImageCentre) {
 std::string scene_name(const testing::TestParamInfo<std::string>& info) { return info.param; }
 
 INSTANTIATE_TEST_SUITE_P(Scenes, SceneRenderTest, testing::ValuesIn(kScenes), scene_name);
+INSTANTIATE_TEST_SUITE_P(Scenes, SceneWithObjectsRenderTest,
+                         testing::Values("drawer", "task_generalization", "semantic_generalization",
+                                         "dependency"),
+                         scene_name);
 
 }  // namespace
 }  // namespace tra::sim
