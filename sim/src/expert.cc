@@ -24,11 +24,16 @@ constexpr double kOpenPadCentreM = kFingerOpenM - 0.006;
 
 double wrap_angle(double a) { return std::remainder(a, 2.0 * std::numbers::pi); }
 
-// a yaw that makes the fingers close along `axis_yaw`'s y; of the two, the one nearer zero
-double finger_yaw(double axis_yaw) {
-  const double a = wrap_angle(axis_yaw);
-  const double b = wrap_angle(axis_yaw + std::numbers::pi);
-  return std::abs(a) <= std::abs(b) ? a : b;
+// a yaw that makes the fingers close along `axis_yaw`'s y, or along any of its `symmetry`
+// equivalent turns (0: round, any yaw); of those, the one nearest zero (the least wrist turn)
+double finger_yaw(double axis_yaw, int symmetry = 2) {
+  if (symmetry == 0) return 0.0;
+  double best = wrap_angle(axis_yaw);
+  for (int k = 1; k < symmetry; ++k) {
+    const double candidate = wrap_angle(axis_yaw + k * 2.0 * std::numbers::pi / symmetry);
+    if (std::abs(candidate) < std::abs(best)) best = candidate;
+  }
+  return best;
 }
 
 double yaw_of(const Eigen::Matrix3d& r) { return std::atan2(r(1, 0), r(0, 0)); }
@@ -95,7 +100,8 @@ std::vector<ScriptedExpert::Waypoint> ScriptedExpert::plan_primitive(const Exper
   switch (s.kind) {
     case ExpertStep::Kind::kPickPlace: {
       const Eigen::Vector3d grasp = world.site_position(s.object + "_grasp");
-      const double yaw = finger_yaw(yaw_of(world.site_rotation(s.object + "_grasp")));
+      const double yaw = finger_yaw(yaw_of(world.site_rotation(s.object + "_grasp")),
+                                    world.scene().object(s.object).grasp_symmetry);
       const double grasp_z = std::max(grasp.z(), kLowestEeZ);
       const double height_above_support = grasp_z - kTableZ;
 

@@ -60,6 +60,10 @@ SceneObject parse_object(const nlohmann::json& j, const std::string& scene_conte
     return object;
   }
   object.radius_m = json_util::require<double>(j, "radius_m", context);
+  object.grasp_symmetry = json_util::optional<int>(j, "grasp_symmetry", 2, context);
+  if (object.grasp_symmetry != 0 && object.grasp_symmetry != 2 && object.grasp_symmetry != 4) {
+    throw InputError(context + ": 'grasp_symmetry' must be 0 (round), 2 or 4");
+  }
   const auto start = json_util::require<nlohmann::json>(j, "start", context);
   object.start = parse_start_ranges(start, context + ": start", nullptr);
   if (j.contains("on")) object.on = json_util::require<std::string>(j, "on", context);

@@ -6,6 +6,7 @@
 
 #include "sim/error.h"
 #include "sim/expert.h"
+#include "sim/task.h"
 #include "sim/world.h"
 
 namespace tra::sim {
@@ -46,6 +47,25 @@ TEST_P(EveryScene, ResetsWithinTheDeclaredRangesWithObjectsApartAndAtRest) {
     double fastest = 0;
     for (int i = 0; i < world.model()->nv; ++i) fastest = std::max(fastest, std::abs(world.data()->qvel[i]));
     EXPECT_LT(fastest, 0.5) << "still moving after settling, seed " << seed;
+  }
+}
+
+TEST_P(EveryScene, ObjectsStartOnOrInTheirParents) {
+  World world(load_scene(GetParam()));
+  for (std::uint64_t seed = 0; seed < 10; ++seed) {
+    world.reset(seed);
+    for (const auto& o : world.scene().objects) {
+      if (!o.on && !o.in) continue;
+      Task task;
+      task.id = "start";
+      task.scene = world.scene().name;
+      task.success.type = o.on ? Predicate::Type::kOn : Predicate::Type::kInside;
+      task.success.object = o.name;
+      task.success.target = o.on ? *o.on : *o.in;
+      TaskMonitor monitor(task, world);
+      EXPECT_TRUE(monitor.update(world).success)
+          << task.success.describe() << " does not hold at the start, seed " << seed;
+    }
   }
 }
 

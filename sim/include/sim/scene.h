@@ -34,9 +34,15 @@ struct SceneObject {
   std::string name;
   ObjectKind kind = ObjectKind::kRigid;
   double radius_m = 0.0;         ///< footprint radius used to keep sampled starts apart
+  /// How many ways round a rigid object can be pinched the same: 2 for most (either side), 4
+  /// for square ones (any quarter turn), 0 for round ones (any yaw at all).
+  int grasp_symmetry = 2;
   StartRanges start;
-  std::optional<std::string> on; ///< start is relative to this object's sampled offset
-  std::optional<std::string> in; ///< start ranges are offsets from this drawer's body
+  /// Resting on another object: the start ranges are world positions with that object at its
+  /// MJCF pose, and its sampled displacement from there is added.
+  std::optional<std::string> on;
+  /// Inside a drawer: the start ranges are offsets from the drawer body where it starts.
+  std::optional<std::string> in;
   std::array<int, 2> cloth_count = {0, 0};  ///< grid size of a cloth
   std::string drawer_joint;      ///< slide joint of a drawer
   double drawer_travel_m = 0.0;  ///< how far a drawer opens
