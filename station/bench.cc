@@ -34,7 +34,7 @@ double time_s(F&& f) {
 }
 
 // World::step against the same number of raw mj_step calls on the same model and state
-nlohmann::json bench_step_overhead(const std::string& scene_name, int rounds) {
+nlohmann::ordered_json bench_step_overhead(const std::string& scene_name, int rounds) {
   sim::World world(sim::load_scene(scene_name));
   world.reset(0);
   const mjModel* m = world.model();
@@ -61,10 +61,10 @@ nlohmann::json bench_step_overhead(const std::string& scene_name, int rounds) {
           {"real_time_factor", 1.0 / (w * world.options().control_hz)}};
 }
 
-nlohmann::json bench_render(int frames) {
+nlohmann::ordered_json bench_render(int frames) {
   sim::World world(sim::load_scene("drawer"));
   sim::Renderer renderer(world.model());
-  nlohmann::json out = {{"egl", renderer.description()}};
+  nlohmann::ordered_json out = {{"egl", renderer.description()}};
   sim::Image image;
   for (const auto& [w, h] : std::vector<std::pair<int, int>>{{128, 128}, {256, 256}, {640, 480}}) {
     renderer.render_into(world.data(), "over_shoulder", w, h, image);  // warm up
@@ -76,7 +76,7 @@ nlohmann::json bench_render(int frames) {
   return out;
 }
 
-nlohmann::json bench_expert(const std::string& scene_name, const std::string& task_id, int episodes) {
+nlohmann::ordered_json bench_expert(const std::string& scene_name, const std::string& task_id, int episodes) {
   const sim::Scene scene = sim::load_scene(scene_name);
   const sim::Task task = sim::find_task(scene, task_id);
   sim::World world(scene);
@@ -101,7 +101,7 @@ nlohmann::json bench_expert(const std::string& scene_name, const std::string& ta
 int run_bench(int argc, char** argv) {
   Args args(argc, argv, 2, {"out"}, {"quick"});
   const bool quick = args.on("quick");
-  nlohmann::json report;
+  nlohmann::ordered_json report;
   for (const char* scene : {"empty", "drawer", "semantic_generalization", "dependency",
                             "task_generalization"}) {
     report["step_overhead"].push_back(bench_step_overhead(scene, quick ? 10 : 60));

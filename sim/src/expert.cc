@@ -17,10 +17,17 @@ constexpr double kCarryZ = 0.05;
 constexpr double kHoverM = 0.07;
 constexpr double kOpen = 1.0;
 constexpr double kClosed = 0.0;
+constexpr double kYawToleranceRad = 0.05;
+// room an outer pad needs around it on the table, from other objects' points
+constexpr double kPadClearanceM = 0.03;
 // gripper opening that lets go of a pinched cloth element without touching its neighbours
 constexpr double kClothRelease = 0.55;
+// a pad's middle is this far inside its finger's slide position
+constexpr double kPadCentreInsetM = 0.006;
 // distance from the gripper's centre line to the middle of a pad when the fingers are open
-constexpr double kOpenPadCentreM = kFingerOpenM - 0.006;
+constexpr double kOpenPadCentreM = kFingerOpenM - kPadCentreInsetM;
+// the finger command at gripper action 0, below the closed limit (see World::step)
+constexpr double kFingerCommandClosedM = 0.005;
 
 double wrap_angle(double a) { return std::remainder(a, 2.0 * std::numbers::pi); }
 
@@ -70,6 +77,30 @@ Eigen::Vector3d free_spot(const World& world, const World::Box& region, const st
     }
   }
   return best;
+}
+
+// How to pinch a cloth's corner element: centred on it, fingers closing along the grid's
+// column direction (along rows the capsules nearly touch; across them there is a gap a pad
+// fits in), opened just enough that the inner pad comes down in the gap beside the element
+// and the outer one on the table, instead of on top of a neighbour.
+struct ClothPinch {
+  Eigen::Vector3d position;
+  double yaw = 0.0;
+  double opening = 1.0;  ///< gripper action while approaching and on release
+};
+
+ClothPinch plan_cloth_pinch(const World& world, const std::string& cloth, int row, int column) {
+  const auto& object = world.scene().object(cloth);
+  const int neighbour = column + 1 < object.cloth_count[1] ? column + 1 : column - 1;
+  const Eigen::Vector3d here = world.cloth_point(cloth, row, column);
+  const Eigen::Vector2d across = (world.cloth_point(cloth, row, neighbour) - here).head<2>();
+  const double finger = 0.5 * across.norm() + kPadCentreInsetM;
+  ClothPinch pinch;
+  pinch.position = here;
+  pinch.yaw = finger_yaw(std::atan2(across.y(), across.x()) - std::numbers::pi / 2);
+  pinch.opening = std::clamp(
+      (finger - kFingerCommandClosedM) / (kFingerOpenM - kFingerCommandClosedM), 0.0, 1.0);
+  return pinch;
 }
 
 }  // namespace
@@ -163,21 +194,55 @@ std::vector<ScriptedExpert::Waypoint> ScriptedExpert::plan_primitive(const Exper
            {last_row, mid_column, last_row - 1, mid_column},
            {mid_row, 0, mid_row, 1},
            {mid_row, last_column, mid_row, last_column - 1}}};
-      Eigen::Vector3d pinch = Eigen::Vector3d::Zero();
       Eigen::Vector2d normal = s.direction;
       double spacing = 0.0, best = -2.0;
-      for (const auto& [r, c, inner_r, inner_c] : sides) {
-        const Eigen::Vector3d edge = world.cloth_point(s.object, r, c);
-        const Eigen::Vector2d out = (edge - world.cloth_point(s.object, inner_r, inner_c)).head<2>();
+      std::size_t side = 0;
+      for (std::size_t k = 0; k < sides.size(); ++k) {
+        const auto& [r, c, inner_r, inner_c] = sides[k];
+        const Eigen::Vector2d out =
+            (world.cloth_point(s.object, r, c) - world.cloth_point(s.object, inner_r, inner_c))
+                .head<2>();
         if (out.normalized().dot(s.direction) > best) {
           best = out.normalized().dot(s.direction);
           normal = out.normalized();
           spacing = out.norm();
-          pinch = edge;
+          side = k;
         }
       }
-      // the inner pad midway between the edge row and the next
-      pinch.head<2>() += normal * (kOpenPadCentreM - 0.5 * spacing);
+      // the inner pad midway between the edge row and the next, the outer one on the table
+      const double centre_offset = kOpenPadCentreM - 0.5 * spacing;
+      // along that side, the element whose outer pad lands clearest of other objects (a
+      // neighbouring cloth may reach up to this one), the middle one when it is clear
+      std::vector<Eigen::Vector2d> obstacles;
+      for (const auto& o : world.scene().objects) {
+        if (o.name == s.object || !o.movable()) continue;
+        if (o.kind == ObjectKind::kCloth) {
+          for (const auto& p : world.cloth_points(o.name)) obstacles.push_back(p.head<2>());
+        } else {
+          obstacles.push_back(world.object_pose(o.name).position_m.head<2>());
+        }
+      }
+      auto clearance = [&](const Eigen::Vector3d& element) {
+        const Eigen::Vector2d outer_pad =
+            element.head<2>() + normal * (centre_offset + kOpenPadCentreM);
+        double nearest = 1e9;
+        for (const auto& q : obstacles) nearest = std::min(nearest, (q - outer_pad).norm());
+        return nearest;
+      };
+      const bool along_columns = side < 2;  // sides 0 and 1 fix the row
+      const int length = along_columns ? last_column : last_row;
+      const auto [side_row, side_column, unused_r, unused_c] = sides[side];
+      Eigen::Vector3d pinch = world.cloth_point(s.object, side_row, side_column);
+      double clearest = clearance(pinch);
+      for (int k = 1; k < length && clearest < kPadClearanceM; ++k) {
+        const Eigen::Vector3d element = along_columns ? world.cloth_point(s.object, side_row, k)
+                                                      : world.cloth_point(s.object, k, side_column);
+        if (const double c = clearance(element); c > clearest) {
+          clearest = c;
+          pinch = element;
+        }
+      }
+      pinch.head<2>() += normal * centre_offset;
       Eigen::Vector3d goal = pinch;
       goal.head<2>() += s.direction * (s.distance_m + 0.02);
       const double yaw = finger_yaw(std::atan2(normal.y(), normal.x()) - std::numbers::pi / 2);
@@ -194,25 +259,22 @@ std::vector<ScriptedExpert::Waypoint> ScriptedExpert::plan_primitive(const Exper
     }
     case ExpertStep::Kind::kFoldCorner: {
       const auto& cloth = world.scene().object(s.object);
-      const Eigen::Vector3d pinch = world.cloth_point(s.object, s.corner[0], s.corner[1]);
+      const ClothPinch pinch = plan_cloth_pinch(world, s.object, s.corner[0], s.corner[1]);
       const Eigen::Vector3d goal =
           s.fold_to == "center"
               ? world.object_pose(s.object).position_m
               : world.cloth_point(s.object, cloth.cloth_count[0] - 1 - s.corner[0],
                                   cloth.cloth_count[1] - 1 - s.corner[1]);
-      // fingers close along the fold, so the pads sandwich the corner element
-      const Eigen::Vector2d along = (goal - pinch).head<2>().normalized();
-      const double yaw = finger_yaw(std::atan2(along.y(), along.x()) - std::numbers::pi / 2);
       const double carry_z = kTableZ + 0.06;
-      add(at(pinch, kLowestEeZ + kHoverM), yaw, kOpen, "above corner");
-      add(at(pinch, kLowestEeZ), yaw, kOpen, "descend", 0.006, 0, 6);
-      add(at(pinch, kLowestEeZ), yaw, kClosed, "pinch", 0.02, 3);
-      add(at(pinch, carry_z), yaw, kClosed, "lift corner", 0.015);
-      add(at(goal, carry_z), yaw, kClosed, "fold over", 0.01, 0, 25);
-      add(at(goal, kLowestEeZ + 0.01), yaw, kClosed, "lay down", 0.012);
-      // open only a little: fully open pads would press into the next row and lift the cloth
-      add(at(goal, kLowestEeZ + 0.01), yaw, kClothRelease, "release", 0.03, 2);
-      add(at(goal, kLowestEeZ + kHoverM), yaw, kClothRelease, "retreat", 0.02);
+      add(at(pinch.position, kLowestEeZ + kHoverM), pinch.yaw, pinch.opening, "above corner");
+      add(at(pinch.position, kLowestEeZ), pinch.yaw, pinch.opening, "descend", 0.006, 0, 6);
+      add(at(pinch.position, kLowestEeZ), pinch.yaw, kClosed, "pinch", 0.02, 3);
+      add(at(pinch.position, carry_z), pinch.yaw, kClosed, "lift corner", 0.015);
+      add(at(goal, carry_z), pinch.yaw, kClosed, "fold over", 0.01, 0, 25);
+      add(at(goal, kLowestEeZ + 0.01), pinch.yaw, kClosed, "lay down", 0.012, 0, 8);
+      // open only as far as the pinch did: wider, the pads would press into the next row
+      add(at(goal, kLowestEeZ + 0.01), pinch.yaw, pinch.opening, "release", 0.03, 2);
+      add(at(goal, kLowestEeZ + kHoverM), pinch.yaw, pinch.opening, "retreat", 0.02);
       break;
     }
   }
@@ -232,7 +294,10 @@ Action ScriptedExpert::act(const World& world) {
   // advance past waypoints that are reached (and held) or that take too long
   for (;;) {
     const Waypoint& wp = waypoints_[waypoint_];
-    const bool reached = (world.ee_position() - wp.position).norm() < wp.tolerance_m;
+    // reached: in place and turned to the waypoint's yaw (a pinch needs the fingers aligned)
+    const double yaw_error = wrap_angle(wp.yaw - rpy_from_rotation(world.ee_rotation()).z());
+    const bool reached = (world.ee_position() - wp.position).norm() < wp.tolerance_m &&
+                         std::abs(yaw_error) < kYawToleranceRad;
     const bool done = reached ? held_++ >= wp.hold_steps : steps_on_waypoint_++ >= wp.max_steps;
     if (!done) break;
     steps_on_waypoint_ = held_ = 0;

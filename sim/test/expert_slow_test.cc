@@ -33,7 +33,7 @@ std::vector<TaskCase> every_task() {
 // is empty. fold_cloth_center: after the first corner is folded, later folds drag the folded
 // flap along (cloth-on-cloth friction) and the whole cloth slides; one or two of the four
 // corners end at the centre.
-const std::map<std::string, double> kKnownGapPartialFloor = {{"fold_cloth_center", 0.15}};
+const std::map<std::string, double> kKnownGapPartialFloor = {{"fold_cloth_center", 0.3}};
 
 class ExpertSuccess : public ::testing::TestWithParam<TaskCase> {};
 
