@@ -33,21 +33,24 @@ double time_s(F&& f) {
   return std::chrono::duration<double>(Clock::now() - start).count();
 }
 
-// World::step against the same number of raw mj_step calls on the same model and state
+// World::step against the same number of raw mj_step calls on the same model, from the same
+// state and driving the servos to the same final targets, so that both simulate the same
+// motion and the difference is the controller's own cost (IK, ramp, gravity compensation)
 nlohmann::ordered_json bench_step_overhead(const std::string& scene_name, int rounds) {
   sim::World world(sim::load_scene(scene_name));
   world.reset(0);
   const mjModel* m = world.model();
-  sim::DataPtr raw(mj_copyData(nullptr, m, world.data()));
+  sim::DataPtr before(mj_makeData(m));
+  sim::DataPtr raw(mj_makeData(m));
   const int substeps = world.substeps_per_control();
   std::vector<double> world_s, raw_s;
   for (int r = 0; r < rounds; ++r) {
-    if (r % 10 == 0) {
-      world.reset(static_cast<std::uint64_t>(r));
-      mj_copyData(raw.get(), m, world.data());
-    }
+    if (r % 10 == 0) world.reset(static_cast<std::uint64_t>(r));
+    mj_copyData(before.get(), m, world.data());
     const double sign = (r % 2 == 0) ? 1.0 : -1.0;
     world_s.push_back(time_s([&] { world.step({0.01 * sign, 0.01 * sign, 0, 0, 0, 0.05, 1}); }));
+    mj_copyData(raw.get(), m, before.get());
+    mju_copy(raw->ctrl, world.data()->ctrl, m->nu);
     raw_s.push_back(time_s([&] {
       for (int k = 0; k < substeps; ++k) mj_step(m, raw.get());
     }));

@@ -38,6 +38,7 @@ Eigen::Matrix3d mat3(const mjtNum* m) {
 }  // namespace
 
 struct World::Ids {
+  std::array<int, 6> arm_joint{};
   std::array<int, 6> arm_qpos{};
   std::array<int, 6> arm_dof{};
   std::array<int, 6> arm_actuator{};
@@ -85,6 +86,7 @@ World::World(Scene scene, WorldOptions options)
   };
   for (int i = 0; i < 6; ++i) {
     const int j = joint(kArmJoints[i]);
+    ids_->arm_joint[i] = j;
     ids_->arm_qpos[i] = m->jnt_qposadr[j];
     ids_->arm_dof[i] = m->jnt_dofadr[j];
     ids_->arm_lo[i] = m->jnt_range[2 * j];
@@ -331,26 +333,26 @@ void World::step(const Action& action) {
   mju_copy(ik->qpos, d->qpos, m->nq);
   Vector6d q = arm_command_;
   const Eigen::Matrix3d target_rotation = target_orientation_.toRotationMatrix();
-  std::vector<mjtNum> jacp(3 * m->nv), jacr(3 * m->nv);
   constexpr int kMaxIterations = 30;
-  constexpr double kDamping = 0.02;
+  constexpr double kDamping = 0.005;
   for (int iteration = 0; iteration < kMaxIterations; ++iteration) {
     for (int i = 0; i < 6; ++i) ik->qpos[ids_->arm_qpos[i]] = q[i];
     mj_kinematics(m, ik);
-    mj_comPos(m, ik);
+    const Eigen::Vector3d site = vec3(ik->site_xpos + 3 * ids_->ee_site);
     Vector6d error;
-    error.head<3>() = target_position_ - vec3(ik->site_xpos + 3 * ids_->ee_site);
+    error.head<3>() = target_position_ - site;
     const Eigen::AngleAxisd rotation_error(target_rotation *
                                            mat3(ik->site_xmat + 9 * ids_->ee_site).transpose());
     error.tail<3>() = rotation_error.angle() * rotation_error.axis();
-    if (error.head<3>().norm() < 1e-4 && error.tail<3>().norm() < 1e-3) break;
-    mj_jacSite(m, ik, jacp.data(), jacr.data(), ids_->ee_site);
+    if (error.head<3>().norm() < 3e-4 && error.tail<3>().norm() < 2e-3) break;
+    // the arm is a chain of hinges: each column is its axis, and the axis crossed with the
+    // lever to the site (cheaper than mj_jacSite, which needs mj_comPos first)
     Matrix6d jacobian;
     for (int i = 0; i < 6; ++i) {
-      for (int r = 0; r < 3; ++r) {
-        jacobian(r, i) = jacp[r * m->nv + ids_->arm_dof[i]];
-        jacobian(r + 3, i) = jacr[r * m->nv + ids_->arm_dof[i]];
-      }
+      const int j = ids_->arm_joint[i];
+      const Eigen::Vector3d axis = vec3(ik->xaxis + 3 * j);
+      jacobian.block<3, 1>(0, i) = axis.cross(site - vec3(ik->xanchor + 3 * j));
+      jacobian.block<3, 1>(3, i) = axis;
     }
     const Matrix6d damped =
         jacobian * jacobian.transpose() + kDamping * kDamping * Matrix6d::Identity();
