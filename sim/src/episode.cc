@@ -35,7 +35,10 @@ EpisodeResult run_episode(World& world, const Task& task, Driver& driver, std::u
       world.step(action);
     } catch (const SimulationError& e) {
       result.error = e.what();
-      if (options.record) result.actions.pop_back(), result.proprio.pop_back();
+      if (options.record) {  // the action that diverged was never applied
+        result.actions.pop_back();
+        result.proprio.pop_back();
+      }
       break;
     }
     result.progress = monitor.update(world);
