@@ -26,8 +26,6 @@ constexpr double kClothRelease = 0.55;
 constexpr double kPadCentreInsetM = 0.006;
 // distance from the gripper's centre line to the middle of a pad when the fingers are open
 constexpr double kOpenPadCentreM = kFingerOpenM - kPadCentreInsetM;
-// the finger command at gripper action 0, below the closed limit (see World::step)
-constexpr double kFingerCommandClosedM = 0.005;
 
 double wrap_angle(double a) { return std::remainder(a, 2.0 * std::numbers::pi); }
 

@@ -15,7 +15,6 @@ constexpr std::array<const char*, 6> kArmJoints = {"waist",       "shoulder",   
                                                    "forearm_roll", "wrist_angle", "wrist_rotate"};
 constexpr std::array<const char*, 7> kActionNames = {"dx",     "dy",   "dz",     "droll",
                                                      "dpitch", "dyaw", "gripper"};
-constexpr double kFingerCommandClosedM = 0.005;  // below the joint limit, so a grasp squeezes
 constexpr double kStateVersion = 1.0;
 
 using Vector6d = Eigen::Matrix<double, 6, 1>;

@@ -190,6 +190,9 @@ inline constexpr std::array<double, 6> kArmHome = {0.0, -0.96, 1.16, 0.0, 1.3708
 /// Finger slide joint limits (m from the gripper centre line).
 inline constexpr double kFingerClosedM = 0.015;
 inline constexpr double kFingerOpenM = 0.037;
+/// The finger servo target at gripper action 0: below the closed limit, so a grasp squeezes.
+/// Action a in [0, 1] commands kFingerCommandClosedM + a * (kFingerOpenM - kFingerCommandClosedM).
+inline constexpr double kFingerCommandClosedM = 0.005;
 
 /// Rotation from roll/pitch/yaw (extrinsic x, then y, then z) and back.
 Eigen::Matrix3d rotation_from_rpy(double roll, double pitch, double yaw);
