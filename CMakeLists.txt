@@ -23,6 +23,9 @@ find_package(OpenGL REQUIRED COMPONENTS EGL)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio)
 find_package(nlohmann_json REQUIRED)
 find_package(Threads REQUIRED)
+find_package(HDF5 REQUIRED COMPONENTS C)
+find_package(SQLite3 REQUIRED)
+find_package(Boost 1.74 REQUIRED)
 
 # the scenes folder every binary finds by default; overridable at run time with TRA_SCENES
 set(TRA_SCENES_DIR "${CMAKE_CURRENT_SOURCE_DIR}/scenes")

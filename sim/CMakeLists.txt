@@ -7,8 +7,9 @@ target_compile_options(tra_sim PRIVATE ${TRA_WARNINGS})
 target_compile_definitions(tra_sim PRIVATE TRA_SCENES_DIR="${TRA_SCENES_DIR}")
 target_link_libraries(tra_sim
   PUBLIC mujoco::mujoco Eigen3::Eigen
-  PRIVATE OpenGL::EGL ${OpenCV_LIBS} nlohmann_json::nlohmann_json Threads::Threads)
-target_include_directories(tra_sim SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+  PRIVATE OpenGL::EGL ${OpenCV_LIBS} nlohmann_json::nlohmann_json Threads::Threads
+          ${HDF5_C_LIBRARIES})
+target_include_directories(tra_sim SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS} ${HDF5_C_INCLUDE_DIRS})
 
 # one gtest binary per sim/test/*_test.cc; files named *_slow_test.cc carry the `slow` label
 file(GLOB TRA_SIM_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test/*_test.cc)

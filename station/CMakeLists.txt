@@ -1,7 +1,40 @@
-# station: the `station` executable (CLI) and, from the next issue on, its server library.
-add_executable(station main.cc args.cc commands.cc bench.cc)
+# station: the `station` executable and its library (CLI commands, HTTP/WebSocket server,
+# sessions, recorder and episode index, replay).
+file(GLOB TRA_STATION_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc)
+list(REMOVE_ITEM TRA_STATION_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/main.cc)
+add_library(tra_station STATIC ${TRA_STATION_SOURCES})
+target_include_directories(tra_station PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_options(tra_station PRIVATE ${TRA_WARNINGS})
+target_compile_definitions(tra_station PRIVATE TRA_WEB_DIR="${CMAKE_BINARY_DIR}/web"
+                                               BOOST_BEAST_USE_STD_STRING_VIEW)
+target_include_directories(tra_station SYSTEM PRIVATE ${Boost_INCLUDE_DIRS} ${OpenCV_INCLUDE_DIRS})
+target_link_libraries(tra_station
+  PUBLIC tra_sim nlohmann_json::nlohmann_json Threads::Threads
+  PRIVATE SQLite::SQLite3 ${OpenCV_LIBS})
+
+add_executable(station main.cc)
 target_compile_options(station PRIVATE ${TRA_WARNINGS})
-target_link_libraries(station PRIVATE tra_sim nlohmann_json::nlohmann_json)
+target_link_libraries(station PRIVATE tra_station)
+
+# one gtest binary per station/test/*_test.cc; *_slow_test.cc carry the `slow` label
+file(GLOB TRA_STATION_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test/*_test.cc)
+foreach(test_source ${TRA_STATION_TESTS})
+  get_filename_component(test_name ${test_source} NAME_WE)
+  add_executable(${test_name} ${test_source})
+  target_compile_options(${test_name} PRIVATE ${TRA_WARNINGS})
+  target_include_directories(${test_name} SYSTEM PRIVATE ${Boost_INCLUDE_DIRS} ${OpenCV_INCLUDE_DIRS})
+  target_compile_definitions(${test_name} PRIVATE STATION_BINARY="$<TARGET_FILE:station>"
+                                                  BOOST_BEAST_USE_STD_STRING_VIEW)
+  target_link_libraries(${test_name} PRIVATE tra_station GTest::gtest_main SQLite::SQLite3
+                                             ${OpenCV_LIBS})
+  add_dependencies(${test_name} station)
+  if(test_name MATCHES "_slow_test$")
+    set(test_labels "slow;station")
+  else()
+    set(test_labels "station")
+  endif()
+  gtest_discover_tests(${test_name} PROPERTIES LABELS "${test_labels}" DISCOVERY_TIMEOUT 60)
+endforeach()
 
 # the command line, run as a user runs it: good commands do their job, bad ones say what is wrong
 function(station_cli_test name expected)

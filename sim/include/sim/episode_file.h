@@ -1,0 +1,108 @@
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <map>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "sim/episode.h"
+#include "sim/image.h"
+
+namespace tra::sim {
+
+/// The file format written by write_episode_file, stored in the file's `format` attribute.
+inline constexpr std::string_view kEpisodeFormat = "tra-episode/1";
+
+/// Everything about a recorded episode except its per-step arrays: what the index holds and
+/// what read_episode_summary() returns without reading the trajectory.
+struct EpisodeSummary {
+  /// The episode's id and its file's stem: 1 to 64 characters of [A-Za-z0-9_-].
+  std::string id;
+  std::string scene, task, instruction;
+  /// Who acted: "teleop", "expert" or "policy:<name>".
+  std::string driver;
+  /// The policy checkpoint's id; empty when no policy drove the episode.
+  std::string checkpoint;
+  /// Why it was recorded: "demo" (teleop demonstration), "eval" (a policy or expert episode).
+  std::string kind;
+  std::uint64_t seed = 0;
+  /// UTC start time, ISO 8601 with milliseconds: "2026-12-13T06:15:00.123Z".
+  std::string started_at;
+  /// Wall-clock duration of the episode, seconds.
+  double wall_s = 0.0;
+  int steps = 0;
+  /// The automatic score at the end of the episode.
+  TaskProgress progress;
+  /// A SimulationError that ended the episode early.
+  std::optional<std::string> error;
+  /// Whether a goal image is stored.
+  bool has_goal_image = false;
+  /// Camera names with stored frames, e.g. {"over_shoulder", "wrist"}.
+  std::vector<std::string> cameras;
+  /// Size of the stored frames, pixels (0 when there are none).
+  int frame_width = 0, frame_height = 0;
+};
+
+/// A recorded episode: the summary plus its trajectory. With T = summary.steps:
+/// `states` has T + 1 entries (before each action, then the final state), `actions` T,
+/// `proprio` T + 1 (matching states), `step_wall_s` T, `sub_goals_met` T + 1 rows of one flag
+/// per sub-goal (matching states), and each camera in `frames` T + 1 images of one size.
+struct EpisodeRecord {
+  EpisodeSummary summary;
+  std::vector<WorldState> states;
+  std::vector<Action> actions;
+  std::vector<Proprio> proprio;
+  std::vector<double> step_wall_s;
+  std::vector<std::vector<std::uint8_t>> sub_goals_met;
+  std::map<std::string, std::vector<Image>> frames;
+  std::optional<Image> goal_image;
+};
+
+/// Whether `id` is a valid episode id (1 to 64 characters of [A-Za-z0-9_-]); ids name files, so
+/// nothing else (no '/', no '.') is ever accepted.
+bool is_valid_episode_id(std::string_view id);
+
+/// Throws InputError naming the record's id and the first inconsistency: an invalid id, array
+/// lengths that disagree with `summary.steps`, frames of mixed sizes, a non-finite action.
+void validate_episode_record(const EpisodeRecord& record);
+
+/// Writes one episode as an HDF5 file in robomimic's layout:
+///   /data                     attrs: total (samples), env_args (JSON: scene, control_hz)
+///   /data/demo_0              attrs: num_samples, format, every EpisodeSummary field
+///                             (progress and sub-goals as JSON)
+///   /data/demo_0/actions      float64 [T, 7]
+///   /data/demo_0/states       float64 [T, D]   state before each action
+///   /data/demo_0/final_state  float64 [D]
+///   /data/demo_0/rewards      float64 [T]      1 where the task holds after the action
+///   /data/demo_0/dones        uint8   [T]      1 on the last step
+///   /data/demo_0/sub_goals_met uint8  [T + 1, K]
+///   /data/demo_0/step_wall_s  float64 [T]
+///   /data/demo_0/obs/proprio  float64 [T, 7]   (and next_obs/proprio, shifted by one)
+///   /data/demo_0/obs/<camera>_image uint8 [T, H, W, 3]  (final frames in next_obs likewise)
+///   /data/demo_0/goal_image   uint8   [H, W, 3] when present
+/// The file is written to a temporary name beside `path`, flushed to disk and renamed onto
+/// `path`, so `path` is either absent or complete. Validates first; throws InputError naming
+/// the path or the bad field.
+void write_episode_file(const EpisodeRecord& record, const std::filesystem::path& path);
+
+/// Reads a file written by write_episode_file. Throws InputError naming the file and what is
+/// missing or malformed (not HDF5, wrong format attribute, a dataset of the wrong shape).
+EpisodeRecord read_episode_file(const std::filesystem::path& path);
+
+/// Reads only the attributes of an episode file (fast: no trajectory, no frames); throws as
+/// read_episode_file does.
+EpisodeSummary read_episode_summary(const std::filesystem::path& path);
+
+/// Reads one stored frame (index 0..T) of one camera; throws InputError naming the file, the
+/// camera (listing the stored ones) or the index (with the valid range).
+Image read_episode_frame(const std::filesystem::path& path, std::string_view camera, int index);
+
+/// Writes several episodes into one robomimic dataset file (demo_0 .. demo_N-1 in the order
+/// given, /data attrs total and env_args), temporary name then rename; for training exports.
+void write_dataset_file(const std::vector<EpisodeRecord>& records,
+                        const std::filesystem::path& path);
+
+}  // namespace tra::sim
