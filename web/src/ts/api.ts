@@ -1,0 +1,335 @@
+// The station's REST and WebSocket contract (station/API.md) as TypeScript types, and the
+// small fetch layer every page shares.
+
+/** `GET /api/health`. */
+export interface Health {
+  ok: boolean;
+  scene: string;
+  uptime_s: number;
+  viewers: number;
+  egl: string;
+  stream: StreamInfo;
+  token_required: boolean;
+  policy: string | null;
+  recordings: string;
+}
+
+export interface StreamInfo {
+  width: number;
+  height: number;
+  fps: number;
+}
+
+/** One entry of `GET /api/scenes`. */
+export interface Scene {
+  name: string;
+  objects: string[];
+  tasks: number;
+}
+
+/** One entry of `GET /api/tasks?scene=S`. */
+export interface Task {
+  id: string;
+  scene: string;
+  set: string;
+  compositional: boolean;
+  instruction: string;
+  paraphrases: string[];
+  step_limit: number;
+  sub_goals: string[];
+}
+
+/** One entry of `GET /api/goals?scene=S`. */
+export interface Goal {
+  id: string;
+  source: "task" | "episode";
+  scene: string;
+  task: string;
+  instruction: string;
+  url: string;
+}
+
+export interface SubGoal {
+  description: string;
+  met: boolean;
+}
+
+export type ScoreLabel = "success" | "partial" | "fail";
+
+export interface HumanScore {
+  label: ScoreLabel;
+  note: string;
+  scorer: string;
+  scored_at: string;
+}
+
+/** An episode as `GET /api/episodes` lists it. */
+export interface EpisodeSummary {
+  id: string;
+  scene: string;
+  task: string;
+  instruction: string;
+  driver: string;
+  checkpoint: string | null;
+  kind: "demo" | "eval";
+  seed: number;
+  started_at: string;
+  wall_s: number;
+  steps: number;
+  success: boolean;
+  partial: number;
+  sub_goals: SubGoal[];
+  error: string | null;
+  has_goal_image: boolean;
+  cameras: string[];
+  frame_width: number;
+  frame_height: number;
+  human: HumanScore | null;
+}
+
+export interface EpisodeList {
+  episodes: EpisodeSummary[];
+  count: number;
+}
+
+/** `GET /api/episodes/{id}`: the summary plus the trajectory (T steps, T+1 states). */
+export interface EpisodeDetail extends EpisodeSummary {
+  actions: number[][];
+  proprio: number[][];
+  rewards: number[];
+  sub_goals_met: number[][];
+  step_wall_s: number[];
+  human_scores: HumanScore[];
+}
+
+/** `POST /api/episodes/{id}/scores` answers with the stored score. */
+export interface StoredScore extends HumanScore {
+  episode_id: string;
+}
+
+/** One entry of `GET /api/stats`. */
+export interface Stat {
+  scene: string;
+  task: string;
+  driver: string;
+  episodes: number;
+  successes: number;
+  rate: number;
+  mean_partial: number;
+  human_scored: number;
+  human_successes: number;
+}
+
+// --- WebSocket -----------------------------------------------------------------------------
+
+/** The JSON header of a binary frame message. */
+export interface FrameHeader {
+  camera: string;
+  seq: number;
+  width: number;
+  height: number;
+  sim_step: number;
+  sim_time_s: number;
+  ee: [number, number, number];
+  gripper: number;
+  cmd_seq: number;
+  captured_ms: number;
+  sent_ms: number;
+}
+
+export interface WelcomeEvent {
+  type: "welcome";
+  viewer: number;
+  token_required: boolean;
+  scene: string;
+  stream: StreamInfo;
+  limits: { max_translation_m: number; max_rotation_rad: number };
+}
+
+export interface ControlEvent {
+  type: "control";
+  holder: number | null;
+  you: boolean;
+}
+
+export interface LiveEpisode {
+  driver: string;
+  kind: string;
+  instruction: string;
+  step: number;
+  step_limit: number;
+  goal: boolean;
+}
+
+export interface StatusEvent {
+  type: "status";
+  scene: string;
+  task: string;
+  seed: number;
+  step: number;
+  time_s: number;
+  mode: "idle" | "teleop" | "expert" | "policy";
+  ee: [number, number, number];
+  gripper: number;
+  render_fps: number;
+  viewers: number;
+  episode: LiveEpisode | null;
+  progress: { success: boolean; partial: number; sub_goals: SubGoal[] } | null;
+}
+
+export interface EpisodeStartedEvent {
+  type: "episode_started";
+  driver: string;
+  kind: string;
+  task: string;
+  instruction: string;
+  seed: number;
+}
+
+export interface EpisodeEndedEvent {
+  type: "episode_ended";
+  reason: string;
+  saved: boolean;
+  success: boolean;
+  partial: number;
+  steps: number;
+  error: string | null;
+}
+
+export interface RecordedEvent {
+  type: "recorded";
+  id: string;
+  task: string;
+  driver: string;
+  success: boolean;
+}
+
+export interface ErrorEvent {
+  type: "error";
+  message: string;
+  command: string | null;
+}
+
+export interface PongEvent {
+  type: "pong";
+  t: number;
+}
+
+export type ServerEvent =
+  | WelcomeEvent
+  | ControlEvent
+  | StatusEvent
+  | EpisodeStartedEvent
+  | EpisodeEndedEvent
+  | RecordedEvent
+  | ErrorEvent
+  | PongEvent;
+
+/** What the start command's goal names: a gallery entry, or the current view. */
+export type GoalRef =
+  | { source: "task"; id: string }
+  | { source: "episode"; id: string }
+  | { source: "current" };
+
+export type Command =
+  | { type: "hello"; token?: string; name?: string }
+  | { type: "take_control" }
+  | { type: "release_control" }
+  | { type: "reset"; scene?: string; task?: string; seed?: number }
+  | { type: "teleop"; seq: number; action: number[] }
+  | { type: "start"; driver: string; instruction?: string; goal?: GoalRef }
+  | { type: "stop" }
+  | { type: "save_demo" }
+  | { type: "discard_demo" }
+  | { type: "rerecord_demo" }
+  | { type: "ping"; t: number };
+
+// --- REST ----------------------------------------------------------------------------------
+
+/** A failed request, with the server's `error` message when it sent one. */
+export class ApiError extends Error {
+  constructor(
+    readonly status: number,
+    message: string,
+  ) {
+    super(message);
+    this.name = "ApiError";
+  }
+}
+
+const TOKEN_KEY = "tra.token";
+const NAME_KEY = "tra.name";
+
+/** The operator's token and name, kept in localStorage so both pages share them. */
+export const identity = {
+  get token(): string {
+    return localStorage.getItem(TOKEN_KEY) ?? "";
+  },
+  set token(value: string) {
+    localStorage.setItem(TOKEN_KEY, value);
+  },
+  get name(): string {
+    return localStorage.getItem(NAME_KEY) ?? "";
+  },
+  set name(value: string) {
+    localStorage.setItem(NAME_KEY, value);
+  },
+};
+
+async function request<T>(method: string, path: string, body?: unknown): Promise<T> {
+  const headers: Record<string, string> = {};
+  if (body !== undefined) headers["Content-Type"] = "application/json";
+  if (method !== "GET" && identity.token) headers["Authorization"] = `Bearer ${identity.token}`;
+  let response: Response;
+  try {
+    response = await fetch(path, {
+      method,
+      headers,
+      body: body === undefined ? null : JSON.stringify(body),
+      cache: "no-store",
+    });
+  } catch (e) {
+    throw new ApiError(0, `${method} ${path}: ${(e as Error).message}`);
+  }
+  const text = await response.text();
+  let parsed: unknown = null;
+  if (text) {
+    try {
+      parsed = JSON.parse(text);
+    } catch {
+      if (response.ok) throw new ApiError(response.status, `${method} ${path}: answer is not JSON`);
+    }
+  }
+  if (!response.ok) {
+    const error =
+      parsed && typeof parsed === "object" && "error" in parsed
+        ? String((parsed as { error: unknown }).error)
+        : text || response.statusText;
+    throw new ApiError(response.status, `${method} ${path}: ${response.status} ${error}`);
+  }
+  return parsed as T;
+}
+
+/** GET a JSON resource; throws ApiError naming the path and the server's message. */
+export function getJson<T>(path: string): Promise<T> {
+  return request<T>("GET", path);
+}
+
+/** POST a JSON body (with the bearer token when one is stored). */
+export function postJson<T>(path: string, body: unknown): Promise<T> {
+  return request<T>("POST", path, body);
+}
+
+/** A query string from the fields that are set, e.g. `?scene=drawer&success=true`. */
+export function query(params: Record<string, string | number | undefined | null>): string {
+  const search = new URLSearchParams();
+  for (const [key, value] of Object.entries(params)) {
+    if (value !== undefined && value !== null && value !== "") search.set(key, String(value));
+  }
+  const text = search.toString();
+  return text ? `?${text}` : "";
+}
+
+export function frameUrl(episode: string, camera: string, index: number | "last"): string {
+  return `/api/episodes/${encodeURIComponent(episode)}/frames/${encodeURIComponent(camera)}/${index}.jpg`;
+}

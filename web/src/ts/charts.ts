@@ -1,0 +1,146 @@
+// Inline SVG bar charts of /api/stats: one chart per scene, one group of horizontal bars per
+// task, one bar per driver (automatic success rate), with a marker for the human-scored rate.
+
+import type { Stat } from "./api.js";
+import { el, svg } from "./dom.js";
+
+/** Bar fill per driver; each passes 3:1 against the white background. */
+const kDriverColours: Record<string, string> = {
+  teleop: "#1f5fa8",
+  expert: "#8a5a00",
+  policy: "#1d7a3a",
+};
+const kOtherColour = "#6a3d9a";
+
+function colourOf(driver: string): string {
+  return kDriverColours[driver] ?? kOtherColour;
+}
+
+const kLabelWidth = 190;
+const kBarWidth = 300;
+const kValueWidth = 96;
+const kBarHeight = 12;
+const kBarGap = 3;
+const kGroupGap = 8;
+
+/** Renders every scene's chart into `container`, replacing what was there. */
+export function renderStats(container: HTMLElement, stats: Stat[]): void {
+  container.replaceChildren();
+  if (stats.length === 0) {
+    container.append(el("p", { class: "hint" }, "No episodes recorded yet."));
+    return;
+  }
+  const drivers = [...new Set(stats.map((s) => s.driver))].sort();
+  container.append(legend(drivers));
+  const scenes = [...new Set(stats.map((s) => s.scene))].sort();
+  for (const scene of scenes) container.append(sceneChart(scene, stats.filter((s) => s.scene === scene)));
+}
+
+function legend(drivers: string[]): HTMLElement {
+  return el(
+    "ul",
+    { class: "legend", "aria-label": "Drivers" },
+    ...drivers.map((d) =>
+      el(
+        "li",
+        {},
+        el("span", { class: "swatch", style: `background:${colourOf(d)}`, "aria-hidden": "true" }),
+        d === "expert" ? "expert (scripted, not a policy)" : d,
+      ),
+    ),
+  );
+}
+
+function sceneChart(scene: string, stats: Stat[]): HTMLElement {
+  const tasks = [...new Set(stats.map((s) => s.task))].sort();
+  const rows: { task: string; stat: Stat; first: boolean }[] = [];
+  for (const task of tasks) {
+    const ofTask = stats.filter((s) => s.task === task).sort((a, b) => a.driver.localeCompare(b.driver));
+    ofTask.forEach((stat, i) => rows.push({ task, stat, first: i === 0 }));
+  }
+  const width = kLabelWidth + kBarWidth + kValueWidth;
+  const axisHeight = 16;
+  let y = axisHeight;
+  const parts: SVGElement[] = [];
+  // grid lines at 0, 25, 50, 75 and 100 %
+  for (let i = 0; i <= 4; i++) {
+    const x = kLabelWidth + (kBarWidth * i) / 4;
+    parts.push(svg("line", { x1: x, x2: x, y1: axisHeight - 2, y2: "100%", class: "grid" }));
+    parts.push(svg("text", { x, y: 11, class: "axis", "text-anchor": "middle" }, `${i * 25}%`));
+  }
+  const description: string[] = [];
+  rows.forEach((row, index) => {
+    if (row.first && index > 0) y += kGroupGap;
+    const { stat } = row;
+    const barY = y;
+    if (row.first) {
+      parts.push(svg("text", { x: kLabelWidth - 6, y: barY + kBarHeight - 2, class: "label", "text-anchor": "end" }, row.task));
+    }
+    const w = Math.max(0, Math.min(1, stat.rate)) * kBarWidth;
+    const title = `${stat.task}, ${stat.driver}: ${stat.successes}/${stat.episodes} successful (${Math.round(stat.rate * 100)}%), mean partial ${Math.round(stat.mean_partial * 100)}%` +
+      (stat.human_scored > 0 ? `; human: ${stat.human_successes}/${stat.human_scored}` : "");
+    description.push(title);
+    parts.push(
+      svg(
+        "rect",
+        {
+          x: kLabelWidth,
+          y: barY,
+          width: kBarWidth,
+          height: kBarHeight,
+          class: "track",
+        },
+      ),
+      svg(
+        "rect",
+        {
+          x: kLabelWidth,
+          y: barY,
+          width: w.toFixed(1),
+          height: kBarHeight,
+          fill: colourOf(stat.driver),
+          "data-task": stat.task,
+          "data-driver": stat.driver,
+          "data-rate": stat.rate,
+          "data-testid": "stat-bar",
+        },
+        svg("title", {}, title),
+      ),
+    );
+    if (stat.human_scored > 0) {
+      const hx = kLabelWidth + (stat.human_successes / stat.human_scored) * kBarWidth;
+      const cy = barY + kBarHeight / 2;
+      parts.push(
+        svg("path", {
+          d: `M${hx.toFixed(1)} ${cy - 6} l6 6 l-6 6 l-6 -6 z`,
+          class: "human-mark",
+        }, svg("title", {}, `human: ${stat.human_successes}/${stat.human_scored}`)),
+      );
+    }
+    parts.push(
+      svg(
+        "text",
+        { x: kLabelWidth + kBarWidth + 6, y: barY + kBarHeight - 2, class: "value" },
+        `${stat.successes}/${stat.episodes} ${Math.round(stat.rate * 100)}%`,
+      ),
+    );
+    y += kBarHeight + kBarGap;
+  });
+  const height = y + 4;
+  const chart = svg(
+    "svg",
+    {
+      viewBox: `0 0 ${width} ${height}`,
+      width,
+      height,
+      role: "img",
+      "aria-label": `Success rate per task and driver in scene ${scene}`,
+      class: "chart",
+      "data-scene": scene,
+    },
+    svg("title", {}, `Success rate per task and driver, scene ${scene}`),
+    svg("desc", {}, description.join(". ")),
+    ...parts,
+  );
+  return el("figure", { class: "chart-figure" }, el("figcaption", {}, scene), chart);
+}

@@ -1,0 +1,351 @@
+// The episodes page: the filtered table of recorded episodes, per-episode replay with the
+// recorded action, proprio and sub-goals of each step, human scoring, and success charts.
+
+import {
+  type EpisodeDetail,
+  type EpisodeList,
+  type EpisodeSummary,
+  type HumanScore,
+  type Scene,
+  type ScoreLabel,
+  type Stat,
+  type StoredScore,
+  type Task,
+  getJson,
+  identity,
+  postJson,
+  query,
+} from "./api.js";
+import { renderStats } from "./charts.js";
+import { EventLog, byId, el, fillSelect, fmt, fmtPercent, fmtTime } from "./dom.js";
+import { Replay } from "./replay.js";
+
+const log = new EventLog(byId("log"), byId("error-banner"));
+
+const ui = {
+  listStatus: byId("list-status"),
+  filters: byId<HTMLFormElement>("filters"),
+  scene: byId<HTMLSelectElement>("f-scene"),
+  task: byId<HTMLSelectElement>("f-task"),
+  driver: byId<HTMLSelectElement>("f-driver"),
+  kind: byId<HTMLSelectElement>("f-kind"),
+  success: byId<HTMLSelectElement>("f-success"),
+  body: byId<HTMLTableSectionElement>("episodes-body"),
+  empty: byId("episodes-empty"),
+  charts: byId("charts"),
+  detailEmpty: byId("detail-empty"),
+  detailBody: byId("detail-body"),
+  task_: byId("d-task"),
+  instruction: byId("d-instruction"),
+  meta: byId("d-meta"),
+  error: byId("d-error"),
+  videoLink: byId<HTMLAnchorElement>("video-link"),
+  goalLink: byId<HTMLAnchorElement>("goal-link"),
+  stepIndex: byId("step-index"),
+  stepVectors: byId<HTMLTableSectionElement>("step-vectors"),
+  stepReward: byId("step-reward"),
+  stepWall: byId("step-wall"),
+  stepChecklist: byId("step-checklist"),
+  autoScore: byId("auto-score"),
+  humanScores: byId("human-scores"),
+  scoreForm: byId<HTMLFormElement>("score-form"),
+  scoreNote: byId<HTMLTextAreaElement>("score-note"),
+  scorer: byId<HTMLInputElement>("scorer"),
+  scoreStatus: byId("score-status"),
+  saveScore: byId<HTMLButtonElement>("save-score"),
+};
+
+const replay = new Replay({
+  frames: byId("replay-frames"),
+  scrubber: byId<HTMLInputElement>("scrubber"),
+  play: byId<HTMLButtonElement>("play"),
+  stepBack: byId<HTMLButtonElement>("step-back"),
+  stepForward: byId<HTMLButtonElement>("step-forward"),
+  speed: byId<HTMLSelectElement>("speed"),
+  label: byId("frame-label"),
+});
+replay.onError = (message) => log.error(message);
+replay.onStep = (index) => renderStep(index);
+
+const state = {
+  episodes: [] as EpisodeSummary[],
+  selected: null as EpisodeDetail | null,
+  loadingId: "",
+};
+
+// --- filters and table ---------------------------------------------------------------------
+
+async function loadFilterOptions(): Promise<void> {
+  try {
+    const scenes = await getJson<Scene[]>("/api/scenes");
+    fillSelect(ui.scene, [{ value: "", label: "any" }, ...scenes.map((s) => ({ value: s.name, label: s.name }))]);
+  } catch (e) {
+    log.error((e as Error).message);
+  }
+  await loadTaskOptions();
+}
+
+async function loadTaskOptions(): Promise<void> {
+  try {
+    const tasks = await getJson<Task[]>(`/api/tasks${query({ scene: ui.scene.value })}`);
+    const ids = [...new Set(tasks.map((t) => t.id))].sort();
+    fillSelect(ui.task, [{ value: "", label: "any" }, ...ids.map((id) => ({ value: id, label: id }))]);
+  } catch (e) {
+    log.error((e as Error).message);
+  }
+}
+
+function filterQuery(): string {
+  return query({
+    scene: ui.scene.value,
+    task: ui.task.value,
+    driver: ui.driver.value,
+    kind: ui.kind.value,
+    success: ui.success.value,
+  });
+}
+
+async function loadEpisodes(): Promise<void> {
+  ui.listStatus.textContent = "loading";
+  try {
+    const list = await getJson<EpisodeList>(`/api/episodes${filterQuery()}`);
+    state.episodes = list.episodes;
+    renderTable();
+    ui.listStatus.textContent = `${list.count} episode${list.count === 1 ? "" : "s"}` +
+      (list.episodes.length < list.count ? `, ${list.episodes.length} shown` : "");
+  } catch (e) {
+    ui.listStatus.textContent = "episodes unavailable";
+    log.error((e as Error).message);
+  }
+}
+
+function humanText(human: HumanScore | null): string {
+  return human ? human.label : "\u2014";
+}
+
+function renderTable(): void {
+  const rows = state.episodes.map((ep) => {
+    const selected = state.selected?.id === ep.id;
+    const open = el(
+      "button",
+      { type: "button", class: "link", "data-testid": "open-episode", "aria-label": `Open episode ${ep.id}: ${ep.task}, ${fmtTime(ep.started_at)}` },
+      fmtTime(ep.started_at),
+    );
+    open.addEventListener("click", () => void select(ep.id));
+    const row = el(
+      "tr",
+      {
+        "data-testid": "episode-row",
+        "data-id": ep.id,
+        "data-task": ep.task,
+        "data-success": String(ep.success),
+        class: selected ? "selected" : "",
+        "aria-selected": String(selected),
+      },
+      el("td", {}, open),
+      el("td", {}, ep.scene),
+      el("td", { title: ep.instruction }, ep.task),
+      el("td", {}, ep.driver === "policy" && ep.checkpoint ? `policy ${ep.checkpoint}` : ep.driver),
+      el("td", {}, ep.kind),
+      el("td", { class: "num" }, String(ep.steps)),
+      el("td", { class: ep.success ? "yes" : "no" }, ep.error ? "error" : ep.success ? "yes" : "no"),
+      el("td", { class: "num" }, fmtPercent(ep.partial)),
+      el("td", { "data-testid": "human-cell", class: ep.human ? `human-${ep.human.label}` : "" }, humanText(ep.human)),
+    );
+    row.addEventListener("click", (e) => {
+      if (!(e.target as HTMLElement).closest("button")) void select(ep.id);
+    });
+    return row;
+  });
+  ui.body.replaceChildren(...rows);
+  ui.empty.hidden = rows.length > 0;
+}
+
+async function loadStats(): Promise<void> {
+  try {
+    renderStats(ui.charts, await getJson<Stat[]>("/api/stats"));
+  } catch (e) {
+    log.error((e as Error).message);
+  }
+}
+
+// --- detail: replay, step data, scores -----------------------------------------------------
+
+async function select(id: string): Promise<void> {
+  state.loadingId = id;
+  try {
+    const episode = await getJson<EpisodeDetail>(`/api/episodes/${encodeURIComponent(id)}`);
+    if (state.loadingId !== id) return;
+    state.selected = episode;
+    if (location.hash.slice(1) !== encodeURIComponent(id)) {
+      history.replaceState(null, "", `#${encodeURIComponent(id)}`);
+    }
+    renderDetail(episode);
+    for (const row of ui.body.querySelectorAll<HTMLTableRowElement>("tr")) {
+      const on = row.dataset["id"] === id;
+      row.classList.toggle("selected", on);
+      row.setAttribute("aria-selected", String(on));
+    }
+  } catch (e) {
+    log.error((e as Error).message);
+  }
+}
+
+function renderDetail(ep: EpisodeDetail): void {
+  ui.detailEmpty.hidden = true;
+  ui.detailBody.hidden = false;
+  ui.detailBody.dataset["id"] = ep.id;
+  ui.task_.textContent = `${ep.scene} / ${ep.task}`;
+  ui.instruction.textContent = `\u201C${ep.instruction}\u201D`;
+  ui.meta.textContent =
+    `${ep.id} · ${ep.driver}${ep.checkpoint ? ` ${ep.checkpoint}` : ""} ${ep.kind} · seed ${ep.seed} · ` +
+    `${fmtTime(ep.started_at)} · ${ep.steps} steps in ${fmt(ep.wall_s, 1)} s`;
+  ui.error.hidden = !ep.error;
+  ui.error.textContent = ep.error ? `error: ${ep.error}` : "";
+  const base = `/api/episodes/${encodeURIComponent(ep.id)}`;
+  ui.videoLink.href = `${base}/video`;
+  ui.goalLink.hidden = !ep.has_goal_image;
+  ui.goalLink.href = `${base}/goal.jpg`;
+  ui.autoScore.textContent = `${ep.success ? "success" : "no success"}, partial ${fmtPercent(ep.partial)}`;
+  ui.autoScore.dataset["success"] = String(ep.success);
+  renderHumanScores(ep.human_scores ?? []);
+  ui.scoreStatus.textContent = "";
+  ui.scoreNote.value = "";
+  for (const radio of ui.scoreForm.querySelectorAll<HTMLInputElement>('input[name="label"]')) {
+    radio.checked = false;
+  }
+  replay.load(ep);
+}
+
+function renderHumanScores(scores: HumanScore[]): void {
+  ui.humanScores.replaceChildren(
+    ...scores.map((s) =>
+      el(
+        "li",
+        { "data-testid": "human-score", "data-label": s.label },
+        el("strong", { class: `human-${s.label}` }, s.label),
+        ` by ${s.scorer || "anonymous"} at ${fmtTime(s.scored_at)}`,
+        s.note ? el("span", { class: "note" }, `: ${s.note}`) : null,
+      ),
+    ),
+  );
+  if (scores.length === 0) ui.humanScores.append(el("li", { class: "hint" }, "no human score yet"));
+}
+
+const kAxes = ["x", "y", "z", "roll", "pitch", "yaw", "gripper"];
+
+/** The step's action and proprio side by side, one row per axis. */
+function renderVectors(action: readonly number[] | undefined, proprio: readonly number[] | undefined): void {
+  const cell = (kind: string, values: readonly number[] | undefined, i: number) =>
+    el("td", { class: "num", "data-kind": kind }, values ? fmt(values[i], 3) : "\u2014");
+  ui.stepVectors.replaceChildren(
+    ...kAxes.map((axis, i) =>
+      el("tr", {}, el("th", { scope: "row" }, axis), cell("action", action, i), cell("proprio", proprio, i)),
+    ),
+  );
+}
+
+function renderStep(index: number): void {
+  const ep = state.selected;
+  if (!ep) return;
+  ui.stepIndex.textContent = `${index} / ${ep.steps}`;
+  // frame i shows the state before action i; the last frame has no action
+  renderVectors(ep.actions[index], ep.proprio[index]);
+  ui.stepReward.textContent = index < ep.rewards.length ? fmt(ep.rewards[index], 2) : "\u2014";
+  ui.stepWall.textContent = index < ep.step_wall_s.length ? `${fmt((ep.step_wall_s[index] ?? 0) * 1000, 0)} ms` : "\u2014";
+  const met = ep.sub_goals_met[index] ?? [];
+  ui.stepChecklist.replaceChildren(
+    ...ep.sub_goals.map((g, k) => {
+      const on = (met[k] ?? 0) > 0;
+      return el(
+        "li",
+        { "data-met": String(on), class: on ? "met" : "unmet" },
+        el("span", { class: "mark", "aria-hidden": "true" }, on ? "\u2713" : "\u25CB"),
+        el("span", { class: "visually-hidden" }, on ? "met: " : "not met: "),
+        g.description,
+      );
+    }),
+  );
+}
+
+async function saveScore(): Promise<void> {
+  const ep = state.selected;
+  if (!ep) return;
+  const label = ui.scoreForm.querySelector<HTMLInputElement>('input[name="label"]:checked')?.value as
+    | ScoreLabel
+    | undefined;
+  if (!label) {
+    ui.scoreStatus.textContent = "choose success, partial or fail";
+    log.error("score: choose success, partial or fail");
+    return;
+  }
+  const scorer = ui.scorer.value.trim();
+  identity.name = scorer;
+  ui.saveScore.disabled = true;
+  ui.scoreStatus.textContent = "saving";
+  try {
+    const stored = await postJson<StoredScore>(`/api/episodes/${encodeURIComponent(ep.id)}/scores`, {
+      label,
+      note: ui.scoreNote.value,
+      scorer,
+    });
+    ui.scoreStatus.textContent = `saved: ${stored.label}`;
+    log.add("ok", `scored ${ep.id}: ${stored.label}`);
+    const scores = [...(ep.human_scores ?? []), stored];
+    ep.human_scores = scores;
+    ep.human = stored;
+    renderHumanScores(scores);
+    const summary = state.episodes.find((e) => e.id === ep.id);
+    if (summary) summary.human = stored;
+    renderTable();
+    void loadStats();
+  } catch (e) {
+    ui.scoreStatus.textContent = "not saved";
+    log.error((e as Error).message);
+  } finally {
+    ui.saveScore.disabled = false;
+  }
+}
+
+// --- wiring --------------------------------------------------------------------------------
+
+ui.filters.addEventListener("submit", (e) => {
+  e.preventDefault();
+  void loadEpisodes();
+});
+for (const select_ of [ui.task, ui.driver, ui.kind, ui.success]) {
+  select_.addEventListener("change", () => void loadEpisodes());
+}
+ui.scene.addEventListener("change", () => {
+  void loadTaskOptions().then(loadEpisodes);
+});
+ui.scoreForm.addEventListener("submit", (e) => {
+  e.preventDefault();
+  void saveScore();
+});
+ui.scorer.value = identity.name;
+window.addEventListener("hashchange", () => {
+  const id = decodeURIComponent(location.hash.slice(1));
+  if (id && id !== state.selected?.id) void select(id);
+});
+// arrow keys step the replay when focus is on the frames or the transport, not in a field
+byId("replay-frames").tabIndex = 0;
+byId("replay-frames").addEventListener("keydown", (e) => {
+  if (e.key === "ArrowLeft") replay.show(replay.current - 1);
+  else if (e.key === "ArrowRight") replay.show(replay.current + 1);
+  else if (e.key === " ") replay.toggle();
+  else return;
+  e.preventDefault();
+});
+window.addEventListener("unhandledrejection", (e) => {
+  log.error(e.reason instanceof Error ? e.reason.message : String(e.reason));
+});
+
+async function main(): Promise<void> {
+  await loadFilterOptions();
+  await loadEpisodes();
+  void loadStats();
+  const id = decodeURIComponent(location.hash.slice(1));
+  if (id) await select(id);
+}
+void main();

@@ -1,0 +1,711 @@
+// The live station page: camera streams, scene/task/seed, episode start and stop with a chosen
+// driver, instruction and goal, teleop demo collection, the control lock and the event log.
+
+import {
+  ApiError,
+  type Command,
+  type ControlEvent,
+  type Goal,
+  type GoalRef,
+  type Health,
+  type Scene,
+  type ServerEvent,
+  type StatusEvent,
+  type SubGoal,
+  type Task,
+  type WelcomeEvent,
+  getJson,
+  identity,
+  query,
+} from "./api.js";
+import { EventLog, byId, el, fillSelect, fmt, fmtPercent, isTextEntry } from "./dom.js";
+import { CameraView, parseFrame } from "./frames.js";
+import { Teleop } from "./teleop.js";
+
+const kCameras = ["over_shoulder", "wrist"] as const;
+const kPingPeriodMs = 2000;
+const kHealthPeriodMs = 10000;
+
+const log = new EventLog(byId("log"), byId("error-banner"));
+
+const ui = {
+  connection: byId("connection"),
+  health: byId("health"),
+  scene: byId<HTMLSelectElement>("scene"),
+  task: byId<HTMLSelectElement>("task"),
+  seed: byId<HTMLInputElement>("seed"),
+  seedCurrent: byId("seed-current"),
+  taskSet: byId("task-set"),
+  reset: byId<HTMLButtonElement>("reset"),
+  instruction: byId<HTMLInputElement>("instruction"),
+  paraphrases: byId<HTMLDataListElement>("paraphrases"),
+  policyName: byId("policy-name"),
+  driverPolicy: byId<HTMLInputElement>("driver-policy"),
+  goalSelected: byId("goal-selected"),
+  start: byId<HTMLButtonElement>("start"),
+  stop: byId<HTMLButtonElement>("stop"),
+  demoBar: byId("demo-bar"),
+  saveDemo: byId<HTMLButtonElement>("save-demo"),
+  discardDemo: byId<HTMLButtonElement>("discard-demo"),
+  rerecordDemo: byId<HTMLButtonElement>("rerecord-demo"),
+  goalNone: byId<HTMLButtonElement>("goal-none"),
+  goalCurrent: byId<HTMLButtonElement>("goal-current"),
+  gallery: byId("goal-gallery"),
+  mode: byId("mode"),
+  episodeInfo: byId("episode-info"),
+  step: byId("step"),
+  stepProgress: byId<HTMLProgressElement>("step-progress"),
+  simTime: byId("sim-time"),
+  ee: byId("ee"),
+  gripper: byId("gripper"),
+  viewers: byId("viewers"),
+  announcer: byId("announcer"),
+  progressSummary: byId("progress-summary"),
+  checklist: byId("checklist"),
+  controlHolder: byId("control-holder"),
+  takeControl: byId<HTMLButtonElement>("take-control"),
+  releaseControl: byId<HTMLButtonElement>("release-control"),
+  helloForm: byId<HTMLFormElement>("hello-form"),
+  operatorName: byId<HTMLInputElement>("operator-name"),
+  token: byId<HTMLInputElement>("token"),
+  speedTranslation: byId<HTMLInputElement>("speed-translation"),
+  speedTranslationValue: byId<HTMLOutputElement>("speed-translation-value"),
+  speedRotation: byId<HTMLInputElement>("speed-rotation"),
+  speedRotationValue: byId<HTMLOutputElement>("speed-rotation-value"),
+  gripperCmd: byId("gripper-cmd"),
+  gamepad: byId("gamepad"),
+  stage: byId("stage"),
+  rtt: byId("rtt"),
+  cmdLatency: byId("cmd-latency"),
+  captureLatency: byId("capture-latency"),
+  serverLatency: byId("server-latency"),
+  transitLatency: byId("transit-latency"),
+  renderFps: byId("render-fps"),
+};
+
+// --- state ---------------------------------------------------------------------------------
+
+const state = {
+  socket: null as WebSocket | null,
+  connected: false,
+  reconnectDelayMs: 500,
+  welcome: null as WelcomeEvent | null,
+  control: null as ControlEvent | null,
+  status: null as StatusEvent | null,
+  health: null as Health | null,
+  scenes: [] as Scene[],
+  /** Tasks of the scene in the picker. */
+  tasks: [] as Task[],
+  tasksScene: "",
+  goals: [] as Goal[],
+  goal: null as GoalRef | null,
+  /** The thumbnail shown for a "current view" goal (the frame when it was chosen). */
+  currentGoalThumb: null as string | null,
+  /** The task whose instruction is in the instruction box. */
+  instructionTask: "",
+  teleopSeq: 0,
+  /** Send time (performance.now) of teleop commands not yet seen applied in a frame. */
+  teleopSent: new Map<number, number>(),
+  cmdLatency: null as number | null,
+  rtt: null as number | null,
+};
+
+const views = new Map<string, CameraView>();
+for (const camera of kCameras) {
+  const view = new CameraView(camera, byId<HTMLCanvasElement>(`cam-${camera}`));
+  view.onError = (message) => log.error(message);
+  views.set(camera, view);
+}
+views.get("over_shoulder")!.onDrawn = (header) => {
+  // command-to-frame latency: the first frame whose cmd_seq covers a command shows its effect
+  const now = performance.now();
+  for (const [seq, sentAt] of state.teleopSent) {
+    if (seq > header.cmd_seq) continue;
+    if (seq === header.cmd_seq) state.cmdLatency = now - sentAt;
+    state.teleopSent.delete(seq);
+  }
+};
+
+// --- connection ----------------------------------------------------------------------------
+
+function setConnection(text: string, stateName: "connecting" | "open" | "closed"): void {
+  ui.connection.textContent = text;
+  ui.connection.dataset["state"] = stateName;
+}
+
+function connect(): void {
+  const url = `${location.protocol === "https:" ? "wss" : "ws"}://${location.host}/ws`;
+  setConnection("connecting", "connecting");
+  const socket = new WebSocket(url);
+  socket.binaryType = "arraybuffer";
+  state.socket = socket;
+  socket.addEventListener("open", () => {
+    state.connected = true;
+    state.reconnectDelayMs = 500;
+    setConnection("connected", "open");
+    log.add("ok", `connected to ${url}`);
+    if (identity.name || identity.token) sendHello();
+    ping();
+    refreshButtons();
+  });
+  socket.addEventListener("message", (e) => onMessage(e.data as ArrayBuffer | string));
+  socket.addEventListener("close", (e) => {
+    if (state.socket !== socket) return;
+    state.connected = false;
+    state.socket = null;
+    state.control = null;
+    setConnection(`disconnected, retrying`, "closed");
+    log.add("warn", `connection closed (${e.code}${e.reason ? ` ${e.reason}` : ""}); retrying in ${(state.reconnectDelayMs / 1000).toFixed(1)} s`);
+    refreshButtons();
+    window.setTimeout(connect, state.reconnectDelayMs);
+    state.reconnectDelayMs = Math.min(state.reconnectDelayMs * 2, 5000);
+  });
+}
+
+/** Sends a command; false (and logged) when there is no connection. */
+function send(command: Command): boolean {
+  const socket = state.socket;
+  if (!socket || socket.readyState !== WebSocket.OPEN) {
+    if (command.type !== "ping" && command.type !== "teleop") {
+      log.error(`not connected: '${command.type}' not sent`);
+    }
+    return false;
+  }
+  socket.send(JSON.stringify(command));
+  return true;
+}
+
+function ping(): void {
+  send({ type: "ping", t: Date.now() });
+}
+
+function sendHello(): void {
+  const hello: Command = { type: "hello" };
+  if (identity.token) hello.token = identity.token;
+  if (identity.name) hello.name = identity.name;
+  send(hello);
+}
+
+function onMessage(data: ArrayBuffer | string): void {
+  if (typeof data !== "string") {
+    try {
+      const frame = parseFrame(data);
+      views.get(frame.header.camera)?.push(frame);
+    } catch (e) {
+      log.error(`bad frame: ${(e as Error).message}`);
+    }
+    return;
+  }
+  let event: ServerEvent;
+  try {
+    event = JSON.parse(data) as ServerEvent;
+  } catch {
+    log.error(`event is not JSON: ${data.slice(0, 120)}`);
+    return;
+  }
+  switch (event.type) {
+    case "welcome":
+      onWelcome(event);
+      break;
+    case "control":
+      state.control = event;
+      renderControl();
+      refreshButtons();
+      break;
+    case "status":
+      onStatus(event);
+      break;
+    case "episode_started":
+      log.add(
+        "ok",
+        `episode started: ${event.driver} ${event.kind} of ${event.task}, seed ${event.seed}: "${event.instruction}"`,
+      );
+      announce(`${event.driver} episode started`);
+      if (event.driver === "teleop") focusStage();
+      break;
+    case "episode_ended": {
+      const outcome = event.success ? "success" : `partial ${fmtPercent(event.partial)}`;
+      const text =
+        `episode ended (${event.reason}) after ${event.steps} steps: ${outcome}` +
+        (event.saved ? ", saved" : ", not saved");
+      if (event.error) log.error(`${text}: ${event.error}`);
+      else log.add(event.success ? "ok" : "info", text);
+      announce(text);
+      break;
+    }
+    case "recorded":
+      log.add("ok", `recorded ${event.task} (${event.driver}, ${event.success ? "success" : "no success"})`, {
+        href: `episodes.html#${encodeURIComponent(event.id)}`,
+        label: event.id,
+      });
+      void loadGoals();
+      break;
+    case "error":
+      log.error(event.command ? `${event.command}: ${event.message}` : event.message);
+      break;
+    case "pong":
+      state.rtt = Date.now() - event.t;
+      break;
+    default:
+      log.add("warn", `unknown event '${(event as { type: string }).type}'`);
+  }
+}
+
+function onWelcome(event: WelcomeEvent): void {
+  state.welcome = event;
+  log.add(
+    "info",
+    `welcome: viewer ${event.viewer}, scene ${event.scene}, stream ${event.stream.width}x${event.stream.height} at ${event.stream.fps} fps` +
+      (event.token_required ? ", token required to take control" : ""),
+  );
+  showTokenField(event.token_required);
+  // the speed sliders never exceed what the server accepts
+  const maxT = event.limits.max_translation_m;
+  const maxR = event.limits.max_rotation_rad;
+  if (maxT > 0) ui.speedTranslation.max = String(Math.min(0.05, maxT));
+  if (maxR > 0) ui.speedRotation.max = String(Math.min(0.25, maxR));
+  renderSpeeds();
+}
+
+function showTokenField(required: boolean): void {
+  for (const node of ui.helloForm.querySelectorAll<HTMLElement>(".token-row")) node.hidden = !required;
+}
+
+// --- status --------------------------------------------------------------------------------
+
+function onStatus(status: StatusEvent): void {
+  const previous = state.status;
+  state.status = status;
+  if (!previous || previous.mode !== status.mode) announce(`mode ${status.mode}`);
+  ui.mode.textContent = status.mode;
+  ui.mode.dataset["mode"] = status.mode;
+  ui.step.textContent = status.episode
+    ? `${status.episode.step} / ${status.episode.step_limit}`
+    : String(status.step);
+  ui.stepProgress.max = status.episode?.step_limit ?? 1;
+  ui.stepProgress.value = status.episode?.step ?? 0;
+  ui.simTime.textContent = `${fmt(status.time_s, 1)} s`;
+  ui.ee.textContent = status.ee.map((v) => fmt(v, 3)).join("  ");
+  ui.ee.dataset["ee"] = JSON.stringify(status.ee);
+  ui.gripper.textContent = fmt(status.gripper, 2);
+  ui.viewers.textContent = String(status.viewers);
+  ui.renderFps.textContent = `${fmt(status.render_fps, 1)} fps`;
+  ui.seedCurrent.textContent = String(status.seed);
+  // the station's own scene and task, for tests and for the picker's owner
+  ui.seedCurrent.dataset["scene"] = status.scene;
+  ui.seedCurrent.dataset["task"] = status.task;
+  const episode = status.episode;
+  ui.episodeInfo.textContent = episode
+    ? `${episode.driver} ${episode.kind}${episode.goal ? " + goal" : ""}: "${episode.instruction}"`
+    : "none";
+  ui.episodeInfo.dataset["driver"] = episode?.driver ?? "";
+  ui.demoBar.hidden = !(episode && episode.driver === "teleop");
+  if (!episode) teleop.syncGripper(status.gripper);
+
+  renderChecklist(status.progress?.sub_goals ?? [], status.progress);
+
+  // follow the station's scene and task, unless the operator is choosing one
+  if (status.scene !== ui.scene.value && document.activeElement !== ui.scene) {
+    ui.scene.value = status.scene;
+  }
+  if (status.scene !== state.tasksScene) {
+    void loadTasks(status.scene, status.task);
+    void loadGoals(status.scene);
+  } else if (status.task !== ui.task.value && document.activeElement !== ui.task) {
+    ui.task.value = status.task;
+  }
+  if (status.task !== state.instructionTask && state.tasksScene === status.scene) {
+    prefillInstruction(status.task);
+  }
+  if (previous && previous.seed !== status.seed && !episode) teleop.resetGripper();
+  refreshButtons();
+}
+
+function renderChecklist(
+  subGoals: SubGoal[],
+  progress: { success: boolean; partial: number } | null | undefined,
+): void {
+  ui.progressSummary.textContent = progress
+    ? `${progress.success ? "success" : "not yet"} · ${fmtPercent(progress.partial)}`
+    : "";
+  ui.progressSummary.dataset["success"] = String(progress?.success ?? false);
+  const key = JSON.stringify(subGoals);
+  if (ui.checklist.dataset["key"] === key) return;
+  ui.checklist.dataset["key"] = key;
+  ui.checklist.replaceChildren(
+    ...subGoals.map((g) =>
+      el(
+        "li",
+        { "data-met": String(g.met), class: g.met ? "met" : "unmet" },
+        el("span", { class: "mark", "aria-hidden": "true" }, g.met ? "\u2713" : "\u25CB"),
+        el("span", { class: "visually-hidden" }, g.met ? "met: " : "not met: "),
+        g.description,
+      ),
+    ),
+  );
+  if (subGoals.length === 0) ui.checklist.append(el("li", { class: "hint" }, "no task selected"));
+}
+
+function renderControl(): void {
+  const control = state.control;
+  const you = control?.you ?? false;
+  let text = "nobody holds control";
+  if (control && control.holder !== null) {
+    text = you ? `you hold control (viewer ${control.holder})` : `viewer ${control.holder} holds control`;
+  }
+  ui.controlHolder.textContent = text;
+  ui.controlHolder.dataset["you"] = String(you);
+  ui.controlHolder.dataset["holder"] = control?.holder === null || !control ? "" : String(control.holder);
+}
+
+/** True when this client may send world-changing commands (holds the lock, or nobody does). */
+function mayCommand(): boolean {
+  const control = state.control;
+  return state.connected && (!control || control.holder === null || control.you);
+}
+
+function refreshButtons(): void {
+  const episode = state.status?.episode ?? null;
+  const may = mayCommand();
+  ui.start.disabled = !may || episode !== null || !ui.task.value;
+  ui.stop.disabled = !may || episode === null;
+  ui.reset.disabled = !may;
+  ui.scene.disabled = !may || episode !== null;
+  ui.task.disabled = !may || episode !== null;
+  for (const button of [ui.saveDemo, ui.discardDemo, ui.rerecordDemo]) {
+    button.disabled = !may || episode?.driver !== "teleop";
+  }
+  const you = state.control?.you ?? false;
+  ui.takeControl.disabled = !state.connected || you;
+  ui.releaseControl.disabled = !state.connected || !you;
+}
+
+function announce(text: string): void {
+  ui.announcer.textContent = text;
+}
+
+// --- scenes, tasks, goals ------------------------------------------------------------------
+
+async function loadHealth(): Promise<void> {
+  try {
+    const health = await getJson<Health>("/api/health");
+    state.health = health;
+    ui.health.textContent =
+      `${health.scene} · ${health.stream.width}x${health.stream.height}@${health.stream.fps} · ` +
+      `${health.viewers} viewer${health.viewers === 1 ? "" : "s"} · up ${Math.round(health.uptime_s)} s`;
+    ui.health.title = `EGL: ${health.egl}\nrecordings: ${health.recordings}`;
+    ui.driverPolicy.disabled = !health.policy;
+    ui.policyName.textContent = health.policy ? health.policy : "none loaded";
+    if (!health.policy && ui.driverPolicy.checked) byId<HTMLInputElement>("driver-teleop").checked = true;
+    showTokenField(health.token_required || (state.welcome?.token_required ?? false));
+  } catch (e) {
+    ui.health.textContent = "health unknown";
+    log.error((e as Error).message);
+  }
+}
+
+async function loadScenes(): Promise<void> {
+  try {
+    state.scenes = await getJson<Scene[]>("/api/scenes");
+    fillSelect(
+      ui.scene,
+      state.scenes.map((s) => ({ value: s.name, label: `${s.name} (${s.tasks} tasks)` })),
+      state.status?.scene ?? state.health?.scene,
+    );
+  } catch (e) {
+    log.error((e as Error).message);
+  }
+}
+
+async function loadTasks(scene: string, select?: string): Promise<Task[]> {
+  state.tasksScene = scene;
+  try {
+    const tasks = await getJson<Task[]>(`/api/tasks${query({ scene })}`);
+    if (state.tasksScene !== scene) return tasks;
+    state.tasks = tasks;
+    fillSelect(
+      ui.task,
+      tasks.map((t) => ({ value: t.id, label: t.compositional ? `${t.id} (compositional)` : t.id })),
+      select ?? state.status?.task,
+    );
+    const task = select ?? state.status?.task;
+    if (task) prefillInstruction(task);
+    refreshButtons();
+    return tasks;
+  } catch (e) {
+    state.tasksScene = "";
+    log.error((e as Error).message);
+    return [];
+  }
+}
+
+function prefillInstruction(taskId: string): void {
+  const task = state.tasks.find((t) => t.id === taskId);
+  if (!task) return;
+  state.instructionTask = taskId;
+  ui.instruction.value = task.instruction;
+  ui.paraphrases.replaceChildren(
+    ...[task.instruction, ...task.paraphrases].map((p) => el("option", { value: p })),
+  );
+  ui.taskSet.textContent = `${task.set}, ${task.step_limit} steps, ${task.sub_goals.length} sub-goal${task.sub_goals.length === 1 ? "" : "s"}`;
+}
+
+async function loadGoals(scene = state.status?.scene ?? ui.scene.value): Promise<void> {
+  if (!scene) return;
+  try {
+    const goals = await getJson<Goal[]>(`/api/goals${query({ scene })}`);
+    state.goals = goals;
+    renderGallery();
+  } catch (e) {
+    log.error((e as Error).message);
+  }
+}
+
+function goalRefOf(goal: Goal): GoalRef {
+  // the start command names a gallery goal by its task id or episode id
+  if (goal.source === "task") return { source: "task", id: goal.task };
+  return { source: "episode", id: goal.id.replace(/^episode:/, "") };
+}
+
+function sameGoal(a: GoalRef | null, b: GoalRef | null): boolean {
+  if (!a || !b) return a === b;
+  if (a.source !== b.source) return false;
+  return a.source === "current" || (a as { id: string }).id === (b as { id: string }).id;
+}
+
+function renderGallery(): void {
+  const items = state.goals.map((goal) => {
+    const ref = goalRefOf(goal);
+    const pressed = sameGoal(state.goal, ref);
+    const label = goal.source === "task" ? `task ${goal.task}` : `episode of ${goal.task}`;
+    const button = el(
+      "button",
+      {
+        type: "button",
+        class: "thumb",
+        "aria-pressed": String(pressed),
+        "data-goal-id": goal.id,
+        "data-testid": "goal-thumb",
+        title: `${label}: "${goal.instruction}"`,
+      },
+      el("img", { src: goal.url, alt: "", loading: "lazy", width: 72, height: 72 }),
+      el("span", { class: "thumb-label" }, goal.source === "task" ? goal.task : `ep ${goal.task}`),
+    );
+    button.setAttribute("aria-label", `Goal: ${label}, "${goal.instruction}"`);
+    button.addEventListener("click", () => selectGoal(ref, `${label}`));
+    const img = button.querySelector("img")!;
+    img.addEventListener("error", () => button.classList.add("broken"), { once: true });
+    return el("li", {}, button);
+  });
+  if (state.goal?.source === "current" && state.currentGoalThumb) {
+    items.unshift(
+      el(
+        "li",
+        {},
+        el(
+          "button",
+          { type: "button", class: "thumb", "aria-pressed": "true", "aria-label": "Goal: current view", disabled: true },
+          el("img", { src: state.currentGoalThumb, alt: "", width: 72, height: 72 }),
+          el("span", { class: "thumb-label" }, "current view"),
+        ),
+      ),
+    );
+  }
+  ui.gallery.replaceChildren(...items);
+  if (items.length === 0) ui.gallery.append(el("li", { class: "hint" }, "no goal images for this scene"));
+  ui.goalNone.setAttribute("aria-pressed", String(state.goal === null));
+  ui.goalCurrent.setAttribute("aria-pressed", String(state.goal?.source === "current"));
+}
+
+function selectGoal(goal: GoalRef | null, label: string): void {
+  state.goal = goal;
+  ui.goalSelected.textContent = label;
+  ui.goalSelected.dataset["source"] = goal?.source ?? "";
+  renderGallery();
+}
+
+// --- commands ------------------------------------------------------------------------------
+
+function seedValue(): number | undefined {
+  const text = ui.seed.value.trim();
+  if (text === "") return undefined;
+  const seed = Number(text);
+  if (!Number.isInteger(seed) || seed < 0) {
+    log.error(`seed '${text}' is not a non-negative integer`);
+    return NaN;
+  }
+  return seed;
+}
+
+function reset(scene: string, task: string | undefined): void {
+  const seed = seedValue();
+  if (Number.isNaN(seed)) return;
+  const command: Command = { type: "reset", scene };
+  if (task) command.task = task;
+  if (seed !== undefined) command.seed = seed;
+  if (send(command)) {
+    log.add("info", `reset: ${scene}${task ? ` / ${task}` : ""}${seed !== undefined ? `, seed ${seed}` : ", next seed"}`);
+    teleop.resetGripper();
+  }
+}
+
+function selectedDriver(): string {
+  return document.querySelector<HTMLInputElement>('input[name="driver"]:checked')?.value ?? "teleop";
+}
+
+function start(): void {
+  const driver = selectedDriver();
+  const command: Command = { type: "start", driver };
+  const instruction = ui.instruction.value.trim();
+  if (instruction) command.instruction = instruction;
+  if (state.goal) command.goal = state.goal;
+  if (send(command)) {
+    log.add("info", `start ${driver}${instruction ? `: "${instruction}"` : ""}${state.goal ? ` with goal ${state.goal.source}` : ""}`);
+    if (driver === "teleop") focusStage(true);
+  }
+}
+
+/** Moves focus to the camera view so the teleop keys act; never out of a text field unasked. */
+function focusStage(force = false): void {
+  if (!force && isTextEntry(document.activeElement)) return;
+  ui.stage.focus({ preventScroll: true });
+}
+
+function demoCommand(type: "save_demo" | "discard_demo" | "rerecord_demo"): void {
+  if (state.status?.episode?.driver !== "teleop") {
+    log.add("warn", `${type.replace("_", " ")}: no teleop demo is running`);
+    return;
+  }
+  if (send({ type })) log.add("info", type.replace("_", " "));
+}
+
+const teleop = new Teleop({
+  send(action) {
+    const seq = ++state.teleopSeq;
+    if (send({ type: "teleop", seq, action })) {
+      state.teleopSent.set(seq, performance.now());
+      // forget commands the stream never acknowledged
+      if (state.teleopSent.size > 100) state.teleopSent.delete(state.teleopSent.keys().next().value!);
+    }
+  },
+  canSend() {
+    const driver = state.status?.episode?.driver;
+    return mayCommand() && (driver === undefined || driver === "teleop");
+  },
+  speeds() {
+    return {
+      translation_m: Number(ui.speedTranslation.value),
+      rotation_rad: Number(ui.speedRotation.value),
+    };
+  },
+  onDemoKey(key) {
+    if (state.status?.episode?.driver !== "teleop") return;
+    demoCommand(key === "save" ? "save_demo" : key === "discard" ? "discard_demo" : "rerecord_demo");
+  },
+  onGripper(open) {
+    ui.gripperCmd.textContent = open ? "open" : "closed";
+    ui.gripperCmd.dataset["open"] = String(open);
+  },
+  onHeld(codes) {
+    for (const cell of document.querySelectorAll<HTMLElement>("[data-keys]")) {
+      const keys = (cell.dataset["keys"] ?? "").split(" ");
+      cell.classList.toggle("held", keys.some((k) => codes.has(k)));
+    }
+  },
+});
+teleop.onGamepad = (name) => {
+  ui.gamepad.textContent = name ?? "none";
+  if (name) log.add("info", `gamepad connected: ${name}`);
+};
+
+function renderSpeeds(): void {
+  ui.speedTranslationValue.textContent = `${Number(ui.speedTranslation.value).toFixed(3)} m`;
+  ui.speedRotationValue.textContent = `${Number(ui.speedRotation.value).toFixed(2)} rad`;
+}
+
+function renderStats(): void {
+  for (const [camera, view] of views) {
+    const s = view.stats();
+    const text =
+      s.frames === 0
+        ? "no frames yet"
+        : `${s.fps} fps · ${s.width}x${s.height} · seq ${s.last?.seq ?? "—"}` +
+          (s.dropped ? ` · ${s.dropped} skipped` : "");
+    const node = byId(`stats-${camera}`);
+    node.textContent = text;
+    node.dataset["fps"] = String(s.fps);
+    if (camera === "over_shoulder") {
+      const ms = (v: number | null) => (v === null ? "—" : `${Math.round(v)} ms`);
+      ui.captureLatency.textContent = ms(s.captureToDrawMs);
+      ui.serverLatency.textContent = ms(s.serverMs);
+      ui.transitLatency.textContent = ms(s.transitMs);
+    }
+  }
+  ui.rtt.textContent = state.rtt === null ? "—" : `${Math.round(state.rtt)} ms`;
+  ui.cmdLatency.textContent = state.cmdLatency === null ? "—" : `${Math.round(state.cmdLatency)} ms`;
+}
+
+// --- wiring --------------------------------------------------------------------------------
+
+ui.scene.addEventListener("change", async () => {
+  const scene = ui.scene.value;
+  const tasks = await loadTasks(scene);
+  const first = tasks[0]?.id;
+  reset(scene, first);
+  void loadGoals(scene);
+});
+ui.task.addEventListener("change", () => {
+  prefillInstruction(ui.task.value);
+  reset(ui.scene.value, ui.task.value);
+});
+ui.reset.addEventListener("click", () => reset(ui.scene.value, ui.task.value || undefined));
+ui.start.addEventListener("click", start);
+ui.stop.addEventListener("click", () => {
+  if (send({ type: "stop" })) log.add("info", "stop");
+});
+ui.saveDemo.addEventListener("click", () => demoCommand("save_demo"));
+ui.discardDemo.addEventListener("click", () => demoCommand("discard_demo"));
+ui.rerecordDemo.addEventListener("click", () => demoCommand("rerecord_demo"));
+ui.goalNone.addEventListener("click", () => selectGoal(null, "none (language only)"));
+ui.goalCurrent.addEventListener("click", () => {
+  state.currentGoalThumb = views.get("over_shoulder")!.snapshot();
+  selectGoal({ source: "current" }, "current view");
+});
+ui.takeControl.addEventListener("click", () => {
+  if (send({ type: "take_control" })) log.add("info", "take control");
+});
+ui.releaseControl.addEventListener("click", () => {
+  if (send({ type: "release_control" })) log.add("info", "release control");
+});
+ui.operatorName.value = identity.name;
+ui.token.value = identity.token;
+ui.helloForm.addEventListener("submit", (e) => {
+  e.preventDefault();
+  identity.name = ui.operatorName.value.trim();
+  identity.token = ui.token.value;
+  sendHello();
+  log.add("info", `hello as ${identity.name || "(no name)"}${identity.token ? " with token" : ""}`);
+});
+ui.speedTranslation.addEventListener("input", renderSpeeds);
+ui.speedRotation.addEventListener("input", renderSpeeds);
+ui.instruction.addEventListener("keydown", (e) => {
+  // Enter in the instruction box starts, as in a one-line form
+  if (e.key === "Enter" && !ui.start.disabled) {
+    e.preventDefault();
+    start();
+  }
+});
+window.addEventListener("unhandledrejection", (e) => {
+  const reason = e.reason instanceof ApiError || e.reason instanceof Error ? e.reason.message : String(e.reason);
+  log.error(reason);
+});
+
+renderSpeeds();
+renderControl();
+refreshButtons();
+teleop.start();
+void loadHealth().then(loadScenes);
+connect();
+window.setInterval(ping, kPingPeriodMs);
+window.setInterval(renderStats, 500);
+window.setInterval(() => void loadHealth(), kHealthPeriodMs);

@@ -1,0 +1,403 @@
+// Browser end-to-end test of the station's web UI, against the real `station serve`.
+//
+// usage: node web/test/e2e.mjs --station <path to station> [--artifacts <dir>]
+//   (or TRA_STATION=<path>); screenshots of each stage go to $TRA_E2E_ARTIFACTS, else --artifacts,
+//   else ./e2e-artifacts. Exits 0 when every check passed, 1 with a message naming the failed one.
+//
+// It starts `station serve --scene drawer --port 0 --recordings <fresh temp dir>
+// --stream-size 320x240`, drives Debian's chromium through playwright-core and checks: frames
+// arrive on both canvases; picking open_drawer selects it on the station; a teleop demo starts;
+// held keys move the end effector by more than 1 cm; Enter saves the demo and it is recorded;
+// the episodes page lists it; a human score is stored and survives a reload; the replay scrubber
+// changes the frame shown. The station is always killed.
+
+import { spawn } from "node:child_process";
+import fs from "node:fs";
+import os from "node:os";
+import path from "node:path";
+import { chromium } from "playwright-core";
+
+const kChromium = "/usr/bin/chromium";
+const kStartTimeoutMs = 90_000;
+const kTask = "open_drawer";
+
+// --- arguments -----------------------------------------------------------------------------
+
+function parseArgs(argv) {
+  const out = {};
+  for (let i = 0; i < argv.length; i++) {
+    const flag = argv[i];
+    if (!flag.startsWith("--")) throw new Error(`unexpected argument '${flag}'`);
+    const value = argv[i + 1];
+    if (value === undefined || value.startsWith("--")) throw new Error(`${flag} needs a value`);
+    out[flag.slice(2)] = value;
+    i++;
+  }
+  return out;
+}
+
+const args = parseArgs(process.argv.slice(2));
+const stationPath = args.station ?? process.env.TRA_STATION;
+const artifacts = path.resolve(process.env.TRA_E2E_ARTIFACTS || args.artifacts || "e2e-artifacts");
+
+// --- checks --------------------------------------------------------------------------------
+
+class CheckFailed extends Error {}
+let stage = "setup";
+let checks = 0;
+
+function check(condition, message) {
+  if (!condition) throw new CheckFailed(message);
+  checks++;
+}
+
+function log(text) {
+  console.log(`web_e2e [${stage}] ${text}`);
+}
+
+/** Polls `probe` until it returns a truthy value; fails with `what` (and the last value) on timeout. */
+async function waitFor(what, probe, timeoutMs = 15_000, intervalMs = 100) {
+  const deadline = Date.now() + timeoutMs;
+  let last;
+  for (;;) {
+    last = await probe();
+    if (last && (typeof last !== "object" || last.ok !== false)) {
+      checks++;
+      return last;
+    }
+    if (Date.now() > deadline) {
+      const detail = last && typeof last === "object" ? ` (last: ${JSON.stringify(last)})` : "";
+      throw new CheckFailed(`timed out after ${timeoutMs / 1000} s waiting for ${what}${detail}`);
+    }
+    await new Promise((r) => setTimeout(r, intervalMs));
+  }
+}
+
+// --- the station ---------------------------------------------------------------------------
+
+let station = null;
+let stationLog = "";
+let recordings = null;
+
+function startStation() {
+  check(stationPath, "no station binary: pass --station PATH or set TRA_STATION");
+  check(fs.existsSync(stationPath), `station binary '${stationPath}' does not exist`);
+  recordings = fs.mkdtempSync(path.join(os.tmpdir(), "tra-e2e-recordings-"));
+  const argv = ["serve", "--scene", "drawer", "--port", "0", "--recordings", recordings,
+                "--stream-size", "320x240"];
+  log(`starting ${stationPath} ${argv.join(" ")}`);
+  station = spawn(stationPath, argv, { stdio: ["ignore", "pipe", "pipe"] });
+  return new Promise((resolve, reject) => {
+    let stdout = "";
+    const timer = setTimeout(
+      () => reject(new CheckFailed(`station printed no 'listening on' line within ${kStartTimeoutMs / 1000} s`)),
+      kStartTimeoutMs,
+    );
+    station.stdout.on("data", (chunk) => {
+      const text = chunk.toString();
+      stationLog += text;
+      stdout += text;
+      const match = stdout.match(/station: listening on (http:\/\/[^\s]+)/);
+      if (match) {
+        clearTimeout(timer);
+        resolve(match[1].replace(/\/$/, ""));
+      }
+    });
+    station.stderr.on("data", (chunk) => {
+      stationLog += chunk.toString();
+    });
+    station.on("error", (e) => {
+      clearTimeout(timer);
+      reject(new CheckFailed(`station could not start: ${e.message}`));
+    });
+    station.on("exit", (code, signal) => {
+      clearTimeout(timer);
+      reject(new CheckFailed(`station exited (${signal ?? `code ${code}`}) before listening`));
+    });
+  });
+}
+
+async function stopStation() {
+  if (!station || station.exitCode !== null || station.signalCode !== null) return;
+  const exited = new Promise((r) => station.once("exit", r));
+  station.kill("SIGTERM");
+  const timeout = new Promise((r) => setTimeout(() => r("timeout"), 5000));
+  if ((await Promise.race([exited, timeout])) === "timeout") {
+    station.kill("SIGKILL");
+    await exited;
+  }
+}
+
+// the station must die with this process whatever happens
+process.on("exit", () => {
+  if (station && station.exitCode === null && station.signalCode === null) station.kill("SIGKILL");
+});
+for (const signal of ["SIGINT", "SIGTERM"]) {
+  process.on(signal, () => {
+    if (station) station.kill("SIGKILL");
+    process.exit(130);
+  });
+}
+
+// --- page probes ---------------------------------------------------------------------------
+
+/** Luminance statistics of a canvas, sampled every 4th pixel. */
+function canvasStats(id) {
+  const canvas = document.getElementById(id);
+  if (!canvas) return { ok: false, error: `no #${id}` };
+  const context = canvas.getContext("2d");
+  const data = context.getImageData(0, 0, canvas.width, canvas.height).data;
+  let sum = 0;
+  let sum2 = 0;
+  let n = 0;
+  for (let i = 0; i < data.length; i += 16) {
+    const l = (data[i] + data[i + 1] + data[i + 2]) / 3;
+    sum += l;
+    sum2 += l * l;
+    n++;
+  }
+  const mean = sum / n;
+  return { frames: Number(canvas.dataset.frames || 0), variance: sum2 / n - mean * mean, mean,
+           width: canvas.width, height: canvas.height };
+}
+
+/** The luminance of every pixel of a loaded <img>, at its natural size. */
+function imageLuma(selector) {
+  const img = document.querySelector(selector);
+  if (!img || !img.complete || img.naturalWidth === 0) return null;
+  const canvas = document.createElement("canvas");
+  canvas.width = img.naturalWidth;
+  canvas.height = img.naturalHeight;
+  const context = canvas.getContext("2d");
+  context.drawImage(img, 0, 0);
+  const data = context.getImageData(0, 0, canvas.width, canvas.height).data;
+  const luma = [];
+  for (let i = 0; i < data.length; i += 4) luma.push(Math.round((data[i] + data[i + 1] + data[i + 2]) / 3));
+  return { index: img.dataset.index, width: canvas.width, height: canvas.height, luma };
+}
+
+/** How many pixels differ by more than `threshold` grey levels. */
+function changedPixels(a, b, threshold = 16) {
+  let changed = 0;
+  for (let i = 0; i < a.length; i++) if (Math.abs(a[i] - b[i]) > threshold) changed++;
+  return changed;
+}
+
+function distance(a, b) {
+  return Math.hypot(a[0] - b[0], a[1] - b[1], a[2] - b[2]);
+}
+
+async function readEe(page) {
+  const text = await page.getAttribute("#ee", "data-ee");
+  return text ? JSON.parse(text) : null;
+}
+
+async function screenshot(page, name) {
+  const file = path.join(artifacts, `${name}.png`);
+  await page.screenshot({ path: file, fullPage: true });
+  log(`screenshot ${file}`);
+}
+
+async function expectNoErrorBanner(page) {
+  const visible = await page.isVisible("#error-banner");
+  const message = visible ? await page.textContent("#error-banner [data-message]") : "";
+  check(!visible, `the page shows an error: ${message}`);
+}
+
+// --- the scenario --------------------------------------------------------------------------
+
+async function run(browser, base) {
+  const page = await browser.newPage({ viewport: { width: 1400, height: 900 } });
+  const pageErrors = [];
+  page.on("pageerror", (e) => pageErrors.push(e.message));
+  page.on("console", (m) => {
+    if (m.type() === "error") pageErrors.push(`console: ${m.text()}`);
+  });
+
+  stage = "live page";
+  await page.goto(`${base}/`);
+  await waitFor("the WebSocket to connect", () =>
+    page.getAttribute("#connection", "data-state").then((s) => s === "open"));
+  for (const camera of ["over_shoulder", "wrist"]) {
+    const stats = await waitFor(`frames on the ${camera} canvas (not blank)`, async () => {
+      const s = await page.evaluate(canvasStats, `cam-${camera}`);
+      return s.frames >= 3 && s.variance > 20 ? s : { ok: false, ...s };
+    }, 30_000);
+    log(`${camera}: ${stats.frames} frames, ${stats.width}x${stats.height}, luminance variance ${stats.variance.toFixed(0)}`);
+  }
+  check((await page.evaluate(canvasStats, "cam-over_shoulder")).width === 320,
+        "over_shoulder frames are not 320 wide (--stream-size 320x240)");
+  await waitFor("a frame rate shown for over_shoulder", () =>
+    page.getAttribute("#stats-over_shoulder", "data-fps").then((f) => Number(f) > 0));
+  await waitFor("a ping round trip shown", () =>
+    page.textContent("#rtt").then((t) => /\d+ ms/.test(t)), 10_000);
+  await waitFor("a status event (ee shown)", () => readEe(page));
+  await screenshot(page, "01-live");
+
+  stage = "pick task";
+  await waitFor(`task ${kTask} offered`, () =>
+    page.$$eval("#task option", (os, t) => os.some((o) => o.value === t), kTask));
+  await waitFor("the task picker enabled", () => page.isEnabled("#task"));
+  await page.selectOption("#task", kTask);
+  await waitFor(`the station to select ${kTask}`, () =>
+    page.getAttribute("#seed-current", "data-task").then((t) => t === kTask), 20_000);
+  const instruction = await page.inputValue("#instruction");
+  check(instruction.length > 0, "the instruction box is empty after picking a task");
+  await waitFor("the sub-goal checklist of the task", () =>
+    page.$$eval("#checklist li[data-met]", (li) => li.length > 0));
+
+  stage = "teleop demo";
+  await page.check("#driver-teleop");
+  await waitFor("Start enabled", () => page.isEnabled("#start"));
+  await page.click("#start");
+  await waitFor("the teleop demo to run", () =>
+    page.getAttribute("#episode-info", "data-driver").then((d) => d === "teleop"), 15_000);
+  check(await page.isVisible("#demo-bar"), "the demo bar (save / discard / re-record) is not shown");
+  const focused = await page.evaluate(() => document.activeElement?.id);
+  check(focused === "stage", `Start left focus on '${focused}', not on the camera view`);
+  await screenshot(page, "02-demo-started");
+
+  const ee0 = await readEe(page);
+  check(Array.isArray(ee0) && ee0.length === 3, `no end-effector position shown (${JSON.stringify(ee0)})`);
+  await page.keyboard.down("KeyW");
+  await page.keyboard.down("KeyR");
+  let moved;
+  try {
+    moved = await waitFor("the end effector to move more than 1 cm while W and R are held", async () => {
+      const ee = await readEe(page);
+      const d = distance(ee, ee0);
+      return d > 0.01 ? { ee, d } : { ok: false, ee, d };
+    }, 20_000, 200);
+    await page.waitForTimeout(600);
+  } finally {
+    await page.keyboard.up("KeyW");
+    await page.keyboard.up("KeyR");
+  }
+  log(`ee moved ${(moved.d * 100).toFixed(1)} cm: ${JSON.stringify(ee0)} -> ${JSON.stringify(moved.ee)}`);
+  check(moved.ee[0] > ee0[0], `W (forward, +x) did not increase x: ${ee0[0]} -> ${moved.ee[0]}`);
+  await page.keyboard.press("Space");
+  check((await page.getAttribute("#gripper-cmd", "data-open")) === "false", "Space did not close the gripper command");
+  await page.waitForTimeout(800);
+  await page.keyboard.press("Space");
+  check((await page.getAttribute("#gripper-cmd", "data-open")) === "true", "Space did not reopen the gripper command");
+  await page.waitForTimeout(400);
+  const steps = await page.textContent("#step");
+  check(/^[1-9]\d* \//.test(steps.trim()), `the demo recorded no steps (step shows '${steps}')`);
+  await screenshot(page, "03-moved");
+
+  stage = "save demo";
+  await page.keyboard.press("Enter");
+  const recorded = await waitFor("a 'recorded' event in the log", () =>
+    page.$$eval("#log a[href^='episodes.html#']", (links) => links.map((a) => a.getAttribute("href")).pop()),
+    60_000, 250);
+  const id = decodeURIComponent(recorded.split("#")[1]);
+  log(`recorded episode ${id}`);
+  await waitFor("the demo to end on the live page", () =>
+    page.getAttribute("#episode-info", "data-driver").then((d) => d === ""));
+  await expectNoErrorBanner(page);
+  await screenshot(page, "04-saved");
+  check(pageErrors.length === 0, `the live page logged errors: ${pageErrors.join(" | ")}`);
+
+  stage = "episodes page";
+  await page.click("[data-testid=nav-episodes]");
+  await page.waitForURL(/episodes\.html/);
+  const row = `[data-testid=episode-row][data-id="${id}"]`;
+  await waitFor(`episode ${id} in the table`, () => page.$(row), 15_000);
+  const cells = await page.$$eval(`${row} td`, (tds) => tds.map((td) => td.textContent.trim()));
+  log(`row: ${cells.join(" | ")}`);
+  check(cells[2] === kTask, `the row's task is '${cells[2]}', not ${kTask}`);
+  check(cells[3] === "teleop", `the row's driver is '${cells[3]}', not teleop`);
+  check(cells[4] === "demo", `the row's kind is '${cells[4]}', not demo`);
+  check(Number(cells[5]) > 0, `the row shows ${cells[5]} steps`);
+  await waitFor("a success-rate bar for the task and teleop", () =>
+    page.$(`[data-testid=stat-bar][data-task="${kTask}"][data-driver="teleop"]`));
+  await screenshot(page, "05-episodes");
+
+  stage = "score";
+  await page.click(`${row} [data-testid=open-episode]`);
+  await waitFor("the replay panel of the episode", () =>
+    page.getAttribute("#detail-body", "data-id").then((d) => d === id));
+  await page.check("[data-testid=score-partial]");
+  await page.fill("#score-note", "e2e: moved forward and up, drawer untouched");
+  await page.fill("#scorer", "web-e2e");
+  await page.click("#save-score");
+  await waitFor("the score to be saved", () =>
+    page.textContent("#score-status").then((t) => (t === "saved: partial" ? t : { ok: false, t })));
+  await page.reload();
+  await waitFor("the episode reopened from the URL", () =>
+    page.getAttribute("#detail-body", "data-id").then((d) => d === id));
+  await waitFor("the stored score in the table after a reload", () =>
+    page.textContent(`${row} [data-testid=human-cell]`).then((t) => t?.trim() === "partial"));
+  const scores = await page.$$eval("[data-testid=human-score]", (li) => li.map((l) => l.textContent));
+  check(scores.some((s) => s.includes("partial") && s.includes("web-e2e")),
+        `the human scores list lacks the stored score: ${JSON.stringify(scores)}`);
+  await screenshot(page, "06-scored");
+
+  stage = "replay";
+  const last = Number(await page.getAttribute("#scrubber", "max"));
+  check(last > 0, `the scrubber spans no frames (max ${last})`);
+  const image = "[data-testid=replay-over_shoulder]";
+  const first = await waitFor("frame 0 of the replay", () =>
+    page.evaluate(imageLuma, image).then((s) => (s && s.index === "0" ? s : null)));
+  await page.focus("#scrubber");
+  await page.keyboard.press("End");
+  const end = await waitFor(`frame ${last} after moving the scrubber`, () =>
+    page.evaluate(imageLuma, image).then((s) => (s && s.index === String(last) ? s : null)));
+  check(first.luma.length === end.luma.length, `replay frames differ in size (${first.width}x${first.height}, ${end.width}x${end.height})`);
+  const changed = changedPixels(first.luma, end.luma);
+  log(`frame 0 vs frame ${last}: ${changed} of ${first.luma.length} pixels changed`);
+  check(changed >= 50, `the replay frame did not change when the scrubber moved (${changed} pixels differ)`);
+  check((await page.textContent("#frame-label")).trim() === `${last} / ${last}`, "the frame label does not follow the scrubber");
+  await page.click("#step-back");
+  await waitFor("step back to show the previous frame", () =>
+    page.getAttribute(image, "data-index").then((i) => i === String(last - 1)));
+  const action = await page.$$eval("#step-vectors td[data-kind=action]", (tds) => tds.map((t) => t.textContent));
+  check(action.length === 7 && action.every((t) => /^-?\d/.test(t)),
+        `the step's recorded action is not shown: ${JSON.stringify(action)}`);
+  const video = await page.request.get(`${base}/api/episodes/${encodeURIComponent(id)}/video`);
+  check(video.ok() && /^video\//.test(video.headers()["content-type"] ?? ""),
+        `the video link answers ${video.status()} ${video.headers()["content-type"]}`);
+  await expectNoErrorBanner(page);
+  await screenshot(page, "07-replay");
+  check(pageErrors.length === 0, `the pages logged errors: ${pageErrors.join(" | ")}`);
+}
+
+async function main() {
+  fs.mkdirSync(artifacts, { recursive: true });
+  let browser = null;
+  let failed = null;
+  try {
+    check(fs.existsSync(kChromium), `no browser at ${kChromium} (Debian's chromium package)`);
+    const base = await startStation();
+    log(`station at ${base}`);
+    browser = await chromium.launch({
+      executablePath: kChromium,
+      args: ["--no-sandbox", "--disable-gpu", "--disable-background-networking",
+             "--disable-component-update", "--disable-sync", "--no-first-run", "--disable-quic"],
+    });
+    await run(browser, base);
+  } catch (e) {
+    failed = e;
+    if (browser) {
+      for (const context of browser.contexts()) {
+        for (const page of context.pages()) {
+          await page.screenshot({ path: path.join(artifacts, "failure.png"), fullPage: true }).catch(() => {});
+        }
+      }
+    }
+  } finally {
+    if (browser) await browser.close().catch(() => {});
+    await stopStation();
+    fs.writeFileSync(path.join(artifacts, "station.log"), stationLog);
+    if (recordings && !process.env.TRA_E2E_KEEP) fs.rmSync(recordings, { recursive: true, force: true });
+  }
+  if (failed) {
+    const what = failed instanceof CheckFailed ? failed.message : failed.stack ?? String(failed);
+    console.error(`web_e2e: FAILED at '${stage}': ${what}`);
+    console.error(`web_e2e: artifacts in ${artifacts}; station output:\n${stationLog.split("\n").slice(-25).join("\n")}`);
+    process.exit(1);
+  }
+  console.log(`web_e2e: all ${checks} checks passed; screenshots in ${artifacts}`);
+}
+
+await main();
