@@ -106,6 +106,8 @@ const state = {
   teleopSeq: 0,
   /** Send time (performance.now) of teleop commands not yet seen applied in a frame. */
   teleopSent: new Map<number, number>(),
+  /** A reset this page sent, until the station's status shows it (or it times out). */
+  pendingReset: null as { scene: string; task: string | undefined; untilMs: number } | null,
   cmdLatency: null as number | null,
   rtt: null as number | null,
 };
@@ -241,6 +243,7 @@ function onMessage(data: ArrayBuffer | string): void {
       void loadGoals();
       break;
     case "error":
+      if (event.command === "reset") state.pendingReset = null;
       log.error(event.command ? `${event.command}: ${event.message}` : event.message);
       break;
     case "pong":
@@ -304,7 +307,17 @@ function onStatus(status: StatusEvent): void {
 
   renderChecklist(status.progress?.sub_goals ?? [], status.progress);
 
-  // follow the station's scene and task, unless the operator is choosing one
+  // follow the station's scene and task, unless the operator is choosing one or the reset this
+  // page sent is not applied yet
+  const pending = state.pendingReset;
+  if (pending) {
+    const applied = status.scene === pending.scene && (!pending.task || status.task === pending.task);
+    if (applied || performance.now() > pending.untilMs) state.pendingReset = null;
+    else {
+      refreshButtons();
+      return;
+    }
+  }
   if (status.scene !== ui.scene.value && document.activeElement !== ui.scene) {
     ui.scene.value = status.scene;
   }
@@ -430,6 +443,7 @@ async function loadTasks(scene: string, select?: string): Promise<Task[]> {
     );
     const task = select ?? state.status?.task;
     if (task) prefillInstruction(task);
+    if (tasks.length === 0) ui.taskSet.textContent = `scene ${scene} has no tasks`;
     refreshButtons();
     return tasks;
   } catch (e) {
@@ -544,6 +558,7 @@ function reset(scene: string, task: string | undefined): void {
   if (task) command.task = task;
   if (seed !== undefined) command.seed = seed;
   if (send(command)) {
+    state.pendingReset = { scene, task, untilMs: performance.now() + 15000 };
     log.add("info", `reset: ${scene}${task ? ` / ${task}` : ""}${seed !== undefined ? `, seed ${seed}` : ", next seed"}`);
     teleop.resetGripper();
   }
