@@ -171,8 +171,8 @@ export interface StatusEvent {
   mode: "idle" | "teleop" | "expert" | "policy";
   ee: [number, number, number];
   gripper: number;
-  render_fps: number;
-  viewers: number;
+  render_fps?: number;
+  viewers?: number;
   episode: LiveEpisode | null;
   progress: { success: boolean; partial: number; sub_goals: SubGoal[] } | null;
 }

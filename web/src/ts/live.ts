@@ -291,8 +291,10 @@ function onStatus(status: StatusEvent): void {
   ui.ee.textContent = status.ee.map((v) => fmt(v, 3)).join("  ");
   ui.ee.dataset["ee"] = JSON.stringify(status.ee);
   ui.gripper.textContent = fmt(status.gripper, 2);
-  ui.viewers.textContent = String(status.viewers);
-  ui.renderFps.textContent = `${fmt(status.render_fps, 1)} fps`;
+  // viewers may be missing from status; health has it too
+  const viewers = status.viewers ?? state.health?.viewers;
+  ui.viewers.textContent = viewers === undefined ? "\u2014" : String(viewers);
+  ui.renderFps.textContent = status.render_fps === undefined ? "\u2014" : `${fmt(status.render_fps, 1)} fps`;
   ui.seedCurrent.textContent = String(status.seed);
   // the station's own scene and task, for tests and for the picker's owner
   ui.seedCurrent.dataset["scene"] = status.scene;
