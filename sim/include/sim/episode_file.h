@@ -1,7 +1,9 @@
 #pragma once
 
+#include <chrono>
 #include <cstdint>
 #include <filesystem>
+#include <memory>
 #include <map>
 #include <optional>
 #include <string>
@@ -44,6 +46,8 @@ struct EpisodeSummary {
   std::vector<std::string> cameras;
   /// Size of the stored frames, pixels (0 when there are none).
   int frame_width = 0, frame_height = 0;
+  /// Control steps per second of the world that ran the episode (stored in env_args).
+  double control_hz = 5.0;
 };
 
 /// A recorded episode: the summary plus its trajectory. With T = summary.steps:
@@ -65,6 +69,18 @@ struct EpisodeRecord {
 /// nothing else (no '/', no '.') is ever accepted.
 bool is_valid_episode_id(std::string_view id);
 
+/// The id of an episode started at `started_at`: `<UTC yyyymmddThhmmss>-<scene>-<task>-s<seed>`,
+/// e.g. `20261213T061500-drawer-open_drawer-s7`. Characters outside [A-Za-z0-9_-] become '_'
+/// and, past 64 characters, the scene and task are shortened (the time and seed always stay),
+/// so the result is always a valid id. Episodes of the same scene, task and seed started within
+/// the same second get the same id.
+std::string make_episode_id(std::chrono::system_clock::time_point started_at,
+                            std::string_view scene, std::string_view task, std::uint64_t seed);
+
+/// `time` as UTC ISO 8601 with milliseconds, e.g. "2026-12-13T06:15:00.123Z" (the format of
+/// EpisodeSummary::started_at).
+std::string format_utc_timestamp(std::chrono::system_clock::time_point time);
+
 /// Throws InputError naming the record's id and the first inconsistency: an invalid id, array
 /// lengths that disagree with `summary.steps`, frames of mixed sizes, a non-finite action.
 void validate_episode_record(const EpisodeRecord& record);
@@ -82,7 +98,11 @@ void validate_episode_record(const EpisodeRecord& record);
 ///   /data/demo_0/step_wall_s  float64 [T]
 ///   /data/demo_0/obs/proprio  float64 [T, 7]   (and next_obs/proprio, shifted by one)
 ///   /data/demo_0/obs/<camera>_image uint8 [T, H, W, 3]  (final frames in next_obs likewise)
+///   /data/demo_0/final_obs/proprio, final_obs/<camera>_image  the entry after the last
+///                             action ([7], [H, W, 3]), so that an episode of 0 steps keeps its one
 ///   /data/demo_0/goal_image   uint8   [H, W, 3] when present
+/// Images are chunked one frame per chunk and deflate-compressed. `error` is an attribute only
+/// when the episode has one.
 /// The file is written to a temporary name beside `path`, flushed to disk and renamed onto
 /// `path`, so `path` is either absent or complete. Validates first; throws InputError naming
 /// the path or the bad field.
@@ -104,5 +124,34 @@ Image read_episode_frame(const std::filesystem::path& path, std::string_view cam
 /// given, /data attrs total and env_args), temporary name then rename; for training exports.
 void write_dataset_file(const std::vector<EpisodeRecord>& records,
                         const std::filesystem::path& path);
+
+/// Writes a dataset file as write_dataset_file does, one episode at a time, so that an export
+/// holds one episode in memory rather than all of them. Demos are numbered in the order added.
+/// The file appears at `path` only on commit(); a writer destroyed before that removes its
+/// temporary file and leaves `path` as it was. Movable, not copyable; a moved-from writer may only
+/// be destroyed or assigned to.
+class DatasetFileWriter final {
+ public:
+  /// Creates the temporary file beside `path`; throws InputError naming `path`.
+  explicit DatasetFileWriter(std::filesystem::path path);
+  ~DatasetFileWriter();
+  DatasetFileWriter(DatasetFileWriter&&) noexcept;
+  DatasetFileWriter& operator=(DatasetFileWriter&&) noexcept;
+  DatasetFileWriter(const DatasetFileWriter&) = delete;
+  DatasetFileWriter& operator=(const DatasetFileWriter&) = delete;
+
+  /// Validates and appends `record` as the next demo. Throws InputError naming the record's id
+  /// for an invalid record or a control rate that differs from the first record's.
+  void add(const EpisodeRecord& record);
+  /// Demos added so far.
+  int episodes() const;
+  /// Writes /data's attributes, flushes the file to disk and renames it onto `path`. Throws
+  /// InputError naming `path`; a writer can be committed once.
+  void commit();
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
 
 }  // namespace tra::sim
