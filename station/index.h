@@ -54,6 +54,9 @@ struct ReconcileReport {
   int removed = 0;               ///< rows whose file is gone
   int temporaries_deleted = 0;   ///< leftovers of writes interrupted by a crash
   std::vector<std::string> unreadable;  ///< files that are not valid episodes, with the reason
+  /// When index.sqlite was corrupt: what was wrong and where the bad file was moved (the index
+  /// was then rebuilt from the files). Empty otherwise.
+  std::string database_recovered;
 };
 
 /// The episode store: a folder of episode files (`<id>.h5`, written by
@@ -66,9 +69,12 @@ struct ReconcileReport {
 class EpisodeIndex final {
  public:
   /// Opens (creating when needed) the folder and its index, then reconciles: indexes complete
-  /// episode files that are missing from it (e.g. written just before a crash), drops rows whose
-  /// file is gone and deletes temporary files of interrupted writes. A corrupt index database is
-  /// rebuilt from the files. Throws std::runtime_error naming the folder when it cannot be used.
+  /// episode files that are missing from it (e.g. written just before a crash) or changed since
+  /// they were indexed, drops rows whose file is gone, recovers human scores that reached their
+  /// file but not the index, and deletes temporary files (`.*.tmp`) of interrupted writes: those
+  /// untouched for a minute, as a younger one may be a write in progress in another process. A
+  /// corrupt index database is moved aside and rebuilt from the files. Throws std::runtime_error
+  /// naming the folder when it cannot be used.
   explicit EpisodeIndex(std::filesystem::path dir);
   ~EpisodeIndex();
   EpisodeIndex(const EpisodeIndex&) = delete;
@@ -83,17 +89,21 @@ class EpisodeIndex final {
   std::filesystem::path video_path(std::string_view id) const;
 
   /// Indexes an episode whose file is already in place (replacing a row with the same id).
+  /// Throws sim::InputError for an invalid id or a missing file.
   void add(const sim::EpisodeSummary& summary);
+  /// Throws sim::InputError for a negative limit or offset.
   std::vector<EpisodeRow> list(const EpisodeFilter& filter = {}) const;
   /// The row of `id`, or nullopt when no such episode is indexed (an invalid id included).
   std::optional<EpisodeRow> find(std::string_view id) const;
 
   /// Records a human score: appended (and flushed to disk) to the episode's scores file, then
-  /// indexed. Throws sim::InputError for an unknown episode, a label other than success,
-  /// partial or fail, or a note over 2000 bytes.
+  /// indexed. Throws sim::InputError for an invalid or unknown episode id, a label other than
+  /// success, partial or fail, a note over 2000 bytes, a scorer over 200 bytes, or text that is
+  /// not UTF-8.
   HumanScore add_human_score(std::string_view id, std::string_view label, std::string_view note,
                              std::string_view scorer);
-  /// Every human score of an episode, oldest first.
+  /// Every human score of an episode, oldest first (none for an unknown id); throws
+  /// sim::InputError for an invalid id.
   std::vector<HumanScore> human_scores(std::string_view id) const;
 
   /// Automatic and human success per (scene, task, driver), sorted by those keys.
