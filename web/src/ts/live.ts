@@ -220,7 +220,8 @@ function onMessage(data: ArrayBuffer | string): void {
     case "episode_started":
       log.add(
         "ok",
-        `episode started: ${event.driver} ${event.kind} of ${event.task}, seed ${event.seed}: "${event.instruction}"`,
+        `episode started: ${event.driver || "?"} ${event.kind || ""} of ${event.task || ui.task.value}, ` +
+          `seed ${event.seed}${event.instruction ? `: "${event.instruction}"` : ""}`,
       );
       announce(`${event.driver} episode started`);
       if (event.driver === "teleop") focusStage();
@@ -262,6 +263,7 @@ function onWelcome(event: WelcomeEvent): void {
       (event.token_required ? ", token required to take control" : ""),
   );
   showTokenField(event.token_required);
+  void loadHealth();
   // the speed sliders never exceed what the server accepts
   const maxT = event.limits.max_translation_m;
   const maxR = event.limits.max_rotation_rad;
@@ -401,14 +403,22 @@ function announce(text: string): void {
 
 // --- scenes, tasks, goals ------------------------------------------------------------------
 
+function formatUptime(seconds: number): string {
+  if (seconds < 120) return `${Math.round(seconds)} s`;
+  if (seconds < 7200) return `${Math.round(seconds / 60)} min`;
+  return `${(seconds / 3600).toFixed(1)} h`;
+}
+
 async function loadHealth(): Promise<void> {
   try {
     const health = await getJson<Health>("/api/health");
     state.health = health;
-    ui.health.textContent =
-      `${health.scene} · ${health.stream.width}x${health.stream.height}@${health.stream.fps} · ` +
-      `${health.viewers} viewer${health.viewers === 1 ? "" : "s"} · up ${Math.round(health.uptime_s)} s`;
-    ui.health.title = `EGL: ${health.egl}\nrecordings: ${health.recordings}`;
+    const parts = [health.scene];
+    if (health.stream) parts.push(`${health.stream.width}x${health.stream.height}@${health.stream.fps}`);
+    if (Number.isFinite(health.viewers)) parts.push(`${health.viewers} viewer${health.viewers === 1 ? "" : "s"}`);
+    if (Number.isFinite(health.uptime_s)) parts.push(`up ${formatUptime(health.uptime_s)}`);
+    ui.health.textContent = parts.join(" \u00b7 ");
+    ui.health.title = `EGL: ${health.egl || "unknown"}\nrecordings: ${health.recordings}`;
     ui.driverPolicy.disabled = !health.policy;
     ui.policyName.textContent = health.policy ? health.policy : "none loaded";
     if (!health.policy && ui.driverPolicy.checked) byId<HTMLInputElement>("driver-teleop").checked = true;
