@@ -74,7 +74,7 @@ function sceneChart(scene: string, stats: Stat[]): HTMLElement {
     const { stat } = row;
     const barY = y;
     if (row.first) {
-      parts.push(svg("text", { x: kLabelWidth - 6, y: barY + kBarHeight - 2, class: "label", "text-anchor": "end" }, row.task));
+      parts.push(svg("text", { x: kLabelWidth - 10, y: barY + kBarHeight - 2, class: "label", "text-anchor": "end" }, row.task));
     }
     const w = Math.max(0, Math.min(1, stat.rate)) * kBarWidth;
     const title = `${stat.task}, ${stat.driver}: ${stat.successes}/${stat.episodes} successful (${Math.round(stat.rate * 100)}%), mean partial ${Math.round(stat.mean_partial * 100)}%` +
