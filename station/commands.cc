@@ -11,7 +11,10 @@
 #include <nlohmann/json.hpp>
 
 #include "args.h"
+#include "expert_recording.h"
+#include "index.h"
 #include "sim/episode.h"
+#include "sim/episode_file.h"
 #include "sim/error.h"
 #include "sim/expert.h"
 #include "sim/renderer.h"
@@ -62,13 +65,12 @@ std::vector<sim::Task> selected_tasks(const Args& args) {
   return tasks;
 }
 
-sim::EpisodeResult expert_episode(sim::World& world, const sim::Task& task, std::uint64_t seed,
-                                  bool record, const sim::EpisodeOptions::StepCallback& on_step = {}) {
+// an unrecorded expert episode that runs the whole plan, as the success table counts them
+sim::EpisodeResult expert_episode(sim::World& world, const sim::Task& task, std::uint64_t seed) {
   sim::ScriptedExpert expert(task.expert);
   sim::EpisodeOptions options;
   options.stop_on_success = false;
-  options.record = record;
-  options.on_step = on_step;
+  options.record = false;
   return sim::run_episode(world, task, expert, seed, options);
 }
 
@@ -115,20 +117,24 @@ int run_render(int argc, char** argv) {
 }
 
 int run_demos(int argc, char** argv) {
-  Args args(argc, argv, 2, {"scene", "task", "episodes", "out", "seed-start"});
+  Args args(argc, argv, 2, {"scene", "task", "episodes", "out", "seed-start", "size", "egl"});
   const sim::Scene scene = sim::load_scene(args.text("scene"));
   const sim::Task task = sim::find_task(scene, args.text("task"));
   const long long episodes = args.integer("episodes", 10, 1, 1000000);
   const long long first_seed = args.integer("seed-start", 0);
-  const fs::path out = args.text("out");
-  fs::create_directories(out);
+  ExpertRecordingOptions recording;
+  std::tie(recording.frame_width, recording.frame_height) = args.size("size", {128, 128});
+  EpisodeIndex index(args.text("out"));
   sim::World world(scene);
+  sim::Renderer renderer(world.model(), renderer_options(args));
   int successes = 0;
   for (long long i = 0; i < episodes; ++i) {
     const auto seed = static_cast<std::uint64_t>(first_seed + i);
-    const sim::EpisodeResult e = expert_episode(world, task, seed, true);
-    const fs::path file = out / (scene.name + "-" + task.id + "-seed" + std::to_string(seed) + ".json");
-    sim::write_episode_json(e, file);
+    const sim::EpisodeRecord record = record_expert_episode(world, renderer, task, seed, recording);
+    const sim::EpisodeSummary& e = record.summary;
+    const fs::path file = index.episode_path(e.id);
+    sim::write_episode_file(record, file);
+    index.add(e);
     successes += e.progress.success ? 1 : 0;
     std::printf("%s  steps %3d  success %d  partial %.2f%s\n", file.string().c_str(), e.steps,
                 e.progress.success, e.progress.partial,
@@ -156,7 +162,7 @@ int run_expert_eval(int argc, char** argv) {
     const auto start = Clock::now();
     for (long long i = 0; i < seeds; ++i) {
       const auto seed = static_cast<std::uint64_t>(first_seed + i);
-      const sim::EpisodeResult e = expert_episode(*world, task, seed, false);
+      const sim::EpisodeResult e = expert_episode(*world, task, seed);
       successes += e.progress.success ? 1 : 0;
       if (!e.progress.success) failed.push_back(seed);
       partial += e.progress.partial;
@@ -182,37 +188,27 @@ int run_expert_eval(int argc, char** argv) {
 
 int run_showcase(int argc, char** argv) {
   Args args(argc, argv, 2, {"out", "scene", "task", "seed", "size", "egl"});
-  const fs::path out = args.text("out", "recordings");
   const sim::Scene scene = sim::load_scene(args.text("scene", "drawer"));
   const sim::Task task = sim::find_task(scene, args.text("task", "put_mushroom_in_drawer"));
   const auto seed = static_cast<std::uint64_t>(args.integer("seed", 0));
   const auto [width, height] = args.size("size", {640, 480});
-  fs::create_directories(out);
+  EpisodeIndex index(args.text("out", "recordings"));
 
   sim::World world(scene);
   sim::Renderer renderer(world.model(), renderer_options(args));
-  const std::string stem = scene.name + "-" + task.id + "-seed" + std::to_string(seed);
-  sim::VideoWriter video(out / (stem + ".mp4"), world.options().control_hz, width, height);
   std::vector<sim::Image> frames;
   std::vector<std::string> captions;
-  sim::Image frame;
-  auto capture = [&](const sim::World& w, const std::string& caption) {
-    renderer.render_into(w.data(), "over_shoulder", width, height, frame);
-    video.write(frame);
-    frames.push_back(frame);
-    captions.push_back(caption);
+  ExpertRecordingOptions recording;
+  recording.on_state = [&](const sim::World& w, const sim::TaskProgress& p) {
+    frames.push_back(renderer.render(w.data(), "over_shoulder", width, height));
+    captions.push_back("step " + std::to_string(w.step_index()) + (p.success ? "  success" : ""));
   };
-  sim::ScriptedExpert expert(task.expert);
-  sim::EpisodeOptions options;
-  options.stop_on_success = false;
-  options.on_step = [&](const sim::World& w, const sim::Action&, const sim::TaskProgress& p) {
-    capture(w, "step " + std::to_string(w.step_index()) + (p.success ? "  success" : ""));
-  };
-  world.reset(seed, task.start);
-  capture(world, "step 0");
-  const sim::EpisodeResult e = sim::run_episode(world, task, expert, seed, options);
-  video.close();
+  const sim::EpisodeRecord record = record_expert_episode(world, renderer, task, seed, recording);
+  const sim::EpisodeSummary& e = record.summary;
 
+  sim::VideoWriter video(index.video_path(e.id), e.control_hz, width, height);
+  for (const auto& frame : frames) video.write(frame);
+  video.close();
   // twelve frames spread over the episode, first and last included
   std::vector<sim::Image> picked;
   std::vector<std::string> picked_captions;
@@ -222,10 +218,11 @@ int run_showcase(int argc, char** argv) {
     picked.push_back(frames[k]);
     picked_captions.push_back(captions[k]);
   }
-  const fs::path sheet = out / (stem + "-sheet.png");
+  const fs::path sheet = index.dir() / (e.id + "-sheet.png");
   sim::write_png(sim::contact_sheet(picked, 4, picked_captions), sheet.string());
-  const fs::path episode = out / (stem + ".json");
-  sim::write_episode_json(e, episode);
+  const fs::path episode = index.episode_path(e.id);
+  sim::write_episode_file(record, episode);
+  index.add(e);
 
   std::printf("task     %s: \"%s\"\n", task.id.c_str(), task.instruction.c_str());
   std::printf("result   %s after %d steps (partial %.2f)\n",

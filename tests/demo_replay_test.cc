@@ -1,11 +1,14 @@
-// Episodes that `station demos` writes replay bit for bit through the sim library.
+// Episodes that `station demos` writes are complete episode files that replay bit for bit through
+// the sim library.
+
+#include <unistd.h>
 
 #include <cstdlib>
 #include <filesystem>
 
 #include <gtest/gtest.h>
 
-#include "sim/episode.h"
+#include "sim/episode_file.h"
 #include "sim/task.h"
 
 namespace tra {
@@ -24,13 +27,28 @@ TEST(DemoReplay, EpisodesWrittenByTheStationReplayExactly) {
   sim::World world(scene);
   int replayed = 0;
   for (const auto& entry : std::filesystem::directory_iterator(dir)) {
-    const sim::EpisodeResult e = sim::read_episode_json(entry.path());
-    EXPECT_TRUE(e.progress.success) << entry.path();
-    world.reset(e.seed, task.start);
+    if (entry.path().extension() != ".h5") continue;
+    const sim::EpisodeRecord e = sim::read_episode_file(entry.path());
+    const sim::EpisodeSummary& s = e.summary;
+    EXPECT_EQ(entry.path().stem(), s.id);
+    EXPECT_TRUE(s.progress.success) << entry.path();
+    EXPECT_EQ(s.kind, "eval");
+    EXPECT_EQ(s.driver, "expert");
+    EXPECT_EQ(s.cameras, (std::vector<std::string>{"over_shoulder", "wrist"}));
+    for (const auto& [camera, frames] : e.frames) {
+      ASSERT_EQ(frames.size(), e.states.size()) << camera;
+      EXPECT_EQ(frames.back().width, 128);
+      EXPECT_EQ(frames.back().height, 128);
+    }
+    // the task holds in the final state, by the recorded sub-goals too
+    for (const auto met : e.sub_goals_met.back()) EXPECT_EQ(met, 1);
+
+    world.reset(s.seed, task.start);
     ASSERT_EQ(world.save_state(), e.states.front()) << entry.path();
     for (std::size_t i = 0; i < e.actions.size(); ++i) {
       world.step(e.actions[i]);
       ASSERT_EQ(world.save_state(), e.states[i + 1]) << entry.path() << " step " << i;
+      ASSERT_EQ(world.proprio(), e.proprio[i + 1]) << entry.path() << " step " << i;
     }
     ++replayed;
   }

@@ -1,7 +1,5 @@
 #include "sim/episode.h"
 
-#include <fstream>
-
 #include <gtest/gtest.h>
 
 #include "sim/error.h"
@@ -15,12 +13,6 @@ class EpisodeTest : public ::testing::Test {
   Scene scene_ = load_scene("drawer");
   Task task_ = find_task(scene_, "open_drawer");
   World world_{scene_};
-  std::filesystem::path dir_ = [] {
-    auto d = std::filesystem::temp_directory_path() / ("tra_episode_" + std::to_string(::getpid()));
-    std::filesystem::create_directories(d);
-    return d;
-  }();
-  void TearDown() override { std::filesystem::remove_all(dir_); }
 
   EpisodeResult expert_episode(std::uint64_t seed) {
     ScriptedExpert expert(task_.expert);
@@ -48,47 +40,6 @@ TEST_F(EpisodeTest, ReplayingRecordedActionsReproducesEveryState) {
   for (std::size_t i = 0; i < e.actions.size(); ++i) {
     world_.step(e.actions[i]);
     ASSERT_EQ(world_.save_state(), e.states[i + 1]) << "step " << i;
-  }
-}
-
-TEST_F(EpisodeTest, JsonRoundTripKeepsEveryValueExactly) {
-  const EpisodeResult e = expert_episode(4);
-  const auto path = dir_ / "episode.json";
-  write_episode_json(e, path);
-  EXPECT_FALSE(std::filesystem::exists(dir_ / "episode.json.tmp"));
-  const EpisodeResult back = read_episode_json(path);
-  EXPECT_EQ(back.seed, e.seed);
-  EXPECT_EQ(back.steps, e.steps);
-  EXPECT_EQ(back.progress.success, e.progress.success);
-  EXPECT_EQ(back.actions, e.actions);
-  EXPECT_EQ(back.proprio, e.proprio);
-  EXPECT_EQ(back.states, e.states);
-}
-
-TEST_F(EpisodeTest, TruncatedOrInconsistentFilesAreRejectedNamingTheFile) {
-  const EpisodeResult e = expert_episode(5);
-  const auto path = dir_ / "episode.json";
-  write_episode_json(e, path);
-  std::string text;
-  {
-    std::ifstream in(path);
-    text.assign(std::istreambuf_iterator<char>(in), {});
-  }
-  std::ofstream(dir_ / "cut.json") << text.substr(0, text.size() / 2);
-  try {
-    read_episode_json(dir_ / "cut.json");
-    FAIL();
-  } catch (const InputError& err) {
-    EXPECT_NE(std::string(err.what()).find("cut.json"), std::string::npos) << err.what();
-  }
-  EpisodeResult broken = e;
-  broken.states.pop_back();
-  write_episode_json(broken, dir_ / "short.json");
-  try {
-    read_episode_json(dir_ / "short.json");
-    FAIL();
-  } catch (const InputError& err) {
-    EXPECT_NE(std::string(err.what()).find("do not match"), std::string::npos) << err.what();
   }
 }
 

@@ -1,6 +1,5 @@
 #pragma once
 
-#include <filesystem>
 #include <functional>
 #include <optional>
 #include <string>
@@ -55,12 +54,5 @@ struct EpisodeResult {
 /// error ends the episode and is reported in the result; the caller's process keeps running.
 EpisodeResult run_episode(World& world, const Task& task, Driver& driver, std::uint64_t seed,
                           const EpisodeOptions& options = {});
-
-/// Writes an episode as one JSON file (the interim episode format), to a temporary name renamed
-/// into place when complete. Throws InputError naming the path on failure.
-void write_episode_json(const EpisodeResult& episode, const std::filesystem::path& path);
-
-/// Reads an episode written by write_episode_json; throws InputError naming the file.
-EpisodeResult read_episode_json(const std::filesystem::path& path);
 
 }  // namespace tra::sim
