@@ -12,7 +12,6 @@
 #include <fstream>
 #include <map>
 #include <mutex>
-#include <set>
 #include <stdexcept>
 
 #include <nlohmann/json.hpp>
@@ -67,9 +66,7 @@ class SqliteError final : public std::runtime_error {
  public:
   SqliteError(const std::string& message, int result_code)
       : std::runtime_error(message), code(result_code) {}
-  bool corrupt() const {
-    return (code & 0xff) == SQLITE_CORRUPT || (code & 0xff) == SQLITE_NOTADB;
-  }
+  bool corrupt() const { return (code & 0xff) == SQLITE_CORRUPT || (code & 0xff) == SQLITE_NOTADB; }
   int code;
 };
 
@@ -164,10 +161,10 @@ struct FileStamp {
 std::optional<FileStamp> stamp_of(const fs::path& path) {
   struct stat info {};
   if (::stat(path.c_str(), &info) != 0 || !S_ISREG(info.st_mode)) return std::nullopt;
-  return FileStamp{static_cast<std::int64_t>(info.st_ino),
-                   static_cast<std::int64_t>(info.st_mtim.tv_sec) * 1'000'000'000 +
-                       info.st_mtim.tv_nsec,
-                   static_cast<std::int64_t>(info.st_size)};
+  return FileStamp{
+      static_cast<std::int64_t>(info.st_ino),
+      static_cast<std::int64_t>(info.st_mtim.tv_sec) * 1'000'000'000 + info.st_mtim.tv_nsec,
+      static_cast<std::int64_t>(info.st_size)};
 }
 
 std::int64_t size_or_zero(const fs::path& path) {
@@ -242,6 +239,11 @@ struct EpisodeIndex::Impl {
     }
   }
 
+  std::int64_t schema_version() const {
+    Statement version = statement("PRAGMA user_version");
+    return version.next() ? version.integer(0) : 0;
+  }
+
   // opens index.sqlite, checks it and brings its schema to kSchemaVersion (emptying it if needed)
   void open_database() {
     sqlite3* raw = nullptr;
@@ -249,7 +251,8 @@ struct EpisodeIndex::Impl {
                                    SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE, nullptr);
     db.reset(raw);
     if (rc != SQLITE_OK) {
-      throw SqliteError(context + ": cannot open: " + (raw ? sqlite3_errmsg(raw) : sqlite3_errstr(rc)), rc);
+      throw SqliteError(
+          context + ": cannot open: " + (raw ? sqlite3_errmsg(raw) : sqlite3_errstr(rc)), rc);
     }
     sqlite3_busy_timeout(db.get(), kBusyTimeoutMs);
     exec("PRAGMA journal_mode = WAL");
@@ -258,9 +261,12 @@ struct EpisodeIndex::Impl {
     if (!check.next() || check.text(0) != "ok") {
       throw SqliteError(context + ": integrity check failed: " + check.text(0), SQLITE_CORRUPT);
     }
-    Statement version = statement("PRAGMA user_version");
-    if (version.next() && version.integer(0) == kSchemaVersion) return;
+    if (schema_version() == kSchemaVersion) return;
     exec("BEGIN IMMEDIATE");
+    if (schema_version() == kSchemaVersion) {  // another process made it meanwhile
+      exec("COMMIT");
+      return;
+    }
     exec("DROP TABLE IF EXISTS episodes; DROP TABLE IF EXISTS human_scores");
     exec(kSchema);
     exec(("PRAGMA user_version = " + std::to_string(kSchemaVersion)).c_str());
@@ -278,8 +284,8 @@ struct EpisodeIndex::Impl {
       std::error_code error;
       if (fs::exists(from, error)) fs::rename(from, aside.string() + extra, error);
       if (error) {
-        throw std::runtime_error(context + ": corrupt (" + reason + ") and cannot be moved aside: " +
-                                 error.message());
+        throw std::runtime_error(context + ": corrupt (" + reason +
+                                 ") and cannot be moved aside: " + error.message());
       }
     }
     return reason + "; moved to " + aside.filename().string() + " and rebuilt";
@@ -400,8 +406,8 @@ struct EpisodeIndex::Impl {
     };
     std::map<std::string, Indexed> indexed;
     {
-      Statement rows = statement(
-          "SELECT id, file_inode, file_mtime_ns, file_bytes, scores_bytes FROM episodes");
+      Statement rows =
+          statement("SELECT id, file_inode, file_mtime_ns, file_bytes, scores_bytes FROM episodes");
       while (rows.next()) {
         indexed[rows.text(0)] = {{rows.integer(1), rows.integer(2), rows.integer(3)},
                                  rows.integer(4)};
@@ -535,8 +541,8 @@ ORDER BY e.started_at DESC, e.id DESC LIMIT ?6 OFFSET ?7)sql");
     EpisodeRow row;
     row.summary = summary_from(rows);
     if (!rows.is_null(20)) {
-      row.human = HumanScore{row.summary.id, rows.text(20), rows.text(21), rows.text(22),
-                             rows.text(23)};
+      row.human =
+          HumanScore{row.summary.id, rows.text(20), rows.text(21), rows.text(22), rows.text(23)};
     }
     row.file = x.dir / (row.summary.id + ".h5");
     out.push_back(std::move(row));
@@ -554,8 +560,8 @@ std::optional<EpisodeRow> EpisodeIndex::find(std::string_view id) const {
   EpisodeRow row;
   row.summary = summary_from(rows);
   if (!rows.is_null(20)) {
-    row.human = HumanScore{row.summary.id, rows.text(20), rows.text(21), rows.text(22),
-                           rows.text(23)};
+    row.human =
+        HumanScore{row.summary.id, rows.text(20), rows.text(21), rows.text(22), rows.text(23)};
   }
   row.file = x.dir / (row.summary.id + ".h5");
   return row;
@@ -565,8 +571,7 @@ HumanScore EpisodeIndex::add_human_score(std::string_view id, std::string_view l
                                          std::string_view note, std::string_view scorer) {
   require_valid_id(id);
   if (!is_valid_label(label)) {
-    throw sim::InputError("label '" + std::string(label) +
-                          "': expected success, partial or fail");
+    throw sim::InputError("label '" + std::string(label) + "': expected success, partial or fail");
   }
   if (note.size() > kMaxNoteBytes) {
     throw sim::InputError("note of " + std::to_string(note.size()) + " bytes: at most " +

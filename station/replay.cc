@@ -1,5 +1,6 @@
 #include "replay.h"
 
+#include <algorithm>
 #include <bit>
 #include <cmath>
 #include <limits>

@@ -7,12 +7,12 @@
 
 #include <algorithm>
 #include <array>
-#include <cstdio>
 #include <cerrno>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
-#include <future>
 #include <ctime>
+#include <future>
 #include <limits>
 #include <set>
 #include <utility>
@@ -199,8 +199,8 @@ void write_text_attribute(const FileContext& ctx, hid_t loc, const char* name,
   const Handle type = text_type(ctx, text.size());
   const Handle space = scalar_space(ctx);
   const Handle attribute =
-      ctx.check(H5Acreate2(loc, name, type.get(), space.get(), H5P_DEFAULT, H5P_DEFAULT),
-                H5Aclose, std::string("cannot create attribute '") + name + "'");
+      ctx.check(H5Acreate2(loc, name, type.get(), space.get(), H5P_DEFAULT, H5P_DEFAULT), H5Aclose,
+                std::string("cannot create attribute '") + name + "'");
   std::string padded(text);
   padded.resize(std::max<std::size_t>(1, text.size()), '\0');
   ctx.check(H5Awrite(attribute.get(), type.get(), padded.data()),
@@ -482,7 +482,8 @@ std::vector<hsize_t> dataset_dims(const FileContext& ctx, hid_t dataset, const s
 
 // opens `name` and checks its shape against `expected` (kAnyExtent matches any extent)
 Handle open_dataset(const FileContext& ctx, hid_t loc, const std::string& name,
-                    const std::vector<hsize_t>& expected, std::vector<hsize_t>* dims_out = nullptr) {
+                    const std::vector<hsize_t>& expected,
+                    std::vector<hsize_t>* dims_out = nullptr) {
   if (H5Lexists(loc, name.c_str(), H5P_DEFAULT) <= 0) ctx.fail("no dataset '" + name + "'");
   Handle dataset = ctx.check(H5Dopen2(loc, name.c_str(), H5P_DEFAULT), H5Dclose,
                              "cannot open dataset '" + name + "'");
@@ -509,9 +510,9 @@ std::vector<T> read_dataset(const FileContext& ctx, hid_t loc, const std::string
   for (const hsize_t d : dims) count *= static_cast<std::size_t>(d);
   std::vector<T> values(count);
   if (count > 0) {
-    ctx.check(H5Dread(dataset.get(), H5Types<T>::memory(), H5S_ALL, H5S_ALL, H5P_DEFAULT,
-                      values.data()),
-              "cannot read dataset '" + name + "'");
+    ctx.check(
+        H5Dread(dataset.get(), H5Types<T>::memory(), H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data()),
+        "cannot read dataset '" + name + "'");
   }
   if (dims_out) *dims_out = dims;
   return values;
@@ -544,8 +545,8 @@ std::vector<std::string> parse_cameras(const FileContext& ctx, const std::string
 int read_int_attribute(const FileContext& ctx, hid_t loc, const char* name, int lo, int hi) {
   const auto value = read_attribute<std::int64_t>(ctx, loc, name);
   if (value < lo || value > hi) {
-    ctx.fail(std::string("attribute '") + name + "' = " + std::to_string(value) +
-             " is outside [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
+    ctx.fail(std::string("attribute '") + name + "' = " + std::to_string(value) + " is outside [" +
+             std::to_string(lo) + ", " + std::to_string(hi) + "]");
   }
   return static_cast<int>(value);
 }
@@ -649,7 +650,8 @@ std::string make_episode_id(std::chrono::system_clock::time_point started_at,
   std::strftime(stamp, sizeof stamp, "%Y%m%dT%H%M%S", &utc);
   const std::string suffix = "-s" + std::to_string(seed);
   std::string middle = std::string(scene) + "-" + std::string(task);
-  std::replace_if(middle.begin(), middle.end(), [](char c) { return !is_id_character(c); }, '_');
+  std::replace_if(
+      middle.begin(), middle.end(), [](char c) { return !is_id_character(c); }, '_');
   // 15 + 1 + 22 at most leaves the scene and task 26 characters or more
   const std::size_t room = 64 - std::strlen(stamp) - 1 - suffix.size();
   if (middle.size() > room) middle.resize(room);
@@ -729,8 +731,8 @@ void validate_episode_record(const EpisodeRecord& record) {
   }
   auto check_image = [&](const Image& image, const std::string& what) {
     if (image.width <= 0 || image.height <= 0 ||
-        image.rgb.size() != 3 * static_cast<std::size_t>(image.width) *
-                                static_cast<std::size_t>(image.height)) {
+        image.rgb.size() !=
+            3 * static_cast<std::size_t>(image.width) * static_cast<std::size_t>(image.height)) {
       fail(what + " is a malformed " + std::to_string(image.width) + "x" +
            std::to_string(image.height) + " image of " + std::to_string(image.rgb.size()) +
            " bytes");
@@ -789,9 +791,9 @@ DatasetFileWriter::DatasetFileWriter(fs::path path) {
   if (path.filename().empty()) ctx.fail("not a file name");
   impl_ = std::make_unique<Impl>(std::move(path), std::move(ctx));
   const FileContext& c = impl_->ctx;
-  impl_->file = c.check(H5Fcreate(impl_->temporary.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT,
-                                  H5P_DEFAULT),
-                        H5Fclose, "cannot create " + impl_->temporary.string());
+  impl_->file =
+      c.check(H5Fcreate(impl_->temporary.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT),
+              H5Fclose, "cannot create " + impl_->temporary.string());
   impl_->data = create_group(c, impl_->file.get(), "data");
 }
 
@@ -865,7 +867,8 @@ EpisodeRecord read_episode_file(const fs::path& path) {
   const auto steps = static_cast<hsize_t>(s.steps);
 
   std::vector<hsize_t> dims;
-  const std::vector<double> states = read_dataset<double>(ctx, demo, "states", {steps, kAnyExtent}, &dims);
+  const std::vector<double> states =
+      read_dataset<double>(ctx, demo, "states", {steps, kAnyExtent}, &dims);
   const hsize_t state_size = dims[1];
   if (state_size == 0) ctx.fail("dataset 'states' has no values per state");
   for (hsize_t t = 0; t < steps; ++t) {
@@ -914,8 +917,8 @@ Image read_episode_frame(const fs::path& path, std::string_view camera, int inde
   const FileContext& ctx = episode.ctx;
   const EpisodeSummary& s = episode.summary;
   if (std::find(s.cameras.begin(), s.cameras.end(), camera) == s.cameras.end()) {
-    ctx.fail("no camera '" + std::string(camera) + "' (stored: " +
-             (s.cameras.empty() ? std::string("none") : join(s.cameras)) + ")");
+    ctx.fail("no camera '" + std::string(camera) +
+             "' (stored: " + (s.cameras.empty() ? std::string("none") : join(s.cameras)) + ")");
   }
   if (index < 0 || index > s.steps) {
     ctx.fail("frame " + std::to_string(index) + " of camera '" + std::string(camera) +

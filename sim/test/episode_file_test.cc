@@ -290,8 +290,8 @@ TEST_F(EpisodeFileTest, ReadsOneFrameByIndexAndNamesTheValidRange) {
 }
 
 TEST_F(EpisodeFileTest, InvalidIdsAreRejectedBeforeAnyFileIsWritten) {
-  for (const std::string& id :
-       std::vector<std::string>{"", "../../etc/passwd", "a.b", "a/b", "sp ace", std::string(65, 'x')}) {
+  for (const std::string& id : std::vector<std::string>{"", "../../etc/passwd", "a.b", "a/b",
+                                                        "sp ace", std::string(65, 'x')}) {
     EXPECT_FALSE(is_valid_episode_id(id)) << id;
     EpisodeRecord r = make_record(id, 2);
     const std::string error = input_error_of([&] { write_episode_file(r, dir_ / "bad.h5"); });
@@ -310,8 +310,9 @@ TEST_F(EpisodeFileTest, InconsistentRecordsAreRejectedNamingTheField) {
     return input_error_of([&] { validate_episode_record(r); });
   };
   EXPECT_EQ(error_of([](EpisodeRecord&) {}), "(no InputError)");
-  EXPECT_NE(error_of([](EpisodeRecord& r) { r.states.pop_back(); })
-                .find("episode 'ep': states has 4 entries, expected 5 for 4 steps"),
+  EXPECT_NE(error_of([](EpisodeRecord& r) {
+              r.states.pop_back();
+            }).find("episode 'ep': states has 4 entries, expected 5 for 4 steps"),
             std::string::npos);
   EXPECT_NE(error_of([](EpisodeRecord& r) { r.actions.push_back({}); }).find("actions has 5"),
             std::string::npos);
@@ -319,23 +320,29 @@ TEST_F(EpisodeFileTest, InconsistentRecordsAreRejectedNamingTheField) {
             std::string::npos);
   EXPECT_NE(error_of([](EpisodeRecord& r) { r.step_wall_s.clear(); }).find("step_wall_s has 0"),
             std::string::npos);
-  EXPECT_NE(error_of([](EpisodeRecord& r) { r.sub_goals_met[2].pop_back(); })
-                .find("sub_goals_met[2] has 1 flags for 2 sub-goals"),
+  EXPECT_NE(error_of([](EpisodeRecord& r) {
+              r.sub_goals_met[2].pop_back();
+            }).find("sub_goals_met[2] has 1 flags for 2 sub-goals"),
             std::string::npos);
-  EXPECT_NE(error_of([](EpisodeRecord& r) { r.states[3].values.pop_back(); })
-                .find("states[3] has 5 values"),
+  EXPECT_NE(error_of([](EpisodeRecord& r) {
+              r.states[3].values.pop_back();
+            }).find("states[3] has 5 values"),
             std::string::npos);
-  EXPECT_NE(error_of([](EpisodeRecord& r) { r.actions[1][3] = std::nan(""); })
-                .find("actions[1][3] is not finite"),
+  EXPECT_NE(error_of([](EpisodeRecord& r) {
+              r.actions[1][3] = std::nan("");
+            }).find("actions[1][3] is not finite"),
             std::string::npos);
-  EXPECT_NE(error_of([](EpisodeRecord& r) { r.frames["wrist"].pop_back(); })
-                .find("frames of camera 'wrist' has 4 entries"),
+  EXPECT_NE(error_of([](EpisodeRecord& r) {
+              r.frames["wrist"].pop_back();
+            }).find("frames of camera 'wrist' has 4 entries"),
             std::string::npos);
-  EXPECT_NE(error_of([](EpisodeRecord& r) { r.frames["wrist"][2] = Image{8, 8, std::vector<std::uint8_t>(192)}; })
-                .find("frame 2 of camera 'wrist' is 8x8"),
+  EXPECT_NE(error_of([](EpisodeRecord& r) {
+              r.frames["wrist"][2] = Image{8, 8, std::vector<std::uint8_t>(192)};
+            }).find("frame 2 of camera 'wrist' is 8x8"),
             std::string::npos);
-  EXPECT_NE(error_of([](EpisodeRecord& r) { r.summary.cameras.pop_back(); })
-                .find("summary cameras [wrist] differ"),
+  EXPECT_NE(error_of([](EpisodeRecord& r) {
+              r.summary.cameras.pop_back();
+            }).find("summary cameras [wrist] differ"),
             std::string::npos);
   EXPECT_NE(error_of([](EpisodeRecord& r) { r.goal_image.reset(); }).find("has_goal_image"),
             std::string::npos);
@@ -364,7 +371,8 @@ TEST_F(EpisodeFileTest, TruncatedGarbageOrMissingFilesAreInputErrorsNamingTheFil
 }
 
 TEST_F(EpisodeFileTest, AFileOfAnotherFormatIsRejected) {
-  const hid_t file = H5Fcreate((dir_ / "other.h5").c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+  const hid_t file =
+      H5Fcreate((dir_ / "other.h5").c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
   H5Gclose(H5Gcreate2(file, "data", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
   H5Fclose(file);
   const std::string error = input_error_of([&] { read_episode_file(dir_ / "other.h5"); });
@@ -409,8 +417,9 @@ TEST_F(EpisodeFileTest, ADatasetFileHoldsEveryEpisodeInOrder) {
 TEST_F(EpisodeFileTest, ADatasetRejectsMixedControlRatesAndLeavesNoFile) {
   EpisodeRecord fast = make_record("fast", 2);
   fast.summary.control_hz = 10.0;
-  const std::string error = input_error_of(
-      [&] { write_dataset_file({make_record("slow", 2), fast}, dir_ / "dataset.h5"); });
+  const std::string error = input_error_of([&] {
+    write_dataset_file({make_record("slow", 2), fast}, dir_ / "dataset.h5");
+  });
   EXPECT_NE(error.find("episode 'fast': control_hz 10"), std::string::npos) << error;
   EXPECT_TRUE(fs::is_empty(dir_));
 }
@@ -419,7 +428,8 @@ TEST(EpisodeId, NamesTheUtcSecondSceneTaskAndSeed) {
   // 2026-12-13T06:15:00.123Z
   const system_clock::time_point t =
       system_clock::time_point(std::chrono::seconds(1797142500)) + std::chrono::milliseconds(123);
-  EXPECT_EQ(make_episode_id(t, "drawer", "open_drawer", 7), "20261213T061500-drawer-open_drawer-s7");
+  EXPECT_EQ(make_episode_id(t, "drawer", "open_drawer", 7),
+            "20261213T061500-drawer-open_drawer-s7");
   EXPECT_EQ(format_utc_timestamp(t), "2026-12-13T06:15:00.123Z");
 
   const std::string odd = make_episode_id(t, "my scene", "put/the.cup", 3);

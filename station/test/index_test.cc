@@ -165,21 +165,26 @@ TEST_F(IndexTest, ScoresWrittenButNotIndexedBeforeACrashAreRecoveredOnOpen) {
 TEST_F(IndexTest, BadScoresAndIdsAreRejected) {
   EpisodeIndex index(dir_);
   index.add(write_episode(dir_, "ep"));
-  EXPECT_NE(input_error_of([&] { index.add_human_score("ep", "great", "", "cli"); })
-                .find("label 'great': expected success, partial or fail"),
+  EXPECT_NE(input_error_of([&] {
+              index.add_human_score("ep", "great", "", "cli");
+            }).find("label 'great': expected success, partial or fail"),
             std::string::npos);
-  EXPECT_NE(input_error_of([&] { index.add_human_score("nope", "fail", "", "cli"); })
-                .find("episode 'nope': not in the index"),
+  EXPECT_NE(input_error_of([&] {
+              index.add_human_score("nope", "fail", "", "cli");
+            }).find("episode 'nope': not in the index"),
             std::string::npos);
-  EXPECT_NE(input_error_of([&] { index.add_human_score("ep", "fail", std::string(2001, 'n'), "cli"); })
-                .find("note of 2001 bytes"),
+  EXPECT_NE(input_error_of([&] {
+              index.add_human_score("ep", "fail", std::string(2001, 'n'), "cli");
+            }).find("note of 2001 bytes"),
             std::string::npos);
-  EXPECT_NE(input_error_of([&] { index.add_human_score("ep", "fail", "\xff\xfe", "cli"); })
-                .find("not UTF-8"),
+  EXPECT_NE(input_error_of([&] {
+              index.add_human_score("ep", "fail", "\xff\xfe", "cli");
+            }).find("not UTF-8"),
             std::string::npos);
   for (const char* bad : {"../../etc/passwd", "", "a.b"}) {
-    EXPECT_NE(input_error_of([&] { index.add_human_score(bad, "fail", "", "cli"); })
-                  .find("episode id '" + std::string(bad) + "'"),
+    EXPECT_NE(input_error_of([&] {
+                index.add_human_score(bad, "fail", "", "cli");
+              }).find("episode id '" + std::string(bad) + "'"),
               std::string::npos);
     EXPECT_THROW(index.episode_path(bad), sim::InputError);
     EXPECT_THROW(index.video_path(bad), sim::InputError);
@@ -218,7 +223,8 @@ TEST_F(IndexTest, OpeningReconcilesTheIndexWithTheFolder) {
   EXPECT_EQ(report.temporaries_deleted, 1);
   ASSERT_EQ(report.unreadable.size(), 2u);
   const std::string unreadable = report.unreadable[0] + " | " + report.unreadable[1];
-  EXPECT_NE(unreadable.find("broken.h5': not a readable HDF5 file"), std::string::npos) << unreadable;
+  EXPECT_NE(unreadable.find("broken.h5': not a readable HDF5 file"), std::string::npos)
+      << unreadable;
   EXPECT_NE(unreadable.find("not an id.h5: the name is not an episode id"), std::string::npos)
       << unreadable;
   EXPECT_TRUE(report.database_recovered.empty());
@@ -287,7 +293,8 @@ TEST_F(IndexTest, AddingFromOneThreadWhileAnotherListsKeepsEveryRow) {
   EpisodeIndex index(dir_);
   constexpr int kEpisodes = 40;
   std::vector<sim::EpisodeSummary> summaries;
-  for (int i = 0; i < kEpisodes; ++i) summaries.push_back(write_episode(dir_, "ep" + std::to_string(i)));
+  for (int i = 0; i < kEpisodes; ++i)
+    summaries.push_back(write_episode(dir_, "ep" + std::to_string(i)));
 
   std::atomic<bool> done = false;
   std::size_t largest_seen = 0;
