@@ -53,8 +53,38 @@ station_cli_test(bad_egl_platform "--egl: invalid EGL platform .vulkan.*exit=2" 
 station_cli_test(render_writes_png "PNG image data, 320 x 240"
   "mkdir -p ${CLI_OUT} && ${STATION} render --scene semantic_generalization --camera wrist --size 320x240 --seed 2 --out ${CLI_OUT}/frame.png >/dev/null 2>&1 && file ${CLI_OUT}/frame.png")
 station_cli_test(demos_write_episodes "3/3 successful.*files=3"
-  "rm -rf ${CLI_OUT}/demos && ${STATION} demos --scene drawer --task close_drawer --episodes 3 --out ${CLI_OUT}/demos 2>&1; echo files=$(ls ${CLI_OUT}/demos | wc -l)")
+  "rm -rf ${CLI_OUT}/demos && ${STATION} demos --scene drawer --task close_drawer --episodes 3 --out ${CLI_OUT}/demos 2>&1; echo files=$(ls ${CLI_OUT}/demos/*.h5 | wc -l)")
 station_cli_test(showcase_writes_video_and_sheet "video .*\\.mp4 \\(h264.*sheet .*-sheet\\.png.*bytes=[1-9]"
   "${STATION} showcase --out ${CLI_OUT}/show --size 320x240 2>&1; echo bytes=$(stat -c %s ${CLI_OUT}/show/*.mp4)")
 station_cli_test(bench_prints_json "\"overhead\".*\"256x256_fps\".*\"episodes_per_s\"" "${STATION} bench --quick 2>/dev/null")
 set_tests_properties(cli_bench_prints_json PROPERTIES LABELS "station;slow" TIMEOUT 900)
+
+# the episode store: index, replay and export what `station demos` recorded. Each test first
+# records two episodes into $D, a folder of its own.
+function(station_store_cli_test name expected)
+  station_cli_test(${name} "${expected}" "D=${CLI_OUT}/store/${name} && rm -rf $D $D-out && ${STATION} demos --scene drawer --task close_drawer --episodes 2 --out $D >/dev/null 2>&1 && ${ARGN}")
+endfunction()
+station_store_cli_test(index_counts_episodes
+  "opened: 0 indexed, 0 removed, 0 temporaries deleted, 0 unreadable.*drawer +close_drawer +expert +2 +100%.*2 episodes"
+  "${STATION} index --recordings $D 2>&1")
+station_store_cli_test(index_rebuild_reindexes_and_reports_unreadable
+  "opened: 0 indexed.*1 unreadable.*bad.h5': not a readable HDF5 file.*rebuilt: 2 indexed, 0 removed.*2 episodes"
+  "echo junk > $D/bad.h5 && ${STATION} index --recordings $D --rebuild 2>&1")
+station_store_cli_test(replay_by_id_matches
+  "replay [0-9T]+-drawer-close_drawer-s0: [0-9]+ steps, all [0-9]+ states match.*exit=0"
+  "${STATION} replay $(basename $D/*-s0.h5 .h5) --recordings $D 2>&1; echo exit=$?")
+station_store_cli_test(replay_by_path_matches
+  "replay [0-9T]+-drawer-close_drawer-s1: [0-9]+ steps, all [0-9]+ states match.*exit=0"
+  "${STATION} replay $D/*-s1.h5 2>&1; echo exit=$?")
+station_store_cli_test(export_writes_dataset_and_manifest
+  "exported 2 episodes \\([0-9]+ samples, 2 successful\\).*\"action_dim\": 7.*\"control_hz\": 5.0.*\"demo\": \"demo_1\".*files=dataset.h5 manifest.json"
+  "${STATION} export --recordings $D --out $D-out --task close_drawer --success true 2>&1 && cat $D-out/manifest.json && echo files=$(ls $D-out)")
+station_store_cli_test(export_no_match "no episodes in .* match --task nope.*exit=2"
+  "${STATION} export --recordings $D --out $D-out --task nope 2>&1; echo exit=$?")
+station_cli_test(replay_unknown_id "episode 'nope': no file nope.h5 in .*exit=2"
+  "${STATION} replay nope --recordings ${CLI_OUT} 2>&1; echo exit=$?")
+station_cli_test(replay_garbage_file "episode file '.*garbage.h5': not a readable HDF5 file.*exit=2"
+  "mkdir -p ${CLI_OUT} && echo junk > ${CLI_OUT}/garbage.h5 && ${STATION} replay ${CLI_OUT}/garbage.h5 2>&1; echo exit=$?")
+station_cli_test(replay_needs_an_episode "replay: needs an EPISODE.*exit=2" "${STATION} replay 2>&1; echo exit=$?")
+station_cli_test(export_bad_success "--success: expected true or false, got 'maybe'.*exit=2"
+  "${STATION} export --recordings ${CLI_OUT} --out ${CLI_OUT}/x --success maybe 2>&1; echo exit=$?")

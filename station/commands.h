@@ -11,5 +11,8 @@ int run_demos(int argc, char** argv);
 int run_expert_eval(int argc, char** argv);
 int run_showcase(int argc, char** argv);
 int run_bench(int argc, char** argv);
+int run_index(int argc, char** argv);
+int run_replay(int argc, char** argv);
+int run_export(int argc, char** argv);
 
 }  // namespace tra::station

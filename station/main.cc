@@ -28,6 +28,9 @@ const std::map<std::string, Command>& commands() {
       {"expert-eval", {run_expert_eval, "expert success table: [--scene S] [--task T] [--seeds N]"}},
       {"showcase", {run_showcase, "video + contact sheet of an expert episode: --out DIR"}},
       {"bench", {run_bench, "simulation, rendering and expert throughput as JSON"}},
+      {"index", {run_index, "index an episode folder and count its episodes: --recordings DIR [--rebuild]"}},
+      {"replay", {run_replay, "re-simulate an episode and compare every state: EPISODE [--recordings DIR]"}},
+      {"export", {run_export, "a robomimic dataset of indexed episodes: --recordings DIR --out DIR [--scene S] [--task T] [--driver D] [--kind K] [--success B]"}},
   };
   return table;
 }
