@@ -67,6 +67,18 @@ std::string describe(const EpisodeFilter& filter) {
   return out.empty() ? "(no filter)" : out;
 }
 
+// the filter's set fields, e.g. {"scene": "drawer", "success": true}
+nlohmann::json filter_json(const EpisodeFilter& filter) {
+  nlohmann::json out = nlohmann::json::object();
+  for (const auto& [key, value] :
+       {std::pair{"scene", filter.scene}, std::pair{"task", filter.task},
+        std::pair{"driver", filter.driver}, std::pair{"kind", filter.kind}}) {
+    if (value) out[key] = *value;
+  }
+  if (filter.success) out["success"] = *filter.success;
+  return out;
+}
+
 void write_text_atomically(const fs::path& path, const std::string& text) {
   std::string name = ".";  // built step by step: GCC 12 warns falsely on "." + string + ".tmp"
   name += path.filename().string();
@@ -199,7 +211,7 @@ int run_export(int argc, char** argv) {
       {"dataset", "dataset.h5"},
       {"created_at", sim::format_utc_timestamp(std::chrono::system_clock::now())},
       {"recordings", index.dir().string()},
-      {"filter", describe(filter)},
+      {"filter", filter_json(filter)},
       {"action_dim", std::tuple_size_v<sim::Action>},
       {"proprio_dim", std::tuple_size_v<sim::Proprio>},
       {"cameras", first->cameras},
