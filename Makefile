@@ -1,4 +1,5 @@
-# Quick start: `make run` (build + render a scripted episode) and `make test` (build + every test).
+# Quick start: `make run` (build + start the station on the default scene) and `make test`
+# (build + every test).
 BUILD_DIR ?= build
 JOBS ?= $(shell nproc)
 CTEST_ARGS ?=
@@ -14,9 +15,10 @@ configure: deps
 build: configure
 	@cmake --build $(BUILD_DIR) -j $(JOBS)
 
-# the main job as it stands: a scripted expert episode of the default scene, as video + contact sheet
+# the main job: the live station on the default scene; open the URL it prints
+PORT ?= 8080
 run: build
-	@$(BUILD_DIR)/station/station showcase --out recordings
+	@$(BUILD_DIR)/station/station serve --scene drawer --port $(PORT) --recordings recordings
 
 # every test, slow ones included
 test: build
@@ -29,6 +31,7 @@ check: build
 bench: build
 	@$(BUILD_DIR)/tests/bench/sim_bench --benchmark_format=json --benchmark_out=$(BUILD_DIR)/sim_bench.json
 	@$(BUILD_DIR)/station/station bench
+	@$(BUILD_DIR)/station/station bench-stream
 
 clean:
 	@rm -rf $(BUILD_DIR)

@@ -58,6 +58,11 @@ station_cli_test(showcase_writes_video_and_sheet "video .*\\.mp4 \\(h264.*sheet 
   "${STATION} showcase --out ${CLI_OUT}/show --size 320x240 2>&1; echo bytes=$(stat -c %s ${CLI_OUT}/show/*.mp4)")
 station_cli_test(bench_prints_json "\"overhead\".*\"256x256_fps\".*\"episodes_per_s\"" "${STATION} bench --quick 2>/dev/null")
 set_tests_properties(cli_bench_prints_json PROPERTIES LABELS "station;slow" TIMEOUT 900)
+station_cli_test(serve_bad_speed "--speed: expected a real-time factor" "${STATION} serve --speed fast 2>&1")
+station_cli_test(serve_bad_autorun "--autorun: expected 'expert'" "${STATION} serve --autorun chaos 2>&1")
+station_cli_test(serve_unknown_scene "scene 'atlantis'" "${STATION} serve --scene atlantis --port 0 --recordings ${CLI_OUT}/serve 2>&1")
+station_cli_test(bench_stream_prints_json "\"viewers_8\".*\"mean_fps\".*\"p95_ms\"" "${STATION} bench-stream --quick 2>/dev/null")
+set_tests_properties(cli_bench_stream_prints_json PROPERTIES LABELS "station;slow" TIMEOUT 600)
 
 # the episode store: index, replay and export what `station demos` recorded. Each test first
 # records two episodes into $D, a folder of its own.
@@ -84,7 +89,7 @@ station_store_cli_test(export_no_match "no episodes in .* match --task nope.*exi
 station_cli_test(replay_unknown_id "episode 'nope': no file nope.h5 in .*exit=2"
   "${STATION} replay nope --recordings ${CLI_OUT} 2>&1; echo exit=$?")
 station_cli_test(replay_garbage_file "episode file '.*garbage.h5': not a readable HDF5 file.*exit=2"
-  "mkdir -p ${CLI_OUT} && echo junk > ${CLI_OUT}/garbage.h5 && ${STATION} replay ${CLI_OUT}/garbage.h5 2>&1; echo exit=$?")
+  "mkdir -p ${CLI_OUT}/garbage && echo junk > ${CLI_OUT}/garbage/garbage.h5 && ${STATION} replay ${CLI_OUT}/garbage/garbage.h5 2>&1; echo exit=$?")
 station_cli_test(replay_needs_an_episode "replay: needs an EPISODE.*exit=2" "${STATION} replay 2>&1; echo exit=$?")
 station_cli_test(export_bad_success "--success: expected true or false, got 'maybe'.*exit=2"
   "${STATION} export --recordings ${CLI_OUT} --out ${CLI_OUT}/x --success maybe 2>&1; echo exit=$?")

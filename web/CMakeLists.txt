@@ -59,5 +59,5 @@ add_custom_target(web ALL DEPENDS ${TRA_WEB_JS} ${TRA_WEB_COPIES})
 add_test(NAME web_e2e
   COMMAND ${TRA_NODE} ${TRA_WEB_SOURCE}/test/e2e.mjs
           --station $<TARGET_FILE:station>
-          --artifacts ${TRA_WEB_OUT}/e2e-artifacts)
+          --artifacts ${CMAKE_BINARY_DIR}/web-e2e-artifacts)
 set_tests_properties(web_e2e PROPERTIES LABELS "web;browser" TIMEOUT 300)

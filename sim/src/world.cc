@@ -305,7 +305,9 @@ void World::validate(const Action& action) const {
   }
 }
 
-void World::step(const Action& action) {
+void World::step(const Action& action) { step(action, {}); }
+
+void World::step(const Action& action, const std::function<void(int substep)>& after_substep) {
   if (diverged_) {
     throw SimulationError("scene '" + scene_.name + "': the simulation diverged at step " +
                           std::to_string(step_index_) + "; reset before stepping again");
@@ -370,6 +372,7 @@ void World::step(const Action& action) {
   for (int k = 1; k <= substeps_; ++k) {
     const double alpha = std::min(1.0, static_cast<double>(k) / ramp);
     physics_substep(start + alpha * (q - start), finger_target);
+    if (after_substep) after_substep(k);
   }
   arm_command_ = q;
   finger_command_ = finger_target;
@@ -575,7 +578,9 @@ void World::restore_state(const WorldState& state) {
   get(arm_command_.data(), 6);
   finger_command_ = v[at++];
   mj_forward(m, d);
-  // forward overwrote the warm start with its own solve; put the saved one back
+  // forward normalised the free joints' quaternions in qpos and overwrote the warm start with
+  // its own solve; put the saved values back so that stepping continues bit for bit
+  std::copy(v.begin() + 7, v.begin() + static_cast<long>(7 + m->nq), d->qpos);
   std::copy(v.begin() + static_cast<long>(7 + m->nq + m->nv + m->na + m->nu),
             v.begin() + static_cast<long>(7 + m->nq + 2 * m->nv + m->na + m->nu),
             d->qacc_warmstart);

@@ -2,6 +2,7 @@
 
 #include <array>
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <memory>
 #include <string>
@@ -106,6 +107,11 @@ class World final {
   /// action (naming the component) and SimulationError if the physics diverges (naming the scene
   /// and step); after a SimulationError the world must be reset before it is stepped again.
   void step(const Action& action);
+  /// As step(action), calling `after_substep(k)` after physics substep k (1 ..
+  /// substeps_per_control()), e.g. to pace the simulation to real time or to publish
+  /// intermediate states for display. The callback may read the world but must not change it;
+  /// the trajectory is the same as step(action)'s.
+  void step(const Action& action, const std::function<void(int substep)>& after_substep);
 
   /// Control steps taken since the last reset.
   int step_index() const { return step_index_; }

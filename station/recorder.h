@@ -1,0 +1,36 @@
+#pragma once
+
+#include <functional>
+#include <memory>
+#include <string>
+
+#include "index.h"
+#include "sim/episode_file.h"
+
+namespace tra::station {
+
+/// Writes finished episodes off the simulation's hot path: for each, a browser-playable video of
+/// the main camera's recorded frames, then the episode file (complete or absent, never partial),
+/// then the index row, in that order, so a crash at any moment loses at most the episodes still
+/// queued. `on_recorded` is called from the recorder's thread after an episode is indexed, and
+/// `on_failed` with a message naming the episode when it could not be written.
+/// Not copyable; the destructor writes what is queued, then joins.
+class Recorder final {
+ public:
+  Recorder(EpisodeIndex& index, std::function<void(const sim::EpisodeSummary&)> on_recorded,
+           std::function<void(const std::string& message)> on_failed);
+  ~Recorder();
+  Recorder(const Recorder&) = delete;
+  Recorder& operator=(const Recorder&) = delete;
+
+  /// Queues an episode for writing; returns at once.
+  void submit(sim::EpisodeRecord record);
+  /// Episodes queued or being written.
+  int pending() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace tra::station

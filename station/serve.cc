@@ -1,0 +1,146 @@
+// `station serve`: the live station (simulation, rendering, recording, HTTP/WebSocket server).
+
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <stdexcept>
+
+#include <nlohmann/json.hpp>
+
+#include "args.h"
+#include "commands.h"
+#include "goal_gallery.h"
+#include "index.h"
+#include "live_view.h"
+#include "recorder.h"
+#include "server.h"
+#include "session.h"
+
+namespace tra::station {
+
+namespace {
+
+#ifndef TRA_WEB_DIR
+#define TRA_WEB_DIR "web"
+#endif
+
+double parse_speed(const std::string& text) {
+  std::size_t used = 0;
+  double value = -1;
+  try {
+    value = std::stod(text, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used != text.size() || !(value >= 0.0 && value <= 1000.0)) {
+    throw std::invalid_argument("--speed: expected a real-time factor in [0, 1000] (0 = as fast "
+                                "as possible), got '" + text + "'");
+  }
+  return value;
+}
+
+std::filesystem::path web_dir() {
+  if (const char* env = std::getenv("TRA_WEB"); env && *env) return env;
+  return TRA_WEB_DIR;
+}
+
+}  // namespace
+
+int run_serve(int argc, char** argv) {
+  Args args(argc, argv, 2,
+            {"scene", "host", "port", "token", "recordings", "policy", "stream-size", "fps",
+             "speed", "autorun", "egl", "seed"});
+  if (args.has("policy")) {
+    throw std::invalid_argument("--policy: no policy runtime is built into this station yet");
+  }
+  const std::string autorun = args.text("autorun", "");
+  if (!autorun.empty() && autorun != "expert") {
+    throw std::invalid_argument("--autorun: expected 'expert', got '" + autorun + "'");
+  }
+  sim::RendererOptions renderer;
+  if (args.has("egl")) renderer.egl_platform = sim::parse_egl_platform(args.text("egl"));
+
+  EpisodeIndex index(args.text("recordings", "recordings"));
+  GoalGallery goals(index.dir() / "goals", renderer);
+
+  LiveViewOptions view_options;
+  std::tie(view_options.width, view_options.height) = args.size("stream-size", {640, 480});
+  view_options.max_fps = static_cast<double>(args.integer("fps", 30, 1, 120));
+  view_options.renderer = renderer;
+
+  SessionOptions session_options;
+  session_options.scene = args.text("scene", "drawer");
+  session_options.speed = parse_speed(args.text("speed", "1"));
+  session_options.autorun = autorun;
+  session_options.first_seed = static_cast<std::uint64_t>(args.integer("seed", 0));
+  session_options.renderer = renderer;
+
+  ServerOptions server_options;
+  server_options.host = args.text("host", "127.0.0.1");
+  server_options.port = static_cast<std::uint16_t>(args.integer("port", 8080, 0, 65535));
+  server_options.token = args.text("token", "");
+  server_options.web_dir = web_dir();
+
+  Session* session = nullptr;
+  LiveView* live_view = nullptr;
+  const auto started = std::chrono::steady_clock::now();
+  const auto describe = [&] {
+    return nlohmann::json{
+        {"uptime_s", std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count()},
+        {"scene", session ? session->scene() : session_options.scene},
+        {"stream", {{"width", view_options.width}, {"height", view_options.height},
+                    {"fps", view_options.max_fps}}},
+        {"limits", {{"max_translation_m", 0.05}, {"max_rotation_rad", 0.25}}},
+        {"egl", live_view ? live_view->egl_description() : ""},
+        {"policy", nullptr}};
+  };
+  Server server(server_options,
+                ServerServices{index, goals,
+                               [&](SessionCommand c) {
+                                 if (session) session->submit(std::move(c));
+                               },
+                               describe});
+  LiveView view(
+      view_options,
+      [&](std::size_t slot, std::shared_ptr<const std::string> frame) {
+        server.broadcast_frame(slot, std::move(frame));
+      },
+      [&] { return server.viewer_count() > 0; });
+  live_view = &view;
+  Recorder recorder(
+      index,
+      [&](const sim::EpisodeSummary& s) {
+        server.send_event(0, nlohmann::json{{"type", "recorded"},
+                                            {"id", s.id},
+                                            {"task", s.task},
+                                            {"driver", s.driver},
+                                            {"success", s.progress.success}}
+                                 .dump());
+      },
+      [&](const std::string& message) {
+        server.send_event(0, nlohmann::json{{"type", "error"}, {"message", message},
+                                            {"command", nullptr}}
+                                 .dump());
+      });
+  Session live_session(
+      session_options, view, recorder, goals, index,
+      SessionLinks{[&](int viewer, const std::string& event) { server.send_event(viewer, event); },
+                   [&] { return server.viewer_count(); }});
+  session = &live_session;
+
+  const ReconcileReport& opened = index.opened_report();
+  std::printf("station: recordings in %s (%zu episodes; %d added, %d temporaries removed)\n",
+              index.dir().c_str(), index.list().size(), opened.indexed,
+              opened.temporaries_deleted);
+  std::printf("station: scene %s, stream %dx%d at up to %.0f fps\n", session_options.scene.c_str(),
+              view_options.width, view_options.height, view_options.max_fps);
+  std::printf("station: listening on http://%s:%u\n", server_options.host.c_str(),
+              static_cast<unsigned>(server.port()));
+  std::fflush(stdout);
+  server.run();
+  std::printf("station: stopping\n");
+  session = nullptr;
+  return 0;
+}
+
+}  // namespace tra::station

@@ -1,0 +1,918 @@
+#include "server.h"
+
+#include <array>
+#include <atomic>
+#include <charconv>
+#include <cstdio>
+#include <deque>
+#include <fstream>
+#include <map>
+#include <optional>
+#include <set>
+#include <sstream>
+
+#include <boost/asio.hpp>
+#include <boost/beast.hpp>
+#include <boost/beast/websocket.hpp>
+
+#include "jpeg.h"
+#include "live_view.h"
+#include "sim/error.h"
+#include "sim/scene.h"
+#include "sim/task.h"
+
+namespace tra::station {
+
+namespace asio = boost::asio;
+namespace beast = boost::beast;
+namespace http = beast::http;
+namespace websocket = beast::websocket;
+namespace fs = std::filesystem;
+using tcp = asio::ip::tcp;
+using nlohmann::json;
+
+namespace {
+
+using Request = http::request<http::string_body>;
+using Response = http::response<http::string_body>;
+
+// an error the handler turns into `{"error": ...}` with its status
+struct HttpError {
+  http::status status;
+  std::string message;
+};
+
+[[noreturn]] void fail(http::status status, std::string message) {
+  throw HttpError{status, std::move(message)};
+}
+
+Response json_response(const Request& request, http::status status, const json& body) {
+  Response response{status, request.version()};
+  response.set(http::field::content_type, "application/json");
+  response.set(http::field::cache_control, "no-store");
+  response.keep_alive(request.keep_alive());
+  response.body() = body.dump();
+  response.prepare_payload();
+  return response;
+}
+
+Response bytes_response(const Request& request, const std::string& content_type, std::string body,
+                        bool cacheable) {
+  Response response{http::status::ok, request.version()};
+  response.set(http::field::content_type, content_type);
+  response.set(http::field::cache_control, cacheable ? "max-age=3600" : "no-store");
+  response.keep_alive(request.keep_alive());
+  response.body() = std::move(body);
+  response.prepare_payload();
+  return response;
+}
+
+std::string content_type_of(const fs::path& path) {
+  static const std::map<std::string, std::string> types = {
+      {".html", "text/html; charset=utf-8"}, {".js", "text/javascript; charset=utf-8"},
+      {".css", "text/css; charset=utf-8"},   {".json", "application/json"},
+      {".png", "image/png"},                 {".jpg", "image/jpeg"},
+      {".svg", "image/svg+xml"},             {".map", "application/json"},
+      {".mp4", "video/mp4"},                 {".webm", "video/webm"},
+      {".ico", "image/x-icon"}};
+  const auto it = types.find(path.extension().string());
+  return it == types.end() ? "application/octet-stream" : it->second;
+}
+
+std::optional<std::string> read_file(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return std::nullopt;
+  std::ostringstream bytes;
+  bytes << in.rdbuf();
+  return bytes.str();
+}
+
+std::string percent_decode(std::string_view text) {
+  std::string out;
+  for (std::size_t i = 0; i < text.size(); ++i) {
+    if (text[i] == '+') {
+      out.push_back(' ');
+    } else if (text[i] == '%' && i + 2 < text.size()) {
+      int value = 0;
+      const auto [end, error] = std::from_chars(text.data() + i + 1, text.data() + i + 3, value, 16);
+      if (error != std::errc() || end != text.data() + i + 3) fail(http::status::bad_request, "bad percent escape in the URL");
+      out.push_back(static_cast<char>(value));
+      i += 2;
+    } else {
+      out.push_back(text[i]);
+    }
+  }
+  return out;
+}
+
+struct Target {
+  std::vector<std::string> segments;          // the path split at '/', decoded
+  std::map<std::string, std::string> query;
+};
+
+Target parse_target(std::string_view target) {
+  Target t;
+  const std::size_t question = target.find('?');
+  const std::string_view path = target.substr(0, question);
+  std::size_t start = 1;
+  while (start <= path.size()) {
+    const std::size_t slash = path.find('/', start);
+    const std::string_view part = path.substr(start, slash == std::string_view::npos ? std::string_view::npos : slash - start);
+    if (!part.empty()) t.segments.push_back(percent_decode(part));
+    if (slash == std::string_view::npos) break;
+    start = slash + 1;
+  }
+  if (question != std::string_view::npos) {
+    std::string_view rest = target.substr(question + 1);
+    while (!rest.empty()) {
+      const std::size_t amp = rest.find('&');
+      const std::string_view pair = rest.substr(0, amp);
+      const std::size_t eq = pair.find('=');
+      t.query[percent_decode(pair.substr(0, eq))] =
+          eq == std::string_view::npos ? "" : percent_decode(pair.substr(eq + 1));
+      if (amp == std::string_view::npos) break;
+      rest = rest.substr(amp + 1);
+    }
+  }
+  return t;
+}
+
+std::optional<std::string> query_value(const Target& t, const std::string& key) {
+  const auto it = t.query.find(key);
+  if (it == t.query.end() || it->second.empty()) return std::nullopt;
+  return it->second;
+}
+
+int query_int(const Target& t, const std::string& key, int fallback, int lo, int hi) {
+  const auto text = query_value(t, key);
+  if (!text) return fallback;
+  int value = 0;
+  const auto [end, error] = std::from_chars(text->data(), text->data() + text->size(), value);
+  if (error != std::errc() || end != text->data() + text->size() || value < lo || value > hi) {
+    fail(http::status::bad_request, "query '" + key + "': expected a whole number in [" +
+                                        std::to_string(lo) + ", " + std::to_string(hi) +
+                                        "], got '" + *text + "'");
+  }
+  return value;
+}
+
+json summary_json(const sim::EpisodeSummary& s) {
+  json sub_goals = json::array();
+  for (const sim::SubGoal& g : s.progress.sub_goals) {
+    sub_goals.push_back({{"description", g.description}, {"met", g.met}});
+  }
+  return {{"id", s.id},
+          {"scene", s.scene},
+          {"task", s.task},
+          {"instruction", s.instruction},
+          {"driver", s.driver},
+          {"checkpoint", s.checkpoint},
+          {"kind", s.kind},
+          {"seed", s.seed},
+          {"started_at", s.started_at},
+          {"wall_s", s.wall_s},
+          {"steps", s.steps},
+          {"success", s.progress.success},
+          {"partial", s.progress.partial},
+          {"sub_goals", sub_goals},
+          {"error", s.error ? json(*s.error) : json(nullptr)},
+          {"has_goal_image", s.has_goal_image},
+          {"cameras", s.cameras},
+          {"frame_width", s.frame_width},
+          {"frame_height", s.frame_height}};
+}
+
+json human_json(const HumanScore& h) {
+  return {{"episode_id", h.episode_id},
+          {"label", h.label},
+          {"note", h.note},
+          {"scorer", h.scorer},
+          {"scored_at", h.scored_at}};
+}
+
+json row_json(const EpisodeRow& row) {
+  json j = summary_json(row.summary);
+  j["human"] = row.human ? human_json(*row.human) : json(nullptr);
+  return j;
+}
+
+json task_json(const sim::Task& t, const sim::World* world) {
+  json sub_goals = json::array();
+  if (world) {
+    sim::TaskMonitor monitor(t, *world);
+    for (const sim::SubGoal& g : monitor.update(*world).sub_goals) sub_goals.push_back(g.description);
+  }
+  return {{"id", t.id},
+          {"scene", t.scene},
+          {"set", t.set},
+          {"compositional", t.compositional},
+          {"instruction", t.instruction},
+          {"paraphrases", t.paraphrases},
+          {"step_limit", t.step_limit},
+          {"sub_goals", sub_goals}};
+}
+
+bool is_scene_name(std::string_view name) {
+  if (name.empty() || name.size() > 64) return false;
+  return std::all_of(name.begin(), name.end(), [](char c) {
+    return std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-';
+  });
+}
+
+class Viewer;
+
+// a client message this many times the limit closes its connection (status 1009)
+constexpr std::size_t kHardLimitFactor = 16;
+
+}  // namespace
+
+struct Server::Impl {
+  ServerOptions options;
+  ServerServices services;
+  asio::io_context io{1};
+  // slow requests (HDF5 reads, goal rendering) run here so the network thread never waits
+  asio::thread_pool workers{1};
+  tcp::acceptor acceptor{io};
+  std::atomic<int> viewers{0};
+  std::map<int, std::weak_ptr<Viewer>> live;  // network thread only
+  int next_viewer = 1;
+  int control_holder = 0;  // 0: nobody
+  std::mutex catalogue_mutex;
+  std::optional<json> scenes_catalogue;
+  std::map<std::string, json> tasks_catalogue;
+
+  Impl(ServerOptions o, ServerServices s) : options(std::move(o)), services(std::move(s)) {}
+
+  void accept();
+  void on_viewer_joined(const std::shared_ptr<Viewer>& viewer);
+  void on_viewer_left(int id);
+  void broadcast_control();
+  void handle_command(const std::shared_ptr<Viewer>& viewer, const std::string& text);
+  void deliver(int viewer, std::shared_ptr<const std::string> json_text);
+
+  // returns the response, or nullopt for a slow request that a worker must answer
+  std::optional<Response> handle_http(const Request& request);
+  Response handle_api(const Request& request, const Target& target);
+  const json& scenes();
+  const json& tasks_of(const std::string& scene);
+  bool authorized(const Request& request) const {
+    if (options.token.empty()) return true;
+    const auto header = request[http::field::authorization];
+    return header == "Bearer " + options.token;
+  }
+};
+
+namespace {
+
+// one WebSocket client
+class Viewer final : public std::enable_shared_from_this<Viewer> {
+ public:
+  Viewer(tcp::socket socket, Server::Impl& server, int id)
+      : ws_(std::move(socket)), server_(server), id_(id) {}
+
+  int id() const { return id_; }
+  bool authorized = false;
+  std::string name;
+
+  void start(Request request) {
+    upgrade_request_ = std::move(request);
+    // messages over the limit get an error event; only absurd ones close the connection
+    ws_.read_message_max(kHardLimitFactor * server_.options.max_message_bytes);
+    ws_.set_option(websocket::stream_base::timeout::suggested(beast::role_type::server));
+    ws_.async_accept(upgrade_request_, [self = shared_from_this()](beast::error_code error) {
+      if (error) return;
+      self->server_.on_viewer_joined(self);
+      self->read();
+    });
+  }
+
+  void queue_text(std::shared_ptr<const std::string> text) {
+    // events are small; a client that lets hundreds pile up loses the oldest
+    if (texts_.size() >= 256) texts_.pop_front();
+    texts_.push_back(std::move(text));
+    write();
+  }
+
+  void queue_frame(std::size_t slot, std::shared_ptr<const std::string> frame) {
+    frames_.at(slot) = std::move(frame);  // the newest replaces an unsent one
+    write();
+  }
+
+  void close() {
+    beast::error_code ignored;
+    beast::get_lowest_layer(ws_).socket().close(ignored);
+  }
+
+ private:
+  void read() {
+    ws_.async_read(buffer_, [self = shared_from_this()](beast::error_code error, std::size_t) {
+      if (error) {  // closed, or a message so large that Beast closed with 1009
+        self->server_.on_viewer_left(self->id_);
+        return;
+      }
+      const std::size_t size = self->buffer_.size();
+      const std::string text = beast::buffers_to_string(self->buffer_.data());
+      self->buffer_.consume(size);
+      if (size > self->server_.options.max_message_bytes) {
+        self->queue_text(std::make_shared<const std::string>(
+            json{{"type", "error"},
+                 {"message", "message of " + std::to_string(size) + " bytes is larger than " +
+                                 std::to_string(self->server_.options.max_message_bytes) +
+                                 " bytes; ignored"},
+                 {"command", nullptr}}
+                .dump()));
+      } else if (self->ws_.got_text()) {
+        self->server_.handle_command(self, text);
+      } else {
+        self->queue_text(std::make_shared<const std::string>(
+            json{{"type", "error"}, {"message", "commands are JSON text messages, not binary"},
+                 {"command", nullptr}}
+                .dump()));
+      }
+      self->read();
+    });
+  }
+
+  void write() {
+    if (writing_) return;
+    std::shared_ptr<const std::string> next;
+    bool binary = false;
+    if (!texts_.empty()) {
+      next = std::move(texts_.front());
+      texts_.pop_front();
+    } else {
+      for (std::size_t i = 0; i < frames_.size() && !next; ++i) {
+        const std::size_t slot = (next_slot_ + i) % frames_.size();
+        if (frames_[slot]) {
+          next = std::move(frames_[slot]);
+          frames_[slot].reset();
+          next_slot_ = slot + 1;
+          binary = true;
+        }
+      }
+    }
+    if (!next) return;
+    writing_ = true;
+    ws_.binary(binary);
+    ws_.async_write(asio::buffer(*next), [self = shared_from_this(), next](beast::error_code error,
+                                                                             std::size_t) {
+      self->writing_ = false;
+      if (error) return;  // the read side notices the closed connection
+      self->write();
+    });
+  }
+
+  websocket::stream<beast::tcp_stream> ws_;
+  Request upgrade_request_;
+  Server::Impl& server_;
+  int id_;
+  beast::flat_buffer buffer_;
+  std::deque<std::shared_ptr<const std::string>> texts_;
+  std::array<std::shared_ptr<const std::string>, kLiveCameras.size()> frames_;
+  std::size_t next_slot_ = 0;
+  bool writing_ = false;
+};
+
+// one HTTP connection: requests in, responses out, until it upgrades to a WebSocket or closes
+class HttpConnection final : public std::enable_shared_from_this<HttpConnection> {
+ public:
+  HttpConnection(tcp::socket socket, Server::Impl& server)
+      : stream_(std::move(socket)), server_(server) {}
+
+  void read() {
+    parser_.emplace();
+    parser_->body_limit(server_.options.max_message_bytes);
+    parser_->header_limit(16 * 1024);
+    stream_.expires_after(std::chrono::seconds(60));
+    http::async_read(stream_, buffer_, *parser_,
+                     [self = shared_from_this()](beast::error_code error, std::size_t) {
+                       self->on_read(error);
+                     });
+  }
+
+ private:
+  void on_read(beast::error_code error) {
+    if (error == http::error::end_of_stream) return shutdown();
+    if (error == http::error::body_limit) {
+      Request request;
+      return reply(json_response(request, http::status::payload_too_large,
+                                 {{"error", "request body larger than " +
+                                                std::to_string(server_.options.max_message_bytes) +
+                                                " bytes"}}),
+                   true);
+    }
+    if (error) return shutdown();
+    Request request = parser_->release();
+    if (websocket::is_upgrade(request)) return upgrade(std::move(request));
+    std::optional<Response> response;
+    try {
+      response = server_.handle_http(request);
+      if (!response) return defer(std::move(request));
+    } catch (const HttpError& e) {
+      response = json_response(request, e.status, {{"error", e.message}});
+    } catch (const sim::InputError& e) {
+      response = json_response(request, http::status::bad_request, {{"error", e.what()}});
+    } catch (const std::exception& e) {
+      response = json_response(request, http::status::internal_server_error, {{"error", e.what()}});
+    }
+    reply(std::move(*response), !request.keep_alive());
+  }
+
+  // slow requests: computed on a worker, answered back on the network thread
+  void defer(Request request) {
+    asio::post(server_.workers, [self = shared_from_this(), request = std::move(request)]() {
+      Response response;
+      try {
+        const Target target = parse_target(request.target());
+        response = self->server_.handle_api(request, target);
+      } catch (const HttpError& e) {
+        response = json_response(request, e.status, {{"error", e.message}});
+      } catch (const sim::InputError& e) {
+        response = json_response(request, http::status::not_found, {{"error", e.what()}});
+      } catch (const std::exception& e) {
+        response = json_response(request, http::status::internal_server_error, {{"error", e.what()}});
+      }
+      asio::post(self->stream_.get_executor(),
+                 [self, response = std::move(response), close = !request.keep_alive()]() mutable {
+                   self->reply(std::move(response), close);
+                 });
+    });
+  }
+
+  void upgrade(Request request) {
+    if (request.target() != "/ws") {
+      return reply(json_response(request, http::status::not_found,
+                                 {{"error", "the WebSocket is at /ws, not " +
+                                                std::string(request.target())}}),
+                   true);
+    }
+    const auto origin = request[http::field::origin];
+    if (!origin.empty() && origin != "http://" + std::string(request[http::field::host])) {
+      return reply(json_response(request, http::status::forbidden,
+                                 {{"error", "WebSocket origin '" + std::string(origin) +
+                                                "' is not this station's"}}),
+                   true);
+    }
+    stream_.expires_never();
+    auto viewer = std::make_shared<Viewer>(stream_.release_socket(), server_, server_.next_viewer++);
+    viewer->start(std::move(request));
+  }
+
+  void reply(Response response, bool close) {
+    auto shared = std::make_shared<Response>(std::move(response));
+    http::async_write(stream_, *shared,
+                      [self = shared_from_this(), shared, close](beast::error_code error, std::size_t) {
+                        if (error || close) return self->shutdown();
+                        self->read();
+                      });
+  }
+
+  void shutdown() {
+    beast::error_code ignored;
+    stream_.socket().shutdown(tcp::socket::shutdown_send, ignored);
+  }
+
+  beast::tcp_stream stream_;
+  Server::Impl& server_;
+  beast::flat_buffer buffer_;
+  std::optional<http::request_parser<http::string_body>> parser_;
+};
+
+}  // namespace
+
+void Server::Impl::accept() {
+  acceptor.async_accept(asio::make_strand(io), [this](beast::error_code error, tcp::socket socket) {
+    if (!error) std::make_shared<HttpConnection>(std::move(socket), *this)->read();
+    if (acceptor.is_open()) accept();
+  });
+}
+
+void Server::Impl::on_viewer_joined(const std::shared_ptr<Viewer>& viewer) {
+  live[viewer->id()] = viewer;
+  viewers = static_cast<int>(live.size());
+  viewer->authorized = options.token.empty();
+  json welcome = services.describe();
+  welcome["type"] = "welcome";
+  welcome["viewer"] = viewer->id();
+  welcome["token_required"] = !options.token.empty();
+  viewer->queue_text(std::make_shared<const std::string>(welcome.dump()));
+  viewer->queue_text(std::make_shared<const std::string>(
+      json{{"type", "control"},
+           {"holder", control_holder ? json(control_holder) : json(nullptr)},
+           {"you", control_holder == viewer->id()}}
+          .dump()));
+}
+
+void Server::Impl::on_viewer_left(int id) {
+  if (const auto it = live.find(id); it != live.end()) {
+    if (auto viewer = it->second.lock()) viewer->close();
+    live.erase(it);
+  }
+  viewers = static_cast<int>(live.size());
+  if (control_holder == id) {
+    control_holder = 0;
+    broadcast_control();
+  }
+}
+
+void Server::Impl::broadcast_control() {
+  for (const auto& [id, weak] : live) {
+    if (auto viewer = weak.lock()) {
+      viewer->queue_text(std::make_shared<const std::string>(
+          json{{"type", "control"},
+               {"holder", control_holder ? json(control_holder) : json(nullptr)},
+               {"you", control_holder == id}}
+              .dump()));
+    }
+  }
+}
+
+void Server::Impl::deliver(int viewer, std::shared_ptr<const std::string> text) {
+  if (viewer == 0) {
+    for (const auto& [id, weak] : live) {
+      if (auto v = weak.lock()) v->queue_text(text);
+    }
+  } else if (const auto it = live.find(viewer); it != live.end()) {
+    if (auto v = it->second.lock()) v->queue_text(std::move(text));
+  }
+}
+
+void Server::Impl::handle_command(const std::shared_ptr<Viewer>& viewer, const std::string& text) {
+  const auto error = [&](const std::string& message, const json& command) {
+    viewer->queue_text(std::make_shared<const std::string>(
+        json{{"type", "error"}, {"message", message}, {"command", command}}.dump()));
+  };
+  json message = json::parse(text, nullptr, false);
+  if (message.is_discarded()) return error("malformed JSON: " + text.substr(0, 80), nullptr);
+  if (!message.is_object() || !message.contains("type") || !message["type"].is_string()) {
+    return error("a command is a JSON object with a string 'type'", nullptr);
+  }
+  const std::string type = message["type"];
+  if (type == "ping") {
+    viewer->queue_text(std::make_shared<const std::string>(
+        json{{"type", "pong"}, {"t", message.value("t", json(nullptr))}}.dump()));
+    return;
+  }
+  if (type == "hello") {
+    if (message.contains("name") && message["name"].is_string()) {
+      viewer->name = message["name"].get<std::string>().substr(0, 64);
+    }
+    if (!options.token.empty()) {
+      const bool right = message.contains("token") && message["token"].is_string() &&
+                         message["token"].get<std::string>() == options.token;
+      viewer->authorized = right;
+      if (!right) return error("wrong token: this viewer may watch but not control", type);
+    }
+    return;
+  }
+  static const std::set<std::string> control_commands = {
+      "take_control", "release_control", "reset", "teleop", "start", "stop",
+      "save_demo", "discard_demo", "rerecord_demo"};
+  if (!control_commands.count(type)) return error("unknown command '" + type + "'", type);
+  if (type == "release_control") {
+    if (control_holder == viewer->id()) {
+      control_holder = 0;
+      broadcast_control();
+    }
+    return;
+  }
+  if (!viewer->authorized) {
+    return error("this station needs a token to control it: send {\"type\": \"hello\", "
+                 "\"token\": ...}",
+                 type);
+  }
+  if (control_holder != 0 && control_holder != viewer->id()) {
+    return error("viewer " + std::to_string(control_holder) + " holds the control lock", type);
+  }
+  if (control_holder == 0) {
+    control_holder = viewer->id();
+    broadcast_control();
+  }
+  if (type == "take_control") return;
+  services.submit(SessionCommand{viewer->id(), std::move(message)});
+}
+
+const json& Server::Impl::scenes() {
+  std::lock_guard lock(catalogue_mutex);
+  if (!scenes_catalogue) {
+    json list = json::array();
+    for (const std::string& name : sim::list_scenes()) {
+      const sim::Scene scene = sim::load_scene(name);
+      json objects = json::array();
+      for (const sim::SceneObject& o : scene.objects) objects.push_back(o.name);
+      const bool has_tasks = fs::exists(sim::scenes_dir() / "tasks" / (name + ".json"));
+      list.push_back({{"name", name},
+                      {"objects", objects},
+                      {"tasks", has_tasks ? sim::load_tasks(scene).size() : 0}});
+    }
+    scenes_catalogue = std::move(list);
+  }
+  return *scenes_catalogue;
+}
+
+const json& Server::Impl::tasks_of(const std::string& scene_name) {
+  {
+    std::lock_guard lock(catalogue_mutex);
+    if (const auto it = tasks_catalogue.find(scene_name); it != tasks_catalogue.end()) return it->second;
+  }
+  if (!is_scene_name(scene_name)) fail(http::status::bad_request, "invalid scene name '" + scene_name + "'");
+  const auto names = sim::list_scenes();
+  if (std::find(names.begin(), names.end(), scene_name) == names.end()) {
+    fail(http::status::not_found, "no scene '" + scene_name + "'");
+  }
+  sim::Scene scene = sim::load_scene(scene_name);
+  const bool has_tasks = fs::exists(sim::scenes_dir() / "tasks" / (scene_name + ".json"));
+  const std::vector<sim::Task> tasks = has_tasks ? sim::load_tasks(scene) : std::vector<sim::Task>{};
+  // the sub-goal descriptions come from a monitor, which needs a world
+  sim::World world(std::move(scene));
+  world.reset(0);
+  json list = json::array();
+  for (const sim::Task& t : tasks) list.push_back(task_json(t, &world));
+  std::lock_guard lock(catalogue_mutex);
+  return tasks_catalogue[scene_name] = std::move(list);
+}
+
+std::optional<Response> Server::Impl::handle_http(const Request& request) {
+  const Target target = parse_target(request.target());
+  if (!target.segments.empty() && target.segments[0] == "api") {
+    // episode files and goal renders can be slow: a worker answers those
+    const bool slow = target.segments.size() >= 3 &&
+                      ((target.segments[1] == "episodes" && request.method() == http::verb::get) ||
+                       (target.segments[1] == "goals" && request.method() == http::verb::get));
+    if (slow) return std::nullopt;
+    return handle_api(request, target);
+  }
+  if (request.method() != http::verb::get && request.method() != http::verb::head) {
+    fail(http::status::method_not_allowed, "only GET is served outside /api");
+  }
+  fs::path relative;
+  for (const std::string& s : target.segments) {
+    if (s == ".." || s == "." || s.find('\\') != std::string::npos || s.find('\0') != std::string::npos) {
+      fail(http::status::bad_request, "invalid path '" + std::string(request.target()) + "'");
+    }
+    relative /= s;
+  }
+  if (relative.empty()) relative = "index.html";
+  const fs::path file = options.web_dir / relative;
+  const auto body = read_file(file);
+  if (!body || fs::is_directory(file)) {
+    fail(http::status::not_found, "no such page '" + std::string(request.target()) + "'" +
+                                      (fs::exists(options.web_dir / "index.html")
+                                           ? ""
+                                           : " (the web UI is not built: run `make`)"));
+  }
+  return bytes_response(request, content_type_of(file), *body, false);
+}
+
+Response Server::Impl::handle_api(const Request& request, const Target& target) {
+  const auto& s = target.segments;
+  const bool get = request.method() == http::verb::get;
+  const auto require_get = [&] {
+    if (!get) fail(http::status::method_not_allowed, "use GET for " + std::string(request.target()));
+  };
+  if (s.size() == 2 && s[1] == "health") {
+    require_get();
+    json health = services.describe();
+    health["ok"] = true;
+    health["viewers"] = viewers.load();
+    health["token_required"] = !options.token.empty();
+    health["recordings"] = services.index.dir().string();
+    return json_response(request, http::status::ok, health);
+  }
+  if (s.size() == 2 && s[1] == "scenes") {
+    require_get();
+    return json_response(request, http::status::ok, scenes());
+  }
+  if (s.size() == 2 && s[1] == "tasks") {
+    require_get();
+    if (const auto scene = query_value(target, "scene")) {
+      return json_response(request, http::status::ok, tasks_of(*scene));
+    }
+    json all = json::array();
+    for (const json& scene : scenes()) {
+      for (const json& t : tasks_of(scene["name"])) all.push_back(t);
+    }
+    return json_response(request, http::status::ok, all);
+  }
+  if (s.size() == 2 && s[1] == "goals") {
+    require_get();
+    const auto scene = query_value(target, "scene");
+    if (!scene) fail(http::status::bad_request, "query 'scene' is required");
+    json gallery = json::array();
+    for (const json& t : tasks_of(*scene)) {
+      gallery.push_back({{"id", "task:" + t["id"].get<std::string>()},
+                         {"source", "task"},
+                         {"scene", *scene},
+                         {"task", t["id"]},
+                         {"instruction", t["instruction"]},
+                         {"url", "/api/goals/" + *scene + "/" + t["id"].get<std::string>() + ".jpg"}});
+    }
+    EpisodeFilter filter;
+    filter.scene = *scene;
+    filter.limit = 100;
+    for (const EpisodeRow& row : services.index.list(filter)) {
+      gallery.push_back({{"id", "episode:" + row.summary.id},
+                         {"source", "episode"},
+                         {"scene", row.summary.scene},
+                         {"task", row.summary.task},
+                         {"instruction", row.summary.instruction},
+                         {"url", "/api/episodes/" + row.summary.id + "/frames/over_shoulder/last.jpg"}});
+    }
+    return json_response(request, http::status::ok, gallery);
+  }
+  if (s.size() == 4 && s[1] == "goals") {
+    require_get();
+    const std::string& scene = s[2];
+    std::string task = s[3];
+    if (task.size() < 5 || task.substr(task.size() - 4) != ".jpg") {
+      fail(http::status::not_found, "goal images are /api/goals/SCENE/TASK.jpg");
+    }
+    task.resize(task.size() - 4);
+    if (!is_scene_name(scene) || !is_scene_name(task)) fail(http::status::bad_request, "invalid scene or task name");
+    const auto& tasks = tasks_of(scene);  // 404 for an unknown scene
+    if (std::none_of(tasks.begin(), tasks.end(), [&](const json& t) { return t["id"] == task; })) {
+      fail(http::status::not_found, "scene '" + scene + "' has no task '" + task + "'");
+    }
+    return bytes_response(request, "image/jpeg",
+                          encode_jpeg(services.goals.goal_image(scene, task, 256, 256), 90), true);
+  }
+  if (s.size() == 2 && s[1] == "episodes") {
+    require_get();
+    EpisodeFilter filter;
+    filter.scene = query_value(target, "scene");
+    filter.task = query_value(target, "task");
+    filter.driver = query_value(target, "driver");
+    filter.kind = query_value(target, "kind");
+    if (const auto success = query_value(target, "success")) {
+      if (*success != "true" && *success != "false") {
+        fail(http::status::bad_request, "query 'success': expected true or false, got '" + *success + "'");
+      }
+      filter.success = *success == "true";
+    }
+    filter.limit = query_int(target, "limit", 200, 1, 1000);
+    filter.offset = query_int(target, "offset", 0, 0, 1 << 30);
+    json list = json::array();
+    for (const EpisodeRow& row : services.index.list(filter)) list.push_back(row_json(row));
+    return json_response(request, http::status::ok, {{"episodes", list}, {"count", list.size()}});
+  }
+  if (s.size() >= 3 && s[1] == "episodes") {
+    const std::string& id = s[2];
+    if (!sim::is_valid_episode_id(id)) {
+      fail(http::status::bad_request, "invalid episode id '" + id.substr(0, 80) +
+                                          "': ids are 1-64 characters of A-Z a-z 0-9 _ -");
+    }
+    const bool scoring = s.size() == 4 && s[3] == "scores";
+    if (scoring && !authorized(request)) {
+      fail(http::status::forbidden, "scoring needs the station's token (Authorization: Bearer T)");
+    }
+    const auto row = services.index.find(id);
+    if (!row) fail(http::status::not_found, "no episode '" + id + "'");
+    if (scoring) {
+      if (request.method() != http::verb::post) fail(http::status::method_not_allowed, "POST a score");
+      const json body = json::parse(request.body(), nullptr, false);
+      if (body.is_discarded() || !body.is_object()) fail(http::status::bad_request, "the body must be a JSON object");
+      const auto text = [&](const char* key) -> std::string {
+        if (!body.contains(key) || body[key].is_null()) return "";
+        if (!body[key].is_string()) fail(http::status::bad_request, std::string("'") + key + "' must be a string");
+        return body[key];
+      };
+      const HumanScore score = services.index.add_human_score(
+          id, text("label"), text("note"), text("scorer").empty() ? "browser" : text("scorer"));
+      return json_response(request, http::status::created, human_json(score));
+    }
+    require_get();
+    if (s.size() == 3) {
+      const sim::EpisodeRecord record = sim::read_episode_file(row->file);
+      json j = row_json(*row);
+      json rewards = json::array();
+      const std::size_t steps = record.actions.size();
+      for (std::size_t t = 1; t <= steps; ++t) {
+        const auto& flags = record.sub_goals_met.at(t);
+        const bool all = std::all_of(flags.begin(), flags.end(), [](std::uint8_t f) { return f != 0; });
+        rewards.push_back(all && !flags.empty() ? 1.0 : 0.0);
+      }
+      j["actions"] = record.actions;
+      j["proprio"] = record.proprio;
+      j["rewards"] = rewards;
+      j["sub_goals_met"] = record.sub_goals_met;
+      j["step_wall_s"] = record.step_wall_s;
+      json scores = json::array();
+      for (const HumanScore& h : services.index.human_scores(id)) scores.push_back(human_json(h));
+      j["human_scores"] = scores;
+      return json_response(request, http::status::ok, j);
+    }
+    if (s.size() == 6 && s[3] == "frames") {
+      const std::string& camera = s[4];
+      std::string frame = s[5];
+      if (frame.size() < 5 || frame.substr(frame.size() - 4) != ".jpg") {
+        fail(http::status::not_found, "frames are .../frames/CAMERA/INDEX.jpg");
+      }
+      frame.resize(frame.size() - 4);
+      int index = row->summary.steps;
+      if (frame != "last") {
+        const auto [end, error] = std::from_chars(frame.data(), frame.data() + frame.size(), index);
+        if (error != std::errc() || end != frame.data() + frame.size()) {
+          fail(http::status::bad_request, "frame index must be a number or 'last', not '" + frame + "'");
+        }
+      }
+      try {
+        return bytes_response(request, "image/jpeg",
+                              encode_jpeg(sim::read_episode_frame(row->file, camera, index), 90), true);
+      } catch (const sim::InputError& e) {
+        fail(http::status::not_found, e.what());
+      }
+    }
+    if (s.size() == 4 && s[3] == "goal.jpg") {
+      const sim::EpisodeRecord record = sim::read_episode_file(row->file);
+      if (!record.goal_image) fail(http::status::not_found, "episode '" + id + "' has no goal image");
+      return bytes_response(request, "image/jpeg", encode_jpeg(*record.goal_image, 90), true);
+    }
+    if (s.size() == 4 && s[3] == "video") {
+      for (const char* extension : {".mp4", ".webm"}) {
+        const fs::path file = fs::path(services.index.video_path(id)).replace_extension(extension);
+        if (const auto body = read_file(file)) {
+          return bytes_response(request, content_type_of(file), *body, true);
+        }
+      }
+      fail(http::status::not_found, "episode '" + id + "' has no video");
+    }
+    fail(http::status::not_found, "no such episode resource '" + std::string(request.target()) + "'");
+  }
+  if (s.size() == 2 && s[1] == "stats") {
+    require_get();
+    json list = json::array();
+    for (const TaskDriverStats& st : services.index.stats()) {
+      list.push_back({{"scene", st.scene},
+                      {"task", st.task},
+                      {"driver", st.driver},
+                      {"episodes", st.episodes},
+                      {"successes", st.successes},
+                      {"rate", st.episodes ? static_cast<double>(st.successes) / st.episodes : 0.0},
+                      {"mean_partial", st.mean_partial},
+                      {"human_scored", st.human_scored},
+                      {"human_successes", st.human_successes}});
+    }
+    return json_response(request, http::status::ok, list);
+  }
+  fail(http::status::not_found, "no API endpoint '" + std::string(request.target()) + "'");
+}
+
+Server::Server(ServerOptions options, ServerServices services)
+    : impl_(std::make_unique<Impl>(std::move(options), std::move(services))) {
+  beast::error_code error;
+  const auto address = asio::ip::make_address(impl_->options.host, error);
+  if (error) throw std::runtime_error("--host: invalid address '" + impl_->options.host + "'");
+  const tcp::endpoint endpoint(address, impl_->options.port);
+  const std::string where = impl_->options.host + ":" + std::to_string(impl_->options.port);
+  impl_->acceptor.open(endpoint.protocol(), error);
+  if (!error) impl_->acceptor.set_option(asio::socket_base::reuse_address(true), error);
+  if (!error) impl_->acceptor.bind(endpoint, error);
+  if (!error) impl_->acceptor.listen(asio::socket_base::max_listen_connections, error);
+  if (error) throw std::runtime_error("cannot listen on " + where + ": " + error.message());
+  impl_->accept();
+}
+
+Server::~Server() {
+  stop();
+  impl_->workers.join();
+}
+
+std::uint16_t Server::port() const { return impl_->acceptor.local_endpoint().port(); }
+
+void Server::run(bool handle_signals) {
+  std::optional<asio::signal_set> signals;
+  if (handle_signals) {
+    signals.emplace(impl_->io, SIGINT, SIGTERM);
+    signals->async_wait([this](beast::error_code, int) { stop(); });
+  }
+  impl_->io.run();
+}
+
+void Server::stop() {
+  asio::post(impl_->io, [this] {
+    beast::error_code ignored;
+    impl_->acceptor.close(ignored);
+    for (const auto& [id, weak] : impl_->live) {
+      if (auto viewer = weak.lock()) viewer->close();
+    }
+    impl_->io.stop();
+  });
+}
+
+void Server::broadcast_frame(std::size_t slot, std::shared_ptr<const std::string> message) {
+  asio::post(impl_->io, [this, slot, message = std::move(message)] {
+    for (const auto& [id, weak] : impl_->live) {
+      if (auto viewer = weak.lock()) viewer->queue_frame(slot, message);
+    }
+  });
+}
+
+void Server::send_event(int viewer, std::string text) {
+  asio::post(impl_->io, [this, viewer, text = std::make_shared<const std::string>(std::move(text))] {
+    impl_->deliver(viewer, text);
+  });
+}
+
+int Server::viewer_count() const { return impl_->viewers.load(); }
+
+}  // namespace tra::station

@@ -1,0 +1,71 @@
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <memory>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "goal_gallery.h"
+#include "index.h"
+#include "session.h"
+
+namespace tra::station {
+
+struct ServerOptions {
+  std::string host = "127.0.0.1";
+  /// 0 picks a free port (see Server::port()).
+  std::uint16_t port = 8080;
+  /// When not empty, only a client that presents it may control or change anything.
+  std::string token;
+  /// The built web UI to serve at `/`.
+  std::filesystem::path web_dir;
+  /// Largest request body and WebSocket message accepted from a client, bytes.
+  std::size_t max_message_bytes = 64 * 1024;
+};
+
+/// What the server serves and forwards to: the episode store, the goal gallery, the session's
+/// command queue and a few facts for /api/health.
+struct ServerServices {
+  EpisodeIndex& index;
+  GoalGallery& goals;
+  std::function<void(SessionCommand)> submit;
+  /// Extra fields for /api/health and the WebSocket `welcome` (scene, stream, policy, ...).
+  std::function<nlohmann::json()> describe;
+};
+
+/// The station's HTTP and WebSocket server (Boost.Beast over Asio), as documented in API.md:
+/// static files, the REST API, and `/ws` with binary frames and JSON events and commands.
+/// Each viewer's outgoing frames wait in one slot per camera where the newest frame replaces an
+/// unsent one, so a slow viewer never delays the simulation or other viewers.
+/// Not copyable. broadcast_frame, send_event, viewer_count and stop are thread-safe.
+class Server final {
+ public:
+  /// Binds and listens; throws std::runtime_error naming host:port when it cannot.
+  Server(ServerOptions options, ServerServices services);
+  ~Server();
+  Server(const Server&) = delete;
+  Server& operator=(const Server&) = delete;
+
+  /// The port listened on (the chosen one when options.port was 0).
+  std::uint16_t port() const;
+  /// Serves on the calling thread until stop() (or SIGINT / SIGTERM when `handle_signals`).
+  void run(bool handle_signals = true);
+  void stop();
+
+  /// Queues a frame message for every viewer, replacing any unsent frame of the same slot.
+  void broadcast_frame(std::size_t slot, std::shared_ptr<const std::string> message);
+  /// Sends a JSON event to one viewer, or to all when `viewer` is 0.
+  void send_event(int viewer, std::string json);
+  int viewer_count() const;
+
+  /// The implementation (public only so that server.cc's connection classes can name it).
+  struct Impl;
+
+ private:
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace tra::station

@@ -1,0 +1,75 @@
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "live_view.h"
+#include "recorder.h"
+#include "sim/image.h"
+#include "sim/renderer.h"
+
+namespace tra::station {
+
+class GoalGallery;
+
+struct SessionOptions {
+  std::string scene = "drawer";
+  /// Simulated seconds per wall-clock second; 0 runs as fast as the machine allows.
+  double speed = 1.0;
+  /// Size of the frames recorded with each episode (the policy's resolution), pixels.
+  int record_width = 128, record_height = 128;
+  /// "" (the operator drives) or "expert": run and record scripted-expert episodes over the
+  /// scene's single-step tasks, one after another, for soak tests and benchmarks.
+  std::string autorun;
+  std::uint64_t first_seed = 0;
+  sim::RendererOptions renderer;
+};
+
+/// A command from a viewer: the parsed JSON message of API.md's "client to server" section.
+struct SessionCommand {
+  int viewer = 0;
+  nlohmann::json message;
+};
+
+/// Where the session's events go: `viewer` 0 means every viewer.
+using EventSink = std::function<void(int viewer, const std::string& json)>;
+
+/// What the session needs from the network side: where events go and how many watch.
+struct SessionLinks {
+  EventSink events;
+  std::function<int()> viewer_count;
+};
+
+/// The simulation thread of `station serve`: owns the world, takes commands from a queue
+/// (teleop, reset, start and stop episodes), steps in real time (or faster, see speed), publishes
+/// snapshots to the live view about every 20 ms of simulated time, reports status at 5 Hz, and
+/// hands every finished episode to the recorder. Errors in a command become an `error` event to
+/// the viewer that sent it; a diverging simulation ends the episode and resets the world.
+/// Not copyable; the destructor stops the thread (a running episode is recorded as stopped).
+class Session final {
+ public:
+  /// Loads the scene (throws sim::InputError naming it) and starts the thread.
+  Session(SessionOptions options, LiveView& live_view, Recorder& recorder, GoalGallery& goals,
+          EpisodeIndex& index, SessionLinks links);
+  ~Session();
+  Session(const Session&) = delete;
+  Session& operator=(const Session&) = delete;
+
+  /// Queues a command; returns at once. Commands run in the order submitted.
+  void submit(SessionCommand command);
+  /// The scene now loaded.
+  std::string scene() const;
+  /// Episodes started since the session began.
+  int episodes_started() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace tra::station

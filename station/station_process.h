@@ -1,0 +1,114 @@
+#pragma once
+
+// Starts the real `station serve` as a child process on a free loopback port, for tests and
+// benchmarks that talk to it as a client would.
+
+#include <signal.h>
+#include <sys/types.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <regex>
+#include <stdexcept>
+#include <string>
+#include <thread>
+#include <vector>
+
+namespace tra::station {
+
+/// A `station serve` child process. Not copyable; the destructor stops it (SIGTERM, then
+/// SIGKILL after 20 s).
+class StationProcess final {
+ public:
+  /// Runs `<binary> serve --port 0 <flags>` and waits (up to 60 s) for its "listening" line;
+  /// throws std::runtime_error with what it printed if it does not come.
+  StationProcess(const std::string& binary, std::vector<std::string> flags) {
+    int out[2];
+    if (pipe(out) != 0) throw std::runtime_error("pipe failed");
+    pid_ = fork();
+    if (pid_ == 0) {
+      dup2(out[1], STDOUT_FILENO);
+      close(out[0]);
+      close(out[1]);
+      std::vector<std::string> words = {binary, "serve", "--port", "0"};
+      words.insert(words.end(), flags.begin(), flags.end());
+      std::vector<char*> argv;
+      for (std::string& w : words) argv.push_back(w.data());
+      argv.push_back(nullptr);
+      execv(argv[0], argv.data());
+      std::_Exit(127);
+    }
+    close(out[1]);
+    stdout_ = fdopen(out[0], "r");
+    const std::regex listening(R"(listening on http://([0-9.]+):([0-9]+))");
+    char line[4096];
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+    while (std::chrono::steady_clock::now() < deadline && std::fgets(line, sizeof line, stdout_)) {
+      output_ += line;
+      std::cmatch match;
+      if (std::regex_search(line, match, listening)) {
+        port_ = static_cast<std::uint16_t>(std::stoi(match[2].str()));
+        return;
+      }
+    }
+    kill_hard();
+    throw std::runtime_error("station did not start; it printed:\n" + output_);
+  }
+  ~StationProcess() {
+    if (pid_ > 0) stop();
+    if (stdout_) std::fclose(stdout_);
+  }
+  StationProcess(const StationProcess&) = delete;
+  StationProcess& operator=(const StationProcess&) = delete;
+
+  std::uint16_t port() const { return port_; }
+  pid_t pid() const { return pid_; }
+  bool alive() const { return pid_ > 0 && ::kill(pid_, 0) == 0 && !reaped(); }
+
+  /// SIGTERM, then waits for a clean exit (SIGKILL after 20 s); returns the exit status.
+  int stop() {
+    ::kill(pid_, SIGTERM);
+    for (int i = 0; i < 200; ++i) {
+      int status = 0;
+      if (waitpid(pid_, &status, WNOHANG) == pid_) {
+        pid_ = -1;
+        return status;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+    kill_hard();
+    return -1;
+  }
+  /// SIGKILL: the process gets no chance to clean up.
+  void kill_hard() {
+    if (pid_ <= 0) return;
+    ::kill(pid_, SIGKILL);
+    waitpid(pid_, nullptr, 0);
+    pid_ = -1;
+  }
+
+ private:
+  bool reaped() const {
+    int status = 0;
+    return waitpid(pid_, &status, WNOHANG) == pid_;
+  }
+  pid_t pid_ = -1;
+  FILE* stdout_ = nullptr;
+  std::string output_;
+  std::uint16_t port_ = 0;
+};
+
+/// A fresh empty folder under the system's temporary directory.
+inline std::filesystem::path fresh_dir(const std::string& name) {
+  const auto dir = std::filesystem::temp_directory_path() /
+                   ("tra-" + name + "-" + std::to_string(getpid()));
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  return dir;
+}
+
+}  // namespace tra::station

@@ -1,0 +1,165 @@
+#include "ws_client.h"
+
+#include <stdexcept>
+
+#include <boost/asio.hpp>
+#include <boost/beast.hpp>
+#include <boost/beast/websocket.hpp>
+
+namespace tra::station {
+
+namespace asio = boost::asio;
+namespace beast = boost::beast;
+namespace http = beast::http;
+namespace websocket = beast::websocket;
+using tcp = asio::ip::tcp;
+
+namespace {
+
+// runs the io_context until `done` or the timeout; on a timeout cancels what is pending
+bool run_until(asio::io_context& io, const bool& done, std::chrono::milliseconds timeout,
+               tcp::socket& socket) {
+  io.restart();
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  while (!done && std::chrono::steady_clock::now() < deadline) {
+    io.run_one_until(deadline);
+  }
+  if (done) return true;
+  beast::error_code ignored;
+  socket.cancel(ignored);
+  io.restart();
+  io.run_for(std::chrono::milliseconds(200));
+  return false;
+}
+
+}  // namespace
+
+struct WsClient::Impl {
+  asio::io_context io;
+  websocket::stream<tcp::socket> ws{io};
+  beast::flat_buffer buffer;
+  bool closed = false;
+};
+
+WsClient::WsClient(const std::string& host, std::uint16_t port, const std::string& path,
+                   const std::string& origin)
+    : impl_(std::make_unique<Impl>()) {
+  const std::string where = "ws://" + host + ":" + std::to_string(port) + path;
+  try {
+    tcp::resolver resolver(impl_->io);
+    asio::connect(impl_->ws.next_layer(), resolver.resolve(host, std::to_string(port)));
+    impl_->ws.set_option(websocket::stream_base::decorator([origin](websocket::request_type& r) {
+      if (!origin.empty()) r.set(http::field::origin, origin);
+    }));
+    websocket::response_type response;
+    beast::error_code error;
+    impl_->ws.handshake(response, host + ":" + std::to_string(port), path, error);
+    if (error) {
+      throw std::runtime_error(error.message() + " (HTTP " +
+                               std::to_string(response.result_int()) + ")");
+    }
+  } catch (const std::exception& e) {
+    throw std::runtime_error("cannot open " + where + ": " + e.what());
+  }
+}
+
+WsClient::~WsClient() {
+  beast::error_code ignored;
+  impl_->ws.next_layer().close(ignored);
+}
+
+void WsClient::send_text(const std::string& text) {
+  impl_->ws.text(true);
+  impl_->ws.write(asio::buffer(text));
+}
+
+std::optional<WsClient::Message> WsClient::read(std::chrono::milliseconds timeout) {
+  if (impl_->closed) return std::nullopt;
+  bool done = false;
+  beast::error_code error;
+  impl_->buffer.clear();
+  impl_->ws.async_read(impl_->buffer, [&](beast::error_code e, std::size_t) {
+    error = e;
+    done = true;
+  });
+  if (!run_until(impl_->io, done, timeout, impl_->ws.next_layer()) || error) {
+    impl_->closed = true;
+    return std::nullopt;
+  }
+  return Message{impl_->ws.got_binary(), beast::buffers_to_string(impl_->buffer.data())};
+}
+
+std::optional<nlohmann::json> WsClient::wait_event(const std::string& type,
+                                                   std::chrono::milliseconds timeout) {
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  for (;;) {
+    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+        deadline - std::chrono::steady_clock::now());
+    if (left.count() <= 0) return std::nullopt;
+    const auto message = read(left);
+    if (!message) return std::nullopt;
+    if (message->binary) continue;
+    nlohmann::json event = nlohmann::json::parse(message->data, nullptr, false);
+    if (event.is_object() && event.value("type", "") == type) return event;
+  }
+}
+
+bool WsClient::closed() const { return impl_->closed; }
+
+FrameMessage parse_frame_message(const std::string& message) {
+  if (message.size() < 4) throw std::invalid_argument("frame message shorter than its length prefix");
+  std::uint32_t n = 0;
+  for (int i = 0; i < 4; ++i) n |= static_cast<std::uint32_t>(static_cast<unsigned char>(message[i])) << (8 * i);
+  if (4 + static_cast<std::size_t>(n) > message.size()) {
+    throw std::invalid_argument("frame header length " + std::to_string(n) + " exceeds the message");
+  }
+  FrameMessage frame;
+  frame.header = nlohmann::json::parse(message.substr(4, n), nullptr, false);
+  if (!frame.header.is_object()) throw std::invalid_argument("frame header is not a JSON object");
+  frame.jpeg = message.substr(4 + n);
+  return frame;
+}
+
+HttpResult http_request(const std::string& host, std::uint16_t port, const std::string& target,
+                        const std::string& method, const std::string& body,
+                        const std::string& authorization, std::chrono::milliseconds timeout) {
+  asio::io_context io;
+  tcp::socket socket(io);
+  try {
+    tcp::resolver resolver(io);
+    asio::connect(socket, resolver.resolve(host, std::to_string(port)));
+  } catch (const std::exception& e) {
+    throw std::runtime_error("cannot reach http://" + host + ":" + std::to_string(port) + ": " + e.what());
+  }
+  http::request<http::string_body> request{http::string_to_verb(method), target, 11};
+  request.set(http::field::host, host + ":" + std::to_string(port));
+  if (!authorization.empty()) request.set(http::field::authorization, authorization);
+  if (!body.empty()) request.set(http::field::content_type, "application/json");
+  request.body() = body;
+  request.prepare_payload();
+  bool done = false;
+  beast::error_code error;
+  beast::flat_buffer buffer;
+  http::response_parser<http::string_body> parser;
+  parser.body_limit(256 * 1024 * 1024);
+  http::async_write(socket, request, [&](beast::error_code e, std::size_t) {
+    if (e) {
+      error = e;
+      done = true;
+      return;
+    }
+    http::async_read(socket, buffer, parser, [&](beast::error_code e2, std::size_t) {
+      error = e2;
+      done = true;
+    });
+  });
+  if (!run_until(io, done, timeout, socket)) {
+    throw std::runtime_error(method + " " + target + ": no response within " +
+                             std::to_string(timeout.count()) + " ms");
+  }
+  if (error) throw std::runtime_error(method + " " + target + ": " + error.message());
+  const auto& response = parser.get();
+  return {static_cast<int>(response.result_int()), std::string(response[http::field::content_type]), response.body()};
+}
+
+}  // namespace tra::station

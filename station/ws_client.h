@@ -1,0 +1,66 @@
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+namespace tra::station {
+
+/// A WebSocket client of the station for tests, benchmarks and tools: one connection, every
+/// operation bounded by a timeout. Not thread-safe; not copyable.
+class WsClient final {
+ public:
+  struct Message {
+    bool binary = false;
+    std::string data;
+  };
+
+  /// Connects to ws://host:port/path, sending `origin` as the Origin header when not empty.
+  /// Throws std::runtime_error naming the address and the reason (refused, 403, ...).
+  WsClient(const std::string& host, std::uint16_t port, const std::string& path = "/ws",
+           const std::string& origin = "");
+  ~WsClient();
+  WsClient(const WsClient&) = delete;
+  WsClient& operator=(const WsClient&) = delete;
+
+  void send_text(const std::string& text);
+  void send_json(const nlohmann::json& message) { send_text(message.dump()); }
+  /// The next message, or nullopt if none came within `timeout` or the connection closed (after
+  /// which the client is unusable; see closed()).
+  std::optional<Message> read(std::chrono::milliseconds timeout);
+  /// The next JSON text event of `type` (skipping frames and other events), or nullopt.
+  std::optional<nlohmann::json> wait_event(const std::string& type, std::chrono::milliseconds timeout);
+  bool closed() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// A frame message split into its JSON header and JPEG bytes; throws std::invalid_argument for
+/// a message that does not follow API.md's layout.
+struct FrameMessage {
+  nlohmann::json header;
+  std::string jpeg;
+};
+FrameMessage parse_frame_message(const std::string& message);
+
+/// An HTTP response as a client sees it.
+struct HttpResult {
+  int status = 0;
+  std::string content_type;
+  std::string body;
+};
+
+/// One HTTP/1.1 request (GET unless `method` says otherwise) with a timeout; throws
+/// std::runtime_error when the station cannot be reached.
+HttpResult http_request(const std::string& host, std::uint16_t port, const std::string& target,
+                        const std::string& method = "GET", const std::string& body = "",
+                        const std::string& authorization = "",
+                        std::chrono::milliseconds timeout = std::chrono::seconds(30));
+
+}  // namespace tra::station
