@@ -121,7 +121,10 @@ ordered_json measure_latency(std::uint16_t port, int trials) {
 }  // namespace
 
 int run_bench_stream(int argc, char** argv) {
-  Args args(argc, argv, 2, {"out", "seconds", "trials"}, {"quick"});
+  Args args(argc, argv, 2, {"out", "seconds", "trials", "scene"}, {"quick", "stream-shadows"});
+  const std::string scene = args.text("scene", "drawer");
+  std::vector<std::string> shadows;
+  if (args.on("stream-shadows")) shadows.push_back("--stream-shadows");
   const bool quick = args.on("quick");
   const double seconds = static_cast<double>(args.integer("seconds", quick ? 3 : 10, 1, 600));
   const int trials = static_cast<int>(args.integer("trials", quick ? 10 : 40, 2, 10000));
@@ -133,17 +136,24 @@ int run_bench_stream(int argc, char** argv) {
   result["machine"] = {{"hardware_concurrency", std::thread::hardware_concurrency()}};
   result["stream"] = ordered_json::array();
   for (const char* size : {"256x256", "640x480"}) {
-    StationProcess station(binary, {"--scene", "drawer", "--recordings", recordings.string(),
-                                    "--stream-size", size, "--autorun", "expert"});
-    ordered_json entry = {{"size", size}, {"sim", "real time, scripted expert autorun"}};
+    std::vector<std::string> flags = {"--scene", scene, "--recordings", recordings.string(),
+                                      "--stream-size", size, "--autorun", "expert"};
+    flags.insert(flags.end(), shadows.begin(), shadows.end());
+    StationProcess station(binary, flags);
+    ordered_json entry = {{"size", size},
+                          {"scene", scene},
+                          {"shadows", !shadows.empty()},
+                          {"sim", "real time, scripted expert autorun"}};
     for (int viewers : {1, 8}) {
       entry["viewers_" + std::to_string(viewers)] = measure_viewers(station.port(), viewers, seconds);
     }
     result["stream"].push_back(entry);
   }
   {
-    StationProcess station(binary, {"--scene", "drawer", "--recordings", recordings.string(),
-                                    "--stream-size", "640x480"});
+    std::vector<std::string> flags = {"--scene", scene, "--recordings", recordings.string(),
+                                      "--stream-size", "640x480"};
+    flags.insert(flags.end(), shadows.begin(), shadows.end());
+    StationProcess station(binary, flags);
     result["key_to_motion"] = measure_latency(station.port(), trials);
     result["key_to_motion"]["size"] = "640x480";
   }

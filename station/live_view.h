@@ -37,7 +37,7 @@ struct LiveViewOptions {
   /// Size of the main camera's frames, pixels; the wrist camera streams at half of it.
   int width = 640, height = 480;
   /// Frames per second at most (the main camera); the wrist camera gets every other frame.
-  double max_fps = 30.0;
+  double max_fps = 40.0;
   int jpeg_quality = 80;
   sim::RendererOptions renderer;
 };

@@ -49,7 +49,8 @@ std::filesystem::path web_dir() {
 int run_serve(int argc, char** argv) {
   Args args(argc, argv, 2,
             {"scene", "host", "port", "token", "recordings", "policy", "stream-size", "fps",
-             "speed", "autorun", "egl", "seed"});
+             "speed", "autorun", "egl", "seed"},
+            {"stream-shadows"});
   if (args.has("policy")) {
     throw std::invalid_argument("--policy: no policy runtime is built into this station yet");
   }
@@ -65,8 +66,10 @@ int run_serve(int argc, char** argv) {
 
   LiveViewOptions view_options;
   std::tie(view_options.width, view_options.height) = args.size("stream-size", {640, 480});
-  view_options.max_fps = static_cast<double>(args.integer("fps", 30, 1, 120));
+  view_options.max_fps = static_cast<double>(args.integer("fps", 40, 1, 120));
   view_options.renderer = renderer;
+  // shadows nearly double a software-rendered frame's cost; recorded frames always keep them
+  view_options.renderer.shadows = args.on("stream-shadows");
 
   SessionOptions session_options;
   session_options.scene = args.text("scene", "drawer");

@@ -142,6 +142,7 @@ struct Renderer::Impl {
       : model(m), egl(options.egl_platform), scene(m, scene_capacity(m, options)), gpu(m, egl) {
     mjv_defaultOption(&option);
     mjv_defaultCamera(&camera);
+    scene.get().flags[mjRND_SHADOW] = options.shadows ? 1 : 0;
   }
 
   // checks the request and returns the camera's id; throws RenderError naming what is wrong

@@ -42,6 +42,9 @@ struct RendererOptions {
   /// Capacity of the visual scene in geoms (model geoms plus decorations); 0 picks
   /// `2 * ngeom + 1000`. Overflowing it makes render() throw rather than drop geoms.
   int max_geoms = 0;
+  /// Draw shadows (the model's shadow map). Off roughly halves the cost of a software-rendered
+  /// frame; the live stream may trade them for frame rate, recorded frames keep them.
+  bool shadows = true;
 };
 
 /// A position in an image, in pixels: `column` grows to the right from the left edge and `row`
