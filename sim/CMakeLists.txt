@@ -7,8 +7,8 @@ target_include_directories(tra_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
 target_compile_options(tra_sim PRIVATE ${TRA_WARNINGS})
 target_compile_definitions(tra_sim PRIVATE TRA_SCENES_DIR="${TRA_SCENES_DIR}")
 target_link_libraries(tra_sim
-  PUBLIC mujoco::mujoco Eigen3::Eigen
-  PRIVATE OpenGL::EGL ${OpenCV_LIBS} nlohmann_json::nlohmann_json Threads::Threads
+  PUBLIC mujoco::mujoco Eigen3::Eigen nlohmann_json::nlohmann_json
+  PRIVATE OpenGL::EGL ${OpenCV_LIBS} Threads::Threads
           ${HDF5_C_LIBRARIES} ZLIB::ZLIB)
 target_include_directories(tra_sim SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS} ${HDF5_C_INCLUDE_DIRS})
 

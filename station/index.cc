@@ -17,6 +17,7 @@
 #include <nlohmann/json.hpp>
 
 #include "sim/error.h"
+#include "sim/progress_json.h"
 
 namespace tra::station {
 namespace {
@@ -199,10 +200,7 @@ sim::EpisodeSummary summary_from(const Statement& row) {
   s.steps = static_cast<int>(row.integer(10));
   s.progress.success = row.integer(11) != 0;
   s.progress.partial = row.real(12);
-  for (const auto& goal : nlohmann::json::parse(row.text(13))) {
-    s.progress.sub_goals.push_back(
-        {goal.at("description").get<std::string>(), goal.at("met").get<bool>()});
-  }
+  s.progress.sub_goals = nlohmann::json::parse(row.text(13)).get<std::vector<sim::SubGoal>>();
   if (!row.is_null(14)) s.error = row.text(14);
   s.has_goal_image = row.integer(15) != 0;
   s.cameras = nlohmann::json::parse(row.text(16)).get<std::vector<std::string>>();
@@ -296,10 +294,7 @@ struct EpisodeIndex::Impl {
   }
 
   void upsert(const sim::EpisodeSummary& s, const FileStamp& stamp) {
-    nlohmann::json sub_goals = nlohmann::json::array();
-    for (const auto& goal : s.progress.sub_goals) {
-      sub_goals.push_back({{"description", goal.description}, {"met", goal.met}});
-    }
+    const nlohmann::json sub_goals = s.progress.sub_goals;
     statement(
         "INSERT OR REPLACE INTO episodes VALUES "
         "(?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17, ?18, ?19, "

@@ -18,6 +18,7 @@
 #include "jpeg.h"
 #include "live_view.h"
 #include "sim/error.h"
+#include "sim/progress_json.h"
 #include "sim/scene.h"
 #include "sim/task.h"
 
@@ -157,10 +158,6 @@ int query_int(const Target& t, const std::string& key, int fallback, int lo, int
 }
 
 json summary_json(const sim::EpisodeSummary& s) {
-  json sub_goals = json::array();
-  for (const sim::SubGoal& g : s.progress.sub_goals) {
-    sub_goals.push_back({{"description", g.description}, {"met", g.met}});
-  }
   return {{"id", s.id},
           {"scene", s.scene},
           {"task", s.task},
@@ -174,7 +171,7 @@ json summary_json(const sim::EpisodeSummary& s) {
           {"steps", s.steps},
           {"success", s.progress.success},
           {"partial", s.progress.partial},
-          {"sub_goals", sub_goals},
+          {"sub_goals", s.progress.sub_goals},
           {"error", s.error ? json(*s.error) : json(nullptr)},
           {"has_goal_image", s.has_goal_image},
           {"cameras", s.cameras},
@@ -784,16 +781,9 @@ Response Server::Impl::handle_api(const Request& request, const Target& target) 
     if (s.size() == 3) {
       const sim::EpisodeRecord record = sim::read_episode_file(row->file);
       json j = row_json(*row);
-      json rewards = json::array();
-      const std::size_t steps = record.actions.size();
-      for (std::size_t t = 1; t <= steps; ++t) {
-        const auto& flags = record.sub_goals_met.at(t);
-        const bool all = std::all_of(flags.begin(), flags.end(), [](std::uint8_t f) { return f != 0; });
-        rewards.push_back(all && !flags.empty() ? 1.0 : 0.0);
-      }
       j["actions"] = record.actions;
       j["proprio"] = record.proprio;
-      j["rewards"] = rewards;
+      j["rewards"] = sim::episode_rewards(record);
       j["sub_goals_met"] = record.sub_goals_met;
       j["step_wall_s"] = record.step_wall_s;
       json scores = json::array();

@@ -13,6 +13,7 @@
 #include "goal_gallery.h"
 #include "sim/error.h"
 #include "sim/expert.h"
+#include "sim/progress_json.h"
 #include "sim/scene.h"
 #include "sim/task.h"
 #include "sim/world.h"
@@ -37,14 +38,6 @@ std::string error_event(const std::string& message, const std::string& command) 
               {"message", message},
               {"command", command.empty() ? json(nullptr) : json(command)}}
       .dump();
-}
-
-json progress_json(const sim::TaskProgress& progress) {
-  json sub_goals = json::array();
-  for (const sim::SubGoal& g : progress.sub_goals) {
-    sub_goals.push_back({{"description", g.description}, {"met", g.met}});
-  }
-  return {{"success", progress.success}, {"partial", progress.partial}, {"sub_goals", sub_goals}};
 }
 
 std::vector<std::uint8_t> sub_goal_flags(const sim::TaskProgress& progress) {
@@ -322,7 +315,7 @@ struct Session::Impl {
         {"render_fps", live_view.fps()},
         {"viewers", viewer_count ? viewer_count() : 0},
         {"episode", nullptr},
-        {"progress", progress_json(episode ? episode->progress : live_progress)}};
+        {"progress", episode ? episode->progress : live_progress}};
     if (episode) {
       const sim::EpisodeSummary& s = episode->record.summary;
       status["episode"] = {{"driver", s.driver},

@@ -20,6 +20,7 @@
 #include <nlohmann/json.hpp>
 
 #include "sim/error.h"
+#include "sim/progress_json.h"
 
 namespace tra::sim {
 namespace {
@@ -295,13 +296,6 @@ void write_image(const FileContext& ctx, hid_t loc, const std::string& name,
             "cannot write dataset '" + name + "'");
 }
 
-nlohmann::json progress_json(const TaskProgress& progress) {
-  nlohmann::json sub_goals = nlohmann::json::array();
-  for (const auto& goal : progress.sub_goals) {
-    sub_goals.push_back({{"description", goal.description}, {"met", goal.met}});
-  }
-  return {{"success", progress.success}, {"partial", progress.partial}, {"sub_goals", sub_goals}};
-}
 
 void write_summary_attributes(const FileContext& ctx, hid_t demo, const EpisodeSummary& s) {
   write_attribute(ctx, demo, "num_samples", static_cast<std::int64_t>(s.steps));
@@ -317,7 +311,7 @@ void write_summary_attributes(const FileContext& ctx, hid_t demo, const EpisodeS
   write_text_attribute(ctx, demo, "started_at", s.started_at);
   write_attribute(ctx, demo, "wall_s", s.wall_s);
   write_attribute(ctx, demo, "steps", static_cast<std::int64_t>(s.steps));
-  write_text_attribute(ctx, demo, "progress", progress_json(s.progress).dump());
+  write_text_attribute(ctx, demo, "progress", nlohmann::json(s.progress).dump());
   if (s.error) write_text_attribute(ctx, demo, "error", *s.error);
   write_attribute(ctx, demo, "has_goal_image", static_cast<std::uint8_t>(s.has_goal_image));
   write_text_attribute(ctx, demo, "cameras", nlohmann::json(s.cameras).dump());
@@ -348,13 +342,8 @@ void write_demo(const FileContext& ctx, hid_t data, const std::string& name,
   met.reserve((steps + 1) * sub_goals);
   for (const auto& row : record.sub_goals_met) met.insert(met.end(), row.begin(), row.end());
   write_dataset(ctx, demo.get(), "sub_goals_met", {steps + 1, sub_goals}, met.data());
-  // a step's reward: the task holds (every sub-goal met) in the state the action led to
-  std::vector<double> rewards(steps);
+  const std::vector<double> rewards = episode_rewards(record);
   std::vector<std::uint8_t> dones(steps, 0);
-  for (std::size_t t = 0; t < steps; ++t) {
-    const auto& next = record.sub_goals_met[t + 1];
-    rewards[t] = sub_goals > 0 && std::all_of(next.begin(), next.end(), [](auto m) { return m; });
-  }
   if (steps > 0) dones.back() = 1;
   write_dataset(ctx, demo.get(), "rewards", {steps}, rewards.data());
   write_dataset(ctx, demo.get(), "dones", {steps}, dones.data());
@@ -520,15 +509,7 @@ std::vector<T> read_dataset(const FileContext& ctx, hid_t loc, const std::string
 
 TaskProgress parse_progress(const FileContext& ctx, const std::string& text) {
   try {
-    const auto j = nlohmann::json::parse(text);
-    TaskProgress progress;
-    progress.success = j.at("success").get<bool>();
-    progress.partial = j.at("partial").get<double>();
-    for (const auto& goal : j.at("sub_goals")) {
-      progress.sub_goals.push_back(
-          {goal.at("description").get<std::string>(), goal.at("met").get<bool>()});
-    }
-    return progress;
+    return nlohmann::json::parse(text).get<TaskProgress>();
   } catch (const nlohmann::json::exception& e) {
     ctx.fail(std::string("attribute 'progress': ") + e.what());
   }
@@ -636,6 +617,15 @@ bool is_id_character(char c) {
 }
 
 }  // namespace
+
+std::vector<double> episode_rewards(const EpisodeRecord& record) {
+  std::vector<double> rewards;
+  for (std::size_t t = 1; t < record.sub_goals_met.size(); ++t) {
+    const auto& next = record.sub_goals_met[t];
+    rewards.push_back(!next.empty() && std::all_of(next.begin(), next.end(), [](auto m) { return m; }));
+  }
+  return rewards;
+}
 
 bool is_valid_episode_id(std::string_view id) {
   return !id.empty() && id.size() <= 64 && std::all_of(id.begin(), id.end(), is_id_character);

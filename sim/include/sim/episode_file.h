@@ -65,6 +65,10 @@ struct EpisodeRecord {
   std::optional<Image> goal_image;
 };
 
+/// The reward of each step (T values): 1 where the task holds, every sub-goal met, in the state
+/// the step's action led to, else 0.
+std::vector<double> episode_rewards(const EpisodeRecord& record);
+
 /// Whether `id` is a valid episode id (1 to 64 characters of [A-Za-z0-9_-]); ids name files, so
 /// nothing else (no '/', no '.') is ever accepted.
 bool is_valid_episode_id(std::string_view id);
