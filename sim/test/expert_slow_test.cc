@@ -30,10 +30,10 @@ std::vector<TaskCase> every_task() {
 
 // Tasks the expert does not yet solve at the issue's bar. Each keeps a floor on its mean
 // partial success, so that what works does not regress; the issue stays open until the list
-// is empty. fold_cloth_center: after the first corner is folded, later folds drag the folded
-// flap along (cloth-on-cloth friction) and the whole cloth slides; one or two of the four
-// corners end at the centre.
-const std::map<std::string, double> kKnownGapPartialFloor = {{"fold_cloth_center", 0.3}};
+// is empty. fold_cloth_center: each fold still drags the cloth (a 5x5 composite cannot fold
+// along a diagonal without straining) and with it the flaps folded before; folding opposite
+// corners in turn, each on a half circle with the wrist turned, 6/20 succeed, mean partial 0.62.
+const std::map<std::string, double> kKnownGapPartialFloor = {{"fold_cloth_center", 0.5}};
 
 class ExpertSuccess : public ::testing::TestWithParam<TaskCase> {};
 
