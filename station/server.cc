@@ -15,6 +15,7 @@
 #include <boost/beast.hpp>
 #include <boost/beast/websocket.hpp>
 
+#include "clock.h"
 #include "jpeg.h"
 #include "live_view.h"
 #include "sim/error.h"
@@ -547,7 +548,8 @@ void Server::Impl::handle_command(const std::shared_ptr<Viewer>& viewer, const s
   const std::string type = message["type"];
   if (type == "ping") {
     viewer->queue_text(std::make_shared<const std::string>(
-        json{{"type", "pong"}, {"t", message.value("t", json(nullptr))}}.dump()));
+        json{{"type", "pong"}, {"t", message.value("t", json(nullptr))}, {"server_ms", wall_clock_ms()}}
+            .dump()));
     return;
   }
   if (type == "hello") {
