@@ -50,7 +50,7 @@ std::vector<sim::Task> selected_tasks(const Args& args) {
     scenes.push_back(args.text("scene"));
   } else {
     for (const auto& name : sim::list_scenes()) {
-      if (fs::exists(sim::scenes_dir() / "tasks" / (name + ".json"))) scenes.push_back(name);
+      if (sim::scene_has_tasks(name)) scenes.push_back(name);
     }
   }
   std::vector<sim::Task> tasks;

@@ -599,10 +599,9 @@ const json& Server::Impl::scenes() {
       const sim::Scene scene = sim::load_scene(name);
       json objects = json::array();
       for (const sim::SceneObject& o : scene.objects) objects.push_back(o.name);
-      const bool has_tasks = fs::exists(sim::scenes_dir() / "tasks" / (name + ".json"));
       list.push_back({{"name", name},
                       {"objects", objects},
-                      {"tasks", has_tasks ? sim::load_tasks(scene).size() : 0}});
+                      {"tasks", sim::scene_has_tasks(name) ? sim::load_tasks(scene).size() : 0}});
     }
     scenes_catalogue = std::move(list);
   }
@@ -620,8 +619,8 @@ const json& Server::Impl::tasks_of(const std::string& scene_name) {
     fail(http::status::not_found, "no scene '" + scene_name + "'");
   }
   sim::Scene scene = sim::load_scene(scene_name);
-  const bool has_tasks = fs::exists(sim::scenes_dir() / "tasks" / (scene_name + ".json"));
-  const std::vector<sim::Task> tasks = has_tasks ? sim::load_tasks(scene) : std::vector<sim::Task>{};
+  const std::vector<sim::Task> tasks =
+      sim::scene_has_tasks(scene_name) ? sim::load_tasks(scene) : std::vector<sim::Task>{};
   // the sub-goal descriptions come from a monitor, which needs a world
   sim::World world(std::move(scene));
   world.reset(0);

@@ -286,9 +286,17 @@ std::string Predicate::describe() const {
   return s.str();
 }
 
+std::filesystem::path tasks_file(const std::string& scene_name) {
+  return scenes_dir() / "tasks" / (scene_name + ".json");
+}
+
+bool scene_has_tasks(const std::string& scene_name) {
+  return std::filesystem::exists(tasks_file(scene_name));
+}
+
 std::vector<Task> load_tasks(const Scene& scene, const std::filesystem::path& path_override) {
   const std::filesystem::path path =
-      path_override.empty() ? scenes_dir() / "tasks" / (scene.name + ".json") : path_override;
+      path_override.empty() ? tasks_file(scene.name) : path_override;
   const json j = json_util::read_file(path, "tasks");
   const std::string context = "tasks '" + path.string() + "'";
   const auto scene_name = require<std::string>(j, "scene", context);

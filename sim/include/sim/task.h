@@ -81,7 +81,13 @@ struct Task {
   std::vector<ExpertStep> expert;
 };
 
-/// Loads scenes_dir()/tasks/<scene>.json (or a path ending in .json) and checks every name in it
+/// The task file of a scene: scenes_dir()/tasks/<scene_name>.json.
+std::filesystem::path tasks_file(const std::string& scene_name);
+
+/// Whether the scene has a task file (the `empty` scene, for one, has none).
+bool scene_has_tasks(const std::string& scene_name);
+
+/// Loads tasks_file(scene.name) (or a path ending in .json) and checks every name in it
 /// against the scene. Throws InputError naming the file, the task and the bad entry.
 std::vector<Task> load_tasks(const Scene& scene, const std::filesystem::path& path = {});
 
