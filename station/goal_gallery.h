@@ -11,7 +11,10 @@ namespace tra::station {
 
 /// Goal images of tasks: the `over_shoulder` view of a task's goal state, taken at the end of a
 /// scripted-expert episode of the task with seed 0. Rendered on first request (with its own
-/// world and EGL context) and cached in memory and as PNG under `cache_dir`.
+/// world and EGL context) and cached in memory and as PNG under
+/// `cache_dir/SCENE/FINGERPRINT/`, the fingerprint taken over the scene's compiled model, its
+/// manifest and its tasks, so that editing any of them renders the goals anew. A change to the
+/// expert's code alone is not seen: delete the cache folder then.
 /// Thread-safe: one request renders at a time; others wait for it.
 class GoalGallery final {
  public:
