@@ -8,23 +8,26 @@
   </default>
   <worldbody>
     <include file="common/tabletop.xml"/>
-    <!-- Cloth composite (MuJoCo 2.2.2), measured: with prefix="P" the composite's bodies are named
-         PB<i>_<j> (i along the root body's x, j along y, 0..count-1), geoms PG<i>_<j>, joints PJ0_<i>_<j> and
+    <!-- cloth: 5x5 particle grid, 3.2 cm pitch, ~16 cm square. A 2D grid composite (MuJoCo 2.2.2)
+         in the world body: elements clothB<i>_<j>, each with x, y, z slide joints, neighbours held
+         at their spacing by equality-constrained tendons. Unlike the hinged cloth composite it
+         bends along any line, diagonals included, as folding corners to the centre needs (the
+         hinged cloth strains and drags: 6/20 four-corner folds against 19/20). The loader places it
+         element by element. Spheres of 8 mm, so a corner can be pinched like a towel's. -->
+    <composite type="grid" count="5 5 1" spacing="0.032" offset="0.2802 0.0798 -0.072" prefix="cloth">
+      <geom size="0.008" mass="0.003" rgba="0.55 0.22 0.78 1" group="3" condim="3" friction="0.9 0.005 0.0001" solref="0.005 1" solimp="0.95 0.99 0.001"/>
+      <joint kind="main" damping="0.001"/>
+      <tendon kind="main" width="0.001"/>
+      <skin rgba="0.55 0.22 0.78 1" inflate="0.003" subgrid="2"/>
+    </composite>
+    <!-- The towels stay hinged cloth composites (MuJoCo 2.2.2). Measured: with prefix="P" the
+         composite's bodies are named PB<i>_<j> (i along the root body's x, j along y, 0..count-1), geoms PG<i>_<j>, joints PJ0_<i>_<j> and
          PJ1_<i>_<j> (2 hinges per element), skin PSkin. The body that contains <composite> must itself be
          named PB<i>_<j> for some grid element (any other name: "PB must be the beginning of root body
          name"); that element sits at the body's pos and the others hang off it as a tree. We name it the
          centre element PB<c>_<c>, c=(count-1)/2, so the body pos = cloth centre, and give it a freejoint
          named P (the loader moves the cloth through that freejoint). Capsules lie along the body's x;
          radius 8 mm so an edge element (1.6 cm) can be pinched by the closed gripper (1 cm). -->
-    <!-- cloth: 5x5 cloth, 3.2 cm pitch, ~16 cm square -->
-    <body name="clothB2_2" pos="0.2802 0.0798 -0.072" quat="0.9999 0 0 -0.0152">
-      <freejoint name="cloth"/>
-      <composite type="cloth" count="5 5 1" spacing="0.032" flatinertia="0.01" prefix="cloth">
-        <geom type="capsule" size="0.008 0.0065" mass="0.003" rgba="0.55 0.22 0.78 1" group="3" condim="3" friction="0.9 0.005 0.0001" solref="0.005 1" solimp="0.95 0.99 0.001"/>
-        <joint kind="main" damping="0.001"/>
-        <skin rgba="0.55 0.22 0.78 1" inflate="0.003" subgrid="2"/>
-      </composite>
-    </body>
     <!-- towel_a: 5x5 cloth, 2.6 cm pitch, ~13 cm square -->
     <body name="towel_aB2_2" pos="0.3711 -0.1891 -0.074" quat="0.9998 0 0 -0.0218">
       <freejoint name="towel_a"/>

@@ -268,21 +268,11 @@ std::vector<ScriptedExpert::Waypoint> ScriptedExpert::plan_primitive(const Exper
                                   cloth.cloth_count[1] - 1 - s.corner[1]);
       // the corner turns over the fold line (halfway to the goal) on a half circle, the way a
       // flap of cloth folds; carried along a chord it is pulled taut and drags the rest of the
-      // cloth, and the flaps already folded, along the table
+      // cloth, and the flaps already folded, along the table. The wrist keeps its yaw: the
+      // cloth's particles carry no orientation to turn over
       const Eigen::Vector2d to_goal = (goal - pinch.position).head<2>();
       const Eigen::Vector2d hinge = pinch.position.head<2>() + 0.5 * to_goal;
       const double radius = 0.5 * to_goal.norm();
-      // the held element ends turned over about the fold line. The gripper cannot roll it over;
-      // it turns it about the vertical instead, by twice the angle between the element's axis
-      // and the fold line (measured: the other sense of the turn, or none, twists the flap and
-      // drags the cloth two to five times as far)
-      const int next_row =
-          s.corner[0] + 1 < cloth.cloth_count[0] ? s.corner[0] + 1 : s.corner[0] - 1;
-      const Eigen::Vector2d element_axis =
-          (world.cloth_point(s.object, next_row, s.corner[1]) - pinch.position).head<2>();
-      const double fold_line = std::atan2(to_goal.y(), to_goal.x()) + std::numbers::pi / 2;
-      const double twist = -wrap_angle(
-          2.0 * (fold_line - std::atan2(element_axis.y(), element_axis.x())));
       add(at(pinch.position, kLowestEeZ + kHoverM), pinch.yaw, pinch.opening, "above corner");
       add(at(pinch.position, kLowestEeZ), pinch.yaw, pinch.opening, "descend", 0.006, 0, 6);
       add(at(pinch.position, kLowestEeZ), pinch.yaw, kClosed, "pinch", 0.02, 3);
@@ -290,18 +280,16 @@ std::vector<ScriptedExpert::Waypoint> ScriptedExpert::plan_primitive(const Exper
       for (int k = 1; k <= kArcPoints; ++k) {
         const double angle = std::numbers::pi * k / (kArcPoints + 1);
         const Eigen::Vector2d xy = hinge - std::cos(angle) * 0.5 * to_goal;
-        add(at(xy, kLowestEeZ + radius * std::sin(angle)),
-            wrap_angle(pinch.yaw + twist * angle / std::numbers::pi), kClosed,
+        add(at(xy, kLowestEeZ + radius * std::sin(angle)), pinch.yaw, kClosed,
             k == 1 ? "lift corner" : "fold over", 0.015, 0, 6);
       }
       // lay the corner down on one layer of cloth, not into it: lower, it pushes the flaps
       // already folded aside
       const double lay_z = kLowestEeZ + 0.016;
-      const double end_yaw = wrap_angle(pinch.yaw + twist);
-      add(at(goal, lay_z), end_yaw, kClosed, "lay down", 0.012, 0, 8);
+      add(at(goal, lay_z), pinch.yaw, kClosed, "lay down", 0.012, 0, 8);
       // open only as far as the pinch did: wider, the pads would press into the next row
-      add(at(goal, lay_z), end_yaw, pinch.opening, "release", 0.03, 2);
-      add(at(goal, kLowestEeZ + kHoverM), end_yaw, pinch.opening, "retreat", 0.02);
+      add(at(goal, lay_z), pinch.yaw, pinch.opening, "release", 0.03, 2);
+      add(at(goal, kLowestEeZ + kHoverM), pinch.yaw, pinch.opening, "retreat", 0.02);
       break;
     }
   }

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <bit>
 #include <cmath>
+#include <optional>
 #include <random>
 #include <sstream>
 
@@ -34,6 +35,27 @@ Eigen::Matrix3d mat3(const mjtNum* m) {
   return r;
 }
 
+// A body's slide joints along the world's x, y and z, when the body hangs off the world body by
+// exactly those three joints (the elements of a 2D grid composite).
+std::optional<std::array<int, 3>> world_axis_slides(const mjModel* m, int body) {
+  const Eigen::Quaterniond frame(m->body_quat[4 * body], m->body_quat[4 * body + 1],
+                                 m->body_quat[4 * body + 2], m->body_quat[4 * body + 3]);
+  if (m->body_parentid[body] != 0 || m->body_jntnum[body] != 3 ||
+      !frame.isApprox(Eigen::Quaterniond::Identity())) {
+    return std::nullopt;
+  }
+  std::array<int, 3> joints{};
+  for (int k = 0; k < 3; ++k) {
+    const int jnt = m->body_jntadr[body] + k;
+    if (m->jnt_type[jnt] != mjJNT_SLIDE) return std::nullopt;
+    const Eigen::Vector3d axis(m->jnt_axis[3 * jnt], m->jnt_axis[3 * jnt + 1],
+                               m->jnt_axis[3 * jnt + 2]);
+    if (!axis.isApprox(Eigen::Vector3d::Unit(k))) return std::nullopt;
+    joints[k] = jnt;
+  }
+  return joints;
+}
+
 }  // namespace
 
 struct World::Ids {
@@ -48,6 +70,9 @@ struct World::Ids {
   int ee_site = -1;
   std::map<std::string, int> free_qpos;                  // movable object -> qpos address
   std::map<std::string, std::vector<int>> cloth_bodies;  // cloth -> bodies, row-major
+  // particle cloth (MuJoCo 2D grid composite) -> per element, its x, y, z slide joints; such a
+  // cloth has no free root and is placed element by element
+  std::map<std::string, std::vector<std::array<int, 3>>> cloth_slides;
   std::map<std::string, int> drawer_qpos;                // drawer -> qpos address
 };
 
@@ -109,6 +134,7 @@ World::World(Scene scene, WorldOptions options)
         break;
       case ObjectKind::kCloth: {
         std::vector<int> bodies;
+        std::vector<std::array<int, 3>> slides;
         int free_joint = -1;
         for (int r = 0; r < object.cloth_count[0]; ++r) {
           for (int c = 0; c < object.cloth_count[1]; ++c) {
@@ -121,11 +147,19 @@ World::World(Scene scene, WorldOptions options)
               const int jnt = m->body_jntadr[id] + k;
               if (m->jnt_type[jnt] == mjJNT_FREE) free_joint = jnt;
             }
+            if (auto axes = world_axis_slides(m, id)) slides.push_back(*axes);
           }
         }
-        if (free_joint < 0) throw InputError(object_context + ": cloth has no free root body");
+        if (free_joint >= 0) {
+          ids_->free_qpos[object.name] = m->jnt_qposadr[free_joint];
+        } else if (slides.size() == bodies.size()) {
+          ids_->cloth_slides[object.name] = std::move(slides);
+        } else {
+          throw InputError(object_context +
+                           ": cloth has neither a free root body nor x, y, z slide joints on "
+                           "every element (a 2D grid composite in the world body)");
+        }
         ids_->cloth_bodies[object.name] = std::move(bodies);
-        ids_->free_qpos[object.name] = m->jnt_qposadr[free_joint];
         break;
       }
       default: {
@@ -204,6 +238,13 @@ void World::place_objects(std::uint64_t seed, const StartConditions& start) {
   };
   std::map<std::string, Placement> placed;
   auto place = [&](const SceneObject& o, const Eigen::Vector2d& xy, double yaw) {
+    if (ids_->cloth_slides.count(o.name) > 0) {
+      const Eigen::Vector3d laid_out = particle_cloth_layout_centroid(o.name);
+      place_particle_cloth(o.name, {xy.x(), xy.y(), laid_out.z()},
+                           Eigen::Quaterniond(Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ())));
+      placed[o.name] = {xy, xy - laid_out.head<2>(), o.radius_m};
+      return;
+    }
     const int adr = ids_->free_qpos.at(o.name);
     const Eigen::Vector2d original(m->qpos0[adr], m->qpos0[adr + 1]);
     d->qpos[adr] = xy.x();
@@ -263,6 +304,30 @@ void World::place_objects(std::uint64_t seed, const StartConditions& start) {
       xy += Eigen::Vector2d(d->xpos[3 * drawer_body], d->xpos[3 * drawer_body + 1]);
     }
     place(o, xy, yaw);
+  }
+}
+
+Eigen::Vector3d World::particle_cloth_layout_centroid(const std::string& name) const {
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  const std::vector<int>& bodies = ids_->cloth_bodies.at(name);
+  for (int body : bodies) centroid += Eigen::Vector3d(model_->body_pos + 3 * body);
+  return centroid / static_cast<double>(bodies.size());
+}
+
+void World::place_particle_cloth(const std::string& name, const Eigen::Vector3d& position_m,
+                                 const Eigen::Quaterniond& orientation) {
+  const mjModel* m = model_.get();
+  const std::vector<int>& bodies = ids_->cloth_bodies.at(name);
+  const auto& slides = ids_->cloth_slides.at(name);
+  const Eigen::Vector3d centroid = particle_cloth_layout_centroid(name);
+  const Eigen::Matrix3d rotation = orientation.normalized().toRotationMatrix();
+  for (std::size_t i = 0; i < bodies.size(); ++i) {
+    const Eigen::Vector3d from(m->body_pos + 3 * bodies[i]);
+    const Eigen::Vector3d shift = position_m + rotation * (from - centroid) - from;
+    for (int k = 0; k < 3; ++k) {
+      data_->qpos[m->jnt_qposadr[slides[i][k]]] = shift[k];
+      data_->qvel[m->jnt_dofadr[slides[i][k]]] = 0.0;
+    }
   }
 }
 
@@ -489,11 +554,16 @@ Eigen::Matrix3d World::site_rotation(const std::string& site) const {
 
 void World::place_object(const std::string& name, const Eigen::Vector3d& position_m,
                          const Eigen::Quaterniond& orientation) {
+  const mjModel* m = model_.get();
+  if (ids_->cloth_slides.count(name) > 0) {
+    place_particle_cloth(name, position_m, orientation);
+    mj_forward(m, data_.get());
+    return;
+  }
   auto it = ids_->free_qpos.find(name);
   if (it == ids_->free_qpos.end()) {
     throw InputError("scene '" + scene_.name + "': '" + name + "' is not a free object");
   }
-  const mjModel* m = model_.get();
   mjData* d = data_.get();
   const int adr = it->second;
   const Eigen::Quaterniond q = orientation.normalized();

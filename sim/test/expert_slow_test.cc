@@ -2,7 +2,6 @@
 // over 50 seeds, >= 80% on compositional tasks over 20 seeds (chained primitives).
 
 #include <cstdio>
-#include <map>
 
 #include <gtest/gtest.h>
 
@@ -22,18 +21,11 @@ void PrintTo(const TaskCase& c, std::ostream* os) { *os << c.scene << "/" << c.t
 std::vector<TaskCase> every_task() {
   std::vector<TaskCase> cases;
   for (const auto& name : list_scenes()) {
-    if (!std::filesystem::exists(scenes_dir() / "tasks" / (name + ".json"))) continue;
+    if (!scene_has_tasks(name)) continue;
     for (const auto& t : load_tasks(load_scene(name))) cases.push_back({name, t.id});
   }
   return cases;
 }
-
-// Tasks the expert does not yet solve at the issue's bar. Each keeps a floor on its mean
-// partial success, so that what works does not regress; the issue stays open until the list
-// is empty. fold_cloth_center: each fold still drags the cloth (a 5x5 composite cannot fold
-// along a diagonal without straining) and with it the flaps folded before; folding opposite
-// corners in turn, each on a half circle with the wrist turned, 6/20 succeed, mean partial 0.62.
-const std::map<std::string, double> kKnownGapPartialFloor = {{"fold_cloth_center", 0.5}};
 
 class ExpertSuccess : public ::testing::TestWithParam<TaskCase> {};
 
@@ -65,11 +57,6 @@ TEST_P(ExpertSuccess, MeetsTheSuccessBar) {
               scene.name.c_str(), task.id.c_str(), task.set.c_str(), successes, seeds, 100 * rate,
               partial / seeds, failed.empty() ? "" : " failed seeds:");
   std::printf("%s\n", failed.c_str());
-  if (const auto gap = kKnownGapPartialFloor.find(task.id); gap != kKnownGapPartialFloor.end()) {
-    EXPECT_GE(partial / seeds, gap->second) << task.id << " regressed below its known-gap floor";
-    std::printf("KNOWN GAP: %s is below the %.0f%% bar\n", task.id.c_str(), 100 * bar);
-    return;
-  }
   EXPECT_GE(rate, bar) << task.id << ": " << successes << "/" << seeds << "; failed seeds:" << failed;
 }
 

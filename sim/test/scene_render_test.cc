@@ -79,6 +79,25 @@ std::set<int> object_bodies(const mjModel* m, const SceneObject& object) {
   return bodies;
 }
 
+// Moves an object's bodies by dx along the world x through the joints that attach them to the
+// world: a free joint (a rigid object, a hinged cloth's root) or an x slide (each particle of a
+// particle cloth).
+void shift_along_world_x(const mjModel* m, mjData* d, const std::set<int>& bodies, double dx) {
+  int shifted = 0;
+  for (int body : bodies) {
+    if (m->body_parentid[body] != 0) continue;
+    for (int k = 0; k < m->body_jntnum[body]; ++k) {
+      const int j = m->body_jntadr[body] + k;
+      const bool along_x = m->jnt_type[j] == mjJNT_SLIDE && m->jnt_axis[3 * j] == 1.0;
+      if (m->jnt_type[j] == mjJNT_FREE || along_x) {
+        d->qpos[m->jnt_qposadr[j]] += dx;
+        ++shifted;
+      }
+    }
+  }
+  EXPECT_GT(shifted, 0) << "no free joint or x slide attaches these bodies to the world";
+}
+
 // the body whose position stands for a cloth: its centre element
 std::string cloth_centre(const SceneObject& object) {
   return object.name + "B" + std::to_string((object.cloth_count[0] - 1) / 2) + "_" +
@@ -371,11 +390,8 @@ TEST_P(SceneRenderTest, ObjectMovedAlongWorldXMovesInTheImage) {
     const BodySegmentation before =
         renderer_.render_segmentation(world_.data(), kCamera, size.width, size.height);
     for (const SceneObject& object : visible_objects(world_.scene())) {
-      const int joint = mj_name2id(m, mjOBJ_JOINT, object.name.c_str());
-      ASSERT_GE(joint, 0) << "no joint '" << object.name << "'";
-      ASSERT_EQ(m->jnt_type[joint], mjJNT_FREE) << object.name;
       mj_copyData(moved.get(), m, world_.data());
-      moved->qpos[m->jnt_qposadr[joint]] += 0.05;
+      shift_along_world_x(m, moved.get(), object_bodies(m, object), 0.05);
       mj_forward(m, moved.get());
       const BodySegmentation after =
           renderer_.render_segmentation(moved.get(), kCamera, size.width, size.height);

@@ -1,6 +1,8 @@
 #include "sim/scene.h"
 
+#include <cmath>
 #include <fstream>
+#include <set>
 
 #include <gtest/gtest.h>
 
@@ -94,13 +96,26 @@ TEST_P(EveryScene, SampledStartsDoNotInterpenetrate) {
   no_settling.settle_s = 0.0;
   World world(load_scene(GetParam()), no_settling);
   const mjModel* m = world.model();
-  // the free joint of every movable object is named after it; map root bodies to objects
+  // map the root bodies of every movable object (the object's body, or each element of a
+  // cloth: one root for a hinged cloth, one per particle for a particle grid) to the object
   std::map<int, std::string> root_of;
   for (const auto& o : world.scene().objects) {
     if (!o.movable()) continue;
-    const int joint = mj_name2id(m, mjOBJ_JOINT, o.name.c_str());
-    ASSERT_GE(joint, 0) << o.name;
-    root_of[m->jnt_bodyid[joint]] = o.name;
+    std::vector<std::string> bodies;
+    if (o.kind == ObjectKind::kCloth) {
+      for (int r = 0; r < o.cloth_count[0]; ++r) {
+        for (int c = 0; c < o.cloth_count[1]; ++c) {
+          bodies.push_back(o.name + "B" + std::to_string(r) + "_" + std::to_string(c));
+        }
+      }
+    } else {
+      bodies.push_back(o.name);
+    }
+    for (const std::string& name : bodies) {
+      const int body = mj_name2id(m, mjOBJ_BODY, name.c_str());
+      ASSERT_GE(body, 0) << name;
+      root_of[m->body_rootid[body]] = o.name;
+    }
   }
   for (std::uint64_t seed = 0; seed < 20; ++seed) {
     world.reset(seed);
@@ -154,6 +169,44 @@ TEST_P(EveryScene, SameSeedAndActionsGiveBitIdenticalStates) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Scenes, EveryScene, ::testing::ValuesIn(kScenes));
+
+// The fold cloth is a particle grid: it has no root to move, so placing it lays out every element.
+TEST(ParticleClothTest, PlacingTheClothLaysOutItsWholeGridTurnedAboutItsCentroid) {
+  World world(load_scene("task_generalization"));
+  world.reset(0);
+  const SceneObject& cloth = world.scene().object("cloth");
+  const int last = cloth.cloth_count[0] - 1;
+  const Eigen::Vector3d target(0.30, 0.05, -0.07);
+  for (const double yaw : {0.0, 0.7, -1.9}) {
+    world.place_object("cloth", target,
+                       Eigen::Quaterniond(Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ())));
+    EXPECT_LT((world.object_pose("cloth").position_m - target).norm(), 1e-9) << "yaw " << yaw;
+    // the MJCF lays the grid's first index along x: the first column's ends turn with the yaw
+    const Eigen::Vector3d side = world.cloth_point("cloth", last, 0) - world.cloth_point("cloth", 0, 0);
+    EXPECT_NEAR(side.norm(), 0.032 * last, 1e-9);
+    EXPECT_NEAR(std::atan2(side.y(), side.x()), yaw, 1e-9);
+    EXPECT_NEAR(side.z(), 0.0, 1e-12);
+  }
+  // it lies at rest and stays where it was put
+  const Eigen::Vector3d corner = world.cloth_point("cloth", 0, 0);
+  for (int i = 0; i < 5; ++i) world.step(Action{0, 0, 0, 0, 0, 0, 1.0});
+  EXPECT_LT((world.cloth_point("cloth", 0, 0) - corner).norm(), 0.003);
+}
+
+TEST(ParticleClothTest, SampledStartsTurnTheClothWithinItsYawRange) {
+  World world(load_scene("task_generalization"));
+  const StartRanges& ranges = world.scene().object("cloth").start;
+  std::set<long> distinct;
+  for (std::uint64_t seed = 0; seed < 8; ++seed) {
+    world.reset(seed);
+    const Eigen::Vector3d side = world.cloth_point("cloth", 4, 0) - world.cloth_point("cloth", 0, 0);
+    const double yaw = std::atan2(side.y(), side.x());
+    EXPECT_GE(yaw, ranges.yaw_rad.lo - 0.02) << "seed " << seed;
+    EXPECT_LE(yaw, ranges.yaw_rad.hi + 0.02) << "seed " << seed;
+    distinct.insert(std::lround(yaw * 100));
+  }
+  EXPECT_GT(distinct.size(), 4u);
+}
 
 // --- bad scene input ---
 
@@ -213,6 +266,23 @@ TEST_F(BadSceneTest, ObjectMissingFromTheMjcfIsNamed) {
   const std::string e = error_loading(path);
   EXPECT_NE(e.find("ghost"), std::string::npos) << e;
   EXPECT_NE(e.find("MJCF has no joint"), std::string::npos) << e;
+}
+
+TEST_F(BadSceneTest, ClothWithoutARootOrParticleJointsIsNamed) {
+  std::filesystem::copy(scenes_dir() / "common", dir_ / "common");
+  // a 2x2 grid of bodies welded to the world: neither a hinged cloth nor a particle grid
+  std::string bodies;
+  for (const char* rc : {"0_0", "0_1", "1_0", "1_1"}) {
+    bodies += std::string("<body name=\"rugB") + rc + "\" pos=\"0.3 0 0\"><geom size=\"0.01\"/></body>";
+  }
+  write("rug.xml", "<mujoco><include file=\"common/base.xml\"/><worldbody>"
+                   "<include file=\"common/tabletop.xml\"/>" + bodies + "</worldbody></mujoco>");
+  const auto path = write("rug.json", R"({"name": "rug", "mjcf": "rug.xml", "objects": [
+      {"name": "rug", "kind": "cloth", "radius_m": 0.05, "count": [2, 2],
+       "start": {"x": [0.2, 0.3], "y": [0, 0.1], "yaw": [0, 0]}}]})");
+  const std::string e = error_loading(path);
+  EXPECT_NE(e.find("object 'rug'"), std::string::npos) << e;
+  EXPECT_NE(e.find("neither a free root body nor x, y, z slide joints"), std::string::npos) << e;
 }
 
 TEST_F(BadSceneTest, BadObjectEntriesAreNamed) {

@@ -13,7 +13,7 @@ enum class ObjectKind {
   kRigid,      ///< a free body that can be grasped (has a `NAME_grasp` site)
   kContainer,  ///< a free body with an inside (`NAME_region` site): bowl, pot
   kSurface,    ///< a free body things go on (`NAME_region` site): plate
-  kCloth,      ///< a MuJoCo cloth composite with bodies `NAMEB<i>_<j>`
+  kCloth,      ///< a MuJoCo cloth or 2D grid composite with bodies `NAMEB<i>_<j>`
   kDrawer,     ///< a sliding drawer: a slide joint, 0 = closed, opening towards the robot
 };
 

@@ -147,7 +147,9 @@ class World final {
   Eigen::Matrix3d site_rotation(const std::string& site) const;
 
   /// Puts a free object (rigid, container, surface, or a cloth's root) at a pose, at rest, and
-  /// recomputes the derived state. For tests, teleop resets and hand-built states.
+  /// recomputes the derived state. A particle cloth is laid out flat as its MJCF has it, with
+  /// the centroid of its grid at the position, turned by the orientation. For tests, teleop
+  /// resets and hand-built states.
   void place_object(const std::string& name, const Eigen::Vector3d& position_m,
                     const Eigen::Quaterniond& orientation = Eigen::Quaterniond::Identity());
   /// Sets a joint's position (e.g. a drawer's `drawer_slide`), at rest; throws InputError if
@@ -169,6 +171,12 @@ class World final {
   struct Ids;
   int body_id(const std::string& name) const;
   void place_objects(std::uint64_t seed, const StartConditions& start);
+  // Where the MJCF lays out a particle cloth's grid: the centroid of its elements.
+  Eigen::Vector3d particle_cloth_layout_centroid(const std::string& name) const;
+  // Lays a particle cloth's elements out as the MJCF does, turned by `orientation` about their
+  // centroid and with the centroid at `position_m`, at rest; derived state is left stale.
+  void place_particle_cloth(const std::string& name, const Eigen::Vector3d& position_m,
+                            const Eigen::Quaterniond& orientation);
   void settle(double seconds);
   void physics_substep(const Eigen::Matrix<double, 6, 1>& arm_target, double finger_target);
   void check_finite(const char* where) const;
