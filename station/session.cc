@@ -46,23 +46,6 @@ std::vector<std::uint8_t> sub_goal_flags(const sim::TaskProgress& progress) {
   return flags;
 }
 
-// an id that sorts by time, to the millisecond, and says what the episode was:
-// 20261213T061500123-drawer-open_drawer-s7 (make_episode_id's ids are per second, and an
-// operator can save two demos of one seed within a second)
-std::string new_episode_id(const std::string& scene, const std::string& task, std::uint64_t seed) {
-  std::string compact;
-  for (char c : utc_now_iso8601()) {  // 2026-12-13T06:15:00.123Z
-    if (std::isdigit(static_cast<unsigned char>(c)) || c == 'T') compact.push_back(c);
-  }
-  std::string what = "-" + scene + "-" + task;
-  for (char& c : what) {
-    if (!std::isalnum(static_cast<unsigned char>(c)) && c != '-' && c != '_') c = '_';
-  }
-  const std::string seed_part = "-s" + std::to_string(seed);
-  what.resize(std::min(what.size(), 64 - compact.size() - seed_part.size()));
-  return compact + what + seed_part;
-}
-
 double number_or(const json& message, const char* key, double fallback) {
   const auto it = message.find(key);
   if (it == message.end() || it->is_null()) return fallback;
@@ -350,14 +333,15 @@ struct Session::Impl {
     e.step_limit = task().step_limit;
     e.started = Clock::now();
     sim::EpisodeSummary& s = e.record.summary;
-    s.id = new_episode_id(world->scene().name, task().id, seed);
+    const auto started_at = std::chrono::system_clock::now();
+    s.id = sim::make_episode_id(started_at, world->scene().name, task().id, seed);
     s.scene = world->scene().name;
     s.task = task().id;
     s.instruction = instruction.empty() ? task().instruction : instruction;
     s.driver = e.driver ? e.driver->name() : "teleop";
     s.kind = driver_kind == "teleop" ? "demo" : "eval";
     s.seed = seed;
-    s.started_at = utc_now_iso8601();
+    s.started_at = sim::format_utc_timestamp(started_at);
     s.cameras.assign(kLiveCameras.begin(), kLiveCameras.end());
     s.frame_width = options.record_width;
     s.frame_height = options.record_height;

@@ -633,16 +633,19 @@ bool is_valid_episode_id(std::string_view id) {
 
 std::string make_episode_id(std::chrono::system_clock::time_point started_at,
                             std::string_view scene, std::string_view task, std::uint64_t seed) {
-  const std::time_t seconds = std::chrono::system_clock::to_time_t(started_at);
+  const auto whole_seconds = std::chrono::floor<std::chrono::seconds>(started_at);
+  const auto ms = std::chrono::duration_cast<std::chrono::milliseconds>(started_at - whole_seconds);
+  const std::time_t seconds = std::chrono::system_clock::to_time_t(whole_seconds);
   std::tm utc{};
   gmtime_r(&seconds, &utc);
   char stamp[32];
-  std::strftime(stamp, sizeof stamp, "%Y%m%dT%H%M%S", &utc);
+  const std::size_t n = std::strftime(stamp, sizeof stamp, "%Y%m%dT%H%M%S", &utc);
+  std::snprintf(stamp + n, sizeof stamp - n, "%03d", static_cast<int>(ms.count()));
   const std::string suffix = "-s" + std::to_string(seed);
   std::string middle = std::string(scene) + "-" + std::string(task);
   std::replace_if(
       middle.begin(), middle.end(), [](char c) { return !is_id_character(c); }, '_');
-  // 15 + 1 + 22 at most leaves the scene and task 26 characters or more
+  // 18 + 1 + 22 at most leaves the scene and task 23 characters or more
   const std::size_t room = 64 - std::strlen(stamp) - 1 - suffix.size();
   if (middle.size() > room) middle.resize(room);
   return std::string(stamp) + "-" + middle + suffix;

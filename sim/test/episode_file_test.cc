@@ -298,7 +298,7 @@ TEST_F(EpisodeFileTest, InvalidIdsAreRejectedBeforeAnyFileIsWritten) {
     EXPECT_NE(error.find("episode id '" + id + "'"), std::string::npos) << error;
   }
   EXPECT_TRUE(is_valid_episode_id(std::string(64, 'x')));
-  EXPECT_TRUE(is_valid_episode_id("20261213T061500-drawer-open_drawer-s7"));
+  EXPECT_TRUE(is_valid_episode_id("20261213T061500123-drawer-open_drawer-s7"));
   EXPECT_TRUE(fs::is_empty(dir_));
 }
 
@@ -424,21 +424,24 @@ TEST_F(EpisodeFileTest, ADatasetRejectsMixedControlRatesAndLeavesNoFile) {
   EXPECT_TRUE(fs::is_empty(dir_));
 }
 
-TEST(EpisodeId, NamesTheUtcSecondSceneTaskAndSeed) {
+TEST(EpisodeId, NamesTheUtcMillisecondSceneTaskAndSeed) {
   // 2026-12-13T06:15:00.123Z
   const system_clock::time_point t =
       system_clock::time_point(std::chrono::seconds(1797142500)) + std::chrono::milliseconds(123);
   EXPECT_EQ(make_episode_id(t, "drawer", "open_drawer", 7),
-            "20261213T061500-drawer-open_drawer-s7");
+            "20261213T061500123-drawer-open_drawer-s7");
   EXPECT_EQ(format_utc_timestamp(t), "2026-12-13T06:15:00.123Z");
+  // a millisecond later is another episode
+  EXPECT_EQ(make_episode_id(t + std::chrono::milliseconds(1), "drawer", "open_drawer", 7),
+            "20261213T061500124-drawer-open_drawer-s7");
 
   const std::string odd = make_episode_id(t, "my scene", "put/the.cup", 3);
-  EXPECT_EQ(odd, "20261213T061500-my_scene-put_the_cup-s3");
+  EXPECT_EQ(odd, "20261213T061500123-my_scene-put_the_cup-s3");
   const std::string long_id =
       make_episode_id(t, std::string(50, 'a'), std::string(50, 'b'), 18446744073709551615ULL);
   EXPECT_EQ(long_id.size(), 64u);
   EXPECT_TRUE(is_valid_episode_id(long_id)) << long_id;
-  EXPECT_EQ(long_id.substr(0, 16), "20261213T061500-");
+  EXPECT_EQ(long_id.substr(0, 19), "20261213T061500123-");
   EXPECT_EQ(long_id.substr(long_id.size() - 22), "-s18446744073709551615");
 }
 

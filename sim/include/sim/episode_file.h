@@ -73,11 +73,12 @@ std::vector<double> episode_rewards(const EpisodeRecord& record);
 /// nothing else (no '/', no '.') is ever accepted.
 bool is_valid_episode_id(std::string_view id);
 
-/// The id of an episode started at `started_at`: `<UTC yyyymmddThhmmss>-<scene>-<task>-s<seed>`,
-/// e.g. `20261213T061500-drawer-open_drawer-s7`. Characters outside [A-Za-z0-9_-] become '_'
-/// and, past 64 characters, the scene and task are shortened (the time and seed always stay),
-/// so the result is always a valid id. Episodes of the same scene, task and seed started within
-/// the same second get the same id.
+/// The id of an episode started at `started_at`, sorting by time:
+/// `<UTC yyyymmddThhmmssmmm>-<scene>-<task>-s<seed>`, e.g.
+/// `20261213T061500123-drawer-open_drawer-s7`. Characters outside [A-Za-z0-9_-] become '_' and,
+/// past 64 characters, the scene and task are shortened (the time and seed always stay), so the
+/// result is always a valid id. Episodes of the same scene, task and seed started within the
+/// same millisecond get the same id.
 std::string make_episode_id(std::chrono::system_clock::time_point started_at,
                             std::string_view scene, std::string_view task, std::uint64_t seed);
 
