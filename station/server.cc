@@ -58,13 +58,74 @@ Response json_response(const Request& request, http::status status, const json& 
   return response;
 }
 
+// What a Range header asks of a body of `size` bytes: the whole body (no header, another unit,
+// several ranges or a malformed one, all of which RFC 9110 lets a server ignore), the inclusive
+// byte span [first, last], or nothing it holds (416).
+struct RangeRequest {
+  enum class Kind { kWhole, kSpan, kUnsatisfiable } kind = Kind::kWhole;
+  std::size_t first = 0, last = 0;
+};
+
+RangeRequest parse_range(std::string_view header, std::size_t size) {
+  constexpr std::string_view kUnit = "bytes=";
+  if (!header.starts_with(kUnit) || header.find(',') != std::string_view::npos) return {};
+  const std::string_view spec = header.substr(kUnit.size());
+  const std::size_t dash = spec.find('-');
+  if (dash == std::string_view::npos) return {};
+  auto number = [](std::string_view text) -> std::optional<std::size_t> {
+    std::size_t value = 0;
+    const auto [end, error] = std::from_chars(text.data(), text.data() + text.size(), value);
+    if (text.empty() || error != std::errc() || end != text.data() + text.size()) return std::nullopt;
+    return value;
+  };
+  const std::string_view from = spec.substr(0, dash), to = spec.substr(dash + 1);
+  RangeRequest range{RangeRequest::Kind::kSpan};
+  if (from.empty()) {  // the last N bytes
+    const auto suffix = number(to);
+    if (!suffix) return {};
+    if (*suffix == 0 || size == 0) return {RangeRequest::Kind::kUnsatisfiable};
+    range.first = size - std::min(*suffix, size);
+    range.last = size - 1;
+    return range;
+  }
+  const auto first = number(from);
+  const auto last = to.empty() ? first : number(to);  // an open end runs to the end
+  if (!first || !last || *last < *first) return {};
+  if (*first >= size) return {RangeRequest::Kind::kUnsatisfiable};
+  range.first = *first;
+  range.last = to.empty() ? size - 1 : std::min(*last, size - 1);
+  return range;
+}
+
+// A 200 with the body, or for a GET with a Range header the 206 of the span it asks for (how a
+// browser's <video> seeks) or a 416 naming the size.
 Response bytes_response(const Request& request, const std::string& content_type, std::string body,
                         bool cacheable) {
   Response response{http::status::ok, request.version()};
   response.set(http::field::content_type, content_type);
   response.set(http::field::cache_control, cacheable ? "max-age=3600" : "no-store");
+  response.set(http::field::accept_ranges, "bytes");
   response.keep_alive(request.keep_alive());
-  response.body() = std::move(body);
+  const auto header = request.find(http::field::range);
+  const RangeRequest range = request.method() == http::verb::get && header != request.end()
+                                 ? parse_range(header->value(), body.size())
+                                 : RangeRequest{};
+  const std::string size = std::to_string(body.size());
+  switch (range.kind) {
+    case RangeRequest::Kind::kWhole:
+      response.body() = std::move(body);
+      break;
+    case RangeRequest::Kind::kSpan:
+      response.result(http::status::partial_content);
+      response.set(http::field::content_range, "bytes " + std::to_string(range.first) + "-" +
+                                                   std::to_string(range.last) + "/" + size);
+      response.body() = body.substr(range.first, range.last - range.first + 1);
+      break;
+    case RangeRequest::Kind::kUnsatisfiable:
+      response.result(http::status::range_not_satisfiable);
+      response.set(http::field::content_range, "bytes */" + size);
+      break;
+  }
   response.prepare_payload();
   return response;
 }
@@ -780,7 +841,8 @@ Response Server::Impl::handle_api(const Request& request, const Target& target) 
     }
     require_get();
     if (s.size() == 3) {
-      const sim::EpisodeRecord record = sim::read_episode_file(row->file);
+      const sim::EpisodeRecord record =
+          sim::read_episode_file(row->file, sim::EpisodeContent::kWithoutFrames);
       json j = row_json(*row);
       j["actions"] = record.actions;
       j["proprio"] = record.proprio;
@@ -814,7 +876,8 @@ Response Server::Impl::handle_api(const Request& request, const Target& target) 
       }
     }
     if (s.size() == 4 && s[3] == "goal.jpg") {
-      const sim::EpisodeRecord record = sim::read_episode_file(row->file);
+      const sim::EpisodeRecord record =
+          sim::read_episode_file(row->file, sim::EpisodeContent::kWithoutFrames);
       if (!record.goal_image) fail(http::status::not_found, "episode '" + id + "' has no goal image");
       return bytes_response(request, "image/jpeg", encode_jpeg(*record.goal_image, 90), true);
     }

@@ -1,5 +1,7 @@
 #include "ws_client.h"
 
+#include <algorithm>
+#include <cctype>
 #include <stdexcept>
 
 #include <boost/asio.hpp>
@@ -122,7 +124,8 @@ FrameMessage parse_frame_message(const std::string& message) {
 
 HttpResult http_request(const std::string& host, std::uint16_t port, const std::string& target,
                         const std::string& method, const std::string& body,
-                        const std::string& authorization, std::chrono::milliseconds timeout) {
+                        const std::map<std::string, std::string>& headers,
+                        std::chrono::milliseconds timeout) {
   asio::io_context io;
   tcp::socket socket(io);
   try {
@@ -133,7 +136,7 @@ HttpResult http_request(const std::string& host, std::uint16_t port, const std::
   }
   http::request<http::string_body> request{http::string_to_verb(method), target, 11};
   request.set(http::field::host, host + ":" + std::to_string(port));
-  if (!authorization.empty()) request.set(http::field::authorization, authorization);
+  for (const auto& [name, value] : headers) request.set(name, value);
   if (!body.empty()) request.set(http::field::content_type, "application/json");
   request.body() = body;
   request.prepare_payload();
@@ -159,7 +162,15 @@ HttpResult http_request(const std::string& host, std::uint16_t port, const std::
   }
   if (error) throw std::runtime_error(method + " " + target + ": " + error.message());
   const auto& response = parser.get();
-  return {static_cast<int>(response.result_int()), std::string(response[http::field::content_type]), response.body()};
+  HttpResult result{static_cast<int>(response.result_int()),
+                    std::string(response[http::field::content_type]), response.body(), {}};
+  for (const auto& field : response) {
+    std::string name(field.name_string());
+    std::transform(name.begin(), name.end(), name.begin(),
+                   [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+    result.headers[name] = std::string(field.value());
+  }
+  return result;
 }
 
 }  // namespace tra::station

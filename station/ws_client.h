@@ -4,6 +4,7 @@
 #include <cstdint>
 #include <memory>
 #include <optional>
+#include <map>
 #include <string>
 
 #include <nlohmann/json.hpp>
@@ -54,13 +55,15 @@ struct HttpResult {
   int status = 0;
   std::string content_type;
   std::string body;
+  std::map<std::string, std::string> headers;  ///< every header, the names in lower case
 };
 
-/// One HTTP/1.1 request (GET unless `method` says otherwise) with a timeout; throws
-/// std::runtime_error when the station cannot be reached.
+/// One HTTP/1.1 request (GET unless `method` says otherwise) with extra headers (e.g.
+/// Authorization, Range) and a timeout; throws std::runtime_error when the station cannot be
+/// reached.
 HttpResult http_request(const std::string& host, std::uint16_t port, const std::string& target,
                         const std::string& method = "GET", const std::string& body = "",
-                        const std::string& authorization = "",
+                        const std::map<std::string, std::string>& headers = {},
                         std::chrono::milliseconds timeout = std::chrono::seconds(30));
 
 }  // namespace tra::station

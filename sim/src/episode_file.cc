@@ -850,7 +850,7 @@ void write_dataset_file(const std::vector<EpisodeRecord>& records, const fs::pat
 
 EpisodeSummary read_episode_summary(const fs::path& path) { return open_episode(path).summary; }
 
-EpisodeRecord read_episode_file(const fs::path& path) {
+EpisodeRecord read_episode_file(const fs::path& path, EpisodeContent content) {
   OpenEpisode episode = open_episode(path);
   const FileContext& ctx = episode.ctx;
   const hid_t demo = episode.demo.get();
@@ -894,6 +894,7 @@ EpisodeRecord read_episode_file(const fs::path& path) {
   const auto height = static_cast<hsize_t>(s.frame_height);
   const auto width = static_cast<hsize_t>(s.frame_width);
   for (const auto& camera : s.cameras) {
+    if (content == EpisodeContent::kWithoutFrames) break;
     const std::string name = camera + "_image";
     std::vector<Image> frames = read_frames(ctx, obs.get(), name, steps, height, width);
     frames.push_back(read_image(ctx, final_obs.get(), name, height, width));

@@ -184,6 +184,20 @@ TEST_F(EpisodeFileTest, RoundTripKeepsEveryValueBitForBit) {
   EXPECT_EQ(summary.steps, 6);
 }
 
+TEST_F(EpisodeFileTest, ReadingWithoutFramesKeepsEverythingElse) {
+  const EpisodeRecord r = make_record("ep-2", 4);
+  write_episode_file(r, dir_ / "ep-2.h5");
+  const EpisodeRecord back = read_episode_file(dir_ / "ep-2.h5", EpisodeContent::kWithoutFrames);
+  EXPECT_TRUE(back.frames.empty());
+  EXPECT_EQ(back.summary.cameras, r.summary.cameras);
+  EXPECT_TRUE(same_bits(back.states, r.states));
+  EXPECT_EQ(back.actions, r.actions);
+  EXPECT_EQ(back.proprio, r.proprio);
+  EXPECT_EQ(back.sub_goals_met, r.sub_goals_met);
+  ASSERT_TRUE(back.goal_image.has_value());
+  EXPECT_EQ(back.goal_image->rgb, r.goal_image->rgb);
+}
+
 TEST_F(EpisodeFileTest, AnEpisodeWithoutErrorFramesOrGoalKeepsThemAbsent) {
   EpisodeRecord r = make_record("plain", 3);
   r.summary.error.reset();

@@ -315,7 +315,31 @@ TEST_F(ServerTest, ExpertEpisodeIsRecordedScoredAndReplayable) {
   EXPECT_EQ(get("/api/episodes/" + id + "/frames/wrist/100000.jpg").status, 404);
   EXPECT_EQ(get("/api/episodes/" + id + "/frames/thermal/0.jpg").status, 404);
   EXPECT_EQ(get("/api/episodes/" + id + "/goal.jpg").status, 200);
-  EXPECT_EQ(get("/api/episodes/" + id + "/video").status, 200);
+  const HttpResult video = get("/api/episodes/" + id + "/video");
+  EXPECT_EQ(video.status, 200);
+  EXPECT_EQ(video.headers.at("accept-ranges"), "bytes");
+  ASSERT_GT(video.body.size(), 100u);
+  // a <video> seeks by byte ranges: a span, an open end, a suffix, and one past the end
+  const std::string size = std::to_string(video.body.size());
+  auto ranged = [&](const std::string& range) {
+    return http_request(kHost, station_->port(), "/api/episodes/" + id + "/video", "GET", "",
+                        {{"Range", range}});
+  };
+  const HttpResult span = ranged("bytes=10-19");
+  EXPECT_EQ(span.status, 206);
+  EXPECT_EQ(span.body, video.body.substr(10, 10));
+  EXPECT_EQ(span.headers.at("content-range"), "bytes 10-19/" + size);
+  const HttpResult open_end = ranged("bytes=100-");
+  EXPECT_EQ(open_end.status, 206);
+  EXPECT_EQ(open_end.body, video.body.substr(100));
+  const HttpResult suffix = ranged("bytes=-7");
+  EXPECT_EQ(suffix.status, 206);
+  EXPECT_EQ(suffix.body, video.body.substr(video.body.size() - 7));
+  const HttpResult beyond = ranged("bytes=" + size + "-");
+  EXPECT_EQ(beyond.status, 416);
+  EXPECT_EQ(beyond.headers.at("content-range"), "bytes */" + size);
+  EXPECT_EQ(ranged("bytes=5-2").status, 200) << "a malformed range is ignored";
+  EXPECT_EQ(ranged("bytes=0-1,4-5").body, video.body) << "several ranges get the whole body";
 
   const HttpResult bad_label = http_request(kHost, station_->port(), "/api/episodes/" + id + "/scores",
                                             "POST", R"({"label": "great"})");
@@ -420,7 +444,8 @@ TEST(ServerTokenTest, OnlyATokenHolderMayControlOrScore) {
                                             "POST", R"({"label": "fail"})");
   EXPECT_EQ(anonymous.status, 403) << anonymous.body;
   const HttpResult with_token = http_request("127.0.0.1", station.port(), "/api/episodes/x/scores",
-                                             "POST", R"({"label": "fail"})", "Bearer s3cret");
+                                             "POST", R"({"label": "fail"})",
+                                             {{"Authorization", "Bearer s3cret"}});
   EXPECT_EQ(with_token.status, 404) << with_token.body;  // allowed, but there is no episode x
   std::filesystem::remove_all(recordings);
 }

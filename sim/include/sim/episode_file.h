@@ -113,9 +113,15 @@ void validate_episode_record(const EpisodeRecord& record);
 /// the path or the bad field.
 void write_episode_file(const EpisodeRecord& record, const std::filesystem::path& path);
 
+/// What read_episode_file reads: everything, or everything but the camera frames (the bulk of
+/// a file; the goal image is still read).
+enum class EpisodeContent { kEverything, kWithoutFrames };
+
 /// Reads a file written by write_episode_file. Throws InputError naming the file and what is
-/// missing or malformed (not HDF5, wrong format attribute, a dataset of the wrong shape).
-EpisodeRecord read_episode_file(const std::filesystem::path& path);
+/// missing or malformed (not HDF5, wrong format attribute, a dataset of the wrong shape). With
+/// kWithoutFrames, `frames` is left empty.
+EpisodeRecord read_episode_file(const std::filesystem::path& path,
+                                EpisodeContent content = EpisodeContent::kEverything);
 
 /// Reads only the attributes of an episode file (fast: no trajectory, no frames); throws as
 /// read_episode_file does.
