@@ -174,6 +174,9 @@ std::int64_t size_or_zero(const fs::path& path) {
   return error ? 0 : static_cast<std::int64_t>(bytes);
 }
 
+// what EpisodeFilter::human calls the episodes without a human score
+constexpr std::string_view kUnscored = "none";
+
 bool is_valid_label(std::string_view label) {
   return label == "success" || label == "partial" || label == "fail";
 }
@@ -514,17 +517,23 @@ std::vector<EpisodeRow> EpisodeIndex::list(const EpisodeFilter& filter) const {
     throw sim::InputError("limit " + std::to_string(filter.limit) + ", offset " +
                           std::to_string(filter.offset) + ": must not be negative");
   }
+  if (filter.human && *filter.human != kUnscored && !is_valid_label(*filter.human)) {
+    throw sim::InputError("human label '" + *filter.human +
+                          "': expected success, partial, fail or " + std::string(kUnscored));
+  }
   const Impl& x = *impl_;
   const std::lock_guard lock(x.mutex);
   Statement rows = x.statement(std::string(kSelectRows) + R"sql(
 WHERE (?1 IS NULL OR e.scene = ?1) AND (?2 IS NULL OR e.task = ?2)
   AND (?3 IS NULL OR e.driver = ?3) AND (?4 IS NULL OR e.kind = ?4)
   AND (?5 IS NULL OR e.success = ?5)
+  AND (?8 IS NULL OR h.label = ?8 OR (?8 = 'none' AND h.label IS NULL))
 ORDER BY e.started_at DESC, e.id DESC LIMIT ?6 OFFSET ?7)sql");
   rows.bind_optional_text(1, filter.scene)
       .bind_optional_text(2, filter.task)
       .bind_optional_text(3, filter.driver)
-      .bind_optional_text(4, filter.kind);
+      .bind_optional_text(4, filter.kind)
+      .bind_optional_text(8, filter.human);
   if (filter.success) {
     rows.bind_int(5, *filter.success);
   } else {

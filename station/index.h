@@ -27,6 +27,9 @@ struct HumanScore {
 struct EpisodeFilter {
   std::optional<std::string> scene, task, driver, kind;
   std::optional<bool> success;
+  /// The latest human label: "success", "partial" or "fail", or "none" for episodes nobody
+  /// has scored yet.
+  std::optional<std::string> human;
   int limit = 1000;
   int offset = 0;
 };

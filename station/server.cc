@@ -808,6 +808,7 @@ Response Server::Impl::handle_api(const Request& request, const Target& target) 
       }
       filter.success = *success == "true";
     }
+    filter.human = query_value(target, "human");  // the index names a bad label
     filter.limit = query_int(target, "limit", 200, 1, 1000);
     filter.offset = query_int(target, "offset", 0, 0, 1 << 30);
     json list = json::array();

@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <fstream>
 #include <thread>
@@ -141,6 +142,32 @@ TEST_F(IndexTest, HumanScoresGoToTheScoresFileAndSurviveARebuild) {
   fs::remove(dir_ / "index.sqlite-wal");
   fs::remove(dir_ / "index.sqlite-shm");
   check(EpisodeIndex(dir_));
+}
+
+TEST_F(IndexTest, ListsByTheLatestHumanLabelOrTheUnscored) {
+  EpisodeIndex index(dir_);
+  for (const char* id : {"a", "b", "c"}) index.add(write_episode(dir_, id));
+  index.add_human_score("a", "fail", "", "alice");
+  index.add_human_score("a", "success", "on second look", "alice");
+  index.add_human_score("b", "fail", "", "bob");
+  auto ids = [&](const std::string& human) {
+    EpisodeFilter filter;
+    filter.human = human;
+    std::vector<std::string> out;
+    for (const EpisodeRow& row : index.list(filter)) out.push_back(row.summary.id);
+    std::sort(out.begin(), out.end());
+    return out;
+  };
+  EXPECT_EQ(ids("success"), std::vector<std::string>{"a"});
+  EXPECT_EQ(ids("fail"), std::vector<std::string>{"b"});  // a's fail was superseded
+  EXPECT_TRUE(ids("partial").empty());
+  EXPECT_EQ(ids("none"), std::vector<std::string>{"c"});
+  try {
+    ids("great");
+    FAIL() << "an unknown label was accepted";
+  } catch (const sim::InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("human label 'great'"), std::string::npos) << e.what();
+  }
 }
 
 TEST_F(IndexTest, ScoresWrittenButNotIndexedBeforeACrashAreRecoveredOnOpen) {

@@ -136,6 +136,10 @@ TEST_F(ServerTest, BadRequestsGetClearErrorsAndTheServerStaysUp) {
   EXPECT_NE(missing.body.find("no_such_episode"), std::string::npos);
   EXPECT_EQ(get("/api/nothing_here").status, 404);
   EXPECT_EQ(get("/api/episodes?success=maybe").status, 400);
+  const HttpResult label = get("/api/episodes?human=great");
+  EXPECT_EQ(label.status, 400);
+  EXPECT_NE(label.body.find("human label 'great'"), std::string::npos) << label.body;
+  EXPECT_EQ(get("/api/episodes?human=none").status, 200);
   EXPECT_EQ(get("/api/episodes?limit=-3").status, 400);
   const HttpResult post = http_request(kHost, station_->port(), "/api/health", "POST", "{}");
   EXPECT_EQ(post.status, 405);

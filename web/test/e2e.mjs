@@ -333,6 +333,15 @@ async function run(browser, base) {
         `the human scores list lacks the stored score: ${JSON.stringify(scores)}`);
   await screenshot(page, "06-scored");
 
+  stage = "human filter";
+  await page.selectOption("[data-testid=filter-human]", "partial");
+  await waitFor("the partial-scored episode under the human filter 'partial'", () => page.$(row));
+  await page.selectOption("[data-testid=filter-human]", "fail");
+  await waitFor("the episode gone under the human filter 'fail'", () =>
+    page.$(row).then((r) => (r === null ? true : null)));
+  await page.selectOption("[data-testid=filter-human]", "");
+  await waitFor("the episode back with no human filter", () => page.$(row));
+
   stage = "replay";
   const last = Number(await page.getAttribute("#scrubber", "max"));
   check(last > 0, `the scrubber spans no frames (max ${last})`);

@@ -30,6 +30,7 @@ const ui = {
   driver: byId<HTMLSelectElement>("f-driver"),
   kind: byId<HTMLSelectElement>("f-kind"),
   success: byId<HTMLSelectElement>("f-success"),
+  human: byId<HTMLSelectElement>("f-human"),
   body: byId<HTMLTableSectionElement>("episodes-body"),
   empty: byId("episodes-empty"),
   charts: byId("charts"),
@@ -102,6 +103,7 @@ function filterQuery(): string {
     driver: ui.driver.value,
     kind: ui.kind.value,
     success: ui.success.value,
+    human: ui.human.value,
   });
 }
 
@@ -313,7 +315,7 @@ ui.filters.addEventListener("submit", (e) => {
   e.preventDefault();
   void loadEpisodes();
 });
-for (const select_ of [ui.task, ui.driver, ui.kind, ui.success]) {
+for (const select_ of [ui.task, ui.driver, ui.kind, ui.success, ui.human]) {
   select_.addEventListener("change", () => void loadEpisodes());
 }
 ui.scene.addEventListener("change", () => {
