@@ -68,8 +68,13 @@ struct LiveView::Impl {
         snapshot = std::move(*pending);
         pending.reset();
       }
-      if (!has_viewers()) continue;
       try {
+        // the context comes up with the first snapshot, watched or not, so that /api/health
+        // names the EGL platform from the start; frames are drawn only for viewers
+        if (!has_viewers()) {
+          if (!renderer) adopt_model(snapshot.model);
+          continue;
+        }
         render_and_send(snapshot);
       } catch (const std::exception& e) {
         std::fprintf(stderr, "station: live view: %s\n", e.what());

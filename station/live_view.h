@@ -59,7 +59,8 @@ class LiveView final {
   void publish(StateSnapshot snapshot);
   /// Main-camera frames rendered per second over the last second or so.
   double fps() const;
-  /// The EGL context's description once the first frame was drawn (empty before).
+  /// The EGL context's description once the first snapshot arrived (empty before, and if the
+  /// context could not be made).
   std::string egl_description() const;
   const LiveViewOptions& options() const;
 

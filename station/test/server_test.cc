@@ -6,11 +6,11 @@
 #include <array>
 #include <cmath>
 #include <cstdio>
-#include <functional>
-#include <thread>
 #include <filesystem>
+#include <functional>
 #include <optional>
 #include <string>
+#include <thread>
 
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -101,9 +101,15 @@ TEST_F(ServerTest, ServesThePage) {
 }
 
 TEST_F(ServerTest, ApiDescribesScenesAndTasks) {
-  const json health = get_json("/api/health");
+  // the EGL platform is named before any viewer asked for a frame
+  json health = get_json("/api/health");
+  for (int i = 0; i < 100 && health["egl"].get<std::string>().empty(); ++i) {
+    std::this_thread::sleep_for(milliseconds(50));
+    health = get_json("/api/health");
+  }
   EXPECT_TRUE(health["ok"].get<bool>());
   EXPECT_EQ(health["scene"], "drawer");
+  EXPECT_NE(health["egl"].get<std::string>().find("EGL"), std::string::npos) << health.dump();
   const json scenes = get_json("/api/scenes");
   std::vector<std::string> names;
   for (const json& s : scenes) names.push_back(s["name"]);
