@@ -525,8 +525,8 @@ std::vector<EpisodeRow> EpisodeIndex::list(const EpisodeFilter& filter) const {
   const std::lock_guard lock(x.mutex);
   Statement rows = x.statement(std::string(kSelectRows) + R"sql(
 WHERE (?1 IS NULL OR e.scene = ?1) AND (?2 IS NULL OR e.task = ?2)
-  AND (?3 IS NULL OR e.driver = ?3) AND (?4 IS NULL OR e.kind = ?4)
-  AND (?5 IS NULL OR e.success = ?5)
+  AND (?3 IS NULL OR e.driver = ?3 OR (?3 = 'policy' AND e.driver LIKE 'policy:%'))
+  AND (?4 IS NULL OR e.kind = ?4) AND (?5 IS NULL OR e.success = ?5)
   AND (?8 IS NULL OR h.label = ?8 OR (?8 = 'none' AND h.label IS NULL))
 ORDER BY e.started_at DESC, e.id DESC LIMIT ?6 OFFSET ?7)sql");
   rows.bind_optional_text(1, filter.scene)

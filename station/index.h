@@ -25,6 +25,7 @@ struct HumanScore {
 
 /// Which episodes list() returns; unset fields match everything. Newest first.
 struct EpisodeFilter {
+  /// `driver` is a driver's full name ("policy:tra-0042"), or "policy" for every policy.
   std::optional<std::string> scene, task, driver, kind;
   std::optional<bool> success;
   /// The latest human label: "success", "partial" or "fail", or "none" for episodes nobody

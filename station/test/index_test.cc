@@ -107,6 +107,17 @@ TEST_F(IndexTest, AddsListsFiltersAndFindsEpisodesNewestFirst) {
   index.add(write_episode(dir_, "b", "close_drawer", true, "teleop", "2026-12-13T07:00:00.000Z"));
   EXPECT_EQ(index.list().size(), 3u);
   EXPECT_TRUE(index.find("b")->summary.progress.success);
+
+  // "policy" stands for every checkpoint's driver; a full name for that one alone
+  index.add(write_episode(dir_, "p1", "open_drawer", true, "policy:tra-0042", "2026-12-13T05:00:00.000Z"));
+  index.add(write_episode(dir_, "p2", "open_drawer", true, "policy:gcbc-7", "2026-12-13T04:00:00.000Z"));
+  EpisodeFilter policies;
+  policies.driver = "policy";
+  EXPECT_EQ(ids_of(index.list(policies)), (std::vector<std::string>{"p1", "p2"}));
+  policies.driver = "policy:gcbc-7";
+  EXPECT_EQ(ids_of(index.list(policies)), (std::vector<std::string>{"p2"}));
+  policies.driver = "polic";
+  EXPECT_TRUE(index.list(policies).empty());
 }
 
 TEST_F(IndexTest, HumanScoresGoToTheScoresFileAndSurviveARebuild) {
