@@ -627,40 +627,42 @@ std::vector<double> episode_rewards(const EpisodeRecord& record) {
   return rewards;
 }
 
+namespace {
+// `time` in UTC: its whole seconds by strftime's `seconds_format`, then its milliseconds by
+// printf's `milliseconds_format`
+std::string format_utc(std::chrono::system_clock::time_point time, const char* seconds_format,
+                       const char* milliseconds_format) {
+  const auto whole_seconds = std::chrono::floor<std::chrono::seconds>(time);
+  const auto ms = std::chrono::duration_cast<std::chrono::milliseconds>(time - whole_seconds);
+  const std::time_t seconds = std::chrono::system_clock::to_time_t(whole_seconds);
+  std::tm utc{};
+  gmtime_r(&seconds, &utc);
+  char text[48];
+  const std::size_t n = std::strftime(text, sizeof text, seconds_format, &utc);
+  std::snprintf(text + n, sizeof text - n, milliseconds_format, static_cast<int>(ms.count()));
+  return text;
+}
+}  // namespace
+
 bool is_valid_episode_id(std::string_view id) {
   return !id.empty() && id.size() <= 64 && std::all_of(id.begin(), id.end(), is_id_character);
 }
 
 std::string make_episode_id(std::chrono::system_clock::time_point started_at,
                             std::string_view scene, std::string_view task, std::uint64_t seed) {
-  const auto whole_seconds = std::chrono::floor<std::chrono::seconds>(started_at);
-  const auto ms = std::chrono::duration_cast<std::chrono::milliseconds>(started_at - whole_seconds);
-  const std::time_t seconds = std::chrono::system_clock::to_time_t(whole_seconds);
-  std::tm utc{};
-  gmtime_r(&seconds, &utc);
-  char stamp[32];
-  const std::size_t n = std::strftime(stamp, sizeof stamp, "%Y%m%dT%H%M%S", &utc);
-  std::snprintf(stamp + n, sizeof stamp - n, "%03d", static_cast<int>(ms.count()));
+  const std::string stamp = format_utc(started_at, "%Y%m%dT%H%M%S", "%03d");
   const std::string suffix = "-s" + std::to_string(seed);
   std::string middle = std::string(scene) + "-" + std::string(task);
   std::replace_if(
       middle.begin(), middle.end(), [](char c) { return !is_id_character(c); }, '_');
   // 18 + 1 + 22 at most leaves the scene and task 23 characters or more
-  const std::size_t room = 64 - std::strlen(stamp) - 1 - suffix.size();
+  const std::size_t room = 64 - stamp.size() - 1 - suffix.size();
   if (middle.size() > room) middle.resize(room);
-  return std::string(stamp) + "-" + middle + suffix;
+  return stamp + "-" + middle + suffix;
 }
 
 std::string format_utc_timestamp(std::chrono::system_clock::time_point time) {
-  const auto whole_seconds = std::chrono::floor<std::chrono::seconds>(time);
-  const auto ms = std::chrono::duration_cast<std::chrono::milliseconds>(time - whole_seconds);
-  const std::time_t seconds = std::chrono::system_clock::to_time_t(whole_seconds);
-  std::tm utc{};
-  gmtime_r(&seconds, &utc);
-  char text[40];
-  const std::size_t n = std::strftime(text, sizeof text, "%Y-%m-%dT%H:%M:%S", &utc);
-  std::snprintf(text + n, sizeof text - n, ".%03dZ", static_cast<int>(ms.count()));
-  return text;
+  return format_utc(time, "%Y-%m-%dT%H:%M:%S", ".%03dZ");
 }
 
 void validate_episode_record(const EpisodeRecord& record) {
