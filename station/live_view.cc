@@ -52,6 +52,7 @@ struct LiveView::Impl {
   std::shared_ptr<const mjModel> model;
   std::unique_ptr<mjData, DataDeleter> data;
   std::unique_ptr<sim::Renderer> renderer;
+  bool context_tried = false;  // brought up once before any viewer came
   sim::Image image;
   std::int64_t sequence = 0;
 
@@ -72,7 +73,10 @@ struct LiveView::Impl {
         // the context comes up with the first snapshot, watched or not, so that /api/health
         // names the EGL platform from the start; frames are drawn only for viewers
         if (!has_viewers()) {
-          if (!renderer) adopt_model(snapshot.model);
+          if (!context_tried) {
+            context_tried = true;
+            adopt_model(snapshot.model);
+          }
           continue;
         }
         render_and_send(snapshot);
@@ -88,11 +92,14 @@ struct LiveView::Impl {
     }
   }
 
+  // the model is adopted only once its renderer exists: a failed context leaves none, and the
+  // next snapshot tries again
   void adopt_model(const std::shared_ptr<const mjModel>& next) {
     renderer.reset();
+    model.reset();
+    renderer = std::make_unique<sim::Renderer>(next.get(), options.renderer);
     data.reset(mj_makeData(next.get()));
     model = next;
-    renderer = std::make_unique<sim::Renderer>(model.get(), options.renderer);
     std::lock_guard lock(mutex);
     egl_description = renderer->description();
   }
