@@ -30,7 +30,8 @@
       <geom name="drawer_back" type="box" pos="0.165 0 0.028" size="0.003 0.066 0.022" rgba="0.8 0.55 0.28 1" mass="0.02" condim="4" friction="1 0.01 0.001"/>
       <geom name="drawer_handle" type="box" pos="-0.02 0 0.044" size="0.016 0.008 0.009" rgba="0.85 0.65 0.15 1" mass="0.02" condim="4" friction="1 0.01 0.001"/>
       <site name="drawer_handle" pos="-0.022 0 0.044" size="0.005" rgba="1 0 1 0.6" group="4"/>
-      <site name="drawer_region" type="box" pos="0.089 0 0.0335" size="0.073 0.066 0.0315" rgba="0 1 0 0" group="4"/>
+      <!-- the inside: from the floor's top to the walls' top, between the walls -->
+      <site name="drawer_region" type="box" pos="0.086 0 0.028" size="0.076 0.066 0.022" rgba="0 1 0 0" group="4"/>
     </body>
     <!-- mushroom: beige stem + brown cap, 4.1 cm tall, pinched across the 3.3 cm cap -->
     <body name="mushroom" pos="0.3942 0.1666 -0.064" quat="0.7189 0 0 0.6951" childclass="object">
@@ -70,7 +71,8 @@
       <geom name="bell_pepper_stem" class="vis" type="cylinder" size="0.0035 0.006" pos="0 0 0.047" rgba="0.2 0.55 0.15 1"/>
       <site name="bell_pepper_grasp" pos="0 0 0.027" size="0.005" rgba="1 0 1 0.6" group="4"/>
     </body>
-    <!-- pot: dark grey, 11 cm inside, 6.3 cm tall, two side handles; region = interior up to rim + 1.5 cm -->
+    <!-- pot: dark grey, 11 cm inside, 6.3 cm tall, two side handles. pot_region is the inside: a
+         cylinder from the floor's top (z 0.008) to the rim (z 0.063), 5.4 cm in radius -->
     <body name="pot" pos="0.4109 -0.1891 -0.08" childclass="object">
       <freejoint name="pot"/>
       <geom name="pot_col0" type="box" size="0.0382 0.0382 0.004" pos="0 0 0.004" mass="0.07875" rgba="0.22 0.22 0.24 1"/>
@@ -93,16 +95,17 @@
       <geom name="pot_wall15" type="box" size="0.003 0.0117 0.0275" pos="0.0536 -0.0222 0.0355" mass="0.012" rgba="0.22 0.22 0.24 1" quat="-0.9808 0 0 0.1951"/>
       <geom name="pot_handle0" type="box" size="0.01 0.005 0.004" pos="0 0.066 0.055" mass="0.01" rgba="0.1 0.1 0.1 1"/>
       <geom name="pot_handle1" type="box" size="0.01 0.005 0.004" pos="0 -0.066 0.055" mass="0.01" rgba="0.1 0.1 0.1 1"/>
-      <site name="pot_region" type="box" size="0.0413 0.0413 0.037" pos="0 0 0.041" rgba="0 1 0 0" group="4"/>
+      <site name="pot_region" type="cylinder" size="0.054 0.0275" pos="0 0 0.0355" rgba="0 1 0 0" group="4"/>
     </body>
-    <!-- plate: 11 cm, white with a coloured rim, 8 mm thick; octagon box collision -->
+    <!-- plate: 11 cm, white with a coloured rim, 8 mm thick; octagon box collision. The region
+         stands on its top face (z 0.008): what rests there is on the plate -->
     <body name="plate" pos="0.4347 -0.0142 -0.08" childclass="object">
       <freejoint name="plate"/>
       <geom name="plate_col0" type="box" size="0.049 0.049 0.004" pos="0 0 0.004" mass="0.1" rgba="0.96 0.96 0.93 1" group="3"/>
       <geom name="plate_col1" type="box" size="0.049 0.049 0.004" pos="0 0 0.004" mass="0.1" rgba="0.96 0.96 0.93 1" quat="0.9239 0 0 0.3827" group="3"/>
       <geom name="plate" class="vis" type="cylinder" size="0.053 0.0036" pos="0 0 0.0036" rgba="0.45 0.75 0.45 1"/>
       <geom name="plate_top" class="vis" type="cylinder" size="0.0424 0.004" pos="0 0 0.0043" rgba="0.96 0.96 0.93 1"/>
-      <site name="plate_region" type="box" size="0.045 0.045 0.032" pos="0 0 0.036" rgba="0 1 0 0" group="4"/>
+      <site name="plate_region" type="cylinder" size="0.048 0.015" pos="0 0 0.023" rgba="0 1 0 0" group="4"/>
     </body>
     <!-- corn cob lying along local x (11 cm), box collision (no rolling), pinched across y (3 cm) -->
     <body name="corn" pos="0.2091 -0.1991 -0.08" quat="0.7657 0 0 -0.6432" childclass="object">

@@ -30,7 +30,8 @@
       <geom name="drawer_back" type="box" pos="0.165 0 0.028" size="0.003 0.066 0.022" rgba="0.8 0.55 0.28 1" mass="0.02" condim="4" friction="1 0.01 0.001"/>
       <geom name="drawer_handle" type="box" pos="-0.02 0 0.044" size="0.016 0.008 0.009" rgba="0.85 0.65 0.15 1" mass="0.02" condim="4" friction="1 0.01 0.001"/>
       <site name="drawer_handle" pos="-0.022 0 0.044" size="0.005" rgba="1 0 1 0.6" group="4"/>
-      <site name="drawer_region" type="box" pos="0.089 0 0.0335" size="0.073 0.066 0.0315" rgba="0 1 0 0" group="4"/>
+      <!-- the inside: from the floor's top to the walls' top, between the walls -->
+      <site name="drawer_region" type="box" pos="0.086 0 0.028" size="0.076 0.066 0.022" rgba="0 1 0 0" group="4"/>
     </body>
     <!-- mushroom: beige stem + brown cap, 4.1 cm tall, pinched across the 3.3 cm cap -->
     <body name="mushroom" pos="0.1875 0.0225 -0.08" quat="0.6759 0 0 0.737" childclass="object">

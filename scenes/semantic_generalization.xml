@@ -8,7 +8,8 @@
   </default>
   <worldbody>
     <include file="common/tabletop.xml"/>
-    <!-- bowl: blue, floor 12 cm, rim 15 cm + walls, 5.1 cm tall; region = interior up to rim + 2 cm -->
+    <!-- bowl: blue, floor 9.4 cm, walls flaring from 12 cm to 15 cm across, 5 cm tall. bowl_region is
+         the inside: a cylinder from the floor's top (z 0.006) to the rim (z 0.050), 7 cm in radius -->
     <body name="bowl" pos="0.301 -0.0298 -0.08" childclass="object">
       <freejoint name="bowl"/>
       <geom name="bowl_col0" type="box" size="0.0472 0.0472 0.003" pos="0 0 0.003" mass="0.05625" rgba="0.1 0.35 0.9 1"/>
@@ -29,16 +30,18 @@
       <geom name="bowl_wall13" type="box" size="0.003 0.0144 0.0239" pos="0.0271 -0.0654 0.0275" mass="0.0086" rgba="0.1 0.35 0.9 1" quat="-0.8194 -0.0944 -0.1413 0.5475"/>
       <geom name="bowl_wall14" type="box" size="0.003 0.0144 0.0239" pos="0.0501 -0.0501 0.0275" mass="0.0086" rgba="0.1 0.35 0.9 1" quat="-0.9104 -0.065 -0.157 0.3771"/>
       <geom name="bowl_wall15" type="box" size="0.003 0.0144 0.0239" pos="0.0654 -0.0271 0.0275" mass="0.0086" rgba="0.1 0.35 0.9 1" quat="-0.9665 -0.0332 -0.1667 0.1923"/>
-      <site name="bowl_region" type="box" size="0.0608 0.0608 0.0345" pos="0 0 0.0365" rgba="0 1 0 0" group="4"/>
+      <site name="bowl_region" type="cylinder" size="0.070 0.022" pos="0 0 0.028" rgba="0 1 0 0" group="4"/>
     </body>
-    <!-- plate: 12 cm, white with a coloured rim, 8 mm thick; octagon box collision -->
+    <!-- plate: 16 cm (room for the corn and the sushi side by side), white with a coloured rim,
+         8 mm thick; octagon box collision. plate_region
+         stands on its top face (z 0.008): what rests there is on the plate -->
     <body name="plate" pos="0.4157 0.2276 -0.08" childclass="object">
       <freejoint name="plate"/>
-      <geom name="plate_col0" type="box" size="0.0536 0.0536 0.004" pos="0 0 0.004" mass="0.1" rgba="0.96 0.96 0.93 1" group="3"/>
-      <geom name="plate_col1" type="box" size="0.0536 0.0536 0.004" pos="0 0 0.004" mass="0.1" rgba="0.96 0.96 0.93 1" quat="0.9239 0 0 0.3827" group="3"/>
-      <geom name="plate" class="vis" type="cylinder" size="0.058 0.0036" pos="0 0 0.0036" rgba="0.95 0.8 0.3 1"/>
-      <geom name="plate_top" class="vis" type="cylinder" size="0.0464 0.004" pos="0 0 0.0043" rgba="0.96 0.96 0.93 1"/>
-      <site name="plate_region" type="box" size="0.0493 0.0493 0.032" pos="0 0 0.036" rgba="0 1 0 0" group="4"/>
+      <geom name="plate_col0" type="box" size="0.072 0.072 0.004" pos="0 0 0.004" mass="0.15" rgba="0.96 0.96 0.93 1" group="3"/>
+      <geom name="plate_col1" type="box" size="0.072 0.072 0.004" pos="0 0 0.004" mass="0.15" rgba="0.96 0.96 0.93 1" quat="0.9239 0 0 0.3827" group="3"/>
+      <geom name="plate" class="vis" type="cylinder" size="0.078 0.0036" pos="0 0 0.0036" rgba="0.95 0.8 0.3 1"/>
+      <geom name="plate_top" class="vis" type="cylinder" size="0.064 0.004" pos="0 0 0.0043" rgba="0.96 0.96 0.93 1"/>
+      <site name="plate_region" type="cylinder" size="0.068 0.015" pos="0 0 0.023" rgba="0 1 0 0" group="4"/>
     </body>
     <!-- banana: curved arc of 3 capsules in the xy plane (13 cm), brown tips; pinched at the middle across y (3.2 cm) -->
     <body name="banana" pos="0.2302 0.2138 -0.08" quat="0.9866 0 0 -0.1629" childclass="object">

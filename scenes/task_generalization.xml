@@ -46,23 +46,25 @@
         <skin rgba="1 0.55 0.1 1" inflate="0.003" subgrid="2"/>
       </composite>
     </body>
-    <!-- plate: 11 cm, white with a coloured rim, 8 mm thick; octagon box collision -->
+    <!-- plate: 11 cm, white with a coloured rim, 8 mm thick; octagon box collision. The region
+         stands on its top face (z 0.008): what rests there is on the plate -->
     <body name="plate_a" pos="0.1826 0.2139 -0.08" childclass="object">
       <freejoint name="plate_a"/>
       <geom name="plate_a_col0" type="box" size="0.040 0.040 0.004" pos="0 0 0.004" mass="0.1" rgba="0.96 0.96 0.93 1" group="3"/>
       <geom name="plate_a_col1" type="box" size="0.040 0.040 0.004" pos="0 0 0.004" mass="0.1" rgba="0.96 0.96 0.93 1" quat="0.9239 0 0 0.3827" group="3"/>
       <geom name="plate_a" class="vis" type="cylinder" size="0.053 0.0036" pos="0 0 0.0036" rgba="0.45 0.75 0.45 1"/>
       <geom name="plate_a_top" class="vis" type="cylinder" size="0.0424 0.004" pos="0 0 0.0043" rgba="0.96 0.96 0.93 1"/>
-      <site name="plate_a_region" type="box" size="0.045 0.045 0.032" pos="0 0 0.036" rgba="0 1 0 0" group="4"/>
+      <site name="plate_a_region" type="cylinder" size="0.045 0.015" pos="0 0 0.023" rgba="0 1 0 0" group="4"/>
     </body>
-    <!-- plate: 11 cm, white with a coloured rim, 8 mm thick; octagon box collision -->
+    <!-- plate: 11 cm, white with a coloured rim, 8 mm thick; octagon box collision. The region
+         stands on its top face (z 0.008): what rests there is on the plate -->
     <body name="plate_b" pos="0.4427 0.167 -0.08" childclass="object">
       <freejoint name="plate_b"/>
       <geom name="plate_b_col0" type="box" size="0.040 0.040 0.004" pos="0 0 0.004" mass="0.1" rgba="0.96 0.96 0.93 1" group="3"/>
       <geom name="plate_b_col1" type="box" size="0.040 0.040 0.004" pos="0 0 0.004" mass="0.1" rgba="0.96 0.96 0.93 1" quat="0.9239 0 0 0.3827" group="3"/>
       <geom name="plate_b" class="vis" type="cylinder" size="0.053 0.0036" pos="0 0 0.0036" rgba="0.9 0.45 0.5 1"/>
       <geom name="plate_b_top" class="vis" type="cylinder" size="0.0424 0.004" pos="0 0 0.0043" rgba="0.96 0.96 0.93 1"/>
-      <site name="plate_b_region" type="box" size="0.045 0.045 0.032" pos="0 0 0.036" rgba="0 1 0 0" group="4"/>
+      <site name="plate_b_region" type="cylinder" size="0.045 0.015" pos="0 0 0.023" rgba="0 1 0 0" group="4"/>
     </body>
     <!-- spoon: handle along local -x (1.6 cm wide, 1.4 cm tall, pinched across y), bowl end at +x; 10 cm -->
     <body name="spoon_a" pos="0.1741 -0.0355 -0.08" quat="0.1007 0 0 0.9949" childclass="object">

@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <map>
 #include <numeric>
 
 #include <nlohmann/json.hpp>
@@ -66,11 +67,24 @@ std::vector<sim::Task> selected_tasks(const Args& args) {
 }
 
 // an unrecorded expert episode that runs the whole plan, as the success table counts them
-sim::EpisodeResult expert_episode(sim::World& world, const sim::Task& task, std::uint64_t seed) {
+// With `trace`, prints each step's expert phase and what the task still lacks.
+sim::EpisodeResult expert_episode(sim::World& world, const sim::Task& task, std::uint64_t seed,
+                                  bool trace = false) {
   sim::ScriptedExpert expert(task.expert);
   sim::EpisodeOptions options;
   options.stop_on_success = false;
   options.record = false;
+  if (trace) {
+    options.on_step = [&](const sim::World& w, const sim::Action&, const sim::TaskProgress& p) {
+      std::string lacking;
+      for (const auto& g : p.sub_goals) {
+        if (!g.met) lacking += (lacking.empty() ? "" : "; ") + (g.why_not.empty() ? g.description : g.why_not);
+      }
+      std::printf("  seed %llu step %3d  %-40s %s\n", static_cast<unsigned long long>(seed),
+                  w.step_index(), expert.phase().c_str(),
+                  p.success ? "success" : lacking.c_str());
+    };
+  }
   return sim::run_episode(world, task, expert, seed, options);
 }
 
@@ -145,8 +159,9 @@ int run_demos(int argc, char** argv) {
 }
 
 int run_expert_eval(int argc, char** argv) {
-  Args args(argc, argv, 2, {"scene", "task", "seeds", "seed-start", "json"});
+  Args args(argc, argv, 2, {"scene", "task", "seeds", "seed-start", "json"}, {"trace"});
   const long long seeds = args.integer("seeds", 50, 1, 100000);
+  const bool trace = args.on("trace");
   const long long first_seed = args.integer("seed-start", 0);
   nlohmann::json table = nlohmann::json::array();
   std::printf("%-24s %-34s %-26s %8s %8s %6s %7s\n", "scene", "task", "set", "success",
@@ -159,12 +174,23 @@ int run_expert_eval(int argc, char** argv) {
     int successes = 0;
     double partial = 0, steps = 0;
     std::vector<std::uint64_t> failed;
+    std::map<std::string, int> failure_reasons;  // why the first unmet sub-goal was not met
     const auto start = Clock::now();
     for (long long i = 0; i < seeds; ++i) {
       const auto seed = static_cast<std::uint64_t>(first_seed + i);
-      const sim::EpisodeResult e = expert_episode(*world, task, seed);
+      const sim::EpisodeResult e = expert_episode(*world, task, seed, trace);
       successes += e.progress.success ? 1 : 0;
-      if (!e.progress.success) failed.push_back(seed);
+      if (!e.progress.success) {
+        failed.push_back(seed);
+        std::string reason = e.error ? "simulation error" : "not settled long enough";
+        for (const auto& g : e.progress.sub_goals) {
+          if (!g.met) {
+            reason = g.why_not.empty() ? g.description + ": not met" : g.why_not;
+            break;
+          }
+        }
+        ++failure_reasons[reason];
+      }
       partial += e.progress.partial;
       steps += e.steps;
     }
@@ -173,11 +199,15 @@ int run_expert_eval(int argc, char** argv) {
     std::printf("%-24s %-34s %-26s %7.0f%% %8.2f %6.1f %7.2f\n", task.scene.c_str(),
                 task.id.c_str(), task.set.c_str(), 100 * rate, partial / seeds, steps / seeds,
                 seeds / elapsed);
+    for (const auto& [reason, count] : failure_reasons) {
+      std::printf("    %d failed: %s\n", count, reason.c_str());
+    }
     std::fflush(stdout);
     table.push_back({{"scene", task.scene}, {"task", task.id}, {"set", task.set},
                      {"compositional", task.compositional}, {"seeds", seeds},
                      {"success_rate", rate}, {"mean_partial", partial / seeds},
                      {"mean_steps", steps / seeds}, {"failed_seeds", failed},
+                     {"failure_reasons", failure_reasons},
                      {"episodes_per_s", seeds / elapsed}});
   }
   if (args.has("json")) {

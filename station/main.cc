@@ -25,7 +25,7 @@ const std::map<std::string, Command>& commands() {
       {"tasks", {run_tasks, "list a scene's tasks: --scene S"}},
       {"render", {run_render, "render one frame: --scene S --camera C --size WxH --seed N --out F.png"}},
       {"demos", {run_demos, "expert demonstrations: --scene S --task T --episodes N --out DIR"}},
-      {"expert-eval", {run_expert_eval, "expert success table: [--scene S] [--task T] [--seeds N]"}},
+      {"expert-eval", {run_expert_eval, "expert success table: [--scene S] [--task T] [--seeds N] [--trace]"}},
       {"showcase", {run_showcase, "video + contact sheet of an expert episode: --out DIR"}},
       {"bench", {run_bench, "simulation, rendering and expert throughput as JSON"}},
       {"index", {run_index, "index an episode folder and count its episodes: --recordings DIR [--rebuild]"}},

@@ -22,6 +22,8 @@ constexpr double kYawToleranceRad = 0.05;
 constexpr double kPadClearanceM = 0.03;
 // gripper opening that lets go of a pinched cloth element without touching its neighbours
 constexpr double kClothRelease = 0.55;
+// how far the pads rise above a released cloth before they open wide
+constexpr double kClothClearM = 0.02;
 // a pad's middle is this far inside its finger's slide position
 constexpr double kPadCentreInsetM = 0.006;
 // distance from the gripper's centre line to the middle of a pad when the fingers are open
@@ -46,36 +48,121 @@ double yaw_of(const Eigen::Matrix3d& r) { return std::atan2(r(1, 0), r(0, 0)); }
 Eigen::Vector3d at(const Eigen::Vector3d& xy, double z) { return {xy.x(), xy.y(), z}; }
 Eigen::Vector3d at(const Eigen::Vector2d& xy, double z) { return {xy.x(), xy.y(), z}; }
 
-// where in a region to put `moving` down: the candidate spot farthest from the other objects.
-// In a drawer only its front part, which is out of the cabinet when the drawer is open, counts.
-Eigen::Vector3d free_spot(const World& world, const World::Box& region, const std::string& moving,
-                          bool front_only) {
-  std::vector<Eigen::Vector3d> candidates;
-  const double hx = region.half_size.x() * 0.5, hy = region.half_size.y() * 0.5;
-  for (double fx : {0.0, -1.0, 1.0}) {
-    for (double fy : {0.0, -1.0, 1.0}) {
-      double local_x = fx * hx;
-      if (front_only) local_x = -region.half_size.x() + 0.04 + (fx + 1.0) * 0.005;
-      candidates.push_back(region.center + region.rotation * Eigen::Vector3d(local_x, fy * hy, 0));
+// Points spread over an object's collision geoms in the table plane (each geom's centre and
+// the ends of its two horizontal half-axes), world frame: enough to tell whether two objects
+// laid side by side overlap.
+std::vector<Eigen::Vector2d> footprint(const World& world, const std::string& name) {
+  const mjModel* m = world.model();
+  const mjData* d = world.data();
+  const int body = mj_name2id(m, mjOBJ_BODY, name.c_str());
+  std::vector<Eigen::Vector2d> points;
+  for (int g = 0; g < m->ngeom; ++g) {
+    if (m->geom_bodyid[g] != body || (m->geom_contype[g] == 0 && m->geom_conaffinity[g] == 0)) {
+      continue;
+    }
+    const Eigen::Vector2d centre(d->geom_xpos[3 * g], d->geom_xpos[3 * g + 1]);
+    points.push_back(centre);
+    const double* r = d->geom_xmat + 9 * g;  // row-major: column k is the geom's axis k
+    const double* size = m->geom_size + 3 * g;
+    const bool capsule = m->geom_type[g] == mjGEOM_CAPSULE;
+    for (int axis = 0; axis < 2; ++axis) {
+      // a capsule's length is along its z; its radius spans x and y
+      const int k = capsule && axis == 0 ? 2 : axis;
+      const double extent = capsule ? (axis == 0 ? size[1] + size[0] : size[0]) : size[axis];
+      const Eigen::Vector2d along(r[k], r[3 + k]);
+      points.push_back(centre + extent * along);
+      points.push_back(centre - extent * along);
     }
   }
+  return points;
+}
+
+// the footprints of the objects other than `moving` (and its `target`) that could be in the way
+// of putting it down: rigid objects, containers and surfaces (a cloth lies flat: no obstacle).
+// With a region, only what is already in it.
+std::vector<Eigen::Vector2d> obstacles(const World& world, const std::string& moving,
+                                       const std::string& target,
+                                       const World::SiteVolume* region = nullptr) {
+  std::vector<Eigen::Vector2d> points;
+  for (const auto& o : world.scene().objects) {
+    if (o.name == moving || o.name == target || !o.movable() || o.kind == ObjectKind::kCloth) {
+      continue;
+    }
+    if (region && !region->contains(world.object_pose(o.name).position_m, 0.02)) continue;
+    for (const auto& p : footprint(world, o.name)) points.push_back(p);
+  }
+  return points;
+}
+
+// Of the candidate spots for `moving`'s grasp point, the one where its footprint, carried there
+// at its current yaw, keeps farthest from the obstacles: the first (the middle) unless another
+// is clearly freer.
+Eigen::Vector3d clearest_spot(const World& world, const std::string& moving,
+                              const std::vector<Eigen::Vector3d>& candidates,
+                              const std::vector<Eigen::Vector2d>& obstacles) {
+  const Eigen::Vector2d grasp = world.site_position(moving + "_grasp").head<2>();
+  const std::vector<Eigen::Vector2d> shape = footprint(world, moving);
   Eigen::Vector3d best = candidates.front();
   double best_clearance = -1.0;
   for (const auto& c : candidates) {
     double clearance = 1e9;
-    for (const auto& o : world.scene().objects) {
-      if (o.kind != ObjectKind::kRigid || o.name == moving) continue;
-      const Eigen::Vector3d p = world.object_pose(o.name).position_m;
-      if (!region.contains(p, 0.02)) continue;
-      clearance = std::min(clearance, (p - c).head<2>().norm());
+    for (const auto& p : shape) {
+      const Eigen::Vector2d at = p - grasp + c.head<2>();
+      for (const auto& q : obstacles) clearance = std::min(clearance, (q - at).norm());
     }
-    // prefer the middle unless another spot is clearly freer
     if (clearance > best_clearance + 0.015) {
       best_clearance = clearance;
       best = c;
     }
   }
   return best;
+}
+
+// a grid of spots around a centre, `steps` each way, `half_x` by `half_y` at most, the centre first
+std::vector<Eigen::Vector3d> spots(const Eigen::Vector3d& centre, const Eigen::Matrix3d& frame,
+                                   double half_x, double half_y, int steps) {
+  std::vector<Eigen::Vector3d> result = {centre};
+  for (int i = -steps; i <= steps; ++i) {
+    for (int j = -steps; j <= steps; ++j) {
+      if (i == 0 && j == 0) continue;
+      result.push_back(centre + frame * Eigen::Vector3d(half_x * i / steps, half_y * j / steps, 0));
+    }
+  }
+  return result;
+}
+
+// where in a region to put `moving` down: the candidate spot farthest from what is in it. In a
+// drawer only its front part, which is out of the cabinet when the drawer is open, counts.
+Eigen::Vector3d free_spot(const World& world, const World::SiteVolume& region,
+                          const std::string& moving, const std::string& target,
+                          bool front_only) {
+  // in a container, spots stay within 0.6 of its radius, clear of the walls; on a surface they
+  // reach farther out, for room beside what is already there
+  const ObjectKind kind = world.scene().object(target).kind;
+  const double spread = kind == ObjectKind::kSurface                         ? 0.6
+                        : region.shape == World::SiteVolume::Shape::kCylinder ? 0.43
+                                                                              : 0.5;
+  std::vector<Eigen::Vector3d> candidates;
+  if (front_only) {
+    const Eigen::Vector3d front =
+        region.center + region.rotation * Eigen::Vector3d(0.04 - region.half_size.x(), 0, 0);
+    candidates = spots(front, region.rotation, 0.005, region.half_size.y() * spread, 1);
+  } else {
+    candidates = spots(region.center, region.rotation, region.half_size.x() * spread,
+                       region.half_size.y() * spread, 2);
+  }
+  return clearest_spot(world, moving, candidates, obstacles(world, moving, target, &region));
+}
+
+// where in a table area to put `moving` down: its middle, or a spot of it clearer of others
+Eigen::Vector3d free_spot(const World& world, const Area& area, const std::string& moving) {
+  constexpr double kMarginM = 0.015;
+  const Eigen::Vector3d centre(0.5 * (area.x_m.lo + area.x_m.hi), 0.5 * (area.y_m.lo + area.y_m.hi),
+                               0.0);
+  const double hx = std::max(0.0, 0.5 * (area.x_m.hi - area.x_m.lo) - kMarginM);
+  const double hy = std::max(0.0, 0.5 * (area.y_m.hi - area.y_m.lo) - kMarginM);
+  return clearest_spot(world, moving, spots(centre, Eigen::Matrix3d::Identity(), hx, hy, 1),
+                       obstacles(world, moving, ""));
 }
 
 // How to pinch a cloth's corner element: centred on it, fingers closing along the grid's
@@ -138,14 +225,13 @@ std::vector<ScriptedExpert::Waypoint> ScriptedExpert::plan_primitive(const Exper
       Eigen::Vector3d place;
       double support_z = kTableZ;
       if (s.area) {
-        place = {0.5 * (s.area->x_m.lo + s.area->x_m.hi), 0.5 * (s.area->y_m.lo + s.area->y_m.hi),
-                 0.0};
+        place = free_spot(world, *s.area, s.object);
       } else if (world.scene().object(s.target).kind == ObjectKind::kCloth) {
         place = world.object_pose(s.target).position_m;
         for (const auto& p : world.cloth_points(s.target)) support_z = std::max(support_z, p.z());
       } else {
-        const World::Box region = world.site_box(s.target + "_region");
-        place = free_spot(world, region, s.object,
+        const World::SiteVolume region = world.site_volume(s.target + "_region");
+        place = free_spot(world, region, s.object, s.target,
                           world.scene().object(s.target).kind == ObjectKind::kDrawer);
         support_z = region.center.z() - region.half_size.z();
       }
@@ -251,9 +337,14 @@ std::vector<ScriptedExpert::Waypoint> ScriptedExpert::plan_primitive(const Exper
       add(at(pinch, kLowestEeZ), yaw, kClosed, "pinch", 0.02, 3);
       add(at(goal, drag_z), yaw, kClosed, "drag", 0.012, 0, 25);
       w.back().max_move_m = 0.03;  // slowly, so the element does not slip out
-      // open only a little: fully open pads would press into the next row and lift the cloth
+      // open only a little: fully open pads would press into the next row and lift the cloth;
+      // then rise a little, slowly, and open wide above the cloth, so that an element caught
+      // between the pads falls back instead of being carried off
       add(at(goal, drag_z), yaw, kClothRelease, "release", 0.03, 2);
-      add(at(goal, kLowestEeZ + kHoverM), yaw, kClothRelease, "retreat", 0.02);
+      add(at(goal, drag_z + kClothClearM), yaw, kClothRelease, "lift clear", 0.006, 0, 6);
+      w.back().max_move_m = 0.01;
+      add(at(goal, drag_z + kClothClearM), yaw, kOpen, "open", 0.03, 2);
+      add(at(goal, kLowestEeZ + kHoverM), yaw, kOpen, "retreat", 0.02);
       break;
     }
     case ExpertStep::Kind::kFoldCorner: {
@@ -296,11 +387,24 @@ std::vector<ScriptedExpert::Waypoint> ScriptedExpert::plan_primitive(const Exper
   return w;
 }
 
+std::vector<ScriptedExpert::Waypoint> ScriptedExpert::plan_next(const World& world) const {
+  std::vector<Waypoint> w = plan_primitive(plan_[primitive_], world);
+  if (primitive_ + 1 == plan_.size()) {
+    // success needs the scene settled for a few steps: stay clear and still until it can be
+    Waypoint wait = w.back();
+    wait.label = "wait for the scene to settle";
+    wait.stay = true;
+    wait.hold_steps = 2 * kSettledSteps + 2;
+    w.push_back(wait);
+  }
+  return w;
+}
+
 Action ScriptedExpert::act(const World& world) {
   const double gripper_now = world.gripper_opening() > 0.5 ? kOpen : kClosed;
   if (finished_) return {0, 0, 0, 0, 0, 0, gripper_now};
   if (!planned_) {
-    waypoints_ = plan_primitive(plan_[primitive_], world);
+    waypoints_ = plan_next(world);
     waypoint_ = 0;
     steps_on_waypoint_ = held_ = 0;
     planned_ = true;
@@ -311,8 +415,8 @@ Action ScriptedExpert::act(const World& world) {
     const Waypoint& wp = waypoints_[waypoint_];
     // reached: in place and turned to the waypoint's yaw (a pinch needs the fingers aligned)
     const double yaw_error = wrap_angle(wp.yaw - rpy_from_rotation(world.ee_rotation()).z());
-    const bool reached = (world.ee_position() - wp.position).norm() < wp.tolerance_m &&
-                         std::abs(yaw_error) < kYawToleranceRad;
+    const bool reached = wp.stay || ((world.ee_position() - wp.position).norm() < wp.tolerance_m &&
+                                     std::abs(yaw_error) < kYawToleranceRad);
     const bool done = reached ? held_++ >= wp.hold_steps : steps_on_waypoint_++ >= wp.max_steps;
     if (!done) break;
     steps_on_waypoint_ = held_ = 0;
@@ -321,11 +425,12 @@ Action ScriptedExpert::act(const World& world) {
       finished_ = true;
       return {0, 0, 0, 0, 0, 0, gripper_now};
     }
-    waypoints_ = plan_primitive(plan_[primitive_], world);
+    waypoints_ = plan_next(world);
     waypoint_ = 0;
   }
 
   const Waypoint& wp = waypoints_[waypoint_];
+  if (wp.stay) return {0, 0, 0, 0, 0, 0, wp.gripper};
   const ActionLimits& limits = world.options().action_limits;
   const double max_move = std::min(wp.max_move_m, limits.max_translation_m * 0.999);
   const double max_turn = limits.max_rotation_rad * 0.999;

@@ -132,6 +132,12 @@ class Parser {
       p.type = Predicate::Type::kFolded;
       const SceneObject& cloth = object(body, "cloth", here, {ObjectKind::kCloth});
       p.object = cloth.name;
+      if (cloth.cloth_count[0] != cloth.cloth_count[1] || cloth.cloth_count[0] % 2 == 0) {
+        throw InputError(here + ": cloth '" + cloth.name +
+                         "' must be a square grid with an odd count to be folded (it has " +
+                         std::to_string(cloth.cloth_count[0]) + " x " +
+                         std::to_string(cloth.cloth_count[1]) + ")");
+      }
       const auto corners = require<json>(body, "corners", here);
       if (!corners.is_array() || corners.empty()) {
         throw InputError(here + ": 'corners' must be a non-empty array of [row, column]");
@@ -211,6 +217,14 @@ class Parser {
           throw InputError(entry + ": not a movable object of scene '" + scene_.name + "'");
         }
         t.start.objects[name] = parse_start_ranges(ranges, entry, &scene_.object(name).start);
+      }
+    }
+    if (j.contains("keep_clear")) {
+      const auto areas = require<json>(j, "keep_clear", here);
+      if (!areas.is_array()) throw InputError(here + ": 'keep_clear' must be an array of areas");
+      for (std::size_t i = 0; i < areas.size(); ++i) {
+        const Area a = area(areas[i], here + ": keep_clear[" + std::to_string(i) + "]");
+        t.start.keep_clear.push_back({a.x_m, a.y_m});
       }
     }
     t.success = predicate(require<json>(j, "success", here), here + ": success");
@@ -336,95 +350,43 @@ TaskMonitor::TaskMonitor(Task task, const World& world) : task_(std::move(task))
 }
 
 void TaskMonitor::reset(const World& world) {
-  start_positions_.clear();
-  for (const auto& o : world.scene().objects) {
-    start_positions_[o.name] = world.object_pose(o.name).position_m;
-  }
+  start_ = start_positions(world);
   const bool grouped = task_.success.type == Predicate::Type::kAll ||
                        task_.success.type == Predicate::Type::kSequence;
-  latched_.assign(grouped ? task_.success.children.size() : 1, false);
-}
-
-bool TaskMonitor::holds(const Predicate& p, const World& world) const {
-  auto position = [&](const std::string& name) { return world.object_pose(name).position_m; };
-  switch (p.type) {
-    case Predicate::Type::kInside:
-      return world.site_box(p.target + "_region").contains(position(p.object));
-    case Predicate::Type::kOn: {
-      const Eigen::Vector3d q = position(p.object);
-      if (world.scene().object(p.target).kind != ObjectKind::kCloth) {
-        return world.site_box(p.target + "_region").contains(q);
-      }
-      // on a cloth: over its current extent, resting at most a few centimetres above it
-      Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e9), hi = Eigen::Vector3d::Constant(-1e9);
-      for (const auto& c : world.cloth_points(p.target)) {
-        lo = lo.cwiseMin(c);
-        hi = hi.cwiseMax(c);
-      }
-      return q.x() >= lo.x() && q.x() <= hi.x() && q.y() >= lo.y() && q.y() <= hi.y() &&
-             q.z() >= lo.z() - 0.005 && q.z() <= hi.z() + 0.06;
-    }
-    case Predicate::Type::kInArea:
-      return p.area.contains(position(p.object));
-    case Predicate::Type::kDrawerOpen:
-      return world.drawer_opening(p.object) >=
-             p.value * world.scene().object(p.object).drawer_travel_m;
-    case Predicate::Type::kDrawerClosed:
-      return world.drawer_opening(p.object) <= p.value;
-    case Predicate::Type::kDisplaced: {
-      const Eigen::Vector3d moved = position(p.object) - start_positions_.at(p.object);
-      return moved.head<2>().dot(p.direction) >= p.value;
-    }
-    case Predicate::Type::kFolded: {
-      const auto& cloth = world.scene().object(p.object);
-      for (const auto& [row, column] : p.corners) {
-        const Eigen::Vector3d c = world.cloth_point(p.object, row, column);
-        const Eigen::Vector3d goal =
-            p.fold_to == "center" ? start_positions_.at(p.object)
-                                  : world.cloth_point(p.object, cloth.cloth_count[0] - 1 - row,
-                                                      cloth.cloth_count[1] - 1 - column);
-        if ((c - goal).head<2>().norm() > p.value) return false;
-      }
-      return true;
-    }
-    case Predicate::Type::kNot:
-      return !holds(p.children[0], world);
-    case Predicate::Type::kAny:
-      return std::any_of(p.children.begin(), p.children.end(),
-                         [&](const Predicate& c) { return holds(c, world); });
-    case Predicate::Type::kAll:
-      return std::all_of(p.children.begin(), p.children.end(),
-                         [&](const Predicate& c) { return holds(c, world); });
-    case Predicate::Type::kSequence:
-      // without a monitor's memory a sequence holds when its last element does
-      return holds(p.children.back(), world);
-  }
-  return false;
+  const std::size_t count = grouped ? task_.success.children.size() : 1;
+  updates_ = 0;
+  settled_updates_ = 0;
+  holding_since_.assign(count, -1);
+  reached_at_.assign(count, -1);
 }
 
 TaskProgress TaskMonitor::update(const World& world) {
   const Predicate& root = task_.success;
+  const bool grouped = root.type == Predicate::Type::kAll || root.type == Predicate::Type::kSequence;
+  const bool ordered = root.type == Predicate::Type::kSequence;
+  const int now = updates_++;
   TaskProgress progress;
-  if (root.type == Predicate::Type::kSequence) {
-    const auto next = std::find(latched_.begin(), latched_.end(), false);
-    if (next != latched_.end()) {
-      const std::size_t i = static_cast<std::size_t>(next - latched_.begin());
-      if (holds(root.children[i], world)) latched_[i] = true;
+  for (std::size_t i = 0; i < holding_since_.size(); ++i) {
+    const Predicate& goal = grouped ? root.children[i] : root;
+    std::string why_not;
+    if (!goal_holds(goal, world, start_, &why_not)) {
+      holding_since_[i] = -1;
+    } else if (holding_since_[i] < 0) {
+      holding_since_[i] = now;
     }
-    for (std::size_t i = 0; i < root.children.size(); ++i) {
-      progress.sub_goals.push_back({root.children[i].describe(), latched_[i]});
-    }
-  } else if (root.type == Predicate::Type::kAll) {
-    for (const auto& child : root.children) {
-      progress.sub_goals.push_back({child.describe(), holds(child, world)});
-    }
-  } else {
-    progress.sub_goals.push_back({root.describe(), holds(root, world)});
+    // in a sequence, a sub-goal counts only if it came about after the one before was reached
+    bool met = holding_since_[i] >= 0;
+    if (ordered && i > 0) met = met && reached_at_[i - 1] >= 0 && holding_since_[i] >= reached_at_[i - 1];
+    if (met && reached_at_[i] < 0) reached_at_[i] = now;
+    if (!met && why_not.empty()) why_not = "done out of order";
+    progress.sub_goals.push_back({goal.describe(), met, met ? "" : why_not});
   }
   const auto met = std::count_if(progress.sub_goals.begin(), progress.sub_goals.end(),
                                  [](const SubGoal& g) { return g.met; });
+  const bool all_met = met == static_cast<long>(progress.sub_goals.size());
+  settled_updates_ = all_met ? settled_updates_ + 1 : 0;
   progress.partial = static_cast<double>(met) / static_cast<double>(progress.sub_goals.size());
-  progress.success = met == static_cast<long>(progress.sub_goals.size());
+  progress.success = settled_updates_ >= kSettledSteps;
   return progress;
 }
 

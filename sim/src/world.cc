@@ -278,6 +278,15 @@ void World::place_objects(std::uint64_t seed, const StartConditions& start) {
         fitted = std::all_of(placed.begin(), placed.end(), [&](const auto& other) {
           return (other.second.xy - xy).norm() >= other.second.radius + o.radius_m;
         });
+        if (o.kind != ObjectKind::kCloth) {
+          fitted = fitted && std::none_of(start.keep_clear.begin(), start.keep_clear.end(),
+                                          [&](const std::array<Range, 2>& area) {
+                                            const Eigen::Vector2d nearest(
+                                                std::clamp(xy.x(), area[0].lo, area[0].hi),
+                                                std::clamp(xy.y(), area[1].lo, area[1].hi));
+                                            return (nearest - xy).norm() < o.radius_m;
+                                          });
+        }
         if (fitted) place(o, xy, yaw);
       }
       if (!fitted) {
@@ -335,6 +344,16 @@ void World::settle(double seconds) {
   const int steps = static_cast<int>(std::lround(seconds / model_->opt.timestep));
   for (int i = 0; i < steps; ++i) physics_substep(arm_command_, finger_command_);
   check_finite("settling");
+  refresh_derived();
+}
+
+void World::refresh_derived() {
+  // a substep leaves positions, contacts and velocities as they were before its integration;
+  // recompute them for the state a control step ends in, as restore_state() does, so that what
+  // is observed and scored is a function of the saved state. The next substep recomputes them
+  // all itself, so the trajectory is unchanged
+  mj_fwdPosition(model_.get(), data_.get());
+  mj_fwdVelocity(model_.get(), data_.get());
 }
 
 void World::physics_substep(const Vector6d& arm_target, double finger_target) {
@@ -442,6 +461,7 @@ void World::step(const Action& action, const std::function<void(int substep)>& a
   arm_command_ = q;
   finger_command_ = finger_target;
   check_finite("stepping");
+  refresh_derived();
   ++step_index_;
 }
 
@@ -528,8 +548,12 @@ double World::drawer_opening(const std::string& name) const {
   return data_->qpos[it->second];
 }
 
-bool World::Box::contains(const Eigen::Vector3d& p, double margin_m) const {
+bool World::SiteVolume::contains(const Eigen::Vector3d& p, double margin_m) const {
   const Eigen::Vector3d local = rotation.transpose() * (p - center);
+  if (shape == Shape::kCylinder) {
+    return local.head<2>().norm() <= half_size.x() + margin_m &&
+           std::abs(local.z()) <= half_size.z() + margin_m;
+  }
   return (local.cwiseAbs().array() <= (half_size.array() + margin_m)).all();
 }
 
@@ -537,19 +561,32 @@ bool World::has_site(const std::string& site) const {
   return mj_name2id(model_.get(), mjOBJ_SITE, site.c_str()) >= 0;
 }
 
-World::Box World::site_box(const std::string& site) const {
-  const int id = mj_name2id(model_.get(), mjOBJ_SITE, site.c_str());
+World::SiteVolume World::site_volume(const std::string& site) const {
+  const mjModel* m = model_.get();
+  const int id = mj_name2id(m, mjOBJ_SITE, site.c_str());
   if (id < 0) throw InputError("scene '" + scene_.name + "': MJCF has no site '" + site + "'");
-  return {vec3(data_->site_xpos + 3 * id), mat3(data_->site_xmat + 9 * id),
-          vec3(model_->site_size + 3 * id)};
+  SiteVolume volume{vec3(data_->site_xpos + 3 * id), mat3(data_->site_xmat + 9 * id),
+                    vec3(m->site_size + 3 * id)};
+  if (m->site_type[id] == mjGEOM_CYLINDER) {
+    volume.shape = SiteVolume::Shape::kCylinder;
+    volume.half_size = {m->site_size[3 * id], m->site_size[3 * id], m->site_size[3 * id + 1]};
+  } else if (m->site_type[id] != mjGEOM_BOX) {
+    throw InputError("scene '" + scene_.name + "': site '" + site +
+                     "' must be a box or a cylinder to bound a volume");
+  }
+  return volume;
 }
 
 Eigen::Vector3d World::site_position(const std::string& site) const {
-  return site_box(site).center;
+  const int id = mj_name2id(model_.get(), mjOBJ_SITE, site.c_str());
+  if (id < 0) throw InputError("scene '" + scene_.name + "': MJCF has no site '" + site + "'");
+  return vec3(data_->site_xpos + 3 * id);
 }
 
 Eigen::Matrix3d World::site_rotation(const std::string& site) const {
-  return site_box(site).rotation;
+  const int id = mj_name2id(model_.get(), mjOBJ_SITE, site.c_str());
+  if (id < 0) throw InputError("scene '" + scene_.name + "': MJCF has no site '" + site + "'");
+  return mat3(data_->site_xmat + 9 * id);
 }
 
 void World::place_object(const std::string& name, const Eigen::Vector3d& position_m,
@@ -574,6 +611,29 @@ void World::place_object(const std::string& name, const Eigen::Vector3d& positio
     if (m->jnt_qposadr[j] == adr) mju_zero(d->qvel + m->jnt_dofadr[j], 6);
   }
   mj_forward(m, d);
+}
+
+void World::place_cloth_points(const std::string& name,
+                               const std::vector<Eigen::Vector3d>& points) {
+  auto it = ids_->cloth_slides.find(name);
+  if (it == ids_->cloth_slides.end()) {
+    throw InputError("scene '" + scene_.name + "': '" + name + "' is not a particle cloth");
+  }
+  const mjModel* m = model_.get();
+  const std::vector<int>& bodies = ids_->cloth_bodies.at(name);
+  if (points.size() != bodies.size()) {
+    throw InputError("scene '" + scene_.name + "': cloth '" + name + "' has " +
+                     std::to_string(bodies.size()) + " elements, not " +
+                     std::to_string(points.size()));
+  }
+  for (std::size_t i = 0; i < bodies.size(); ++i) {
+    const Eigen::Vector3d shift = points[i] - Eigen::Vector3d(m->body_pos + 3 * bodies[i]);
+    for (int k = 0; k < 3; ++k) {
+      data_->qpos[m->jnt_qposadr[it->second[i][k]]] = shift[k];
+      data_->qvel[m->jnt_dofadr[it->second[i][k]]] = 0.0;
+    }
+  }
+  mj_forward(m, data_.get());
 }
 
 void World::set_joint_position(const std::string& joint, double value) {

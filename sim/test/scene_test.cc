@@ -64,9 +64,9 @@ TEST_P(EveryScene, ObjectsStartOnOrInTheirParents) {
       task.success.type = o.on ? Predicate::Type::kOn : Predicate::Type::kInside;
       task.success.object = o.name;
       task.success.target = o.on ? *o.on : *o.in;
-      TaskMonitor monitor(task, world);
-      EXPECT_TRUE(monitor.update(world).success)
-          << task.success.describe() << " does not hold at the start, seed " << seed;
+      std::string why;
+      EXPECT_TRUE(goal_holds(task.success, world, start_positions(world), &why))
+          << task.success.describe() << " does not hold at the start, seed " << seed << ": " << why;
     }
   }
 }

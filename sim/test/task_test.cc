@@ -1,5 +1,6 @@
 #include "sim/task.h"
 
+#include <cmath>
 #include <fstream>
 
 #include <gtest/gtest.h>
@@ -34,9 +35,31 @@ Task task_with(const World& world, Predicate success) {
   return t;
 }
 
-bool holds(const World& world, const Predicate& p) {
+constexpr Action kStayOpen = {0, 0, 0, 0, 0, 0, 1};
+
+// lets the physics run with the arm still at home: what was put down settles (or falls)
+void settle(World& world, int control_steps = 5) {
+  for (int i = 0; i < control_steps; ++i) world.step(kStayOpen);
+}
+
+// whether the predicate holds now, measured from the world's current state as the start
+bool holds(const World& world, const Predicate& p, std::string* why_not = nullptr) {
+  return goal_holds(p, world, start_positions(world), why_not);
+}
+
+// a monitor's verdict after it has watched the world (unchanged) for `updates` updates
+TaskProgress watch(const World& world, const Predicate& p, int updates = kSettledSteps) {
   TaskMonitor monitor(task_with(world, p), world);
-  return monitor.update(world).success;
+  TaskProgress progress;
+  for (int i = 0; i < updates; ++i) progress = monitor.update(world);
+  return progress;
+}
+
+double speed_of(const World& world, const std::string& body_name) {
+  const int body = mj_name2id(world.model(), mjOBJ_BODY, body_name.c_str());
+  mjtNum v[6];
+  mj_objectVelocity(world.model(), world.data(), mjOBJ_BODY, body, v, 0);
+  return Eigen::Vector3d(v[3], v[4], v[5]).norm();
 }
 
 // a table spot at least `clearance` from every movable object but `except`
@@ -56,84 +79,228 @@ Eigen::Vector3d clear_spot(const World& world, const std::string& except, double
   return {0.2, 0.0, z};
 }
 
+// a spot on the table's top for an object's origin: its base rests at z = -0.08
+Eigen::Vector3d on_table(const World& world, const std::string& object) {
+  return clear_spot(world, object, -0.079);
+}
+
+// steps the task's expert until its phase reads `phase_prefix` (or it finishes), without a reset
+void run_expert_until(World& world, ScriptedExpert& expert, const std::string& phase_prefix) {
+  for (int i = 0; i < 200 && !expert.finished(); ++i) {
+    const Action a = expert.act(world);
+    if (expert.phase().rfind(phase_prefix, 0) == 0 || expert.finished()) return;
+    world.step(a);
+  }
+}
+
 class SemanticSceneTest : public ::testing::Test {
  protected:
   World world_{load_scene("semantic_generalization")};
+  const Predicate sushi_in_bowl_ = leaf(Predicate::Type::kInside, "sushi", "bowl");
 };
 
-TEST_F(SemanticSceneTest, InsideHoldsOnlyWhenTheObjectIsInTheContainer) {
-  const Predicate p = leaf(Predicate::Type::kInside, "mushroom", "bowl");
-  const World::Box bowl = world_.site_box("bowl_region");
+TEST_F(SemanticSceneTest, InsideHoldsForAnObjectRestingInTheBowl) {
+  const World::SiteVolume bowl = world_.site_volume("bowl_region");
   world_.place_object("mushroom", bowl.center);
-  EXPECT_TRUE(holds(world_, p));
-  world_.place_object("mushroom", clear_spot(world_, "mushroom", -0.07));
-  EXPECT_FALSE(holds(world_, p));
-  world_.place_object("mushroom", bowl.center + Eigen::Vector3d(0, 0, 0.15));  // held high above
-  EXPECT_FALSE(holds(world_, p));
+  settle(world_);
+  const Predicate p = leaf(Predicate::Type::kInside, "mushroom", "bowl");
+  std::string why;
+  EXPECT_TRUE(holds(world_, p, &why)) << why;
+  world_.place_object("mushroom", on_table(world_, "mushroom"));
+  settle(world_);
+  EXPECT_FALSE(holds(world_, p, &why));
+  EXPECT_EQ(why, "mushroom is not inside bowl");
 }
 
-TEST_F(SemanticSceneTest, OnHoldsOnlyOverTheSurface) {
+TEST_F(SemanticSceneTest, AnObjectInMidAirOverTheBowlIsNotInIt) {
+  const World::SiteVolume bowl = world_.site_volume("bowl_region");
+  // just above the floor, not yet fallen: in the volume, but touching nothing and not at rest
+  world_.place_object("sushi", bowl.center - Eigen::Vector3d(0, 0, bowl.half_size.z() - 0.01));
+  world_.step(kStayOpen);
+  std::string why;
+  world_.place_object("sushi", bowl.center + Eigen::Vector3d(0, 0, 0.15));
+  EXPECT_FALSE(holds(world_, sushi_in_bowl_, &why));
+  EXPECT_EQ(why, "sushi is not inside bowl");
+}
+
+TEST_F(SemanticSceneTest, AnObjectOnTheRimIsNotInside) {
+  const World::SiteVolume bowl = world_.site_volume("bowl_region");
+  // the sushi's middle on the rim (7.7 cm out, its base on the rim's top): inside the old
+  // region box, whose corners reached past the round rim
+  const Eigen::Vector3d rim = bowl.center + Eigen::Vector3d(0.055, 0.055, bowl.half_size.z());
+  world_.place_object("sushi", rim);
+  std::string why;
+  EXPECT_FALSE(holds(world_, sushi_in_bowl_, &why));
+  EXPECT_EQ(why, "sushi is not inside bowl");
+  const Eigen::Vector3d local = bowl.rotation.transpose() * (rim - bowl.center);
+  EXPECT_TRUE(local.head<2>().cwiseAbs().maxCoeff() < 0.0608) << "no longer a state the box passed";
+  // the good counterpart: dropped into the middle, it rests on the floor
+  world_.place_object("sushi", bowl.center);
+  settle(world_);
+  EXPECT_TRUE(holds(world_, sushi_in_bowl_, &why)) << why;
+}
+
+TEST_F(SemanticSceneTest, AnUpturnedBowlOverAnObjectDoesNotContainIt) {
+  const Eigen::Vector3d spot = world_.object_pose("bowl").position_m;
+  world_.place_object("sushi", spot + Eigen::Vector3d(0, 0, 0.002));
+  world_.place_object("bowl", spot + Eigen::Vector3d(0, 0, 0.052),
+                      Eigen::Quaterniond(Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX())));
+  settle(world_);
+  std::string why;
+  EXPECT_FALSE(holds(world_, sushi_in_bowl_, &why));
+  EXPECT_EQ(why, "bowl is not upright");
+  // the same spot with the bowl upright holds
+  world_.place_object("bowl", spot);
+  world_.place_object("sushi", world_.site_volume("bowl_region").center);
+  settle(world_);
+  EXPECT_TRUE(holds(world_, sushi_in_bowl_, &why)) << why;
+}
+
+TEST_F(SemanticSceneTest, AnObjectStackedOnAnotherOnThePlateIsNotOnThePlate) {
+  const Eigen::Vector3d plate = world_.object_pose("plate").position_m;
+  const Predicate mushroom_on_plate = leaf(Predicate::Type::kOn, "mushroom", "plate");
+  const Predicate sushi_on_plate = leaf(Predicate::Type::kOn, "sushi", "plate");
+  // side by side, both rest on the plate
+  const Eigen::Quaterniond turned(Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitZ()));
+  world_.place_object("sushi", plate + Eigen::Vector3d(0, 0, 0.009), turned);
+  world_.place_object("mushroom", plate + Eigen::Vector3d(0, 0.045, 0.009), turned);
+  settle(world_);
+  std::string why;
+  EXPECT_TRUE(holds(world_, sushi_on_plate, &why)) << why;
+  EXPECT_TRUE(holds(world_, mushroom_on_plate, &why)) << why;
+  // the mushroom on the sushi: over the plate, resting on it through the sushi only
+  world_.place_object("mushroom", plate + Eigen::Vector3d(0, 0, 0.009 + 0.0235), turned);
+  settle(world_);
+  EXPECT_TRUE(holds(world_, sushi_on_plate, &why)) << why;
+  EXPECT_FALSE(holds(world_, mushroom_on_plate, &why));
+  EXPECT_EQ(why, "mushroom does not rest on plate's top");
+}
+
+TEST_F(SemanticSceneTest, OnAPlateNeedsTheObjectOverItsTop) {
   const Predicate p = leaf(Predicate::Type::kOn, "sushi", "plate");
-  const World::Box plate = world_.site_box("plate_region");
-  world_.place_object("sushi", plate.center - Eigen::Vector3d(0, 0, plate.half_size.z() - 0.01));
-  EXPECT_TRUE(holds(world_, p));
-  world_.place_object("sushi", plate.center + Eigen::Vector3d(plate.half_size.x() + 0.03, 0, 0));
-  EXPECT_FALSE(holds(world_, p));
+  const World::SiteVolume plate = world_.site_volume("plate_region");
+  world_.place_object("sushi", plate.center + Eigen::Vector3d(plate.half_size.x() + 0.04, 0,
+                                                              -plate.half_size.z() - 0.008));
+  settle(world_);
+  std::string why;
+  EXPECT_FALSE(holds(world_, p, &why));
+  EXPECT_EQ(why.rfind("sushi is not over plate", 0), 0u) << why;
 }
 
-TEST_F(SemanticSceneTest, InAreaChecksTheBoxIncludingHeight) {
+TEST_F(SemanticSceneTest, InAreaNeedsTheObjectOnTheTableInTheBox) {
   Predicate p = leaf(Predicate::Type::kInArea, "corn");
-  p.area = {{0.10, 0.45}, {-0.20, 0.25}, {-0.1, -0.04}};
-  world_.place_object("corn", {0.3, 0.0, -0.06});
-  EXPECT_TRUE(holds(world_, p));
-  world_.place_object("corn", {0.3, 0.0, 0.05});
-  EXPECT_FALSE(holds(world_, p));
-  world_.place_object("corn", {0.5, 0.0, -0.06});
-  EXPECT_FALSE(holds(world_, p));
+  const Eigen::Vector3d spot = on_table(world_, "corn");
+  p.area = {{spot.x() - 0.04, spot.x() + 0.04}, {spot.y() - 0.04, spot.y() + 0.04}, {-0.1, -0.04}};
+  world_.place_object("corn", spot);
+  settle(world_);
+  std::string why;
+  EXPECT_TRUE(holds(world_, p, &why)) << why;
+  world_.place_object("corn", spot + Eigen::Vector3d(0.1, 0, 0));
+  EXPECT_FALSE(holds(world_, p, &why));
+  EXPECT_NE(why.find("corn is not in the area"), std::string::npos) << why;
 }
 
 TEST_F(SemanticSceneTest, DisplacedMeasuresAlongTheDirectionFromTheStart) {
   Predicate p = leaf(Predicate::Type::kDisplaced, "banana");
   p.direction = {0.0, -1.0};
   p.value = 0.06;
-  world_.place_object("banana", {0.3, 0.1, -0.065});
+  world_.place_object("banana", {0.3, 0.1, -0.079});
+  settle(world_);
   TaskMonitor monitor(task_with(world_, p), world_);
-  EXPECT_FALSE(monitor.update(world_).success);
-  world_.place_object("banana", {0.3, 0.03, -0.065});  // 7 cm to the right
-  EXPECT_TRUE(monitor.update(world_).success);
-  world_.place_object("banana", {0.3, 0.17, -0.065});  // 7 cm to the left
-  EXPECT_FALSE(monitor.update(world_).success);
+  EXPECT_FALSE(monitor.update(world_).sub_goals[0].met);
+  world_.place_object("banana", {0.3, 0.03, -0.079});  // 7 cm to the right
+  settle(world_);
+  EXPECT_TRUE(monitor.update(world_).sub_goals[0].met);
+  world_.place_object("banana", {0.3, 0.17, -0.079});  // 7 cm to the left
+  settle(world_);
+  EXPECT_FALSE(monitor.update(world_).sub_goals[0].met);
 }
 
 TEST_F(SemanticSceneTest, AllReportsEachSubGoalAndThePartialFraction) {
   const Predicate p = group(Predicate::Type::kAll, {leaf(Predicate::Type::kInside, "sushi", "bowl"),
                                                     leaf(Predicate::Type::kInside, "corn", "bowl"),
                                                     leaf(Predicate::Type::kOn, "banana", "plate")});
-  const World::Box bowl = world_.site_box("bowl_region");
-  world_.place_object("sushi", bowl.center);
-  world_.place_object("corn", clear_spot(world_, "corn", -0.07));
-  world_.place_object("banana", clear_spot(world_, "banana", -0.07));
-  TaskMonitor monitor(task_with(world_, p), world_);
-  const TaskProgress progress = monitor.update(world_);
+  world_.place_object("sushi", world_.site_volume("bowl_region").center);
+  world_.place_object("corn", on_table(world_, "corn"));
+  world_.place_object("banana", on_table(world_, "banana"));
+  settle(world_);
+  const TaskProgress progress = watch(world_, p);
   EXPECT_FALSE(progress.success);
   ASSERT_EQ(progress.sub_goals.size(), 3u);
   EXPECT_TRUE(progress.sub_goals[0].met);
   EXPECT_FALSE(progress.sub_goals[1].met);
+  EXPECT_EQ(progress.sub_goals[1].why_not, "corn is not inside bowl");
   EXPECT_FALSE(progress.sub_goals[2].met);
   EXPECT_NEAR(progress.partial, 1.0 / 3.0, 1e-12);
   EXPECT_EQ(progress.sub_goals[0].description, "sushi inside bowl");
 }
 
 TEST_F(SemanticSceneTest, AnyAndNotCombine) {
-  const Predicate in_bowl = leaf(Predicate::Type::kInside, "sushi", "bowl");
+  const Predicate in_bowl = sushi_in_bowl_;
   const Predicate on_plate = leaf(Predicate::Type::kOn, "sushi", "plate");
-  world_.place_object("sushi", world_.site_box("bowl_region").center);
+  world_.place_object("sushi", world_.site_volume("bowl_region").center);
+  settle(world_);
   EXPECT_TRUE(holds(world_, group(Predicate::Type::kAny, {in_bowl, on_plate})));
   EXPECT_FALSE(holds(world_, group(Predicate::Type::kNot, {in_bowl})));
-  world_.place_object("sushi", clear_spot(world_, "sushi", -0.07));
+  world_.place_object("sushi", on_table(world_, "sushi"));
+  settle(world_);
   EXPECT_FALSE(holds(world_, group(Predicate::Type::kAny, {in_bowl, on_plate})));
   EXPECT_TRUE(holds(world_, group(Predicate::Type::kNot, {in_bowl})));
 }
+
+TEST_F(SemanticSceneTest, SuccessNeedsTheGoalToHoldForSeveralSteps) {
+  world_.place_object("sushi", world_.site_volume("bowl_region").center);
+  settle(world_);
+  EXPECT_FALSE(watch(world_, sushi_in_bowl_, kSettledSteps - 1).success);
+  EXPECT_TRUE(watch(world_, sushi_in_bowl_, kSettledSteps).success);
+}
+
+// --- the expert's own pick and place: held above the target is never success ---
+
+struct PlaceCase {
+  std::string scene, task, object;
+};
+void PrintTo(const PlaceCase& c, std::ostream* os) { *os << c.scene << "/" << c.task; }
+
+class ExpertPlacement : public ::testing::TestWithParam<PlaceCase> {};
+
+TEST_P(ExpertPlacement, HeldAboveTheTargetFailsAndTheEpisodeEndsAfterTheRelease) {
+  World world(load_scene(GetParam().scene));
+  const Task task = find_task(world.scene(), GetParam().task);
+  world.reset(1, task.start);
+  ScriptedExpert expert(task.expert);
+  TaskMonitor monitor(task, world);
+  // carried to the target and lowered, still in the closed gripper
+  run_expert_until(world, expert, "pick_place " + GetParam().object + ": release");
+  ASSERT_FALSE(expert.finished());
+  std::string why;
+  EXPECT_FALSE(goal_holds(task.success, world, start_positions(world), &why));
+  // held: by the gripper, or above the area's top (the object's middle higher than it may be)
+  EXPECT_TRUE(why == GetParam().object + " is held by the gripper" ||
+              why.rfind(GetParam().object + " is not in the area", 0) == 0)
+      << why;
+
+  // the whole episode, stopped on success: it ends let go of and at rest
+  ScriptedExpert again(task.expert);
+  EpisodeOptions options;
+  options.stop_on_success = true;
+  const EpisodeResult result = run_episode(world, task, again, 1, options);
+  ASSERT_TRUE(result.progress.success);
+  EXPECT_LT(result.steps, task.step_limit);
+  EXPECT_GT(world.gripper_opening(), 0.5);
+  EXPECT_LT(speed_of(world, GetParam().object), kRestLinearSpeedMps);
+  EXPECT_TRUE(goal_holds(task.success, world, start_positions(world), &why)) << why;
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    PickAndPlace, ExpertPlacement,
+    ::testing::Values(PlaceCase{"semantic_generalization", "put_sushi_in_bowl", "sushi"},
+                      PlaceCase{"semantic_generalization", "put_corn_on_plate", "corn"},
+                      PlaceCase{"drawer", "put_mushroom_in_drawer", "mushroom"},
+                      PlaceCase{"dependency", "move_pepper_bottom_right", "bell_pepper"},
+                      PlaceCase{"dependency", "put_sushi_in_pot", "sushi"},
+                      PlaceCase{"task_generalization", "put_spoon_a_on_towel_a", "spoon_a"}),
+    [](const ::testing::TestParamInfo<PlaceCase>& param) { return param.param.task; });
 
 class DrawerSceneTest : public ::testing::Test {
  protected:
@@ -158,88 +325,229 @@ TEST_F(DrawerSceneTest, DrawerOpenAndClosedFollowTheSlide) {
 
 TEST_F(DrawerSceneTest, InsideADrawerMovesWithTheDrawer) {
   world_.set_joint_position("drawer_slide", 0.10);
-  const World::Box region = world_.site_box("drawer_region");
-  world_.place_object("mushroom", region.center - Eigen::Vector3d(region.half_size.x() - 0.03, 0, 0));
-  EXPECT_TRUE(holds(world_, leaf(Predicate::Type::kInside, "mushroom", "drawer")));
+  const World::SiteVolume region = world_.site_volume("drawer_region");
+  world_.place_object("mushroom", region.center - Eigen::Vector3d(region.half_size.x() - 0.03, 0,
+                                                                  region.half_size.z()));
+  settle(world_);
+  std::string why;
+  EXPECT_TRUE(holds(world_, leaf(Predicate::Type::kInside, "mushroom", "drawer"), &why)) << why;
   world_.set_joint_position("drawer_slide", 0.0);  // the drawer slides away from the mushroom
   EXPECT_FALSE(holds(world_, leaf(Predicate::Type::kInside, "mushroom", "drawer")));
 }
 
-TEST_F(DrawerSceneTest, SequenceCountsSubGoalsOnlyInOrder) {
-  Predicate open = leaf(Predicate::Type::kDrawerOpen, "drawer");
-  open.value = 0.8;
-  const Predicate in = leaf(Predicate::Type::kInside, "mushroom", "drawer");
-  const Predicate sequence = group(Predicate::Type::kSequence, {open, in});
-  world_.set_joint_position("drawer_slide", 0.10);
-  const World::Box region = world_.site_box("drawer_region");
-  const Eigen::Vector3d in_drawer = region.center - Eigen::Vector3d(region.half_size.x() - 0.03, 0, 0);
+class DependencySceneTest : public ::testing::Test {
+ protected:
+  DependencySceneTest() { world_.reset(2); }
+  // puts an object down at a spot and lets it settle
+  void put(const std::string& object, const Eigen::Vector3d& at) {
+    world_.place_object(object, at);
+    settle(world_, 4);
+  }
+  Eigen::Vector3d plate_top() const {
+    const World::SiteVolume top = world_.site_volume("plate_region");
+    return top.center - Eigen::Vector3d(0, 0, top.half_size.z() - 0.001);
+  }
+  Eigen::Vector3d pot_floor() const {
+    const World::SiteVolume inside = world_.site_volume("pot_region");
+    return inside.center - Eigen::Vector3d(0, 0, inside.half_size.z() - 0.001);
+  }
+  World world_{load_scene("dependency")};
+  Task task_ = find_task(world_.scene(), "corn_plate_then_sushi_pot");
+};
 
-  TaskMonitor monitor(task_with(world_, sequence), world_);
-  world_.set_joint_position("drawer_slide", 0.0);
-  world_.place_object("mushroom", clear_spot(world_, "mushroom", -0.07));
-  TaskProgress p = monitor.update(world_);
-  EXPECT_DOUBLE_EQ(p.partial, 0.0);
-
-  world_.set_joint_position("drawer_slide", 0.10);
-  p = monitor.update(world_);  // opened: first sub-goal latched
-  EXPECT_TRUE(p.sub_goals[0].met);
-  EXPECT_FALSE(p.success);
-  world_.set_joint_position("drawer_slide", 0.05);  // half closed again: stays counted
-  world_.place_object("mushroom", in_drawer - Eigen::Vector3d(0.05, 0, 0) +
-                                      Eigen::Vector3d(0.0, 0, 0));
-  world_.set_joint_position("drawer_slide", 0.10);
-  world_.place_object("mushroom", in_drawer);
-  p = monitor.update(world_);
+TEST_F(DependencySceneTest, ASequenceSucceedsInOrderAndSettled) {
+  TaskMonitor monitor(task_, world_);
+  put("corn", plate_top());
+  monitor.update(world_);
+  put("sushi", pot_floor());
+  TaskProgress p;
+  for (int i = 0; i < kSettledSteps; ++i) p = monitor.update(world_);
   EXPECT_TRUE(p.success);
   EXPECT_DOUBLE_EQ(p.partial, 1.0);
+}
 
-  // the same states in the other order do not satisfy the sequence's first step afterwards
-  TaskMonitor reversed(task_with(world_, group(Predicate::Type::kSequence, {in, open})), world_);
-  world_.set_joint_position("drawer_slide", 0.0);
-  p = reversed.update(world_);
+TEST_F(DependencySceneTest, UndoingAnEarlierStepUndoesTheSequence) {
+  TaskMonitor monitor(task_, world_);
+  put("corn", plate_top());
+  monitor.update(world_);
+  put("sushi", pot_floor());
+  monitor.update(world_);
+  put("corn", on_table(world_, "corn"));  // taken back off the plate
+  TaskProgress p;
+  for (int i = 0; i < 2 * kSettledSteps; ++i) p = monitor.update(world_);
+  EXPECT_FALSE(p.success);
   EXPECT_FALSE(p.sub_goals[0].met);
+  EXPECT_EQ(p.sub_goals[0].why_not.rfind("corn is not over plate", 0), 0u) << p.sub_goals[0].why_not;
+  EXPECT_DOUBLE_EQ(p.partial, 0.5);
+}
+
+TEST_F(DependencySceneTest, ASubGoalPassedOverInTheAirDoesNotCount) {
+  TaskMonitor monitor(task_, world_);
+  // the corn hangs over the plate for a step, as if carried across it, and is put down elsewhere
+  world_.place_object("corn", plate_top() + Eigen::Vector3d(0, 0, 0.02));
+  EXPECT_FALSE(monitor.update(world_).sub_goals[0].met);
+  put("corn", on_table(world_, "corn"));
+  monitor.update(world_);
+  put("sushi", pot_floor());
+  TaskProgress p;
+  for (int i = 0; i < 2 * kSettledSteps; ++i) p = monitor.update(world_);
+  EXPECT_FALSE(p.success);
+  EXPECT_DOUBLE_EQ(p.partial, 0.0);  // the sushi's step does not count before the corn's
+  EXPECT_EQ(p.sub_goals[1].why_not, "done out of order");
+}
+
+TEST_F(DependencySceneTest, StepsDoneInTheWrongOrderFail) {
+  TaskMonitor monitor(task_, world_);
+  put("sushi", pot_floor());
+  monitor.update(world_);
+  put("corn", plate_top());
+  TaskProgress p;
+  for (int i = 0; i < 2 * kSettledSteps; ++i) p = monitor.update(world_);
+  EXPECT_FALSE(p.success);
+  EXPECT_TRUE(p.sub_goals[0].met);
+  EXPECT_FALSE(p.sub_goals[1].met);
 }
 
 class ClothSceneTest : public ::testing::Test {
  protected:
   World world_{load_scene("task_generalization")};
+  Predicate fold_corner(int row, int column) const {
+    Predicate p = leaf(Predicate::Type::kFolded, "cloth");
+    p.corners = {{row, column}};
+    p.fold_to = "center";
+    p.value = 0.045;
+    return p;
+  }
+  Task fold_task(int row, int column) const {
+    Task task = task_with(world_, fold_corner(row, column));
+    ExpertStep fold;
+    fold.kind = ExpertStep::Kind::kFoldCorner;
+    fold.object = "cloth";
+    fold.corner = {row, column};
+    task.expert = {fold};
+    task.step_limit = 60;
+    return task;
+  }
 };
 
-TEST_F(ClothSceneTest, OnAClothMeansOverItsExtent) {
+TEST_F(ClothSceneTest, OnATowelMeansOverItsElementsAsTheyLie) {
   const Predicate p = leaf(Predicate::Type::kOn, "spoon_a", "towel_a");
-  const Eigen::Vector3d towel = world_.object_pose("towel_a").position_m;
-  world_.place_object("spoon_a", towel + Eigen::Vector3d(0, 0, 0.01));
-  EXPECT_TRUE(holds(world_, p));
-  world_.place_object("spoon_a", towel + Eigen::Vector3d(0, 0, 0.2));
-  EXPECT_FALSE(holds(world_, p));
-  world_.place_object("spoon_a", clear_spot(world_, "spoon_a", -0.07));
-  EXPECT_FALSE(holds(world_, p));
+  world_.place_object("towel_a", {0.25, -0.05, -0.074},
+                      Eigen::Quaterniond(Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitZ())));
+  world_.place_object("plate_a", {0.25 + 0.09, -0.05 + 0.09, -0.08});
+  world_.place_object("spoon_a", {0.25 + 0.065, -0.05 + 0.065, -0.071});
+  for (const auto& other : {"towel_b", "plate_b", "spoon_b", "cloth"}) {
+    world_.place_object(other, on_table(world_, other) + Eigen::Vector3d(0, 0, 0.006));
+  }
+  settle(world_);
+  // the spoon lies on the plate beside the turned towel, inside the towel's bounding box
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e9), hi = Eigen::Vector3d::Constant(-1e9);
+  for (const auto& c : world_.cloth_points("towel_a")) {
+    lo = lo.cwiseMin(c);
+    hi = hi.cwiseMax(c);
+  }
+  const Eigen::Vector3d spoon = object_centre(world_, "spoon_a");
+  ASSERT_TRUE(spoon.x() > lo.x() && spoon.x() < hi.x() && spoon.y() > lo.y() && spoon.y() < hi.y())
+      << "not the state the bounding box passed";
+  std::string why;
+  EXPECT_FALSE(holds(world_, p, &why));
+  EXPECT_EQ(why, "spoon_a is not over towel_a");
+  // on the turned towel's middle it is on the towel
+  world_.place_object("spoon_a", world_.object_pose("towel_a").position_m + Eigen::Vector3d(0, 0, 0.01));
+  settle(world_);
+  EXPECT_TRUE(holds(world_, p, &why)) << why;
 }
 
-TEST_F(ClothSceneTest, FoldedIsFalseForAFlatClothAndTrueAfterTheCornerIsFolded) {
-  Predicate p = leaf(Predicate::Type::kFolded, "cloth");
-  p.corners = {{0, 0}};
-  p.fold_to = "center";
-  p.value = 0.045;
-  Task task = task_with(world_, p);
-  ExpertStep fold;
-  fold.kind = ExpertStep::Kind::kFoldCorner;
-  fold.object = "cloth";
-  fold.corner = {0, 0};
-  task.expert = {fold};
-  task.step_limit = 60;
+TEST_F(ClothSceneTest, ASweptTowelMustLieOnTheTable) {
+  Predicate p = leaf(Predicate::Type::kDisplaced, "towel_a");
+  p.direction = {0.0, -1.0};
+  p.value = 0.06;
+  world_.reset(0, find_task(world_.scene(), "sweep_towel_a_right").start);
+  const StartPositions start = start_positions(world_);
+  const Eigen::Vector3d from = world_.object_pose("towel_a").position_m;
+  // carried 8 cm to the right through the air
+  world_.place_object("towel_a", from + Eigen::Vector3d(0, -0.08, 0.08));
+  std::string why;
+  EXPECT_FALSE(goal_holds(p, world_, start, &why));
+  EXPECT_NE(why.find("towel_a does not lie flat on the table"), std::string::npos) << why;
+  // put down there, it is swept
+  world_.place_object("towel_a", from + Eigen::Vector3d(0, -0.08, 0.0));
+  settle(world_);
+  EXPECT_TRUE(goal_holds(p, world_, start, &why)) << why;
+}
+
+TEST_F(ClothSceneTest, TheExpertsFoldPassesAndAFlapStillHeldUpDoesNot) {
+  const Task task = fold_task(0, 0);
   world_.reset(4);
-  TaskMonitor monitor(task, world_);
-  EXPECT_FALSE(monitor.update(world_).success);
-  const Eigen::Vector3d corner = world_.cloth_point("cloth", 0, 0);
-  EXPECT_GT((corner - world_.object_pose("cloth").position_m).head<2>().norm(), 0.06);
+  std::string why;
+  EXPECT_FALSE(holds(world_, task.success, &why));
+  EXPECT_EQ(why, "cloth corner (0,0) is not folded");
 
   ScriptedExpert expert(task.expert);
+  run_expert_until(world_, expert, "fold cloth: fold over");
+  for (int i = 0; i < 3; ++i) world_.step(expert.act(world_));  // the flap up in the air
+  ASSERT_EQ(expert.phase(), "fold cloth: fold over");
+  EXPECT_FALSE(holds(world_, task.success, &why));
+  EXPECT_NE(why.find("cloth does not lie flat on the table"), std::string::npos) << why;
+
   EpisodeOptions options;
-  options.stop_on_success = false;
-  const EpisodeResult result = run_episode(world_, task, expert, 4, options);
-  EXPECT_TRUE(result.progress.success) << "corner ended "
-                                       << world_.cloth_point("cloth", 0, 0).transpose();
+  options.stop_on_success = true;
+  ScriptedExpert again(task.expert);
+  const EpisodeResult result = run_episode(world_, task, again, 4, options);
+  EXPECT_TRUE(result.progress.success) << result.progress.sub_goals[0].why_not;
+}
+
+TEST_F(ClothSceneTest, AFlatClothSlidSoACornerLiesWhereTheMiddleWasIsNotFolded) {
+  world_.reset(4);
+  const Eigen::Vector3d middle = world_.object_pose("cloth").position_m;
+  const Eigen::Vector3d corner = world_.cloth_point("cloth", 0, 0);
+  world_.place_object("cloth", middle + (middle - corner).cwiseProduct(Eigen::Vector3d(1, 1, 0)));
+  settle(world_);
+  // the old rule (the corner within 4.5 cm of where the middle started) would pass it
+  ASSERT_LT((world_.cloth_point("cloth", 0, 0) - middle).head<2>().norm(), 0.045);
+  std::string why;
+  EXPECT_FALSE(holds(world_, fold_corner(0, 0), &why));
+  EXPECT_EQ(why, "cloth corner (0,0) is not folded");
+}
+
+TEST_F(ClothSceneTest, ACrumpledClothIsNotFolded) {
+  world_.reset(4);
+  const Eigen::Vector3d middle = world_.cloth_point("cloth", 2, 2);
+  // an accordion heap: the grid squeezed to a third of its span, zig-zagging up and down
+  std::vector<Eigen::Vector3d> heap;
+  for (int r = 0; r < 5; ++r) {
+    for (int c = 0; c < 5; ++c) {
+      heap.push_back(middle + Eigen::Vector3d(0.011 * (r - 2), 0.011 * (c - 2),
+                                              0.004 + 0.022 * ((r + c) % 2)));
+    }
+  }
+  heap[0] = middle + Eigen::Vector3d(0.0, 0.0, 0.045);  // the corner on top of the middle
+  world_.place_cloth_points("cloth", heap);
+  std::string why;
+  EXPECT_FALSE(holds(world_, fold_corner(0, 0), &why));
+  EXPECT_FALSE(why.empty());
+  EXPECT_THROW(world_.place_cloth_points("cloth", {middle}), InputError);
+  EXPECT_THROW(world_.place_cloth_points("towel_a", heap), InputError);
+}
+
+TEST_F(ClothSceneTest, AClothNudgedAndThenFoldedIsFolded) {
+  const Task task = fold_task(4, 4);
+  world_.reset(4);
+  const Eigen::Vector3d start_middle = world_.object_pose("cloth").position_m;
+  world_.place_object("cloth", start_middle + Eigen::Vector3d(-0.04, -0.05, 0.0));
+  settle(world_);
+  TaskMonitor monitor(task, world_);
+  ScriptedExpert expert(task.expert);
+  TaskProgress progress;
+  for (int i = 0; i < task.step_limit && !expert.finished(); ++i) {
+    const Action a = expert.act(world_);
+    if (expert.finished()) break;
+    world_.step(a);
+    progress = monitor.update(world_);
+  }
+  EXPECT_TRUE(progress.success) << progress.sub_goals[0].why_not << " " << expert.phase();
+  // the old rule measured to where the middle started, 6.4 cm away
+  EXPECT_GT((world_.cloth_point("cloth", 4, 4) - start_middle).head<2>().norm(), 0.045);
 }
 
 // --- task files: good ones load, bad ones are rejected with a message naming the problem ---

@@ -32,7 +32,7 @@ sim::EpisodeSummary write_episode(const fs::path& dir, const std::string& id,
   s.seed = 3;
   s.started_at = started_at;
   s.steps = 2;
-  s.progress = {success, success ? 1.0 : 0.5, {{"a", true}, {"b", success}}};
+  s.progress = {success, success ? 1.0 : 0.5, {{"a", true, ""}, {"b", success, ""}}};
   r.states.assign(3, sim::WorldState{{1.0, 2.0}});
   r.actions.assign(2, sim::Action{});
   r.proprio.assign(3, sim::Proprio{});

@@ -30,8 +30,11 @@ class ScriptedExpert final : public Driver {
     int max_steps = 15;
     std::string label;
     double max_move_m = 1.0;  ///< per step, below the action limit
+    bool stay = false;        ///< hold still wherever the arm is, for hold_steps
   };
   std::vector<Waypoint> plan_primitive(const ExpertStep& step, const World& world) const;
+  // the current primitive's waypoints; after the last one, a wait for the scene to settle
+  std::vector<Waypoint> plan_next(const World& world) const;
 
   std::vector<ExpertStep> plan_;
   std::size_t primitive_ = 0;

@@ -1,7 +1,8 @@
 #pragma once
 
 // The JSON form of a task's progress, one definition for every file, database and message that
-// carries it: {"success": bool, "partial": number, "sub_goals": [{"description", "met"}]}.
+// carries it: {"success": bool, "partial": number,
+// "sub_goals": [{"description", "met", "why_not" (only when not met and known)}]}.
 // nlohmann::json finds these by argument-dependent lookup: json(progress),
 // j.get<TaskProgress>(), j.get<std::vector<SubGoal>>().
 
@@ -13,11 +14,13 @@ namespace tra::sim {
 
 inline void to_json(nlohmann::json& j, const SubGoal& goal) {
   j = {{"description", goal.description}, {"met", goal.met}};
+  if (!goal.met && !goal.why_not.empty()) j["why_not"] = goal.why_not;
 }
 
 inline void from_json(const nlohmann::json& j, SubGoal& goal) {
   goal.description = j.at("description").get<std::string>();
   goal.met = j.at("met").get<bool>();
+  goal.why_not = j.value("why_not", std::string());
 }
 
 inline void to_json(nlohmann::json& j, const TaskProgress& progress) {

@@ -24,20 +24,31 @@ struct Area {
   }
 };
 
-/// A success predicate over simulator state, as written in a task file.
+/// A success predicate over simulator state, as written in a task file. An object's position
+/// is its centre of mass (a cloth's: the centroid of its elements).
+///
+/// A positive leaf holds only when its configuration holds and the scene is settled: every
+/// object the leaf names is released (no contact with the gripper), at rest (see kRest*) and
+/// supported by its target. Under `not` only the configuration is asked for ("the mushroom is
+/// not inside the drawer" holds while it is carried). See goal_holds().
 struct Predicate {
   enum class Type {
-    kInside,        ///< object's centre inside `target`'s region (container or drawer)
-    kOn,            ///< object's centre on `target` (surface region, or a cloth's extent)
-    kInArea,        ///< object's centre over `area` of the table
+    kInside,        ///< object inside `target`'s region (container or drawer) below the rim, the
+                    ///< container upright, the object touching it
+    kOn,            ///< on `target`: resting on a surface's top face over it, or over a cloth's
+                    ///< elements as they lie now and touching them
+    kInArea,        ///< object over `area` of the table, resting on the table (or a cloth on it)
     kDrawerOpen,    ///< drawer `object` open by at least `value` x its travel
     kDrawerClosed,  ///< drawer `object` open by at most `value` m
-    kDisplaced,     ///< object moved at least `value` m along `direction` since the start
-    kFolded,        ///< each of `corners` of cloth `object` within `value` m of `fold_to`
+    kDisplaced,     ///< object moved at least `value` m along `direction` since the start; a
+                    ///< cloth must lie flat on the table
+    kFolded,        ///< each of `corners` of cloth `object` folded to its middle (or opposite
+                    ///< corner) as it lies now: every element of the flap within `value` m of
+                    ///< the element it folds onto, the cloth flat and its footprint shrunk
     kNot,
     kAny,       ///< at least one child holds
     kAll,       ///< every child holds at the same time
-    kSequence,  ///< the children held in this order (each counted once, after the previous)
+    kSequence,  ///< every child holds, each one reached after the one before it
   };
   Type type = Type::kAll;
   std::string object;
@@ -94,10 +105,44 @@ std::vector<Task> load_tasks(const Scene& scene, const std::filesystem::path& pa
 /// The task `id` of a scene; throws InputError listing the scene's tasks if there is none.
 Task find_task(const Scene& scene, const std::string& id);
 
+/// The version of the success predicates' semantics, stored with every automatic score.
+/// 1: regions as boxes, no release or rest required, sequences latched. 2: settled goals (released,
+/// at rest, supported), containers by their real shape, cloth as it lies, nothing latched.
+inline constexpr int kPredicateVersion = 2;
+
+/// "At rest": every body of an object slower than these (m/s, rad/s). A drawer's slide, m/s.
+inline constexpr double kRestLinearSpeedMps = 0.02;
+inline constexpr double kRestAngularSpeedRadps = 0.5;
+inline constexpr double kRestDrawerSpeedMps = 0.01;
+/// A task succeeds once its goal has held, settled, for this many consecutive control steps.
+inline constexpr int kSettledSteps = 3;
+/// A cloth "lies on the table" when no element's centre is higher above the table top (m): a
+/// layer or two of cloth, not a flap held up or a heap.
+inline constexpr double kClothFlatMaxHeightM = 0.04;
+/// A container or surface is upright when its axis is within this angle of vertical (rad).
+inline constexpr double kUprightMaxTiltRad = 0.5;
+
+/// Where each object of a scene was when an episode started (`displaced` measures from there).
+using StartPositions = std::map<std::string, Eigen::Vector3d>;
+StartPositions start_positions(const World& world);
+
+/// An object's position as predicates see it: a rigid body's centre of mass, a cloth's centroid,
+/// a drawer body's origin.
+Eigen::Vector3d object_centre(const World& world, const std::string& name);
+
+/// Whether `p` holds in the world's current state, settled as Predicate says. Stateless: a
+/// `sequence` nested below the root holds when its last child does (TaskMonitor keeps the
+/// order of a root sequence). When it does not hold and `why_not` is given, it receives the
+/// first reason found, e.g. "sushi is held by the gripper".
+bool goal_holds(const Predicate& p, const World& world, const StartPositions& start,
+                std::string* why_not = nullptr);
+
 /// One sub-goal of a task and whether it is met now.
 struct SubGoal {
   std::string description;
   bool met = false;
+  /// When not met: why, as far as the predicate can tell ("sushi is moving"); may be empty.
+  std::string why_not;
 };
 
 /// The state of a task at one step: success, the fraction of sub-goals met, and which.
@@ -107,9 +152,13 @@ struct TaskProgress {
   std::vector<SubGoal> sub_goals;
 };
 
-/// Evaluates a task's success predicate as an episode runs. The sub-goals are the top-level
-/// children of an `all` or `sequence`, or the predicate itself. Start poses (for `displaced` and
-/// `folded`) are taken from the world when the monitor is built or reset.
+/// Evaluates a task's success predicate as an episode runs, one update per control step. The
+/// sub-goals are the top-level children of an `all` or `sequence`, or the predicate itself; a
+/// sub-goal is met when it holds now (goal_holds), and in a sequence only if its current run of
+/// holding began no earlier than the step the sub-goal before it was first reached. Nothing
+/// latches: partial is the fraction met now, and the task succeeds once every sub-goal has been
+/// met for kSettledSteps consecutive updates. Start positions are taken from the world when the
+/// monitor is built or reset.
 class TaskMonitor final {
  public:
   TaskMonitor(Task task, const World& world);
@@ -120,11 +169,12 @@ class TaskMonitor final {
   const Task& task() const { return task_; }
 
  private:
-  bool holds(const Predicate& p, const World& world) const;
-
   Task task_;
-  std::map<std::string, Eigen::Vector3d> start_positions_;
-  std::vector<bool> latched_;
+  StartPositions start_;
+  int updates_ = 0;
+  int settled_updates_ = 0;          // consecutive updates with every sub-goal met
+  std::vector<int> holding_since_;   // update at which each sub-goal's run began, -1 if not held
+  std::vector<int> reached_at_;      // update at which each was first reached in order, or -1
 };
 
 }  // namespace tra::sim

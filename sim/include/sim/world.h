@@ -44,6 +44,10 @@ struct Workspace {
 struct StartConditions {
   std::map<std::string, double> joints;
   std::map<std::string, StartRanges> objects;
+  /// Table areas (world x, y ranges, m) that no rigid object, container or surface starts over
+  /// (its footprint radius included), e.g. where a task asks for something to be put down.
+  /// Cloths may lie there.
+  std::vector<std::array<Range, 2>> keep_clear;
 };
 
 struct WorldOptions {
@@ -134,14 +138,19 @@ class World final {
   Eigen::Vector3d cloth_point(const std::string& name, int row, int column) const;
   /// A drawer's opening in metres (0 = closed).
   double drawer_opening(const std::string& name) const;
-  /// Pose and half extents of a box site (e.g. `bowl_region`); throws InputError if absent.
-  struct Box {
+  /// The volume of a box or cylinder site (e.g. `bowl_region`): its pose, and half extents in
+  /// its own frame (a cylinder's are radius, radius, half height).
+  struct SiteVolume {
+    enum class Shape { kBox, kCylinder };
     Eigen::Vector3d center;
     Eigen::Matrix3d rotation;
     Eigen::Vector3d half_size;
+    Shape shape = Shape::kBox;
+    /// Whether `p` (world frame) is inside, the volume grown by `margin_m` on every side.
     bool contains(const Eigen::Vector3d& p, double margin_m = 0.0) const;
   };
-  Box site_box(const std::string& site) const;
+  /// The volume of a box or cylinder site; throws InputError if absent or of another type.
+  SiteVolume site_volume(const std::string& site) const;
   bool has_site(const std::string& site) const;
   Eigen::Vector3d site_position(const std::string& site) const;
   Eigen::Matrix3d site_rotation(const std::string& site) const;
@@ -152,6 +161,11 @@ class World final {
   /// resets and hand-built states.
   void place_object(const std::string& name, const Eigen::Vector3d& position_m,
                     const Eigen::Quaterniond& orientation = Eigen::Quaterniond::Identity());
+  /// Puts each element of a particle cloth at a point (world frame, row-major as
+  /// cloth_points() lists them), at rest, and recomputes the derived state: a folded, crumpled
+  /// or lifted cloth for tests and hand-built states. Throws InputError for another object or
+  /// a point count that is not the cloth's.
+  void place_cloth_points(const std::string& name, const std::vector<Eigen::Vector3d>& points);
   /// Sets a joint's position (e.g. a drawer's `drawer_slide`), at rest; throws InputError if
   /// there is no such joint or the value is outside its range.
   void set_joint_position(const std::string& joint, double value);
@@ -178,6 +192,7 @@ class World final {
   void place_particle_cloth(const std::string& name, const Eigen::Vector3d& position_m,
                             const Eigen::Quaterniond& orientation);
   void settle(double seconds);
+  void refresh_derived();
   void physics_substep(const Eigen::Matrix<double, 6, 1>& arm_target, double finger_target);
   void check_finite(const char* where) const;
   void validate(const Action& action) const;
