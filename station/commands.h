@@ -14,6 +14,7 @@ int run_bench(int argc, char** argv);
 int run_index(int argc, char** argv);
 int run_replay(int argc, char** argv);
 int run_export(int argc, char** argv);
+int run_rescore(int argc, char** argv);
 int run_serve(int argc, char** argv);
 int run_bench_stream(int argc, char** argv);
 

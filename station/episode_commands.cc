@@ -1,4 +1,4 @@
-// The episode store's commands: index, replay, export.
+// The episode store's commands: index, replay, export, rescore.
 
 #include <algorithm>
 #include <chrono>
@@ -7,6 +7,7 @@
 #include <fstream>
 #include <limits>
 #include <map>
+#include <memory>
 #include <optional>
 #include <stdexcept>
 #include <string>
@@ -18,8 +19,11 @@
 #include "commands.h"
 #include "index.h"
 #include "replay.h"
+#include "rescore.h"
 #include "sim/episode_file.h"
 #include "sim/error.h"
+#include "sim/task.h"
+#include "sim/world.h"
 
 namespace tra::station {
 namespace {
@@ -229,6 +233,56 @@ int run_export(int argc, char** argv) {
               static_cast<long long>(samples), successes, (out / "dataset.h5").c_str(),
               (out / "manifest.json").c_str());
   return 0;
+}
+
+int run_rescore(int argc, char** argv) {
+  Args args(argc, argv, 2, {"recordings", "scene", "task"});
+  EpisodeIndex index(args.text("recordings", kDefaultRecordings));
+  EpisodeFilter filter;
+  filter.scene = optional_text(args, "scene");
+  filter.task = optional_text(args, "task");
+  filter.limit = std::numeric_limits<int>::max();
+  std::map<std::string, std::unique_ptr<sim::World>> worlds;
+  std::map<std::string, std::vector<sim::Task>> tasks;
+  int rescored = 0, changed = 0, failed = 0;
+  for (const EpisodeRow& row : index.list(filter)) {
+    const sim::EpisodeSummary& s = row.summary;
+    try {
+      if (!worlds.count(s.scene)) {
+        const sim::Scene scene = sim::load_scene(s.scene);
+        worlds[s.scene] = std::make_unique<sim::World>(scene);
+        tasks[s.scene] = sim::load_tasks(scene);
+      }
+      const auto& known = tasks[s.scene];
+      const auto task = std::find_if(known.begin(), known.end(),
+                                     [&](const sim::Task& t) { return t.id == s.task; });
+      if (task == known.end()) {
+        throw sim::InputError("scene '" + s.scene + "' has no task '" + s.task + "' any more");
+      }
+      const sim::EpisodeRecord record =
+          sim::read_episode_file(row.file, sim::EpisodeContent::kWithoutFrames);
+      const Rescore rescore = rescore_episode(record, *task, *worlds[s.scene]);
+      write_rescore(index.dir(), s.id, rescore);
+      sim::EpisodeSummary summary = record.summary;
+      apply_rescore(summary, rescore);
+      index.add(summary);
+      const auto& recorded = summary.recorded_score->progress;
+      const bool differs = recorded.success != rescore.progress.success;
+      ++rescored;
+      changed += differs ? 1 : 0;
+      std::printf("%s  v%d %s %.2f -> v%d %s %.2f%s\n", s.id.c_str(),
+                  summary.recorded_score->predicate_version, recorded.success ? "success" : "fail",
+                  recorded.partial, rescore.predicate_version,
+                  rescore.progress.success ? "success" : "fail", rescore.progress.partial,
+                  differs ? "  (changed)" : "");
+    } catch (const sim::InputError& e) {
+      ++failed;
+      std::fprintf(stderr, "%s: not rescored: %s\n", s.id.c_str(), e.what());
+    }
+  }
+  std::printf("%d rescored with predicate version %d, %d changed success, %d failed\n", rescored,
+              sim::kPredicateVersion, changed, failed);
+  return failed > 0 ? 1 : 0;
 }
 
 }  // namespace tra::station

@@ -16,6 +16,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "rescore.h"
 #include "sim/error.h"
 #include "sim/progress_json.h"
 
@@ -25,7 +26,7 @@ namespace {
 namespace fs = std::filesystem;
 
 // bumped whenever the schema changes: an index of another version is rebuilt from the files
-constexpr int kSchemaVersion = 1;
+constexpr int kSchemaVersion = 2;
 // a temporary file touched more recently may be a write in progress in another process
 constexpr auto kTemporaryMinAge = std::chrono::seconds(60);
 constexpr std::size_t kMaxNoteBytes = 2000;
@@ -40,6 +41,7 @@ CREATE TABLE episodes (
   wall_s REAL NOT NULL, steps INTEGER NOT NULL, success INTEGER NOT NULL, partial REAL NOT NULL,
   sub_goals TEXT NOT NULL, error TEXT, has_goal_image INTEGER NOT NULL, cameras TEXT NOT NULL,
   frame_width INTEGER NOT NULL, frame_height INTEGER NOT NULL, control_hz REAL NOT NULL,
+  predicate_version INTEGER NOT NULL, recorded_score TEXT,
   file_inode INTEGER NOT NULL, file_mtime_ns INTEGER NOT NULL, file_bytes INTEGER NOT NULL,
   scores_bytes INTEGER NOT NULL
 );
@@ -56,7 +58,7 @@ constexpr const char* kSelectRows = R"sql(
 SELECT e.id, e.scene, e.task, e.instruction, e.driver, e.checkpoint, e.kind, e.seed,
        e.started_at, e.wall_s, e.steps, e.success, e.partial, e.sub_goals, e.error,
        e.has_goal_image, e.cameras, e.frame_width, e.frame_height, e.control_hz,
-       h.label, h.note, h.scorer, h.scored_at
+       e.predicate_version, e.recorded_score, h.label, h.note, h.scorer, h.scored_at
 FROM episodes e
 LEFT JOIN human_scores h
   ON h.seq = (SELECT MAX(seq) FROM human_scores WHERE episode_id = e.id)
@@ -210,6 +212,12 @@ sim::EpisodeSummary summary_from(const Statement& row) {
   s.frame_width = static_cast<int>(row.integer(17));
   s.frame_height = static_cast<int>(row.integer(18));
   s.control_hz = row.real(19);
+  s.predicate_version = static_cast<int>(row.integer(20));
+  if (!row.is_null(21)) {
+    const auto recorded = nlohmann::json::parse(row.text(21));
+    s.recorded_score = sim::EpisodeSummary::RecordedScore{
+        recorded.at("predicate_version").get<int>(), recorded.at("progress").get<sim::TaskProgress>()};
+  }
   return s;
 }
 
@@ -258,9 +266,12 @@ struct EpisodeIndex::Impl {
     sqlite3_busy_timeout(db.get(), kBusyTimeoutMs);
     exec("PRAGMA journal_mode = WAL");
     exec("PRAGMA synchronous = NORMAL");
-    Statement check = statement("PRAGMA quick_check(1)");
-    if (!check.next() || check.text(0) != "ok") {
-      throw SqliteError(context + ": integrity check failed: " + check.text(0), SQLITE_CORRUPT);
+    {
+      // finished before the schema may be dropped: an open statement locks its tables
+      Statement check = statement("PRAGMA quick_check(1)");
+      if (!check.next() || check.text(0) != "ok") {
+        throw SqliteError(context + ": integrity check failed: " + check.text(0), SQLITE_CORRUPT);
+      }
     }
     if (schema_version() == kSchemaVersion) return;
     exec("BEGIN IMMEDIATE");
@@ -298,10 +309,16 @@ struct EpisodeIndex::Impl {
 
   void upsert(const sim::EpisodeSummary& s, const FileStamp& stamp) {
     const nlohmann::json sub_goals = s.progress.sub_goals;
+    std::optional<std::string> recorded_score;
+    if (s.recorded_score) {
+      recorded_score = nlohmann::json{{"predicate_version", s.recorded_score->predicate_version},
+                                      {"progress", s.recorded_score->progress}}
+                           .dump();
+    }
     statement(
         "INSERT OR REPLACE INTO episodes VALUES "
         "(?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17, ?18, ?19, "
-        "?20, ?21, ?22, ?23, 0)")
+        "?20, ?24, ?25, ?21, ?22, ?23, 0)")
         .bind_text(1, s.id)
         .bind_text(2, s.scene)
         .bind_text(3, s.task)
@@ -325,6 +342,8 @@ struct EpisodeIndex::Impl {
         .bind_int(21, stamp.inode)
         .bind_int(22, stamp.mtime_ns)
         .bind_int(23, stamp.bytes)
+        .bind_int(24, s.predicate_version)
+        .bind_optional_text(25, recorded_score)
         .run();
   }
 
@@ -432,9 +451,14 @@ struct EpisodeIndex::Impl {
         }
         const fs::path path = dir / (id + ".h5");
         try {
-          const sim::EpisodeSummary summary = sim::read_episode_summary(path);
+          sim::EpisodeSummary summary = sim::read_episode_summary(path);
           if (summary.id != id) {
             throw sim::InputError(path.string() + ": holds episode '" + summary.id + "'");
+          }
+          try {
+            if (const auto rescore = read_rescore(dir, id)) apply_rescore(summary, *rescore);
+          } catch (const sim::InputError& e) {
+            report.unreadable.push_back(e.what());  // the recorded score stands
           }
           upsert(summary, stamp);
           load_scores(id, report.unreadable);
@@ -544,9 +568,9 @@ ORDER BY e.started_at DESC, e.id DESC LIMIT ?6 OFFSET ?7)sql");
   while (rows.next()) {
     EpisodeRow row;
     row.summary = summary_from(rows);
-    if (!rows.is_null(20)) {
+    if (!rows.is_null(22)) {
       row.human =
-          HumanScore{row.summary.id, rows.text(20), rows.text(21), rows.text(22), rows.text(23)};
+          HumanScore{row.summary.id, rows.text(22), rows.text(23), rows.text(24), rows.text(25)};
     }
     row.file = x.dir / (row.summary.id + ".h5");
     out.push_back(std::move(row));
@@ -563,9 +587,9 @@ std::optional<EpisodeRow> EpisodeIndex::find(std::string_view id) const {
   if (!rows.next()) return std::nullopt;
   EpisodeRow row;
   row.summary = summary_from(rows);
-  if (!rows.is_null(20)) {
+  if (!rows.is_null(22)) {
     row.human =
-        HumanScore{row.summary.id, rows.text(20), rows.text(21), rows.text(22), rows.text(23)};
+        HumanScore{row.summary.id, rows.text(22), rows.text(23), rows.text(24), rows.text(25)};
   }
   row.file = x.dir / (row.summary.id + ".h5");
   return row;

@@ -31,6 +31,7 @@ const std::map<std::string, Command>& commands() {
       {"index", {run_index, "index an episode folder and count its episodes: --recordings DIR [--rebuild]"}},
       {"replay", {run_replay, "re-simulate an episode and compare every state: EPISODE [--recordings DIR]"}},
       {"export", {run_export, "a robomimic dataset of indexed episodes: --recordings DIR --out DIR [--scene S] [--task T] [--driver D] [--kind K] [--success B]"}},
+      {"rescore", {run_rescore, "score recorded episodes again with today's predicates, beside the recorded score: [--recordings DIR] [--scene S] [--task T]"}},
       {"bench-stream", {run_bench_stream, "frames per second to 1 and 8 viewers, key-to-motion latency, as JSON"}},
       {"serve", {run_serve, "the live station: [--scene S] [--port P] [--token T] [--recordings DIR]"}},
   };

@@ -234,6 +234,12 @@ json summary_json(const sim::EpisodeSummary& s) {
           {"success", s.progress.success},
           {"partial", s.progress.partial},
           {"sub_goals", s.progress.sub_goals},
+          {"predicate_version", s.predicate_version},
+          {"recorded_score", s.recorded_score
+                                 ? json{{"predicate_version", s.recorded_score->predicate_version},
+                                        {"success", s.recorded_score->progress.success},
+                                        {"partial", s.recorded_score->progress.partial}}
+                                 : json(nullptr)},
           {"error", s.error ? json(*s.error) : json(nullptr)},
           {"has_goal_image", s.has_goal_image},
           {"cameras", s.cameras},

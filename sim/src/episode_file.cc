@@ -312,6 +312,7 @@ void write_summary_attributes(const FileContext& ctx, hid_t demo, const EpisodeS
   write_attribute(ctx, demo, "wall_s", s.wall_s);
   write_attribute(ctx, demo, "steps", static_cast<std::int64_t>(s.steps));
   write_text_attribute(ctx, demo, "progress", nlohmann::json(s.progress).dump());
+  write_attribute(ctx, demo, "predicate_version", static_cast<std::int64_t>(s.predicate_version));
   if (s.error) write_text_attribute(ctx, demo, "error", *s.error);
   write_attribute(ctx, demo, "has_goal_image", static_cast<std::uint8_t>(s.has_goal_image));
   write_text_attribute(ctx, demo, "cameras", nlohmann::json(s.cameras).dump());
@@ -555,6 +556,10 @@ EpisodeSummary read_summary(const FileContext& ctx, hid_t demo) {
     ctx.fail("attribute 'num_samples' differs from 'steps' = " + std::to_string(s.steps));
   }
   s.progress = parse_progress(ctx, read_text_attribute(ctx, demo, "progress"));
+  // files written before the predicates carried a version were scored by the first
+  s.predicate_version = H5Aexists(demo, "predicate_version") > 0
+                            ? read_int_attribute(ctx, demo, "predicate_version", 1, kMaxInt)
+                            : 1;
   if (H5Aexists(demo, "error") > 0) s.error = read_text_attribute(ctx, demo, "error");
   s.has_goal_image = read_attribute<std::uint8_t>(ctx, demo, "has_goal_image") != 0;
   s.cameras = parse_cameras(ctx, read_text_attribute(ctx, demo, "cameras"));

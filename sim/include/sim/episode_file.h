@@ -38,6 +38,16 @@ struct EpisodeSummary {
   int steps = 0;
   /// The automatic score at the end of the episode.
   TaskProgress progress;
+  /// Which semantics of the success predicates gave `progress` (sim::kPredicateVersion for an
+  /// episode scored now; files without the attribute were scored by version 1).
+  int predicate_version = kPredicateVersion;
+  /// When `progress` is a later rescore (station rescore), the score recorded with the episode;
+  /// the file itself always keeps that one.
+  struct RecordedScore {
+    int predicate_version = 1;
+    TaskProgress progress;
+  };
+  std::optional<RecordedScore> recorded_score;
   /// A SimulationError that ended the episode early.
   std::optional<std::string> error;
   /// Whether a goal image is stored.
@@ -92,8 +102,8 @@ void validate_episode_record(const EpisodeRecord& record);
 
 /// Writes one episode as an HDF5 file in robomimic's layout:
 ///   /data                     attrs: total (samples), env_args (JSON: scene, control_hz)
-///   /data/demo_0              attrs: num_samples, format, every EpisodeSummary field
-///                             (progress and sub-goals as JSON)
+///   /data/demo_0              attrs: num_samples, format, every EpisodeSummary field but
+///                             recorded_score (progress and sub-goals as JSON)
 ///   /data/demo_0/actions      float64 [T, 7]
 ///   /data/demo_0/states       float64 [T, D]   state before each action
 ///   /data/demo_0/final_state  float64 [D]

@@ -52,6 +52,8 @@ export interface Goal {
 export interface SubGoal {
   description: string;
   met: boolean;
+  /** When not met: why, as far as the predicate can tell. */
+  why_not?: string;
 }
 
 export type ScoreLabel = "success" | "partial" | "fail";
@@ -79,6 +81,10 @@ export interface EpisodeSummary {
   success: boolean;
   partial: number;
   sub_goals: SubGoal[];
+  /** Which version of the success predicates gave `success` and `partial`. */
+  predicate_version: number;
+  /** The score recorded with the episode, when `success` is a later rescore. */
+  recorded_score: { predicate_version: number; success: boolean; partial: number } | null;
   error: string | null;
   has_goal_image: boolean;
   cameras: string[];

@@ -208,7 +208,13 @@ function renderDetail(ep: EpisodeDetail): void {
   ui.videoLink.href = `${base}/video`;
   ui.goalLink.hidden = !ep.has_goal_image;
   ui.goalLink.href = `${base}/goal.jpg`;
-  ui.autoScore.textContent = `${ep.success ? "success" : "no success"}, partial ${fmtPercent(ep.partial)}`;
+  const recorded = ep.recorded_score
+    ? ` (rescored; recorded by v${ep.recorded_score.predicate_version}: ` +
+      `${ep.recorded_score.success ? "success" : "no success"}, partial ${fmtPercent(ep.recorded_score.partial)})`
+    : "";
+  ui.autoScore.textContent =
+    `${ep.success ? "success" : "no success"}, partial ${fmtPercent(ep.partial)}` +
+    ` · predicates v${ep.predicate_version}${recorded}`;
   ui.autoScore.dataset["success"] = String(ep.success);
   renderHumanScores(ep.human_scores ?? []);
   ui.scoreStatus.textContent = "";

@@ -357,6 +357,7 @@ function renderChecklist(
         el("span", { class: "mark", "aria-hidden": "true" }, g.met ? "\u2713" : "\u25CB"),
         el("span", { class: "visually-hidden" }, g.met ? "met: " : "not met: "),
         g.description,
+        ...(!g.met && g.why_not ? [el("span", { class: "why-not" }, ` \u2014 ${g.why_not}`)] : []),
       ),
     ),
   );
