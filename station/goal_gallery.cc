@@ -40,7 +40,7 @@ void hash_file(std::uint64_t& hash, const fs::path& path) {
 
 // What a scene's goal images depend on outside the code: the compiled model (so an edited MJCF,
 // an included file or a composite's parameters change it), the manifest's start ranges and the
-// task definitions with their expert plans. Sixteen hex digits.
+// task definitions with their expert plans, and the predicates' version. Sixteen hex digits.
 std::string scene_fingerprint(const sim::Scene& scene) {
   std::uint64_t hash = 0xcbf29ce484222325ULL;
   const sim::ModelPtr model = sim::load_mjcf(scene.mjcf_path.string());
@@ -48,6 +48,7 @@ std::string scene_fingerprint(const sim::Scene& scene) {
   mj_saveModel(model.get(), nullptr, bytes.data(), static_cast<int>(bytes.size()));
   hash_bytes(hash, bytes.data(), bytes.size());
   hash_file(hash, scene.manifest_path);
+  hash_bytes(hash, &sim::kPredicateVersion, sizeof sim::kPredicateVersion);  // success decides the frames
   if (sim::scene_has_tasks(scene.name)) hash_file(hash, sim::tasks_file(scene.name));
   char hex[17];
   std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(hash));

@@ -340,10 +340,11 @@ std::vector<ScriptedExpert::Waypoint> ScriptedExpert::plan_primitive(const Exper
       // open only a little: fully open pads would press into the next row and lift the cloth;
       // then rise a little, slowly, and open wide above the cloth, so that an element caught
       // between the pads falls back instead of being carried off
-      add(at(goal, drag_z), yaw, kClothRelease, "release", 0.03, 2);
-      add(at(goal, drag_z + kClothClearM), yaw, kClothRelease, "lift clear", 0.006, 0, 6);
+      // (where the drag ends out of reach, each of these gives up after a few steps)
+      add(at(goal, drag_z), yaw, kClothRelease, "release", 0.03, 2, 5);
+      add(at(goal, drag_z + kClothClearM), yaw, kClothRelease, "lift clear", 0.006, 0, 4);
       w.back().max_move_m = 0.01;
-      add(at(goal, drag_z + kClothClearM), yaw, kOpen, "open", 0.03, 2);
+      add(at(goal, drag_z + kClothClearM), yaw, kOpen, "open", 0.03, 2, 4);
       add(at(goal, kLowestEeZ + kHoverM), yaw, kOpen, "retreat", 0.02);
       break;
     }

@@ -206,18 +206,30 @@ class GoalCheck {
   bool lies_flat(const std::string& cloth) const {
     return cloth_height(cloth) <= kClothFlatMaxHeightM;
   }
-  std::string not_flat(const std::string& cloth) const {
+  // most of it rests on the table (a wrinkle or a fold against something may rise above), and
+  // nothing of it is held up high: not lifted, not draped over another object
+  bool lies_on_table(const std::string& cloth) const {
+    const auto points = world_.cloth_points(cloth);
+    const auto resting = std::count_if(points.begin(), points.end(), [&](const Vector3& p) {
+      return p.z() - table_top_z_ <= kClothRestingHeightM;
+    });
+    return 2 * resting >= static_cast<long>(points.size()) &&
+           cloth_height(cloth) <= kClothOnTableMaxHeightM;
+  }
+  // why a cloth does not lie flat (`folded`), or on the table
+  std::string not_flat(const std::string& cloth, bool folded = false) const {
     char text[64];
     std::snprintf(text, sizeof text, " (an element is %.1f cm above the table)",
                   100 * cloth_height(cloth));
-    return cloth + " does not lie flat on the table" + text;
+    return cloth + (folded ? " does not lie flat on the table" : " does not lie on the table") +
+           text;
   }
 
   // released, at rest and, for a cloth, lying on the table
   bool settled_object(const std::string& name) {
     if (!released(name)) return fail(name + " is held by the gripper");
     if (!at_rest(name)) return fail(name + " is moving");
-    if (object(name).kind == ObjectKind::kCloth && !lies_flat(name)) {
+    if (object(name).kind == ObjectKind::kCloth && !lies_on_table(name)) {
       return fail(not_flat(name));
     }
     return true;
@@ -376,7 +388,7 @@ class GoalCheck {
         }
       }
     }
-    if (!lies_flat(p.object)) return fail(not_flat(p.object));
+    if (!lies_flat(p.object)) return fail(not_flat(p.object, true));
     double spacing = 0.0;
     for (int r = 0; r <= n; ++r) {
       for (int c = 0; c < n; ++c) spacing += (point(r, c + 1) - point(r, c)).norm();

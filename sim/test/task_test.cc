@@ -469,7 +469,7 @@ TEST_F(ClothSceneTest, ASweptTowelMustLieOnTheTable) {
   world_.place_object("towel_a", from + Eigen::Vector3d(0, -0.08, 0.08));
   std::string why;
   EXPECT_FALSE(goal_holds(p, world_, start, &why));
-  EXPECT_NE(why.find("towel_a does not lie flat on the table"), std::string::npos) << why;
+  EXPECT_NE(why.find("towel_a does not lie on the table"), std::string::npos) << why;
   // put down there, it is swept
   world_.place_object("towel_a", from + Eigen::Vector3d(0, -0.08, 0.0));
   settle(world_);

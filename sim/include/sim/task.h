@@ -116,9 +116,14 @@ inline constexpr double kRestAngularSpeedRadps = 0.5;
 inline constexpr double kRestDrawerSpeedMps = 0.01;
 /// A task succeeds once its goal has held, settled, for this many consecutive control steps.
 inline constexpr int kSettledSteps = 3;
-/// A cloth "lies on the table" when no element's centre is higher above the table top (m): a
-/// layer or two of cloth, not a flap held up or a heap.
+/// A folded cloth lies flat when no element's centre is higher above the table top (m): a layer
+/// or two of cloth, not a flap held up or a heap.
 inline constexpr double kClothFlatMaxHeightM = 0.04;
+/// A swept or placed cloth lies on the table when at least half of its elements rest on it (their
+/// centres at most kClothRestingHeightM above its top) and none is higher than
+/// kClothOnTableMaxHeightM: wrinkled against something is fine, lifted or draped is not.
+inline constexpr double kClothRestingHeightM = 0.02;
+inline constexpr double kClothOnTableMaxHeightM = 0.08;
 /// A container or surface is upright when its axis is within this angle of vertical (rad).
 inline constexpr double kUprightMaxTiltRad = 0.5;
 
