@@ -36,12 +36,11 @@ struct KnownGap {
   double floor;
   const char* why;
 };
-// measured: sweep_towel_top_right 44/50, pepper_then_towel 16/20, everything_in_bowl 11/20
+// measured: sweep_towel_top_right 44/50, everything_in_bowl 12/20
 const std::map<std::string, KnownGap> kKnownGaps = {
     {"dependency/sweep_towel_top_right",
      {0.80, "the drag ends near the far corner, out of the arm's reach; the towel is sometimes "
             "carried off between the pads or left draped"}},
-    {"dependency/pepper_then_towel", {0.70, "its sweep, as sweep_towel_top_right"}},
     {"semantic_generalization/everything_in_bowl",
      {0.50, "the third object lands on the heap of the first two, and pressing it down can make "
             "the contact solver diverge (seed 7)"}},
