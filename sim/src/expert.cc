@@ -54,7 +54,7 @@ Eigen::Vector3d at(const Eigen::Vector2d& xy, double z) { return {xy.x(), xy.y()
 std::vector<Eigen::Vector2d> footprint(const World& world, const std::string& name) {
   const mjModel* m = world.model();
   const mjData* d = world.data();
-  const int body = mj_name2id(m, mjOBJ_BODY, name.c_str());
+  const int body = world.object_bodies(name).front();
   std::vector<Eigen::Vector2d> points;
   for (int g = 0; g < m->ngeom; ++g) {
     if (m->geom_bodyid[g] != body || (m->geom_contype[g] == 0 && m->geom_conaffinity[g] == 0)) {

@@ -63,6 +63,12 @@ double distance_to_segment(const Vector2& p, const Vector2& a, const Vector2& b)
   return (p - (a + t * ab)).norm();
 }
 
+double highest_z(const std::vector<Vector3>& points) {
+  double highest = -1e9;
+  for (const auto& p : points) highest = std::max(highest, p.z());
+  return highest;
+}
+
 // distance from p to the triangle abc in the plane, 0 inside
 double distance_to_triangle(const Vector2& p, const Vector2& a, const Vector2& b,
                             const Vector2& c) {
@@ -129,32 +135,11 @@ class GoalCheck {
     return false;
   }
 
-  std::vector<int> bodies_of(const std::string& name) const {
-    const SceneObject& o = object(name);
-    std::vector<std::string> names;
-    if (o.kind == ObjectKind::kCloth) {
-      for (int r = 0; r < o.cloth_count[0]; ++r) {
-        for (int c = 0; c < o.cloth_count[1]; ++c) {
-          names.push_back(name + "B" + std::to_string(r) + "_" + std::to_string(c));
-        }
-      }
-    } else {
-      names.push_back(name);
-    }
-    std::vector<int> bodies;
-    for (const auto& n : names) {
-      const int b = mj_name2id(m_, mjOBJ_BODY, n.c_str());
-      if (b < 0) throw InputError("scene '" + world_.scene().name + "': MJCF has no body '" + n + "'");
-      bodies.push_back(b);
-    }
-    return bodies;
-  }
-
   const GeomMask& geoms_of(const std::string& name) {
     auto it = geoms_.find(name);
     if (it != geoms_.end()) return it->second;
     GeomMask mask(static_cast<std::size_t>(m_->ngeom), 0);
-    for (int b : bodies_of(name)) {
+    for (int b : world_.object_bodies(name)) {
       for (int g = 0; g < m_->ngeom; ++g) {
         if (m_->geom_bodyid[g] == b) mask[static_cast<std::size_t>(g)] = 1;
       }
@@ -184,7 +169,7 @@ class GoalCheck {
       const int j = mj_name2id(m_, mjOBJ_JOINT, o.drawer_joint.c_str());
       return std::abs(d_->qvel[m_->jnt_dofadr[j]]) < kRestDrawerSpeedMps;
     }
-    for (int b : bodies_of(name)) {
+    for (int b : world_.object_bodies(name)) {
       mjtNum velocity[6];  // angular, then linear, world frame
       mj_objectVelocity(m_, d_, mjOBJ_BODY, b, velocity, 0);
       if (Vector3(velocity[3], velocity[4], velocity[5]).norm() >= kRestLinearSpeedMps) return false;
@@ -199,9 +184,7 @@ class GoalCheck {
 
   // how high the cloth's highest element is above the table top (m)
   double cloth_height(const std::string& cloth) const {
-    double highest = -1e9;
-    for (const auto& p : world_.cloth_points(cloth)) highest = std::max(highest, p.z());
-    return highest - table_top_z_;
+    return highest_z(world_.cloth_points(cloth)) - table_top_z_;
   }
   bool lies_flat(const std::string& cloth) const {
     return cloth_height(cloth) <= kClothFlatMaxHeightM;
@@ -225,10 +208,15 @@ class GoalCheck {
            text;
   }
 
-  // released, at rest and, for a cloth, lying on the table
-  bool settled_object(const std::string& name) {
+  // let go of and at rest
+  bool still(const std::string& name) {
     if (!released(name)) return fail(name + " is held by the gripper");
-    if (!at_rest(name)) return fail(name + " is moving");
+    return at_rest(name) ? true : fail(name + " is moving");
+  }
+
+  // still and, for a cloth, lying on the table
+  bool settled_object(const std::string& name) {
+    if (!still(name)) return false;
     if (object(name).kind == ObjectKind::kCloth && !lies_on_table(name)) {
       return fail(not_flat(name));
     }
@@ -311,9 +299,7 @@ class GoalCheck {
                    kClothFootprintPadM;
       }
     }
-    double highest = -1e9;
-    for (const auto& e : points) highest = std::max(highest, e.z());
-    if (!over || centre.z() > highest + kOnReachAboveM) {
+    if (!over || centre.z() > highest_z(points) + kOnReachAboveM) {
       return fail(p.object + " is not over " + p.target);
     }
     if (!settled || !settled_object(p.object)) return !settled;
@@ -352,9 +338,7 @@ class GoalCheck {
       return fail(p.object + (p.type == Predicate::Type::kDrawerOpen ? " is not open enough"
                                                                      : " is not closed"));
     }
-    if (!settled) return true;
-    if (!released(p.object)) return fail(p.object + " is held by the gripper");
-    return at_rest(p.object) ? true : fail(p.object + " is moving");
+    return !settled || still(p.object);
   }
 
   bool displaced(const Predicate& p, bool settled) {
@@ -404,9 +388,7 @@ class GoalCheck {
       return fail(p.object + " covers too much of the table for the fold");
     }
     if (share < kFoldedMinFootprint) return fail(p.object + " is heaped up, not folded");
-    if (!settled) return true;
-    if (!released(p.object)) return fail(p.object + " is held by the gripper");
-    return at_rest(p.object) ? true : fail(p.object + " is moving");
+    return !settled || still(p.object);
   }
 
   const World& world_;
@@ -427,9 +409,7 @@ Eigen::Vector3d object_centre(const World& world, const std::string& name) {
   if (o.kind == ObjectKind::kCloth || o.kind == ObjectKind::kDrawer) {
     return world.object_pose(name).position_m;
   }
-  const int body = mj_name2id(world.model(), mjOBJ_BODY, name.c_str());
-  if (body < 0) throw InputError("scene '" + world.scene().name + "': MJCF has no body '" + name + "'");
-  return Eigen::Vector3d(world.data()->xipos + 3 * body);
+  return Eigen::Vector3d(world.data()->xipos + 3 * world.object_bodies(name).front());
 }
 
 StartPositions start_positions(const World& world) {

@@ -326,13 +326,23 @@ Eigen::Vector3d World::particle_cloth_layout_centroid(const std::string& name) c
 void World::place_particle_cloth(const std::string& name, const Eigen::Vector3d& position_m,
                                  const Eigen::Quaterniond& orientation) {
   const mjModel* m = model_.get();
-  const std::vector<int>& bodies = ids_->cloth_bodies.at(name);
-  const auto& slides = ids_->cloth_slides.at(name);
   const Eigen::Vector3d centroid = particle_cloth_layout_centroid(name);
   const Eigen::Matrix3d rotation = orientation.normalized().toRotationMatrix();
+  std::vector<Eigen::Vector3d> points;
+  for (int body : ids_->cloth_bodies.at(name)) {
+    points.push_back(position_m + rotation * (Eigen::Vector3d(m->body_pos + 3 * body) - centroid));
+  }
+  set_particle_cloth_points(name, points);
+}
+
+void World::set_particle_cloth_points(const std::string& name,
+                                      const std::vector<Eigen::Vector3d>& points) {
+  const mjModel* m = model_.get();
+  const std::vector<int>& bodies = ids_->cloth_bodies.at(name);
+  const auto& slides = ids_->cloth_slides.at(name);
   for (std::size_t i = 0; i < bodies.size(); ++i) {
-    const Eigen::Vector3d from(m->body_pos + 3 * bodies[i]);
-    const Eigen::Vector3d shift = position_m + rotation * (from - centroid) - from;
+    // an element's slides move it from where the MJCF puts it
+    const Eigen::Vector3d shift = points[i] - Eigen::Vector3d(m->body_pos + 3 * bodies[i]);
     for (int k = 0; k < 3; ++k) {
       data_->qpos[m->jnt_qposadr[slides[i][k]]] = shift[k];
       data_->qvel[m->jnt_dofadr[slides[i][k]]] = 0.0;
@@ -518,6 +528,12 @@ ObjectPose World::object_pose(const std::string& name) const {
   return pose;
 }
 
+std::vector<int> World::object_bodies(const std::string& name) const {
+  scene_.object(name);  // throws for an unknown object
+  const auto it = ids_->cloth_bodies.find(name);
+  return it != ids_->cloth_bodies.end() ? it->second : std::vector<int>{body_id(name)};
+}
+
 std::vector<Eigen::Vector3d> World::cloth_points(const std::string& name) const {
   auto it = ids_->cloth_bodies.find(name);
   if (it == ids_->cloth_bodies.end()) {
@@ -561,10 +577,15 @@ bool World::has_site(const std::string& site) const {
   return mj_name2id(model_.get(), mjOBJ_SITE, site.c_str()) >= 0;
 }
 
+int World::site_id(const std::string& site) const {
+  const int id = mj_name2id(model_.get(), mjOBJ_SITE, site.c_str());
+  if (id < 0) throw InputError("scene '" + scene_.name + "': MJCF has no site '" + site + "'");
+  return id;
+}
+
 World::SiteVolume World::site_volume(const std::string& site) const {
   const mjModel* m = model_.get();
-  const int id = mj_name2id(m, mjOBJ_SITE, site.c_str());
-  if (id < 0) throw InputError("scene '" + scene_.name + "': MJCF has no site '" + site + "'");
+  const int id = site_id(site);
   SiteVolume volume{vec3(data_->site_xpos + 3 * id), mat3(data_->site_xmat + 9 * id),
                     vec3(m->site_size + 3 * id)};
   if (m->site_type[id] == mjGEOM_CYLINDER) {
@@ -578,15 +599,11 @@ World::SiteVolume World::site_volume(const std::string& site) const {
 }
 
 Eigen::Vector3d World::site_position(const std::string& site) const {
-  const int id = mj_name2id(model_.get(), mjOBJ_SITE, site.c_str());
-  if (id < 0) throw InputError("scene '" + scene_.name + "': MJCF has no site '" + site + "'");
-  return vec3(data_->site_xpos + 3 * id);
+  return vec3(data_->site_xpos + 3 * site_id(site));
 }
 
 Eigen::Matrix3d World::site_rotation(const std::string& site) const {
-  const int id = mj_name2id(model_.get(), mjOBJ_SITE, site.c_str());
-  if (id < 0) throw InputError("scene '" + scene_.name + "': MJCF has no site '" + site + "'");
-  return mat3(data_->site_xmat + 9 * id);
+  return mat3(data_->site_xmat + 9 * site_id(site));
 }
 
 void World::place_object(const std::string& name, const Eigen::Vector3d& position_m,
@@ -615,25 +632,16 @@ void World::place_object(const std::string& name, const Eigen::Vector3d& positio
 
 void World::place_cloth_points(const std::string& name,
                                const std::vector<Eigen::Vector3d>& points) {
-  auto it = ids_->cloth_slides.find(name);
-  if (it == ids_->cloth_slides.end()) {
+  if (ids_->cloth_slides.count(name) == 0) {
     throw InputError("scene '" + scene_.name + "': '" + name + "' is not a particle cloth");
   }
-  const mjModel* m = model_.get();
-  const std::vector<int>& bodies = ids_->cloth_bodies.at(name);
-  if (points.size() != bodies.size()) {
+  const std::size_t elements = ids_->cloth_bodies.at(name).size();
+  if (points.size() != elements) {
     throw InputError("scene '" + scene_.name + "': cloth '" + name + "' has " +
-                     std::to_string(bodies.size()) + " elements, not " +
-                     std::to_string(points.size()));
+                     std::to_string(elements) + " elements, not " + std::to_string(points.size()));
   }
-  for (std::size_t i = 0; i < bodies.size(); ++i) {
-    const Eigen::Vector3d shift = points[i] - Eigen::Vector3d(m->body_pos + 3 * bodies[i]);
-    for (int k = 0; k < 3; ++k) {
-      data_->qpos[m->jnt_qposadr[it->second[i][k]]] = shift[k];
-      data_->qvel[m->jnt_dofadr[it->second[i][k]]] = 0.0;
-    }
-  }
-  mj_forward(m, data_.get());
+  set_particle_cloth_points(name, points);
+  mj_forward(model_.get(), data_.get());
 }
 
 void World::set_joint_position(const std::string& joint, double value) {

@@ -47,12 +47,17 @@ bool holds(const World& world, const Predicate& p, std::string* why_not = nullpt
   return goal_holds(p, world, start_positions(world), why_not);
 }
 
-// a monitor's verdict after it has watched the world (unchanged) for `updates` updates
-TaskProgress watch(const World& world, const Predicate& p, int updates = kSettledSteps) {
-  TaskMonitor monitor(task_with(world, p), world);
+// the monitor's verdict after it has watched the world (unchanged) for `updates` more updates
+TaskProgress keep_watching(TaskMonitor& monitor, const World& world, int updates) {
   TaskProgress progress;
   for (int i = 0; i < updates; ++i) progress = monitor.update(world);
   return progress;
+}
+
+// a new monitor's verdict after it has watched the world (unchanged) for `updates` updates
+TaskProgress watch(const World& world, const Predicate& p, int updates = kSettledSteps) {
+  TaskMonitor monitor(task_with(world, p), world);
+  return keep_watching(monitor, world, updates);
 }
 
 double speed_of(const World& world, const std::string& body_name) {
@@ -360,8 +365,7 @@ TEST_F(DependencySceneTest, ASequenceSucceedsInOrderAndSettled) {
   put("corn", plate_top());
   monitor.update(world_);
   put("sushi", pot_floor());
-  TaskProgress p;
-  for (int i = 0; i < kSettledSteps; ++i) p = monitor.update(world_);
+  const TaskProgress p = keep_watching(monitor, world_, kSettledSteps);
   EXPECT_TRUE(p.success);
   EXPECT_DOUBLE_EQ(p.partial, 1.0);
 }
@@ -373,8 +377,7 @@ TEST_F(DependencySceneTest, UndoingAnEarlierStepUndoesTheSequence) {
   put("sushi", pot_floor());
   monitor.update(world_);
   put("corn", on_table(world_, "corn"));  // taken back off the plate
-  TaskProgress p;
-  for (int i = 0; i < 2 * kSettledSteps; ++i) p = monitor.update(world_);
+  const TaskProgress p = keep_watching(monitor, world_, 2 * kSettledSteps);
   EXPECT_FALSE(p.success);
   EXPECT_FALSE(p.sub_goals[0].met);
   EXPECT_EQ(p.sub_goals[0].why_not.rfind("corn is not over plate", 0), 0u) << p.sub_goals[0].why_not;
@@ -389,8 +392,7 @@ TEST_F(DependencySceneTest, ASubGoalPassedOverInTheAirDoesNotCount) {
   put("corn", on_table(world_, "corn"));
   monitor.update(world_);
   put("sushi", pot_floor());
-  TaskProgress p;
-  for (int i = 0; i < 2 * kSettledSteps; ++i) p = monitor.update(world_);
+  const TaskProgress p = keep_watching(monitor, world_, 2 * kSettledSteps);
   EXPECT_FALSE(p.success);
   EXPECT_DOUBLE_EQ(p.partial, 0.0);  // the sushi's step does not count before the corn's
   EXPECT_EQ(p.sub_goals[1].why_not, "done out of order");
@@ -401,8 +403,7 @@ TEST_F(DependencySceneTest, StepsDoneInTheWrongOrderFail) {
   put("sushi", pot_floor());
   monitor.update(world_);
   put("corn", plate_top());
-  TaskProgress p;
-  for (int i = 0; i < 2 * kSettledSteps; ++i) p = monitor.update(world_);
+  const TaskProgress p = keep_watching(monitor, world_, 2 * kSettledSteps);
   EXPECT_FALSE(p.success);
   EXPECT_TRUE(p.sub_goals[0].met);
   EXPECT_FALSE(p.sub_goals[1].met);

@@ -132,6 +132,9 @@ class World final {
 
   /// Pose of a scene object; throws InputError if the scene has no such object.
   ObjectPose object_pose(const std::string& name) const;
+  /// The MuJoCo body ids of a scene object: a cloth's elements, row-major over its grid, or the
+  /// object's one body; throws InputError if the scene has no such object.
+  std::vector<int> object_bodies(const std::string& name) const;
   /// Positions of every body of a cloth, row-major over its grid; throws InputError for others.
   std::vector<Eigen::Vector3d> cloth_points(const std::string& name) const;
   /// One body of a cloth's grid, (row, column).
@@ -191,6 +194,10 @@ class World final {
   // centroid and with the centroid at `position_m`, at rest; derived state is left stale.
   void place_particle_cloth(const std::string& name, const Eigen::Vector3d& position_m,
                             const Eigen::Quaterniond& orientation);
+  // Puts a particle cloth's elements at `points` (row-major), at rest; derived state left stale.
+  void set_particle_cloth_points(const std::string& name,
+                                 const std::vector<Eigen::Vector3d>& points);
+  int site_id(const std::string& site) const;
   void settle(double seconds);
   void refresh_derived();
   void physics_substep(const Eigen::Matrix<double, 6, 1>& arm_target, double finger_target);
