@@ -3,6 +3,7 @@
 #include <chrono>
 
 #include "sim/expert.h"
+#include "sim/object_state.h"
 
 namespace tra::station {
 namespace {
@@ -44,6 +45,7 @@ sim::EpisodeRecord record_expert_episode(sim::World& world, sim::Renderer& rende
     for (const auto& goal : progress.sub_goals) met.push_back(goal.met);
     record.sub_goals_met.push_back(std::move(met));
     record.proprio.push_back(w.proprio());
+    record.object_states.push_back(sim::object_state(w));
     if (options.on_state) options.on_state(w, progress);
   };
   // run_episode resets the world the same way; this captures the state it starts from

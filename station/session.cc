@@ -13,6 +13,7 @@
 #include "goal_gallery.h"
 #include "sim/error.h"
 #include "sim/expert.h"
+#include "sim/object_state.h"
 #include "sim/progress_json.h"
 #include "sim/scene.h"
 #include "sim/task.h"
@@ -245,6 +246,7 @@ struct Session::Impl {
   void observe(sim::EpisodeRecord& r, const sim::TaskProgress& progress) {
     r.states.push_back(world->save_state());
     r.proprio.push_back(world->proprio());
+    r.object_states.push_back(sim::object_state(*world));
     r.sub_goals_met.push_back(sub_goal_flags(progress));
     for (const char* camera : kLiveCameras) {
       r.frames[camera].push_back(render_observation(camera));

@@ -357,6 +357,16 @@ void write_demo(const FileContext& ctx, hid_t data, const std::string& name,
   write_dataset(ctx, next_obs.get(), "proprio", {steps, 7},
                 steps > 0 ? record.proprio[1].data() : nullptr);
   write_dataset(ctx, final_obs.get(), "proprio", {7}, record.proprio.back().data());
+  if (!record.object_states.empty() && !record.object_states.front().empty()) {
+    const std::size_t width = record.object_states.front().size();
+    std::vector<double> objects;
+    objects.reserve((steps + 1) * width);
+    for (const auto& row : record.object_states) objects.insert(objects.end(), row.begin(), row.end());
+    write_dataset(ctx, obs.get(), "object", {steps, width}, objects.data());
+    write_dataset(ctx, next_obs.get(), "object", {steps, width},
+                  steps > 0 ? objects.data() + width : nullptr);
+    write_dataset(ctx, final_obs.get(), "object", {width}, record.object_states.back().data());
+  }
   // compression is most of a write's time: one thread per camera
   std::vector<std::future<std::vector<CompressedFrame>>> compressed;
   for (const auto& [camera, frames] : record.frames) {
@@ -691,6 +701,16 @@ void validate_episode_record(const EpisodeRecord& record) {
   expect_count("step_wall_s", record.step_wall_s.size(), steps);
   expect_count("sub_goals_met", record.sub_goals_met.size(), steps + 1);
   if (record.states.front().values.empty()) fail("states[0] is empty");
+  if (!record.object_states.empty()) {
+    expect_count("object_states", record.object_states.size(), steps + 1);
+    for (std::size_t t = 0; t <= steps; ++t) {
+      if (record.object_states[t].size() != record.object_states[0].size()) {
+        fail("object_states[" + std::to_string(t) + "] has " +
+             std::to_string(record.object_states[t].size()) + " values, object_states[0] " +
+             std::to_string(record.object_states[0].size()));
+      }
+    }
+  }
   for (std::size_t t = 1; t <= steps; ++t) {
     if (record.states[t].values.size() != record.states[0].values.size()) {
       fail("states[" + std::to_string(t) + "] has " +
@@ -888,6 +908,18 @@ EpisodeRecord read_episode_file(const fs::path& path, EpisodeContent content) {
   std::copy(proprio.begin(), proprio.end(), flat(record.proprio));
   const std::vector<double> last = read_dataset<double>(ctx, final_obs.get(), "proprio", {7});
   std::copy(last.begin(), last.end(), record.proprio.back().begin());
+
+  if (H5Lexists(obs.get(), "object", H5P_DEFAULT) > 0) {
+    const std::vector<double> objects =
+        read_dataset<double>(ctx, obs.get(), "object", {steps, kAnyExtent}, &dims);
+    const auto width = static_cast<std::ptrdiff_t>(dims[1]);
+    for (hsize_t t = 0; t < steps; ++t) {
+      const auto begin = objects.begin() + static_cast<std::ptrdiff_t>(t) * width;
+      record.object_states.emplace_back(begin, begin + width);
+    }
+    record.object_states.push_back(read_dataset<double>(
+        ctx, final_obs.get(), "object", {static_cast<hsize_t>(width)}));
+  }
 
   record.step_wall_s = read_dataset<double>(ctx, demo, "step_wall_s", {steps});
   const hsize_t sub_goals = s.progress.sub_goals.size();

@@ -49,6 +49,7 @@ EpisodeRecord make_record(const std::string& id, int steps, int width = 16, int 
                          std::bit_cast<double>(std::uint64_t(t)), 1.0 / 3.0 + t}});
     r.proprio.push_back({0.3 + t * 1e-3, -0.1, 0.2, 0.0, 1.5707963267948966, t * 0.1, 0.8});
     r.sub_goals_met.push_back({std::uint8_t(t > 0), std::uint8_t(t == steps)});
+    r.object_states.push_back({0.25 + t * 1e-3, -1.0 / 7.0, 0.0, 1.0, -0.0, 0.5 * t});
     for (const auto& camera : s.cameras) {
       Image frame{width, height, std::vector<std::uint8_t>(3 * width * height)};
       for (std::size_t i = 0; i < frame.rgb.size(); ++i) {
@@ -140,6 +141,7 @@ TEST_F(EpisodeFileTest, RoundTripKeepsEveryValueBitForBit) {
   EXPECT_EQ(back.proprio, r.proprio);
   EXPECT_EQ(back.step_wall_s, r.step_wall_s);
   EXPECT_EQ(back.sub_goals_met, r.sub_goals_met);
+  EXPECT_EQ(back.object_states, r.object_states);
   ASSERT_EQ(back.frames.size(), 2u);
   for (const auto& [camera, frames] : r.frames) {
     ASSERT_EQ(back.frames.at(camera).size(), frames.size()) << camera;
@@ -214,6 +216,15 @@ TEST_F(EpisodeFileTest, AnEpisodeWithoutErrorFramesOrGoalKeepsThemAbsent) {
   EXPECT_TRUE(same_bits(back.states, r.states));
 }
 
+TEST_F(EpisodeFileTest, AFileWithoutObjectStatesReadsBackWithNone) {
+  EpisodeRecord r = make_record("older", 3);
+  r.object_states.clear();
+  write_episode_file(r, dir_ / "older.h5");
+  const EpisodeRecord back = read_episode_file(dir_ / "older.h5");
+  EXPECT_TRUE(back.object_states.empty());
+  EXPECT_EQ(back.proprio, r.proprio);
+}
+
 TEST_F(EpisodeFileTest, AnEpisodeOfZeroStepsKeepsItsOneStateFrameAndProprio) {
   const EpisodeRecord r = make_record("empty", 0);
   write_episode_file(r, dir_ / "empty.h5");
@@ -221,6 +232,7 @@ TEST_F(EpisodeFileTest, AnEpisodeOfZeroStepsKeepsItsOneStateFrameAndProprio) {
   EXPECT_EQ(back.summary.steps, 0);
   EXPECT_TRUE(same_bits(back.states, r.states));
   EXPECT_EQ(back.proprio, r.proprio);
+  EXPECT_EQ(back.object_states, r.object_states);
   EXPECT_TRUE(back.actions.empty());
   EXPECT_EQ(back.frames.at("wrist").at(0).rgb, r.frames.at("wrist")[0].rgb);
   EXPECT_EQ(read_episode_frame(dir_ / "empty.h5", "wrist", 0).rgb, r.frames.at("wrist")[0].rgb);
@@ -247,6 +259,9 @@ TEST_F(EpisodeFileTest, FileFollowsRobomimicLayout) {
   EXPECT_EQ(dims_of(file, "/data/demo_0/step_wall_s"), (Dims{4}));
   EXPECT_EQ(dims_of(file, "/data/demo_0/obs/proprio"), (Dims{4, 7}));
   EXPECT_EQ(dims_of(file, "/data/demo_0/next_obs/proprio"), (Dims{4, 7}));
+  EXPECT_EQ(dims_of(file, "/data/demo_0/obs/object"), (Dims{4, 6}));
+  EXPECT_EQ(dims_of(file, "/data/demo_0/next_obs/object"), (Dims{4, 6}));
+  EXPECT_EQ(dims_of(file, "/data/demo_0/final_obs/object"), (Dims{6}));
   EXPECT_EQ(dims_of(file, "/data/demo_0/obs/wrist_image"), (Dims{4, 12, 16, 3}));
   EXPECT_EQ(dims_of(file, "/data/demo_0/next_obs/over_shoulder_image"), (Dims{4, 12, 16, 3}));
   EXPECT_EQ(dims_of(file, "/data/demo_0/goal_image"), (Dims{4, 5, 3}));
@@ -333,6 +348,14 @@ TEST_F(EpisodeFileTest, InconsistentRecordsAreRejectedNamingTheField) {
   EXPECT_NE(error_of([](EpisodeRecord& r) { r.proprio.pop_back(); }).find("proprio has 4"),
             std::string::npos);
   EXPECT_NE(error_of([](EpisodeRecord& r) { r.step_wall_s.clear(); }).find("step_wall_s has 0"),
+            std::string::npos);
+  EXPECT_NE(error_of([](EpisodeRecord& r) {
+              r.object_states.pop_back();
+            }).find("object_states has 4 entries"),
+            std::string::npos);
+  EXPECT_NE(error_of([](EpisodeRecord& r) {
+              r.object_states[3].push_back(1.0);
+            }).find("object_states[3] has 7 values, object_states[0] 6"),
             std::string::npos);
   EXPECT_NE(error_of([](EpisodeRecord& r) {
               r.sub_goals_met[2].pop_back();

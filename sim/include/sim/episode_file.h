@@ -63,7 +63,9 @@ struct EpisodeSummary {
 /// A recorded episode: the summary plus its trajectory. With T = summary.steps:
 /// `states` has T + 1 entries (before each action, then the final state), `actions` T,
 /// `proprio` T + 1 (matching states), `step_wall_s` T, `sub_goals_met` T + 1 rows of one flag
-/// per sub-goal (matching states), and each camera in `frames` T + 1 images of one size.
+/// per sub-goal (matching states), each camera in `frames` T + 1 images of one size, and
+/// `object_states` T + 1 object states (sim/object_state.h; matching states) or none where the
+/// file predates them (object_states_of() derives them from the saved states).
 struct EpisodeRecord {
   EpisodeSummary summary;
   std::vector<WorldState> states;
@@ -73,6 +75,7 @@ struct EpisodeRecord {
   std::vector<std::vector<std::uint8_t>> sub_goals_met;
   std::map<std::string, std::vector<Image>> frames;
   std::optional<Image> goal_image;
+  std::vector<std::vector<double>> object_states;
 };
 
 /// The reward of each step (T values): 1 where the task holds, every sub-goal met, in the state
@@ -112,6 +115,8 @@ void validate_episode_record(const EpisodeRecord& record);
 ///   /data/demo_0/sub_goals_met uint8  [T + 1, K]
 ///   /data/demo_0/step_wall_s  float64 [T]
 ///   /data/demo_0/obs/proprio  float64 [T, 7]   (and next_obs/proprio, shifted by one)
+///   /data/demo_0/obs/object   float64 [T, D]   object state (sim/object_state.h), when recorded;
+///                             next_obs/object and final_obs/object likewise
 ///   /data/demo_0/obs/<camera>_image uint8 [T, H, W, 3]  (final frames in next_obs likewise)
 ///   /data/demo_0/final_obs/proprio, final_obs/<camera>_image  the entry after the last
 ///                             action ([7], [H, W, 3]), so that an episode of 0 steps keeps its one
