@@ -1,5 +1,7 @@
 #include "commands.h"
 
+#include <unistd.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -8,10 +10,12 @@
 #include <iostream>
 #include <map>
 #include <numeric>
+#include <optional>
 
 #include <nlohmann/json.hpp>
 
 #include "args.h"
+#include "demos.h"
 #include "expert_recording.h"
 #include "index.h"
 #include "sim/episode.h"
@@ -131,30 +135,65 @@ int run_render(int argc, char** argv) {
 }
 
 int run_demos(int argc, char** argv) {
-  Args args(argc, argv, 2, {"scene", "task", "episodes", "out", "seed-start", "size", "egl"});
-  const sim::Scene scene = sim::load_scene(args.text("scene"));
-  const sim::Task task = sim::find_task(scene, args.text("task"));
-  const long long episodes = args.integer("episodes", 10, 1, 1000000);
-  const long long first_seed = args.integer("seed-start", 0);
-  ExpertRecordingOptions recording;
-  std::tie(recording.frame_width, recording.frame_height) = args.size("size", {128, 128});
-  EpisodeIndex index(args.text("out"));
-  sim::World world(scene);
-  sim::Renderer renderer(world.model(), renderer_options(args));
-  int successes = 0;
-  for (long long i = 0; i < episodes; ++i) {
-    const auto seed = static_cast<std::uint64_t>(first_seed + i);
-    const sim::EpisodeRecord record = record_expert_episode(world, renderer, task, seed, recording);
-    const sim::EpisodeSummary& e = record.summary;
-    const fs::path file = index.episode_path(e.id);
-    sim::write_episode_file(record, file);
-    index.add(e);
-    successes += e.progress.success ? 1 : 0;
-    std::printf("%s  steps %3d  success %d  partial %.2f%s\n", file.string().c_str(), e.steps,
-                e.progress.success, e.progress.partial,
-                e.error ? ("  error: " + *e.error).c_str() : "");
+  Args args(argc, argv, 2,
+            {"scene", "task", "tasks", "episodes", "episodes-per-task", "out", "seed-start", "size",
+             "egl", "workers", "noise"},
+            {"no-frames"});
+  if (args.has("episodes") && args.has("episodes-per-task")) {
+    throw std::invalid_argument("--episodes and --episodes-per-task are one setting: give one");
   }
-  std::printf("%d/%lld successful\n", successes, episodes);
+  DemoPlan plan;
+  plan.episodes_per_task = static_cast<int>(args.integer(
+      args.has("episodes-per-task") ? "episodes-per-task" : "episodes", 10, 1, 1000000));
+  plan.first_seed = static_cast<std::uint64_t>(args.integer("seed-start", 0));
+  plan.workers = static_cast<int>(args.integer("workers", 1, 1, 256));
+  plan.recording.kind = "demo";
+  if (args.has("noise")) plan.recording.translation_noise_m = parse_noise_flag(args.text("noise"));
+  if (args.on("no-frames")) {
+    for (const std::string flag : {"size", "egl"}) {
+      if (args.has(flag)) {
+        throw std::invalid_argument("--" + flag + " sets how frames are rendered; --no-frames " +
+                                    "records none");
+      }
+    }
+    plan.recording.cameras.clear();
+  } else {
+    std::tie(plan.recording.frame_width, plan.recording.frame_height) =
+        args.size("size", {128, 128});
+    plan.renderer = renderer_options(args);
+  }
+  const std::string out = args.text("out");
+  const sim::Scene scene = sim::load_scene(args.text("scene"));
+  auto flag = [&](const std::string& name) {
+    return args.has(name) ? std::optional<std::string>(args.text(name)) : std::nullopt;
+  };
+  plan.tasks = select_demo_tasks(scene, flag("task"), flag("tasks"));
+
+  EpisodeIndex index(out);
+  const int total = static_cast<int>(plan.tasks.size()) * plan.episodes_per_task;
+  DemoProgress progress(stderr, total, ::isatty(::fileno(stderr)) == 1);
+  progress.update(0, 0);
+  const DemoCounts counts = record_demos(
+      scene, plan, index,
+      [&](const sim::EpisodeSummary& e, const fs::path& file, const DemoCounts& so_far) {
+        // the bar shares the terminal with these lines: wipe it, print, draw it again
+        progress.clear();
+        std::printf("%s  steps %3d  success %d  partial %.2f%s\n", file.string().c_str(), e.steps,
+                    e.progress.success, e.progress.partial,
+                    e.error ? ("  error: " + *e.error).c_str() : "");
+        std::fflush(stdout);
+        progress.update(so_far.episodes, so_far.successes);
+      });
+  progress.finish();
+  if (counts.tasks.size() > 1) {
+    std::size_t width = 0;
+    for (const auto& t : counts.tasks) width = std::max(width, t.id.size());
+    for (const auto& t : counts.tasks) {
+      std::printf("  %-*s %d/%d successful\n", static_cast<int>(width), t.id.c_str(), t.successes,
+                  t.episodes);
+    }
+  }
+  std::printf("%d/%d successful\n", counts.successes, counts.episodes);
   return 0;
 }
 
@@ -233,7 +272,7 @@ int run_showcase(int argc, char** argv) {
     frames.push_back(renderer.render(w.data(), "over_shoulder", width, height));
     captions.push_back("step " + std::to_string(w.step_index()) + (p.success ? "  success" : ""));
   };
-  const sim::EpisodeRecord record = record_expert_episode(world, renderer, task, seed, recording);
+  const sim::EpisodeRecord record = record_expert_episode(world, &renderer, task, seed, recording);
   const sim::EpisodeSummary& e = record.summary;
 
   sim::VideoWriter video(index.video_path(e.id), e.control_hz, width, height);

@@ -32,7 +32,7 @@ TEST(DemoReplay, EpisodesWrittenByTheStationReplayExactly) {
     const sim::EpisodeSummary& s = e.summary;
     EXPECT_EQ(entry.path().stem(), s.id);
     EXPECT_TRUE(s.progress.success) << entry.path();
-    EXPECT_EQ(s.kind, "eval");
+    EXPECT_EQ(s.kind, "demo");
     EXPECT_EQ(s.driver, "expert");
     EXPECT_EQ(s.cameras, (std::vector<std::string>{"over_shoulder", "wrist"}));
     for (const auto& [camera, frames] : e.frames) {
