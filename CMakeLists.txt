@@ -36,6 +36,7 @@ find_package(benchmark REQUIRED)
 include(GoogleTest)
 
 add_subdirectory(sim)
+add_subdirectory(policy)
 add_subdirectory(station)
 add_subdirectory(web ${CMAKE_BINARY_DIR}/web-cmake)  # web/ builds the site into ${CMAKE_BINARY_DIR}/web
 add_subdirectory(tests)

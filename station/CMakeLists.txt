@@ -9,7 +9,7 @@ target_compile_definitions(tra_station PRIVATE TRA_WEB_DIR="${CMAKE_BINARY_DIR}/
                                                BOOST_BEAST_USE_STD_STRING_VIEW)
 target_include_directories(tra_station SYSTEM PRIVATE ${Boost_INCLUDE_DIRS} ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(tra_station
-  PUBLIC tra_sim nlohmann_json::nlohmann_json Threads::Threads
+  PUBLIC tra_sim tra_policy nlohmann_json::nlohmann_json Threads::Threads
   PRIVATE SQLite::SQLite3 ${OpenCV_LIBS})
 
 add_executable(station main.cc)
@@ -55,6 +55,24 @@ station_cli_test(render_writes_png "PNG image data, 320 x 240"
   "mkdir -p ${CLI_OUT} && ${STATION} render --scene semantic_generalization --camera wrist --size 320x240 --seed 2 --out ${CLI_OUT}/frame.png >/dev/null 2>&1 && file ${CLI_OUT}/frame.png")
 station_cli_test(demos_write_episodes "3/3 successful.*files=3"
   "rm -rf ${CLI_OUT}/demos && ${STATION} demos --scene drawer --task close_drawer --episodes 3 --out ${CLI_OUT}/demos 2>&1; echo files=$(ls ${CLI_OUT}/demos/*.h5 | wc -l)")
+station_cli_test(demos_training_set "open_drawer +1/1 successful.*put_mushroom_in_drawer +1/1 successful.*close_drawer +1/1 successful.*3/3 successful.*files=3.*exported 3 episodes"
+  "D=${CLI_OUT}/training && rm -rf $D $D-out && ${STATION} demos --scene drawer --tasks training --episodes-per-task 1 --workers 2 --no-frames --out $D 2>&1; echo files=$(ls $D/*-drawer-open_drawer-s0.h5 $D/*-drawer-put_mushroom_in_drawer-s0.h5 $D/*-drawer-close_drawer-s0.h5 | wc -l) && ${STATION} export --recordings $D --out $D-out --kind demo 2>&1")
+station_cli_test(demos_noise_runs "steps +[0-9]+ +success [01].*[01]/1 successful"
+  "${STATION} demos --scene drawer --task open_drawer --episodes 1 --noise 0.01 --no-frames --out ${CLI_OUT}/noisy 2>&1")
+station_cli_test(demos_compositional_task "--task: task 'food_in_bowl' is compositional: compositional tasks never enter a training set.*exit=2"
+  "${STATION} demos --scene semantic_generalization --task food_in_bowl --out ${CLI_OUT}/x 2>&1; echo exit=$?")
+station_cli_test(demos_compositional_in_tasks "--tasks: task 'everything_in_bowl' is compositional.*exit=2"
+  "${STATION} demos --scene semantic_generalization --tasks put_corn_in_bowl,everything_in_bowl --out ${CLI_OUT}/x 2>&1; echo exit=$?")
+station_cli_test(demos_unknown_task_in_tasks "--tasks: scene 'drawer': unknown task 'fly'.*exit=2"
+  "${STATION} demos --scene drawer --tasks open_drawer,fly --out ${CLI_OUT}/x 2>&1; echo exit=$?")
+station_cli_test(demos_task_and_tasks "--task and --tasks: give one of them.*exit=2"
+  "${STATION} demos --scene drawer --task open_drawer --tasks training --out ${CLI_OUT}/x 2>&1; echo exit=$?")
+station_cli_test(demos_zero_workers "--workers: 0 is outside \\[1, 256\\].*exit=2"
+  "${STATION} demos --scene drawer --tasks training --workers 0 --out ${CLI_OUT}/x 2>&1; echo exit=$?")
+station_cli_test(demos_negative_noise "--noise: expected a standard deviation in metres.*got '-1'.*exit=2"
+  "${STATION} demos --scene drawer --task open_drawer --noise -1 --out ${CLI_OUT}/x 2>&1; echo exit=$?")
+station_cli_test(demos_bad_noise "--noise: expected a standard deviation in metres.*got 'abc'.*exit=2"
+  "${STATION} demos --scene drawer --task open_drawer --noise abc --out ${CLI_OUT}/x 2>&1; echo exit=$?")
 station_cli_test(showcase_writes_video_and_sheet "video .*\\.mp4 \\(h264.*sheet .*-sheet\\.png.*bytes=[1-9]"
   "${STATION} showcase --out ${CLI_OUT}/show --size 320x240 2>&1; echo bytes=$(stat -c %s ${CLI_OUT}/show/*.mp4)")
 station_cli_test(bench_prints_json "\"overhead\".*\"256x256_fps\".*\"episodes_per_s\"" "${STATION} bench --quick 2>/dev/null")

@@ -17,5 +17,7 @@ int run_export(int argc, char** argv);
 int run_rescore(int argc, char** argv);
 int run_serve(int argc, char** argv);
 int run_bench_stream(int argc, char** argv);
+int run_train(int argc, char** argv);
+int run_policy_eval(int argc, char** argv);
 
 }  // namespace tra::station

@@ -24,7 +24,7 @@ const std::map<std::string, Command>& commands() {
       {"scenes", {run_scenes, "list the scenes and their objects"}},
       {"tasks", {run_tasks, "list a scene's tasks: --scene S"}},
       {"render", {run_render, "render one frame: --scene S --camera C --size WxH --seed N --out F.png"}},
-      {"demos", {run_demos, "expert demonstrations: --scene S --task T --episodes N --out DIR"}},
+      {"demos", {run_demos, "expert training data: --scene S --task T|--tasks training|a,b --episodes-per-task N --out DIR [--workers W] [--noise M] [--no-frames]"}},
       {"expert-eval", {run_expert_eval, "expert success table: [--scene S] [--task T] [--seeds N] [--trace]"}},
       {"showcase", {run_showcase, "video + contact sheet of an expert episode: --out DIR"}},
       {"bench", {run_bench, "simulation, rendering and expert throughput as JSON"}},
@@ -33,6 +33,8 @@ const std::map<std::string, Command>& commands() {
       {"export", {run_export, "a robomimic dataset of indexed episodes: --recordings DIR --out DIR [--scene S] [--task T] [--driver D] [--kind K] [--success B]"}},
       {"rescore", {run_rescore, "score recorded episodes again with today's predicates, beside the recorded score: [--recordings DIR] [--scene S] [--task T]"}},
       {"bench-stream", {run_bench_stream, "frames per second to 1 and 8 viewers, key-to-motion latency, as JSON"}},
+      {"train", {run_train, "train a policy on recorded demos: --method tra|grif|gcbc|lcbc|awr --data DIR --steps N --out CKPT [--resume] [--holdout F]"}},
+      {"policy-eval", {run_policy_eval, "a policy's success on single-step tasks from unseen seeds: --policy CKPT [--conditioning language|goal|both] [--seeds N] [--video DIR]"}},
       {"serve", {run_serve, "the live station: [--scene S] [--port P] [--token T] [--recordings DIR]"}},
   };
   return table;

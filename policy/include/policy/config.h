@@ -1,0 +1,60 @@
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "policy/observation.h"
+
+namespace tra::policy {
+
+/// The learning methods of one trainer (METHOD.md):
+///   tra  BC on language and on near futures + temporal NCE phi(s) <-> psi(s+) + task NCE
+///        psi(g) <-> xi(l);
+///   grif tra without the temporal term;
+///   gcbc the goal observation concatenated to the observation (early fusion), no alignment;
+///   lcbc the instruction's embedding concatenated to the observation, no alignment;
+///   awr  tra's losses with BC weighted by exp(A / beta), A the contrastive surrogate advantage.
+enum class Method { kTra, kGrif, kGcbc, kLcbc, kAwr };
+
+std::string to_string(Method method);
+/// Parses "tra", "grif", "gcbc", "lcbc" or "awr"; throws std::invalid_argument otherwise.
+Method parse_method(const std::string& text);
+/// Whether the method can be conditioned on language / on a goal.
+bool takes_language(Method method);
+bool takes_goals(Method method);
+
+/// Everything that decides a training run; stored in its checkpoints. Defaults are the paper's
+/// where it gives one.
+struct TrainConfig {
+  Method method = Method::kTra;
+  ObservationMode mode = ObservationMode::kState;
+  int latent = 64;            ///< d, the representation size
+  int hidden = 256;           ///< width of every hidden layer
+  int encoder_layers = 2;     ///< hidden layers of phi and psi
+  int head_layers = 3;        ///< hidden layers of the policy head
+  int word_embedding = 64;    ///< xi's word vectors
+  double alpha = 1.0;         ///< weight of the temporal NCE
+  double alpha_task = 1.0;    ///< weight of the task NCE
+  double gamma = 0.95;        ///< future offset k ~ Geom(1 - gamma)
+  double temperature = 0.07;  ///< initial temperature of the learned NCE scale
+  double awr_beta = 1.0;
+  double awr_max_weight = 20.0;
+  int batch = 128;
+  int per_episode = 2;  ///< batch elements drawn from one episode (SamplerOptions)
+  double learning_rate = 3e-4;
+  int warmup_steps = 2000;  ///< linear warm-up of the learning rate
+  long long steps = 10000;
+  int threads = 2;          ///< torch intra-op threads
+  std::uint64_t seed = 0;
+  int checkpoint_every = 1000;
+  int log_every = 50;
+};
+
+void to_json(nlohmann::json& j, const TrainConfig& c);
+/// Reads every field present (absent ones keep their defaults); throws std::invalid_argument
+/// naming a field of the wrong type or value.
+void from_json(const nlohmann::json& j, TrainConfig& c);
+
+}  // namespace tra::policy

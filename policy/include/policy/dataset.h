@@ -1,0 +1,138 @@
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <random>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "policy/observation.h"
+#include "policy/vocabulary.h"
+
+namespace tra::policy {
+
+/// Which recorded episodes a Dataset takes; an empty field matches everything.
+struct DatasetFilter {
+  std::string scene;
+  std::vector<std::string> tasks;
+  std::string kind;    ///< "demo", "eval"
+  std::string driver;  ///< "expert", "teleop", "policy:<id>"
+  /// Episodes the automatic score calls failed are skipped unless this is set.
+  bool include_failed = false;
+};
+
+/// What loading skipped, and why, beside what it took.
+struct DatasetReport {
+  int files = 0;          ///< episode files looked at
+  int episodes = 0;       ///< taken
+  int filtered_out = 0;   ///< not matching the filter
+  int failed = 0;         ///< skipped as failed
+  int compositional = 0;  ///< skipped: compositional tasks never enter a training set
+  std::vector<std::string> unreadable;  ///< "file: why"
+};
+
+/// One recorded episode as a policy learns from it: T actions and T + 1 observations.
+struct DatasetEpisode {
+  std::string id, task;
+  int task_index = 0;  ///< into Dataset::tasks()
+  int steps = 0;
+  std::vector<float> observations;  ///< (T + 1) x observation_size, unnormalised
+  std::vector<float> actions;       ///< T x 7, as recorded
+  /// Into Dataset::instructions(): the recorded instruction and its task's paraphrases.
+  std::vector<int> instructions;
+};
+
+/// Mean and standard deviation per dimension (std floored so that a constant dimension
+/// normalises to 0, not to infinity).
+struct Normalisation {
+  std::vector<float> mean, std;
+};
+
+/// Demonstrations of one scene loaded once into memory, in state mode: every step's
+/// observation (StateObservation) and action. Episodes recorded before object states were stored
+/// get them derived from their saved states.
+class Dataset final {
+ public:
+  /// Loads every episode file (*.h5) in the folders, or the files, of `sources` that the filter
+  /// takes. Throws std::invalid_argument naming the source that does not exist, or when nothing
+  /// matched (listing what was skipped and why), or when the episodes are of several scenes.
+  static Dataset load(const std::vector<std::filesystem::path>& sources,
+                      const DatasetFilter& filter = {});
+  /// A dataset of given episodes (tests, splits); `tasks` and `instructions` as the accessors.
+  Dataset(std::string scene, int observation_size, std::vector<DatasetEpisode> episodes,
+          std::vector<std::string> tasks, std::vector<std::string> instructions);
+
+  const std::string& scene() const { return scene_; }
+  int observation_size() const { return observation_size_; }
+  const std::vector<DatasetEpisode>& episodes() const { return episodes_; }
+  /// Task ids, sorted.
+  const std::vector<std::string>& tasks() const { return tasks_; }
+  /// Every distinct instruction and paraphrase.
+  const std::vector<std::string>& instructions() const { return instructions_; }
+  const DatasetReport& report() const { return report_; }
+  /// Steps (actions) in all.
+  long long steps() const;
+
+  /// Statistics of the observations over every step.
+  Normalisation observation_normalisation() const;
+  /// Statistics of the six motion components of the actions (the gripper is binarised, not
+  /// normalised).
+  Normalisation action_normalisation() const;
+  /// A word vocabulary of the instructions.
+  Vocabulary vocabulary() const;
+  /// Sixteen hex digits that change with the scene, the episodes' ids and their lengths.
+  std::string fingerprint() const;
+
+  /// The episodes split in two by a seeded shuffle: about `fraction` of each task's episodes
+  /// (at least one where a task has two or more) go to the second.
+  std::pair<Dataset, Dataset> split(double fraction, std::uint64_t seed) const;
+
+ private:
+  std::string scene_;
+  int observation_size_ = 0;
+  std::vector<DatasetEpisode> episodes_;
+  std::vector<std::string> tasks_, instructions_;
+  DatasetReport report_;
+};
+
+/// How batches are drawn: METHOD.md's recipe.
+struct SamplerOptions {
+  int batch_size = 128;
+  /// Discount of the future offset: k ~ Geom(1 - gamma), k >= 1, mean 1 / (1 - gamma).
+  double gamma = 0.95;
+  /// Elements drawn from each episode in a batch: with more than one, an episode's other
+  /// times are negatives of the temporal term (so unmoved objects cannot identify the
+  /// future), while the task term masks pairs of the same task.
+  int per_episode = 2;
+  std::uint64_t seed = 0;
+};
+
+/// One batch, flat row-major arrays of `size` rows.
+struct Batch {
+  int size = 0;
+  int observation_size = 0;
+  std::vector<float> observations;       ///< s_t
+  std::vector<float> next_observations;  ///< s_t+1
+  std::vector<float> futures;            ///< s_min(t + k, T)
+  std::vector<float> goals;              ///< s_T, the episode's final observation
+  std::vector<float> actions;            ///< a_t, 7 each, as recorded
+  std::vector<int> instructions;         ///< into Dataset::instructions()
+  std::vector<int> episodes, tasks, times, offsets;
+};
+
+/// Draws batches from a dataset, reproducibly for a seed.
+class BatchSampler final {
+ public:
+  BatchSampler(const Dataset& dataset, SamplerOptions options);
+  Batch next();
+  /// One draw of k ~ Geom(1 - gamma) on {1, 2, ...}.
+  static int geometric_offset(std::mt19937_64& rng, double gamma);
+
+ private:
+  const Dataset& dataset_;
+  SamplerOptions options_;
+  std::mt19937_64 rng_;
+};
+
+}  // namespace tra::policy

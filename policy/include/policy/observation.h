@@ -1,0 +1,44 @@
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "sim/object_state.h"
+#include "sim/scene.h"
+#include "sim/world.h"
+
+namespace tra::policy {
+
+/// How a policy sees the world: `state` reads proprio and the object state, `pixels` the
+/// over_shoulder camera (plus proprio).
+enum class ObservationMode { kState, kPixels };
+
+/// "state" or "pixels".
+std::string to_string(ObservationMode mode);
+/// Parses "state" or "pixels"; throws std::invalid_argument naming the text otherwise.
+ObservationMode parse_observation_mode(const std::string& text);
+
+/// The state-mode observation of a scene: proprio (7), the object state (sim/object_state.h,
+/// D values), then every object position of that layout minus the end-effector position (3
+/// each: an object-centric view of where things are from the gripper). Floats, unnormalised.
+class StateObservation final {
+ public:
+  explicit StateObservation(const sim::Scene& scene);
+
+  /// Values per observation: 7 + D + 3 x (positions in the layout).
+  int size() const { return size_; }
+  const sim::ObjectStateLayout& layout() const { return layout_; }
+
+  /// The observation of a recorded step; throws std::invalid_argument when `object_state` is
+  /// not of the layout's size.
+  std::vector<float> operator()(const sim::Proprio& proprio,
+                                const std::vector<double>& object_state) const;
+  /// The observation of the world now.
+  std::vector<float> operator()(const sim::World& world) const;
+
+ private:
+  sim::ObjectStateLayout layout_;
+  int size_ = 0;
+};
+
+}  // namespace tra::policy

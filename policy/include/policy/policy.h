@@ -1,0 +1,61 @@
+#pragma once
+
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "policy/checkpoint.h"
+#include "sim/episode.h"
+#include "sim/world.h"
+
+namespace tra::policy {
+
+/// Sets how many threads torch uses in this process (inference of one small network is fastest
+/// on one; training sets its own).
+void set_torch_threads(int threads);
+
+/// A trained policy driving the arm: loaded from a checkpoint, conditioned on an instruction
+/// (xi) or a goal (psi), it chooses each control step's action. Not thread-safe; one per
+/// thread. Movable, not copyable.
+class Policy final : public sim::Driver {
+ public:
+  /// Loads a checkpoint. With `scene`, it must have been trained on that scene. Throws
+  /// std::invalid_argument naming the file and what does not fit.
+  static std::unique_ptr<Policy> load(const std::filesystem::path& checkpoint,
+                                      const std::string& scene = "");
+  ~Policy() override;
+  Policy(const Policy&) = delete;
+  Policy& operator=(const Policy&) = delete;
+
+  const CheckpointInfo& info() const;
+
+  /// Conditions on an instruction; words unseen in training map to the unknown token. Throws
+  /// std::invalid_argument for a method without language (gcbc).
+  void condition_on_instruction(const std::string& instruction);
+  /// Conditions on a goal state (state mode): the proprio and object state of the goal.
+  /// Throws std::invalid_argument for a method without goals (lcbc) or an object state not of
+  /// the checkpoint's scene.
+  void condition_on_goal(const sim::Proprio& proprio, const std::vector<double>& object_state);
+  /// Conditions on the world's current state as the goal.
+  void condition_on_goal(const sim::World& goal);
+  /// "language", "goal", or "" before any conditioning.
+  const std::string& conditioning() const;
+
+  /// The action for the world now: motion clipped into the world's action limits, gripper 0 or
+  /// 1. Throws std::runtime_error when not conditioned, or when the network's output is not
+  /// finite (naming the component).
+  sim::Action act(const sim::World& world) override;
+  std::string name() const override { return "policy:" + info().id; }
+
+  /// phi(s) . z for the world now, cosine in [-1, 1]: TRA's learned progress towards the
+  /// conditioning (NaN for gcbc and lcbc, which have no phi).
+  double alignment(const sim::World& world);
+
+ private:
+  struct Impl;
+  explicit Policy(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace tra::policy

@@ -1,0 +1,343 @@
+#include "policy/dataset.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <memory>
+#include <numeric>
+#include <set>
+#include <stdexcept>
+
+#include "sim/episode_file.h"
+#include "sim/error.h"
+#include "sim/object_state.h"
+#include "sim/task.h"
+#include "sim/world.h"
+
+namespace tra::policy {
+namespace {
+
+namespace fs = std::filesystem;
+
+constexpr float kMinStd = 1e-3f;
+
+void fnv(std::uint64_t& hash, const void* data, std::size_t size) {
+  const auto* bytes = static_cast<const unsigned char*>(data);
+  for (std::size_t i = 0; i < size; ++i) hash = (hash ^ bytes[i]) * 0x100000001b3ULL;
+}
+
+bool matches(const sim::EpisodeSummary& s, const DatasetFilter& f) {
+  return (f.scene.empty() || s.scene == f.scene) && (f.kind.empty() || s.kind == f.kind) &&
+         (f.driver.empty() || s.driver == f.driver) &&
+         (f.tasks.empty() || std::find(f.tasks.begin(), f.tasks.end(), s.task) != f.tasks.end());
+}
+
+std::vector<fs::path> episode_files(const std::vector<fs::path>& sources) {
+  std::vector<fs::path> files;
+  for (const auto& source : sources) {
+    std::error_code error;
+    if (fs::is_directory(source, error)) {
+      std::vector<fs::path> here;
+      for (const auto& entry : fs::directory_iterator(source)) {
+        const std::string name = entry.path().filename().string();
+        if (entry.is_regular_file() && entry.path().extension() == ".h5" && name[0] != '.') {
+          here.push_back(entry.path());
+        }
+      }
+      std::sort(here.begin(), here.end());
+      files.insert(files.end(), here.begin(), here.end());
+    } else if (fs::is_regular_file(source, error)) {
+      files.push_back(source);
+    } else {
+      throw std::invalid_argument("dataset source '" + source.string() +
+                                  "': no such folder or file");
+    }
+  }
+  return files;
+}
+
+Normalisation normalisation_of(const std::vector<const float*>& rows, int width) {
+  Normalisation n;
+  n.mean.assign(static_cast<std::size_t>(width), 0.0f);
+  n.std.assign(static_cast<std::size_t>(width), 1.0f);
+  if (rows.empty()) return n;
+  std::vector<double> sum(static_cast<std::size_t>(width), 0.0), square(sum);
+  for (const float* row : rows) {
+    for (int i = 0; i < width; ++i) {
+      sum[static_cast<std::size_t>(i)] += row[i];
+      square[static_cast<std::size_t>(i)] += static_cast<double>(row[i]) * row[i];
+    }
+  }
+  const auto count = static_cast<double>(rows.size());
+  for (std::size_t i = 0; i < sum.size(); ++i) {
+    const double mean = sum[i] / count;
+    const double variance = std::max(0.0, square[i] / count - mean * mean);
+    n.mean[i] = static_cast<float>(mean);
+    n.std[i] = std::max(kMinStd, static_cast<float>(std::sqrt(variance)));
+  }
+  return n;
+}
+
+}  // namespace
+
+Dataset::Dataset(std::string scene, int observation_size, std::vector<DatasetEpisode> episodes,
+                 std::vector<std::string> tasks, std::vector<std::string> instructions)
+    : scene_(std::move(scene)),
+      observation_size_(observation_size),
+      episodes_(std::move(episodes)),
+      tasks_(std::move(tasks)),
+      instructions_(std::move(instructions)) {
+  report_.episodes = static_cast<int>(episodes_.size());
+}
+
+Dataset Dataset::load(const std::vector<fs::path>& sources, const DatasetFilter& filter) {
+  DatasetReport report;
+  std::vector<std::pair<fs::path, sim::EpisodeSummary>> taken;
+  std::string scene_name = filter.scene;
+  std::map<std::string, std::vector<sim::Task>> tasks_of_scene;
+  auto task_of = [&](const std::string& scene, const std::string& id) -> const sim::Task* {
+    auto it = tasks_of_scene.find(scene);
+    if (it == tasks_of_scene.end()) {
+      std::vector<sim::Task> tasks;
+      try {
+        const sim::Scene s = sim::load_scene(scene);
+        if (sim::scene_has_tasks(scene)) tasks = sim::load_tasks(s);
+      } catch (const sim::InputError&) {
+        // a scene that no longer exists: its episodes keep their recorded instruction only
+      }
+      it = tasks_of_scene.emplace(scene, std::move(tasks)).first;
+    }
+    for (const auto& t : it->second) {
+      if (t.id == id) return &t;
+    }
+    return nullptr;
+  };
+
+  for (const auto& file : episode_files(sources)) {
+    ++report.files;
+    sim::EpisodeSummary summary;
+    try {
+      summary = sim::read_episode_summary(file);
+    } catch (const sim::InputError& e) {
+      report.unreadable.push_back(e.what());
+      continue;
+    }
+    if (!matches(summary, filter)) {
+      ++report.filtered_out;
+      continue;
+    }
+    if (const sim::Task* t = task_of(summary.scene, summary.task); t && t->compositional) {
+      ++report.compositional;
+      continue;
+    }
+    if (!summary.progress.success && !filter.include_failed) {
+      ++report.failed;
+      continue;
+    }
+    if (scene_name.empty()) scene_name = summary.scene;
+    if (summary.scene != scene_name) {
+      throw std::invalid_argument("dataset: episodes of several scenes ('" + scene_name +
+                                  "' and '" + summary.scene + "' in '" + file.string() +
+                                  "'); pick one with a scene filter");
+    }
+    taken.emplace_back(file, std::move(summary));
+  }
+  if (taken.empty()) {
+    std::string why = std::to_string(report.files) + " episode files, " +
+                      std::to_string(report.filtered_out) + " not matching the filter, " +
+                      std::to_string(report.failed) + " failed, " +
+                      std::to_string(report.compositional) + " of compositional tasks, " +
+                      std::to_string(report.unreadable.size()) + " unreadable";
+    std::string where;
+    for (const auto& s : sources) where += (where.empty() ? "" : ", ") + s.string();
+    throw std::invalid_argument("dataset: no episodes to learn from in " + where + " (" + why +
+                                ")");
+  }
+
+  const sim::Scene scene = sim::load_scene(scene_name);
+  const StateObservation observe(scene);
+  std::unique_ptr<sim::World> world;  // only for files recorded before object states were
+  std::vector<DatasetEpisode> episodes;
+  std::vector<std::string> instructions;
+  std::map<std::string, int> instruction_ids;
+  std::set<std::string> task_ids;
+  auto instruction_id = [&](const std::string& text) {
+    const auto [it, added] = instruction_ids.emplace(text, static_cast<int>(instructions.size()));
+    if (added) instructions.push_back(text);
+    return it->second;
+  };
+  for (const auto& [file, summary] : taken) {
+    sim::EpisodeRecord record;
+    try {
+      record = sim::read_episode_file(file, sim::EpisodeContent::kWithoutFrames);
+      if (record.object_states.empty()) {
+        if (!world) world = std::make_unique<sim::World>(scene);
+        record.object_states = sim::object_states_of(*world, record.states);
+      }
+      DatasetEpisode e;
+      e.id = summary.id;
+      e.task = summary.task;
+      e.steps = summary.steps;
+      e.observations.reserve(static_cast<std::size_t>(e.steps + 1) *
+                             static_cast<std::size_t>(observe.size()));
+      for (int t = 0; t <= e.steps; ++t) {
+        const auto row = observe(record.proprio[static_cast<std::size_t>(t)],
+                                 record.object_states[static_cast<std::size_t>(t)]);
+        e.observations.insert(e.observations.end(), row.begin(), row.end());
+      }
+      for (const auto& a : record.actions) {
+        for (const double v : a) e.actions.push_back(static_cast<float>(v));
+      }
+      e.instructions.push_back(instruction_id(summary.instruction));
+      if (const sim::Task* t = task_of(summary.scene, summary.task)) {
+        e.instructions.front() = instruction_id(t->instruction);
+        if (summary.instruction != t->instruction) {
+          e.instructions.push_back(instruction_id(summary.instruction));
+        }
+        for (const auto& p : t->paraphrases) e.instructions.push_back(instruction_id(p));
+      }
+      task_ids.insert(e.task);
+      episodes.push_back(std::move(e));
+    } catch (const std::exception& error) {
+      // an unreadable file or one recorded by another build: say which, learn from the rest
+      report.unreadable.push_back(file.string() + ": " + error.what());
+    }
+  }
+  std::vector<std::string> tasks(task_ids.begin(), task_ids.end());
+  for (auto& e : episodes) {
+    e.task_index = static_cast<int>(std::lower_bound(tasks.begin(), tasks.end(), e.task) -
+                                    tasks.begin());
+  }
+  Dataset dataset(scene_name, observe.size(), std::move(episodes), std::move(tasks),
+                  std::move(instructions));
+  report.episodes = static_cast<int>(dataset.episodes_.size());
+  dataset.report_ = std::move(report);
+  if (dataset.episodes_.empty()) {
+    throw std::invalid_argument("dataset: none of the " + std::to_string(taken.size()) +
+                                " matching episodes could be read; first: " +
+                                dataset.report_.unreadable.front());
+  }
+  return dataset;
+}
+
+long long Dataset::steps() const {
+  long long total = 0;
+  for (const auto& e : episodes_) total += e.steps;
+  return total;
+}
+
+Normalisation Dataset::observation_normalisation() const {
+  std::vector<const float*> rows;
+  for (const auto& e : episodes_) {
+    for (int t = 0; t <= e.steps; ++t) {
+      rows.push_back(e.observations.data() + static_cast<std::size_t>(t * observation_size_));
+    }
+  }
+  return normalisation_of(rows, observation_size_);
+}
+
+Normalisation Dataset::action_normalisation() const {
+  std::vector<const float*> rows;
+  for (const auto& e : episodes_) {
+    for (int t = 0; t < e.steps; ++t) rows.push_back(e.actions.data() + 7 * t);
+  }
+  return normalisation_of(rows, 6);
+}
+
+Vocabulary Dataset::vocabulary() const { return Vocabulary::build(instructions_); }
+
+std::string Dataset::fingerprint() const {
+  std::uint64_t hash = 0xcbf29ce484222325ULL;
+  fnv(hash, scene_.data(), scene_.size());
+  fnv(hash, &observation_size_, sizeof observation_size_);
+  for (const auto& e : episodes_) {
+    fnv(hash, e.id.data(), e.id.size() + 1);
+    fnv(hash, &e.steps, sizeof e.steps);
+  }
+  char hex[17];
+  std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(hash));
+  return hex;
+}
+
+std::pair<Dataset, Dataset> Dataset::split(double fraction, std::uint64_t seed) const {
+  std::mt19937_64 rng(seed);
+  std::vector<std::vector<std::size_t>> by_task(tasks_.size());
+  for (std::size_t i = 0; i < episodes_.size(); ++i) {
+    by_task[static_cast<std::size_t>(episodes_[i].task_index)].push_back(i);
+  }
+  std::vector<DatasetEpisode> first, second;
+  for (auto& indices : by_task) {
+    std::shuffle(indices.begin(), indices.end(), rng);
+    auto held = static_cast<std::size_t>(std::lround(fraction * static_cast<double>(indices.size())));
+    if (indices.size() >= 2) held = std::clamp<std::size_t>(held, 1, indices.size() - 1);
+    for (std::size_t k = 0; k < indices.size(); ++k) {
+      (k < held ? second : first).push_back(episodes_[indices[k]]);
+    }
+  }
+  return {Dataset(scene_, observation_size_, std::move(first), tasks_, instructions_),
+          Dataset(scene_, observation_size_, std::move(second), tasks_, instructions_)};
+}
+
+BatchSampler::BatchSampler(const Dataset& dataset, SamplerOptions options)
+    : dataset_(dataset), options_(options), rng_(options.seed) {
+  if (options_.batch_size < 1) throw std::invalid_argument("batch size must be at least 1");
+  if (!(options_.gamma >= 0.0 && options_.gamma < 1.0)) {
+    throw std::invalid_argument("gamma must be in [0, 1)");
+  }
+  options_.per_episode = std::max(1, options_.per_episode);
+}
+
+int BatchSampler::geometric_offset(std::mt19937_64& rng, double gamma) {
+  // failures before the first success of probability 1 - gamma, plus one
+  std::geometric_distribution<int> geometric(1.0 - gamma);
+  return 1 + geometric(rng);
+}
+
+Batch BatchSampler::next() {
+  const auto& episodes = dataset_.episodes();
+  const int width = dataset_.observation_size();
+  Batch b;
+  b.size = options_.batch_size;
+  b.observation_size = width;
+  const auto rows = static_cast<std::size_t>(b.size);
+  const auto w = static_cast<std::size_t>(width);
+  b.observations.resize(rows * w);
+  b.next_observations.resize(rows * w);
+  b.futures.resize(rows * w);
+  b.goals.resize(rows * w);
+  b.actions.resize(rows * 7);
+  std::uniform_int_distribution<std::size_t> pick_episode(0, episodes.size() - 1);
+  std::size_t episode = 0;
+  for (int i = 0; i < b.size; ++i) {
+    // a run of per_episode elements from one episode, each at its own time
+    if (i % options_.per_episode == 0) {
+      do {
+        episode = pick_episode(rng_);
+      } while (episodes[episode].steps < 1);
+    }
+    const DatasetEpisode& e = episodes[episode];
+    const int t = std::uniform_int_distribution<int>(0, e.steps - 1)(rng_);
+    const int k = geometric_offset(rng_, options_.gamma);
+    const int future = std::min(t + k, e.steps);
+    const auto row = static_cast<std::size_t>(i);
+    auto copy = [&](std::vector<float>& to, int step) {
+      std::copy_n(e.observations.begin() + static_cast<std::ptrdiff_t>(step) * width, width,
+                  to.begin() + static_cast<std::ptrdiff_t>(row * w));
+    };
+    copy(b.observations, t);
+    copy(b.next_observations, t + 1);
+    copy(b.futures, future);
+    copy(b.goals, e.steps);
+    std::copy_n(e.actions.begin() + 7 * t, 7, b.actions.begin() + static_cast<std::ptrdiff_t>(7 * row));
+    const auto which = std::uniform_int_distribution<std::size_t>(0, e.instructions.size() - 1)(rng_);
+    b.instructions.push_back(e.instructions[which]);
+    b.episodes.push_back(static_cast<int>(episode));
+    b.tasks.push_back(e.task_index);
+    b.times.push_back(t);
+    b.offsets.push_back(future - t);
+  }
+  return b;
+}
+
+}  // namespace tra::policy

@@ -1,0 +1,56 @@
+#include "policy/vocabulary.h"
+
+#include <cctype>
+
+namespace tra::policy {
+
+Vocabulary::Vocabulary() = default;
+
+std::vector<std::string> Vocabulary::split(const std::string& text) {
+  std::vector<std::string> words;
+  std::string word;
+  for (const char c : text) {
+    const auto u = static_cast<unsigned char>(c);
+    if (std::isalnum(u)) {
+      word.push_back(static_cast<char>(std::tolower(u)));
+    } else if (!word.empty()) {
+      words.push_back(std::move(word));
+      word.clear();
+    }
+  }
+  if (!word.empty()) words.push_back(std::move(word));
+  return words;
+}
+
+Vocabulary Vocabulary::build(const std::vector<std::string>& sentences) {
+  std::vector<std::string> words;
+  std::map<std::string, bool> seen;
+  for (const auto& sentence : sentences) {
+    for (auto& w : split(sentence)) {
+      if (seen.emplace(w, true).second) words.push_back(std::move(w));
+    }
+  }
+  return from_words(words);
+}
+
+Vocabulary Vocabulary::from_words(const std::vector<std::string>& words) {
+  Vocabulary v;
+  for (const auto& w : words) {
+    if (v.ids_.emplace(w, static_cast<std::int64_t>(v.words_.size()) + 2).second) {
+      v.words_.push_back(w);
+    }
+  }
+  return v;
+}
+
+std::vector<std::int64_t> Vocabulary::encode(const std::string& text) const {
+  std::vector<std::int64_t> ids;
+  for (const auto& w : split(text)) {
+    const auto it = ids_.find(w);
+    ids.push_back(it == ids_.end() ? kUnknown : it->second);
+  }
+  if (ids.empty()) ids.push_back(kUnknown);
+  return ids;
+}
+
+}  // namespace tra::policy

@@ -1,0 +1,123 @@
+#include "policy/policy.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+#include <torch/torch.h>
+
+#include "policy/observation.h"
+#include "policy/vocabulary.h"
+#include "sim/scene.h"
+#include "trainer/checkpoint_file.h"
+#include "trainer/tensors.h"
+
+namespace tra::policy {
+
+void set_torch_threads(int threads) { torch::set_num_threads(std::max(1, threads)); }
+
+struct Policy::Impl {
+  LoadedCheckpoint checkpoint;
+  Vocabulary vocabulary;
+  std::unique_ptr<StateObservation> observe;
+  torch::Tensor z;  // [1, *]: the conditioning as the head reads it
+  std::string conditioning;
+
+  torch::Tensor observation(const sim::Proprio& proprio, const std::vector<double>& objects) {
+    const std::vector<float> row = (*observe)(proprio, objects);
+    return checkpoint.model->normalise(
+        torch::tensor(row, torch::kFloat).unsqueeze(0));
+  }
+};
+
+Policy::Policy(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+Policy::~Policy() = default;
+
+std::unique_ptr<Policy> Policy::load(const std::filesystem::path& path, const std::string& scene) {
+  auto impl = std::make_unique<Impl>();
+  impl->checkpoint = load_checkpoint(path);
+  const CheckpointInfo& info = impl->checkpoint.info;
+  if (!scene.empty() && info.scene != scene) {
+    throw std::invalid_argument("checkpoint '" + path.string() + "' was trained on scene '" +
+                                info.scene + "', not '" + scene + "'");
+  }
+  if (info.config.mode != ObservationMode::kState) {
+    throw std::invalid_argument("checkpoint '" + path.string() + "': mode '" +
+                                to_string(info.config.mode) + "' cannot drive yet");
+  }
+  impl->observe = std::make_unique<StateObservation>(sim::load_scene(info.scene));
+  if (impl->observe->size() != info.observation_size) {
+    throw std::invalid_argument("checkpoint '" + path.string() + "' sees " +
+                                std::to_string(info.observation_size) +
+                                " values per observation; scene '" + info.scene + "' now has " +
+                                std::to_string(impl->observe->size()));
+  }
+  impl->vocabulary = Vocabulary::from_words(info.vocabulary);
+  return std::unique_ptr<Policy>(new Policy(std::move(impl)));
+}
+
+const CheckpointInfo& Policy::info() const { return impl_->checkpoint.info; }
+const std::string& Policy::conditioning() const { return impl_->conditioning; }
+
+void Policy::condition_on_instruction(const std::string& instruction) {
+  if (!takes_language(info().config.method)) {
+    throw std::invalid_argument("policy '" + info().id + "' (" + to_string(info().config.method) +
+                                ") takes goals, not instructions");
+  }
+  torch::NoGradGuard no_grad;
+  impl_->z = impl_->checkpoint.model->encode_instruction(pad_tokens({impl_->vocabulary.encode(instruction)}));
+  impl_->conditioning = "language";
+}
+
+void Policy::condition_on_goal(const sim::Proprio& proprio, const std::vector<double>& objects) {
+  if (!takes_goals(info().config.method)) {
+    throw std::invalid_argument("policy '" + info().id + "' (" + to_string(info().config.method) +
+                                ") takes instructions, not goals");
+  }
+  torch::NoGradGuard no_grad;
+  impl_->z = impl_->checkpoint.model->encode_goal(impl_->observation(proprio, objects));
+  impl_->conditioning = "goal";
+}
+
+void Policy::condition_on_goal(const sim::World& goal) {
+  condition_on_goal(goal.proprio(), sim::object_state(goal));
+}
+
+sim::Action Policy::act(const sim::World& world) {
+  if (!impl_->z.defined()) {
+    throw std::runtime_error("policy '" + info().id + "': no instruction or goal to act on");
+  }
+  torch::NoGradGuard no_grad;
+  PolicyModel& model = impl_->checkpoint.model;
+  const torch::Tensor s = impl_->observation(world.proprio(), sim::object_state(world));
+  const torch::Tensor raw = model->denormalise_action(model->act(model->encode_state(s), impl_->z));
+  const auto a = raw.accessor<float, 2>();
+  const sim::ActionLimits& limits = world.options().action_limits;
+  sim::Action action{};
+  for (int i = 0; i < 7; ++i) {
+    const double v = a[0][i];
+    if (!std::isfinite(v)) {
+      throw std::runtime_error("policy '" + info().id + "': action component " +
+                               std::to_string(i) + " is not finite");
+    }
+    const double bound = 0.999 * (i < 3 ? limits.max_translation_m : limits.max_rotation_rad);
+    action[static_cast<std::size_t>(i)] = i < 6 ? std::clamp(v, -bound, bound) : v;
+  }
+  return action;
+}
+
+double Policy::alignment(const sim::World& world) {
+  const Method m = info().config.method;
+  if (!impl_->z.defined() || m == Method::kGcbc || m == Method::kLcbc) {
+    return std::numeric_limits<double>::quiet_NaN();
+  }
+  torch::NoGradGuard no_grad;
+  namespace F = torch::nn::functional;
+  const torch::Tensor s = impl_->observation(world.proprio(), sim::object_state(world));
+  const torch::Tensor phi = impl_->checkpoint.model->encode_state(s);
+  return F::cosine_similarity(phi, impl_->z, F::CosineSimilarityFuncOptions().dim(1))
+      .item<double>();
+}
+
+}  // namespace tra::policy

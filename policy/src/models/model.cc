@@ -1,0 +1,124 @@
+#include "models/model.h"
+
+#include <cmath>
+
+namespace tra::policy {
+
+MlpImpl::MlpImpl(int in, int hidden, int hidden_layers, int out) {
+  int width = in;
+  for (int i = 0; i < hidden_layers; ++i) {
+    net_->push_back(torch::nn::Linear(width, hidden));
+    net_->push_back(torch::nn::LayerNorm(torch::nn::LayerNormOptions({hidden})));
+    net_->push_back(torch::nn::ReLU());
+    width = hidden;
+  }
+  net_->push_back(torch::nn::Linear(width, out));
+  register_module("net", net_);
+}
+
+torch::Tensor MlpImpl::forward(const torch::Tensor& x) { return net_->forward(x); }
+
+InstructionEncoderImpl::InstructionEncoderImpl(std::int64_t vocabulary, int embedding, int hidden,
+                                               int out)
+    : words_(register_module(
+          "words", torch::nn::Embedding(torch::nn::EmbeddingOptions(vocabulary, embedding)
+                                            .padding_idx(0)))),
+      mlp_(register_module("mlp", Mlp(embedding, hidden, 1, out))) {}
+
+torch::Tensor InstructionEncoderImpl::forward(const torch::Tensor& tokens) {
+  const torch::Tensor mask = tokens.ne(0).to(torch::kFloat).unsqueeze(-1);
+  const torch::Tensor mean =
+      (words_->forward(tokens) * mask).sum(1) / mask.sum(1).clamp_min(1.0);
+  return mlp_->forward(mean);
+}
+
+namespace {
+bool aligned(Method m) { return m == Method::kTra || m == Method::kGrif || m == Method::kAwr; }
+}  // namespace
+
+PolicyModelImpl::PolicyModelImpl(const TrainConfig& config, int observation_size,
+                                 std::int64_t vocabulary)
+    : config_(config) {
+  const int d = config.latent;
+  int state_code = d, z = d, head_layers = config.head_layers;
+  if (aligned(config.method)) {
+    phi_ = register_module("phi", Mlp(observation_size, config.hidden, config.encoder_layers, d));
+    psi_ = register_module("psi", Mlp(observation_size, config.hidden, config.encoder_layers, d));
+  } else {
+    // early fusion: the same depth as encoders plus head, over the raw inputs
+    state_code = observation_size;
+    z = config.method == Method::kGcbc ? observation_size : d;
+    head_layers += config.encoder_layers;
+  }
+  if (takes_language(config.method)) {
+    xi_ = register_module("xi", InstructionEncoder(vocabulary, config.word_embedding,
+                                                   config.hidden, d));
+  }
+  head_ = register_module("head", Mlp(state_code + z, config.hidden, head_layers, 7));
+  const double initial = std::log(1.0 / config.temperature);
+  log_temporal_scale_ = register_parameter("log_temporal_scale", torch::full({1}, initial));
+  log_task_scale_ = register_parameter("log_task_scale", torch::full({1}, initial));
+  observation_mean_ = register_buffer("observation_mean", torch::zeros({observation_size}));
+  observation_std_ = register_buffer("observation_std", torch::ones({observation_size}));
+  action_mean_ = register_buffer("action_mean", torch::zeros({6}));
+  action_std_ = register_buffer("action_std", torch::ones({6}));
+}
+
+torch::Tensor PolicyModelImpl::normalise(const torch::Tensor& observation) const {
+  return (observation - observation_mean_) / observation_std_;
+}
+
+torch::Tensor PolicyModelImpl::normalise_action(const torch::Tensor& action) const {
+  const torch::Tensor motion = (action.slice(1, 0, 6) - action_mean_) / action_std_;
+  const torch::Tensor gripper = action.slice(1, 6, 7).gt(0.5).to(torch::kFloat) * 2.0 - 1.0;
+  return torch::cat({motion, gripper}, 1);
+}
+
+torch::Tensor PolicyModelImpl::denormalise_action(const torch::Tensor& normalised) const {
+  const torch::Tensor motion = normalised.slice(1, 0, 6) * action_std_ + action_mean_;
+  const torch::Tensor gripper = normalised.slice(1, 6, 7).gt(0.0).to(torch::kFloat);
+  return torch::cat({motion, gripper}, 1);
+}
+
+torch::Tensor PolicyModelImpl::encode_state(const torch::Tensor& observation) {
+  return phi_ ? phi_->forward(observation) : observation;
+}
+
+torch::Tensor PolicyModelImpl::encode_goal(const torch::Tensor& observation) {
+  return psi_ ? psi_->forward(observation) : observation;
+}
+
+torch::Tensor PolicyModelImpl::encode_instruction(const torch::Tensor& tokens) {
+  TORCH_CHECK(!xi_.is_empty(), "this method takes no instructions");
+  return xi_->forward(tokens);
+}
+
+torch::Tensor PolicyModelImpl::act(const torch::Tensor& state_code, const torch::Tensor& z) {
+  return head_->forward(torch::cat({state_code, z}, 1));
+}
+
+torch::Tensor PolicyModelImpl::temporal_scale() const {
+  return log_temporal_scale_.clamp_max(std::log(100.0)).exp();
+}
+
+torch::Tensor PolicyModelImpl::task_scale() const {
+  return log_task_scale_.clamp_max(std::log(100.0)).exp();
+}
+
+void PolicyModelImpl::set_normalisation(const std::vector<float>& observation_mean,
+                                        const std::vector<float>& observation_std,
+                                        const std::vector<float>& action_mean,
+                                        const std::vector<float>& action_std) {
+  torch::NoGradGuard no_grad;
+  auto put = [](torch::Tensor& to, const std::vector<float>& values) {
+    TORCH_CHECK(static_cast<std::int64_t>(values.size()) == to.numel(),
+                "normalisation of ", values.size(), " values for a buffer of ", to.numel());
+    to.copy_(torch::tensor(values));
+  };
+  put(observation_mean_, observation_mean);
+  put(observation_std_, observation_std);
+  put(action_mean_, action_mean);
+  put(action_std_, action_std);
+}
+
+}  // namespace tra::policy

@@ -1,0 +1,56 @@
+#pragma once
+// Expert demonstrations recorded into a folder for the policy tests, as `station demos
+// --no-frames` records them (no frames; object states stored).
+
+#include <chrono>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "sim/episode.h"
+#include "sim/episode_file.h"
+#include "sim/expert.h"
+#include "sim/object_state.h"
+#include "sim/task.h"
+
+namespace tra::policy::test {
+
+inline void record_demos(const std::filesystem::path& dir, const std::string& scene_name,
+                         const std::vector<std::string>& tasks, int per_task) {
+  std::filesystem::create_directories(dir);
+  const sim::Scene scene = sim::load_scene(scene_name);
+  sim::World world(scene);
+  for (const auto& id : tasks) {
+    const sim::Task task = sim::find_task(scene, id);
+    for (int seed = 0; seed < per_task; ++seed) {
+      sim::ScriptedExpert expert(task.expert);
+      sim::EpisodeOptions options;
+      options.stop_on_success = false;
+      const sim::EpisodeResult e = sim::run_episode(world, task, expert, seed, options);
+      sim::EpisodeRecord r;
+      sim::EpisodeSummary& s = r.summary;
+      const auto now = std::chrono::system_clock::now();
+      s.id = sim::make_episode_id(now, scene_name, id, static_cast<std::uint64_t>(seed));
+      s.scene = scene_name;
+      s.task = id;
+      s.instruction = task.instruction;
+      s.driver = "expert";
+      s.kind = "demo";
+      s.seed = static_cast<std::uint64_t>(seed);
+      s.started_at = sim::format_utc_timestamp(now);
+      s.steps = e.steps;
+      s.progress = e.progress;
+      r.states = e.states;
+      r.actions = e.actions;
+      r.proprio = e.proprio;
+      r.proprio.push_back(world.proprio());  // the result's proprio stops before the last state
+      r.step_wall_s.assign(static_cast<std::size_t>(e.steps), 0.0);
+      r.sub_goals_met.assign(static_cast<std::size_t>(e.steps) + 1,
+                             std::vector<std::uint8_t>(e.progress.sub_goals.size(), 0));
+      r.object_states = sim::object_states_of(world, e.states);
+      sim::write_episode_file(r, dir / (s.id + ".h5"));
+    }
+  }
+}
+
+}  // namespace tra::policy::test

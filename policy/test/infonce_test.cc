@@ -1,0 +1,106 @@
+// The contrastive objective and the future offset, against values worked out by hand.
+
+#include "objectives/infonce.h"
+
+#include <cmath>
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "models/model.h"
+#include "objectives/losses.h"
+#include "policy/dataset.h"
+
+namespace tra::policy {
+namespace {
+
+TEST(SymmetricInfoNce, EqualsTheHandComputedValueOnATwoByTwoBatch) {
+  // unit vectors at 0 and 90 degrees, and their partners at 0 and 60 degrees
+  const torch::Tensor u = torch::tensor({{1.0f, 0.0f}, {0.0f, 1.0f}});
+  const torch::Tensor v = torch::tensor({{1.0f, 0.0f}, {0.5f, std::sqrt(3.0f) / 2}});
+  const torch::Tensor scale = torch::tensor({2.0f});
+  // logits = 2 * cosines: [[2, 1], [0, sqrt 3]]
+  const double m00 = 2, m01 = 1, m10 = 0, m11 = std::sqrt(3.0);
+  const double row0 = -m00 + std::log(std::exp(m00) + std::exp(m01));
+  const double row1 = -m11 + std::log(std::exp(m10) + std::exp(m11));
+  const double column0 = -m00 + std::log(std::exp(m00) + std::exp(m10));
+  const double column1 = -m11 + std::log(std::exp(m01) + std::exp(m11));
+  const double expected = 0.5 * ((row0 + row1) / 2 + (column0 + column1) / 2);
+
+  const InfoNceResult r = symmetric_infonce(u, v, scale);
+  EXPECT_NEAR(r.loss.item<double>(), expected, 1e-6);
+  EXPECT_NEAR(r.row_loss[0].item<double>(), row0, 1e-6);
+  EXPECT_NEAR(r.row_loss[1].item<double>(), row1, 1e-6);
+  EXPECT_DOUBLE_EQ(r.accuracy.item<double>(), 1.0);
+}
+
+TEST(SymmetricInfoNce, IsLowestForAlignedPairs) {
+  torch::manual_seed(3);
+  const torch::Tensor u = torch::randn({16, 8});
+  const torch::Tensor scale = torch::tensor({10.0f});
+  const double aligned = symmetric_infonce(u, u, scale).loss.item<double>();
+  const double shuffled =
+      symmetric_infonce(u, u.index({torch::randperm(16)}), scale).loss.item<double>();
+  const double random = symmetric_infonce(u, torch::randn({16, 8}), scale).loss.item<double>();
+  EXPECT_LT(aligned, shuffled);
+  EXPECT_LT(aligned, random);
+  EXPECT_LT(aligned, 0.1);
+  // at a small scale every pair looks alike: about log K
+  const double flat =
+      symmetric_infonce(u, torch::randn({16, 8}), torch::tensor({0.01f})).loss.item<double>();
+  EXPECT_NEAR(flat, std::log(16.0), 0.05);
+}
+
+TEST(SymmetricInfoNce, ExcludedPairsLeaveBothSoftmaxes) {
+  // two identical rows are each other's false negatives: masked, the loss is as if alone
+  const torch::Tensor u = torch::tensor({{1.0f, 0.0f}, {1.0f, 0.0f}, {0.0f, 1.0f}});
+  const torch::Tensor scale = torch::tensor({5.0f});
+  const torch::Tensor labels = torch::tensor({7, 7, 8}, torch::kLong);
+  const InfoNceResult masked = symmetric_infonce(u, u, scale, same_label_pairs(labels));
+  const InfoNceResult unmasked = symmetric_infonce(u, u, scale);
+  EXPECT_LT(masked.loss.item<double>(), unmasked.loss.item<double>());
+  // rows 0 and 1 see only themselves and the orthogonal row 2; row 2 sees all three (the
+  // columns likewise, by symmetry)
+  const double expected = (2 * std::log(1 + std::exp(-5.0)) + std::log(1 + 2 * std::exp(-5.0))) / 3;
+  EXPECT_NEAR(masked.loss.item<double>(), expected, 1e-6);
+  EXPECT_TRUE(same_label_pairs(labels)[0][1].item<bool>());
+  EXPECT_FALSE(same_label_pairs(labels)[0][0].item<bool>());
+}
+
+TEST(SymmetricInfoNce, ItsGradientReachesBothEncoders) {
+  TrainConfig config;
+  config.latent = 8;
+  config.hidden = 16;
+  PolicyModel model(config, 5, 10);
+  const torch::Tensor s = torch::randn({6, 5}), future = torch::randn({6, 5});
+  symmetric_infonce(model->encode_state(s), model->encode_goal(future), model->temporal_scale())
+      .loss.backward();
+  for (const char* encoder : {"phi", "psi"}) {
+    double gradient = 0;
+    for (const auto& p : model->named_parameters()) {
+      if (p.key().rfind(encoder, 0) == 0 && p.value().grad().defined()) {
+        gradient += p.value().grad().abs().sum().item<double>();
+      }
+    }
+    EXPECT_GT(gradient, 0.0) << encoder;
+  }
+}
+
+TEST(GeometricOffset, HasTheMeanOneOverOneMinusGamma) {
+  std::mt19937_64 rng(11);
+  for (const double gamma : {0.5, 0.95}) {
+    double sum = 0;
+    int smallest = 1 << 30;
+    constexpr int kDraws = 200000;
+    for (int i = 0; i < kDraws; ++i) {
+      const int k = BatchSampler::geometric_offset(rng, gamma);
+      sum += k;
+      smallest = std::min(smallest, k);
+    }
+    EXPECT_NEAR(sum / kDraws, 1.0 / (1.0 - gamma), 0.02 / (1.0 - gamma)) << gamma;
+    EXPECT_EQ(smallest, 1);
+  }
+}
+
+}  // namespace
+}  // namespace tra::policy

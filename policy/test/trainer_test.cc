@@ -1,0 +1,221 @@
+// Training for real on a few expert demonstrations of the drawer scene: the loss falls, the
+// checkpoint round-trips, bad checkpoints are named, runs resume, and the representations
+// align on held-out episodes.
+
+#include "policy/trainer.h"
+
+#include <fstream>
+
+#include <gtest/gtest.h>
+
+#include "demo_data.h"
+#include "models/model.h"
+#include "policy/policy.h"
+#include "trainer/checkpoint_file.h"
+
+namespace tra::policy {
+namespace {
+
+namespace fs = std::filesystem;
+
+class TrainerTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = fs::temp_directory_path() / ("tra_trainer_test_" + std::to_string(::getpid()));
+    fs::remove_all(dir_);
+    test::record_demos(dir_ / "demos", "drawer", {"open_drawer", "close_drawer", "put_mushroom_in_drawer"}, 6);
+  }
+  static void TearDownTestSuite() { fs::remove_all(dir_); }
+
+  static TrainConfig small(Method method, long long steps) {
+    TrainConfig c;
+    c.method = method;
+    c.latent = 32;
+    c.hidden = 64;
+    c.batch = 32;
+    c.steps = steps;
+    c.warmup_steps = 0;
+    c.learning_rate = 1e-3;
+    c.log_every = 10;
+    c.checkpoint_every = 1000000;
+    return c;
+  }
+
+  static fs::path dir_;
+};
+fs::path TrainerTest::dir_;
+
+TEST_F(TrainerTest, LoadsEveryDemoWithObservationsOfTheScenesLayout) {
+  const Dataset data = Dataset::load({dir_ / "demos"});
+  EXPECT_EQ(data.scene(), "drawer");
+  EXPECT_EQ(data.episodes().size() + static_cast<std::size_t>(data.report().failed), 18u);
+  EXPECT_EQ(data.tasks(), (std::vector<std::string>{"close_drawer", "open_drawer", "put_mushroom_in_drawer"}));
+  EXPECT_EQ(data.observation_size(), StateObservation(sim::load_scene("drawer")).size());
+  for (const auto& e : data.episodes()) {
+    EXPECT_EQ(e.observations.size(), static_cast<std::size_t>((e.steps + 1) * data.observation_size()));
+    EXPECT_GE(e.instructions.size(), 6u) << e.task << ": the instruction and five paraphrases";
+  }
+  DatasetFilter only_open;
+  only_open.tasks = {"open_drawer"};
+  EXPECT_EQ(Dataset::load({dir_ / "demos"}, only_open).tasks(), (std::vector<std::string>{"open_drawer"}));
+  DatasetFilter nothing;
+  nothing.kind = "eval";
+  try {
+    Dataset::load({dir_ / "demos"}, nothing);
+    FAIL() << "an empty selection loads";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("no episodes to learn from"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("18 not matching the filter"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(Dataset::load({dir_ / "nowhere"}), std::invalid_argument);
+}
+
+TEST_F(TrainerTest, OverfitsATinyDatasetTenfold) {
+  DatasetFilter filter;
+  filter.tasks = {"close_drawer"};
+  const Dataset all = Dataset::load({dir_ / "demos"}, filter);
+  const Dataset tiny = all.split(0.5, 1).second;  // three episodes
+  TrainConfig config = small(Method::kTra, 1000);
+  std::vector<double> bc;
+  TrainOptions options;
+  options.checkpoint = dir_ / "overfit.pt";
+  options.on_log = [&](const TrainStatus& s) { bc.push_back(s.bc_goal + s.bc_language); };
+  train(config, tiny, options);
+  ASSERT_GE(bc.size(), 10u);
+  EXPECT_LT(bc.back(), bc.front() / 10) << "first " << bc.front() << ", last " << bc.back();
+}
+
+TEST_F(TrainerTest, ASavedModelLoadsWithIdenticalOutputs) {
+  const TrainConfig config = small(Method::kTra, 0);
+  PolicyModel model(config, 9, 12);
+  model->set_normalisation(std::vector<float>(9, 0.5f), std::vector<float>(9, 2.0f),
+                           std::vector<float>(6, 0.1f), std::vector<float>(6, 3.0f));
+  CheckpointInfo info;
+  info.config = config;
+  info.scene = "drawer";
+  info.observation_size = 9;
+  info.vocabulary = {"a", "b", "c", "d", "e", "f", "g", "h", "i", "j"};
+  save_checkpoint(dir_ / "round.pt", model, info);
+  LoadedCheckpoint loaded = load_checkpoint(dir_ / "round.pt");
+  model->eval();
+  const torch::Tensor s = torch::randn({4, 9}), g = torch::randn({4, 9});
+  const torch::Tensor tokens = torch::tensor({{2, 3, 0}, {4, 0, 0}, {5, 6, 7}, {1, 0, 0}}, torch::kLong);
+  auto outputs = [&](PolicyModel& m) {
+    const torch::Tensor state = m->encode_state(m->normalise(s));
+    return torch::cat({m->denormalise_action(m->act(state, m->encode_goal(m->normalise(g)))),
+                       m->act(state, m->encode_instruction(tokens))}, 1);
+  };
+  EXPECT_TRUE(torch::equal(outputs(model), outputs(loaded.model)));
+  EXPECT_EQ(loaded.info.vocabulary, info.vocabulary);
+  EXPECT_EQ(loaded.info.id, "round");
+}
+
+TEST_F(TrainerTest, EveryLoadingErrorNamesTheFileAndTheProblem) {
+  const Dataset data = Dataset::load({dir_ / "demos"});
+  TrainOptions options;
+  options.checkpoint = dir_ / "good.pt";
+  train(small(Method::kTra, 5), data, options);
+  auto error_of = [](const fs::path& path, const std::string& scene = "") {
+    try {
+      Policy::load(path, scene);
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("(loaded)");
+  };
+  EXPECT_EQ(error_of(dir_ / "good.pt"), "(loaded)");
+  EXPECT_EQ(error_of(dir_ / "missing.pt"), "checkpoint '" + (dir_ / "missing.pt").string() + "': no such file");
+
+  const auto bytes = fs::file_size(dir_ / "good.pt");
+  {
+    std::ifstream in(dir_ / "good.pt", std::ios::binary);
+    std::string half(bytes / 2, '\0');
+    in.read(half.data(), static_cast<std::streamsize>(half.size()));
+    std::ofstream(dir_ / "truncated.pt", std::ios::binary) << half;
+    std::ofstream(dir_ / "foreign.pt") << "this is a shopping list\n";
+  }
+  EXPECT_NE(error_of(dir_ / "truncated.pt").find("truncated.pt': not a readable checkpoint"), std::string::npos)
+      << error_of(dir_ / "truncated.pt");
+  EXPECT_NE(error_of(dir_ / "foreign.pt").find("foreign.pt': not a readable checkpoint"), std::string::npos);
+
+  torch::nn::Linear plain(3, 3);
+  torch::save(plain, (dir_ / "plain.pt").string());
+  EXPECT_NE(error_of(dir_ / "plain.pt").find("without TRA Station metadata"), std::string::npos)
+      << error_of(dir_ / "plain.pt");
+
+  EXPECT_NE(error_of(dir_ / "good.pt", "dependency").find("trained on scene 'drawer', not 'dependency'"),
+            std::string::npos);
+
+  LoadedCheckpoint good = load_checkpoint(dir_ / "good.pt");
+  CheckpointInfo pixels = good.info;
+  pixels.config.mode = ObservationMode::kPixels;
+  save_checkpoint(dir_ / "pixels.pt", good.model, pixels);
+  EXPECT_NE(error_of(dir_ / "pixels.pt").find("mode 'pixels'"), std::string::npos);
+
+  CheckpointInfo wider = good.info;
+  wider.config.hidden = 128;  // metadata that does not describe the weights
+  save_checkpoint(dir_ / "mismatch.pt", good.model, wider);
+  EXPECT_NE(error_of(dir_ / "mismatch.pt").find("weights do not fit"), std::string::npos)
+      << error_of(dir_ / "mismatch.pt");
+}
+
+TEST_F(TrainerTest, AnInterruptedRunResumesAndAMismatchedOneIsRefused) {
+  const Dataset data = Dataset::load({dir_ / "demos"});
+  TrainOptions options;
+  options.checkpoint = dir_ / "resumed.pt";
+  train(small(Method::kGrif, 20), data, options);
+  EXPECT_EQ(read_checkpoint_info(options.checkpoint).step, 20);
+  EXPECT_THROW(train(small(Method::kGrif, 40), data, options), std::invalid_argument)
+      << "an existing checkpoint is not overwritten without resume";
+  options.resume = true;
+  const TrainStatus s = train(small(Method::kGrif, 40), data, options);
+  EXPECT_EQ(s.step, 40);
+  EXPECT_EQ(read_checkpoint_info(options.checkpoint).step, 40);
+  TrainConfig other = small(Method::kGrif, 60);
+  other.latent = 16;
+  try {
+    train(other, data, options);
+    FAIL() << "resumed with another latent size";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("trained with another config"), std::string::npos) << e.what();
+  }
+}
+
+TEST_F(TrainerTest, EveryMethodTrainsAndDrivesTheArm) {
+  const Dataset data = Dataset::load({dir_ / "demos"});
+  const sim::Scene scene = sim::load_scene("drawer");
+  sim::World world(scene);
+  for (const Method m : {Method::kTra, Method::kGrif, Method::kGcbc, Method::kLcbc, Method::kAwr}) {
+    TrainOptions options;
+    options.checkpoint = dir_ / (to_string(m) + ".pt");
+    const TrainStatus s = train(small(m, 30), data, options);
+    EXPECT_TRUE(std::isfinite(s.loss)) << to_string(m);
+    auto policy = Policy::load(options.checkpoint, "drawer");
+    world.reset(100);
+    if (takes_language(m)) {
+      policy->condition_on_instruction("open the drawer");
+    } else {
+      policy->condition_on_goal(world);
+    }
+    const sim::Action a = policy->act(world);
+    world.step(a);  // within the world's limits, or step() would throw
+    EXPECT_TRUE(a[6] == 0.0 || a[6] == 1.0) << to_string(m);
+    EXPECT_EQ(policy->name(), "policy:" + to_string(m));
+  }
+}
+
+TEST_F(TrainerTest, AlignmentRetrievesFuturesAndInstructionsOfHeldOutEpisodesAboveChance) {
+  const auto [train_data, held_out] = Dataset::load({dir_ / "demos"}).split(0.34, 2);
+  TrainConfig config = small(Method::kTra, 600);
+  TrainOptions options;
+  options.checkpoint = dir_ / "aligned.pt";
+  train(config, train_data, options);
+  const AlignmentScores scores = alignment_scores(options.checkpoint, held_out, 16, 8);
+  EXPECT_GT(scores.temporal, 3.0 / 16) << "chance is 1/16";
+  EXPECT_GT(scores.task, 1.0 / 3 + 0.2) << "chance is 1/3";
+  std::printf("held out: temporal retrieval %.2f (chance 0.06), task retrieval %.2f (chance 0.33)\n",
+              scores.temporal, scores.task);
+}
+
+}  // namespace
+}  // namespace tra::policy

@@ -1,0 +1,236 @@
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <optional>
+#include <sstream>
+
+#include <unistd.h>
+
+#include "args.h"
+#include "commands.h"
+#include "policy/checkpoint.h"
+#include "policy/config.h"
+#include "policy/dataset.h"
+#include "policy/policy.h"
+#include "policy/trainer.h"
+#include "sim/episode.h"
+#include "sim/expert.h"
+#include "sim/renderer.h"
+#include "sim/task.h"
+#include "sim/video.h"
+
+namespace tra::station {
+namespace {
+
+namespace fs = std::filesystem;
+
+double real_flag(const Args& args, const std::string& flag, double fallback, double lo, double hi) {
+  if (!args.has(flag)) return fallback;
+  const std::string text = args.text(flag);
+  std::size_t used = 0;
+  double value = 0;
+  try {
+    value = std::stod(text, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used != text.size() || !std::isfinite(value) || value < lo || value > hi) {
+    std::ostringstream range;
+    range << "[" << lo << ", " << hi << "]";
+    throw std::invalid_argument("--" + flag + ": expected a number in " + range.str() + ", got '" +
+                                text + "'");
+  }
+  return value;
+}
+
+std::vector<std::string> comma_list(const std::string& text) {
+  std::vector<std::string> items;
+  std::stringstream in(text);
+  for (std::string item; std::getline(in, item, ',');) {
+    if (!item.empty()) items.push_back(item);
+  }
+  return items;
+}
+
+std::string duration_text(double seconds) {
+  const long long s = std::llround(std::max(0.0, seconds));
+  char text[32];
+  std::snprintf(text, sizeof text, "%lld:%02lld:%02lld", s / 3600, s / 60 % 60, s % 60);
+  return text;
+}
+
+}  // namespace
+
+int run_train(int argc, char** argv) {
+  Args args(argc, argv, 2,
+            {"method", "mode", "data", "scene", "tasks", "steps", "out", "metrics", "batch",
+             "lr", "warmup", "alpha", "alpha-task", "gamma", "latent", "hidden", "seed",
+             "threads", "per-episode", "checkpoint-every", "log-every", "holdout"},
+            {"resume", "include-failed"});
+  policy::TrainConfig config;
+  config.method = policy::parse_method(args.text("method", "tra"));
+  config.mode = policy::parse_observation_mode(args.text("mode", "state"));
+  config.steps = args.integer("steps", config.steps, 0);
+  config.batch = static_cast<int>(args.integer("batch", config.batch, 2, 1 << 16));
+  config.learning_rate = real_flag(args, "lr", config.learning_rate, 1e-8, 1.0);
+  config.warmup_steps = static_cast<int>(args.integer("warmup", config.warmup_steps, 0, 1 << 30));
+  config.alpha = real_flag(args, "alpha", config.alpha, 0.0, 1e6);
+  config.alpha_task = real_flag(args, "alpha-task", config.alpha_task, 0.0, 1e6);
+  config.gamma = real_flag(args, "gamma", config.gamma, 0.0, 0.9999);
+  config.latent = static_cast<int>(args.integer("latent", config.latent, 1, 4096));
+  config.hidden = static_cast<int>(args.integer("hidden", config.hidden, 1, 8192));
+  config.seed = static_cast<std::uint64_t>(args.integer("seed", 0));
+  config.threads = static_cast<int>(args.integer("threads", config.threads, 1, 256));
+  config.per_episode = static_cast<int>(args.integer("per-episode", config.per_episode, 1, 1 << 16));
+  config.checkpoint_every =
+      static_cast<int>(args.integer("checkpoint-every", config.checkpoint_every, 1, 1 << 30));
+  config.log_every = static_cast<int>(args.integer("log-every", config.log_every, 1, 1 << 30));
+  const double holdout = real_flag(args, "holdout", 0.0, 0.0, 0.9);
+  const fs::path out = args.text("out");
+
+  policy::DatasetFilter filter;
+  filter.scene = args.text("scene", "");
+  if (args.has("tasks")) filter.tasks = comma_list(args.text("tasks"));
+  filter.include_failed = args.on("include-failed");
+  const policy::Dataset all = policy::Dataset::load({fs::path(args.text("data", "recordings"))}, filter);
+  const policy::DatasetReport& report = all.report();
+  std::fprintf(stderr,
+               "data     %d episodes, %lld steps of scene '%s', %zu tasks (skipped: %d failed, %d "
+               "compositional, %d filtered out, %zu unreadable)\n",
+               report.episodes, all.steps(), all.scene().c_str(), all.tasks().size(), report.failed,
+               report.compositional, report.filtered_out, report.unreadable.size());
+  for (const auto& why : report.unreadable) std::fprintf(stderr, "  unreadable: %s\n", why.c_str());
+  policy::Dataset train_data = all;
+  std::optional<policy::Dataset> held_out;
+  if (holdout > 0) {
+    auto [kept, held] = all.split(holdout, config.seed);
+    train_data = std::move(kept);
+    held_out = std::move(held);
+    std::fprintf(stderr, "split    %zu episodes to train on, %zu held out\n",
+                 train_data.episodes().size(), held_out->episodes().size());
+  }
+
+  policy::TrainOptions options;
+  options.checkpoint = out;
+  options.resume = args.on("resume");
+  options.metrics = args.has("metrics") ? fs::path(args.text("metrics"))
+                                        : fs::path(out).replace_extension(".metrics.jsonl");
+  const bool terminal = ::isatty(STDERR_FILENO) != 0;
+  options.on_log = [&](const policy::TrainStatus& s) {
+    const double rate = s.samples_per_s / config.batch;
+    const double eta = rate > 0 ? static_cast<double>(s.steps - s.step) / rate : 0.0;
+    char line[512];
+    std::snprintf(line, sizeof line,
+                  "step %lld/%lld  loss %.4f  bc %.4f/%.4f  nce %.3f/%.3f  acc %.2f/%.2f  "
+                  "%.0f samples/s  ETA %s",
+                  s.step, s.steps, s.loss, s.bc_language, s.bc_goal, s.nce_temporal, s.nce_task,
+                  s.accuracy_temporal, s.accuracy_task, s.samples_per_s, duration_text(eta).c_str());
+    std::fprintf(stderr, terminal ? "\r%s\033[K" : "%s\n", line);
+    std::fflush(stderr);
+  };
+  std::fprintf(stderr, "train    %s (%s mode) for %lld steps, batch %d, into %s\n",
+               policy::to_string(config.method).c_str(), policy::to_string(config.mode).c_str(),
+               config.steps, config.batch, out.c_str());
+  const policy::TrainStatus last = policy::train(config, train_data, options);
+  if (terminal) std::fprintf(stderr, "\n");
+  std::printf("checkpoint %s: step %lld, loss %.4f, %.0f samples/s, %s\n", out.c_str(), last.step,
+              last.loss, last.samples_per_s, duration_text(last.elapsed_s).c_str());
+  if (held_out && !held_out->episodes().empty()) {
+    const policy::AlignmentScores scores = policy::alignment_scores(out, *held_out);
+    std::printf("held out: temporal retrieval %.2f (chance %.3f), task retrieval %.2f (chance %.2f)\n",
+                scores.temporal, 1.0 / 64, scores.task, 1.0 / std::max(1, scores.tasks));
+  }
+  return 0;
+}
+
+// The first gate of issue 9: a policy's success on single-step tasks from seeds it was not
+// trained on, conditioned on each task's instruction or on the scripted expert's final state
+// from the same seed. Headless; `station eval` (issue 10) will build the full suite on it.
+int run_policy_eval(int argc, char** argv) {
+  Args args(argc, argv, 2,
+            {"policy", "tasks", "seeds", "seed-start", "conditioning", "json", "video", "threads"});
+  const fs::path checkpoint = args.text("policy");
+  auto policy = policy::Policy::load(checkpoint);
+  const policy::CheckpointInfo& info = policy->info();
+  const sim::Scene scene = sim::load_scene(info.scene);
+  const std::vector<std::string> task_ids =
+      args.has("tasks") ? comma_list(args.text("tasks")) : info.tasks;
+  const long long seeds = args.integer("seeds", 50, 1, 100000);
+  const long long first_seed = args.integer("seed-start", 1000);
+  const std::string conditioning_flag = args.text(
+      "conditioning", policy::takes_language(info.config.method) ? "language" : "goal");
+  std::vector<std::string> conditionings;
+  if (conditioning_flag == "both") {
+    conditionings = {"language", "goal"};
+  } else if (conditioning_flag == "language" || conditioning_flag == "goal") {
+    conditionings = {conditioning_flag};
+  } else {
+    throw std::invalid_argument("--conditioning: expected language, goal or both, got '" +
+                                conditioning_flag + "'");
+  }
+  policy::set_torch_threads(static_cast<int>(args.integer("threads", 1, 1, 256)));
+  const std::optional<fs::path> video_dir =
+      args.has("video") ? std::optional<fs::path>(args.text("video")) : std::nullopt;
+  if (video_dir) fs::create_directories(*video_dir);
+
+  sim::World world(scene);
+  std::unique_ptr<sim::Renderer> renderer;
+  nlohmann::json table = nlohmann::json::array();
+  std::printf("%-28s %-9s %8s %8s %7s\n", "task", "cond", "success", "partial", "steps");
+  for (const auto& id : task_ids) {
+    const sim::Task task = sim::find_task(scene, id);
+    for (const auto& conditioning : conditionings) {
+      int successes = 0;
+      double partial = 0, steps = 0;
+      std::vector<long long> failed;
+      for (long long i = 0; i < seeds; ++i) {
+        const auto seed = static_cast<std::uint64_t>(first_seed + i);
+        if (conditioning == "goal") {
+          sim::ScriptedExpert expert(task.expert);
+          sim::EpisodeOptions to_goal;
+          to_goal.stop_on_success = false;
+          to_goal.record = false;
+          sim::run_episode(world, task, expert, seed, to_goal);
+          policy->condition_on_goal(world);
+        } else {
+          policy->condition_on_instruction(task.instruction);
+        }
+        sim::EpisodeOptions options;
+        options.record = false;
+        std::unique_ptr<sim::VideoWriter> video;
+        if (video_dir && i == 0) {
+          if (!renderer) renderer = std::make_unique<sim::Renderer>(world.model());
+          video = std::make_unique<sim::VideoWriter>(
+              *video_dir / (info.id + "-" + id + "-" + conditioning + "-s" + std::to_string(seed) + ".mp4"),
+              world.options().control_hz, 320, 240);
+          options.on_step = [&](const sim::World& w, const sim::Action&, const sim::TaskProgress&) {
+            video->write(renderer->render(w.data(), "over_shoulder", 320, 240));
+          };
+        }
+        const sim::EpisodeResult e = sim::run_episode(world, task, *policy, seed, options);
+        if (video) video->close();
+        successes += e.progress.success ? 1 : 0;
+        if (!e.progress.success) failed.push_back(first_seed + i);
+        partial += e.progress.partial;
+        steps += e.steps;
+      }
+      const double rate = static_cast<double>(successes) / static_cast<double>(seeds);
+      std::printf("%-28s %-9s %4d/%-3lld %8.2f %7.1f\n", id.c_str(), conditioning.c_str(),
+                  successes, seeds, partial / seeds, steps / seeds);
+      std::fflush(stdout);
+      table.push_back({{"task", id}, {"conditioning", conditioning}, {"seeds", seeds},
+                       {"first_seed", first_seed}, {"success_rate", rate},
+                       {"mean_partial", partial / seeds}, {"mean_steps", steps / seeds},
+                       {"failed_seeds", failed}});
+    }
+  }
+  if (args.has("json")) {
+    nlohmann::json out = {{"checkpoint", info}, {"results", table}};
+    std::ofstream(args.text("json")) << out.dump(1) << "\n";
+  }
+  return 0;
+}
+
+}  // namespace tra::station
