@@ -4,7 +4,7 @@ BUILD_DIR ?= build
 JOBS ?= $(shell nproc)
 CTEST_ARGS ?=
 
-.PHONY: deps configure build run test check bench clean
+.PHONY: deps configure build run test check bench clean default-policy
 
 deps:
 	@bash .ci/install-deps
@@ -27,6 +27,24 @@ test: build
 # the fast subset for the edit-compile-test loop
 check: build
 	@cd $(BUILD_DIR) && ctest --output-on-failure -j $(JOBS) -LE slow $(CTEST_ARGS)
+
+# the TRA checkpoint `make run` drives the default scene with, made by the project's own pipeline
+# (policy/checkpoints/README.md has the data, the metrics and what it scored): 400 clean and 400
+# DART-noised expert demonstrations per drawer task, 20k steps with a cosine learning rate
+DEFAULT_POLICY_DATA ?= $(BUILD_DIR)/default-policy-demos
+default-policy: build
+	@rm -rf $(DEFAULT_POLICY_DATA)
+	@$(BUILD_DIR)/station/station demos --scene drawer --tasks training --episodes-per-task 400 \
+	  --workers 2 --no-frames --out $(DEFAULT_POLICY_DATA) >/dev/null
+	@$(BUILD_DIR)/station/station demos --scene drawer --tasks training --episodes-per-task 400 \
+	  --seed-start 100000 --noise 0.01 --workers 2 --no-frames --out $(DEFAULT_POLICY_DATA) >/dev/null
+	@rm -f policy/checkpoints/tra-drawer.pt policy/checkpoints/tra-drawer.pt.optimizer
+	@$(BUILD_DIR)/station/station train --method tra --data $(DEFAULT_POLICY_DATA) --steps 20000 \
+	  --lr-schedule cosine --holdout 0.1 --out policy/checkpoints/tra-drawer.pt \
+	  --metrics policy/checkpoints/tra-drawer.metrics.jsonl
+	@rm -f policy/checkpoints/tra-drawer.pt.optimizer
+	@$(BUILD_DIR)/station/station policy-eval --policy policy/checkpoints/tra-drawer.pt \
+	  --conditioning both --seeds 50 --json policy/checkpoints/tra-drawer.eval.json
 
 bench: build
 	@$(BUILD_DIR)/tests/bench/sim_bench --benchmark_format=json --benchmark_out=$(BUILD_DIR)/sim_bench.json

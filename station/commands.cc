@@ -278,17 +278,8 @@ int run_showcase(int argc, char** argv) {
   sim::VideoWriter video(index.video_path(e.id), e.control_hz, width, height);
   for (const auto& frame : frames) video.write(frame);
   video.close();
-  // twelve frames spread over the episode, first and last included
-  std::vector<sim::Image> picked;
-  std::vector<std::string> picked_captions;
-  const std::size_t tiles = std::min<std::size_t>(12, frames.size());
-  for (std::size_t i = 0; i < tiles; ++i) {
-    const std::size_t k = tiles == 1 ? 0 : i * (frames.size() - 1) / (tiles - 1);
-    picked.push_back(frames[k]);
-    picked_captions.push_back(captions[k]);
-  }
   const fs::path sheet = index.dir() / (e.id + "-sheet.png");
-  sim::write_png(sim::contact_sheet(picked, 4, picked_captions), sheet.string());
+  sim::write_png(sim::episode_sheet(frames, captions), sheet.string());
   const fs::path episode = index.episode_path(e.id);
   sim::write_episode_file(record, episode);
   index.add(e);

@@ -66,7 +66,7 @@ std::string duration_text(double seconds) {
 int run_train(int argc, char** argv) {
   Args args(argc, argv, 2,
             {"method", "mode", "data", "scene", "tasks", "steps", "out", "metrics", "batch",
-             "lr", "warmup", "alpha", "alpha-task", "gamma", "latent", "hidden", "seed",
+             "lr", "lr-schedule", "warmup", "alpha", "alpha-task", "gamma", "latent", "hidden", "seed",
              "threads", "per-episode", "checkpoint-every", "log-every", "holdout"},
             {"resume", "include-failed"});
   policy::TrainConfig config;
@@ -75,6 +75,7 @@ int run_train(int argc, char** argv) {
   config.steps = args.integer("steps", config.steps, 0);
   config.batch = static_cast<int>(args.integer("batch", config.batch, 2, 1 << 16));
   config.learning_rate = real_flag(args, "lr", config.learning_rate, 1e-8, 1.0);
+  config.lr_schedule = args.text("lr-schedule", config.lr_schedule);
   config.warmup_steps = static_cast<int>(args.integer("warmup", config.warmup_steps, 0, 1 << 30));
   config.alpha = real_flag(args, "alpha", config.alpha, 0.0, 1e6);
   config.alpha_task = real_flag(args, "alpha-task", config.alpha_task, 0.0, 1e6);
@@ -199,18 +200,29 @@ int run_policy_eval(int argc, char** argv) {
         }
         sim::EpisodeOptions options;
         options.record = false;
-        std::unique_ptr<sim::VideoWriter> video;
-        if (video_dir && i == 0) {
+        // the first seed of each task, on video and as a contact sheet, to watch
+        const bool filmed = video_dir && i == 0;
+        std::vector<sim::Image> frames;
+        std::vector<std::string> captions;
+        if (filmed) {
           if (!renderer) renderer = std::make_unique<sim::Renderer>(world.model());
-          video = std::make_unique<sim::VideoWriter>(
-              *video_dir / (info.id + "-" + id + "-" + conditioning + "-s" + std::to_string(seed) + ".mp4"),
-              world.options().control_hz, 320, 240);
-          options.on_step = [&](const sim::World& w, const sim::Action&, const sim::TaskProgress&) {
-            video->write(renderer->render(w.data(), "over_shoulder", 320, 240));
+          options.on_step = [&](const sim::World& w, const sim::Action&,
+                                const sim::TaskProgress& p) {
+            frames.push_back(renderer->render(w.data(), "over_shoulder", 320, 240));
+            captions.push_back("step " + std::to_string(w.step_index()) +
+                               (p.success ? "  success" : ""));
           };
         }
         const sim::EpisodeResult e = sim::run_episode(world, task, *policy, seed, options);
-        if (video) video->close();
+        if (filmed && !frames.empty()) {
+          const std::string stem =
+              info.id + "-" + id + "-" + conditioning + "-s" + std::to_string(seed);
+          sim::VideoWriter video(*video_dir / (stem + ".mp4"), world.options().control_hz, 320,
+                                 240);
+          for (const auto& frame : frames) video.write(frame);
+          video.close();
+          sim::write_png(sim::episode_sheet(frames, captions), (*video_dir / (stem + "-sheet.png")).string());
+        }
         successes += e.progress.success ? 1 : 0;
         if (!e.progress.success) failed.push_back(first_seed + i);
         partial += e.progress.partial;

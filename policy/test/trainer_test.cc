@@ -165,6 +165,8 @@ TEST_F(TrainerTest, AnInterruptedRunResumesAndAMismatchedOneIsRefused) {
   options.checkpoint = dir_ / "resumed.pt";
   train(small(Method::kGrif, 20), data, options);
   EXPECT_EQ(read_checkpoint_info(options.checkpoint).step, 20);
+  EXPECT_TRUE(fs::exists(optimizer_state_path(options.checkpoint)))
+      << "Adam's moments are kept beside the checkpoint for the resumed run";
   EXPECT_THROW(train(small(Method::kGrif, 40), data, options), std::invalid_argument)
       << "an existing checkpoint is not overwritten without resume";
   options.resume = true;
@@ -179,6 +181,47 @@ TEST_F(TrainerTest, AnInterruptedRunResumesAndAMismatchedOneIsRefused) {
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("trained with another config"), std::string::npos) << e.what();
   }
+}
+
+TEST_F(TrainerTest, ABadConfigIsRefusedNamingTheField) {
+  const Dataset data = Dataset::load({dir_ / "demos"});
+  TrainOptions options;
+  options.checkpoint = dir_ / "never.pt";
+  auto error_of = [&](auto&& change) {
+    TrainConfig c = small(Method::kTra, 1);
+    change(c);
+    try {
+      train(c, data, options);
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("(trained)");
+  };
+  EXPECT_NE(error_of([](TrainConfig& c) { c.lr_schedule = "linear"; }).find("lr_schedule 'linear'"),
+            std::string::npos);
+  EXPECT_NE(error_of([](TrainConfig& c) { c.batch = 1; }).find("batch must be at least 2"),
+            std::string::npos);
+  EXPECT_NE(error_of([](TrainConfig& c) { c.mode = ObservationMode::kPixels; }).find("pixels"),
+            std::string::npos);
+  EXPECT_FALSE(fs::exists(options.checkpoint));
+}
+
+TEST_F(TrainerTest, ACosineScheduleWarmsUpThenDecaysToZero) {
+  const Dataset data = Dataset::load({dir_ / "demos"});
+  TrainConfig c = small(Method::kGcbc, 100);
+  c.lr_schedule = "cosine";
+  c.warmup_steps = 20;
+  c.log_every = 1;
+  std::vector<double> rates;
+  TrainOptions options;
+  options.checkpoint = dir_ / "cosine.pt";
+  options.on_log = [&](const TrainStatus& s) { rates.push_back(s.learning_rate); };
+  train(c, data, options);
+  ASSERT_EQ(rates.size(), 100u);
+  EXPECT_NEAR(rates[0], c.learning_rate / 20 * std::cos(0.0), 1e-12);
+  EXPECT_LT(rates[10], rates[19]);
+  EXPECT_GT(rates[19], 0.9 * c.learning_rate);
+  EXPECT_LT(rates[99], 0.001 * c.learning_rate);
 }
 
 TEST_F(TrainerTest, EveryMethodTrainsAndDrivesTheArm) {

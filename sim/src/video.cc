@@ -1,5 +1,7 @@
 #include "sim/video.h"
 
+#include <algorithm>
+
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
@@ -95,6 +97,19 @@ Image contact_sheet(const std::vector<Image>& frames, int columns,
   out.height = sheet.rows;
   out.rgb.assign(sheet.data, sheet.data + sheet.total() * 3);
   return out;
+}
+
+Image episode_sheet(const std::vector<Image>& frames, const std::vector<std::string>& captions,
+                    int tiles, int columns) {
+  std::vector<Image> picked;
+  std::vector<std::string> picked_captions;
+  const std::size_t count = std::min(static_cast<std::size_t>(std::max(tiles, 1)), frames.size());
+  for (std::size_t i = 0; i < count; ++i) {
+    const std::size_t k = count == 1 ? 0 : i * (frames.size() - 1) / (count - 1);
+    picked.push_back(frames[k]);
+    if (k < captions.size()) picked_captions.push_back(captions[k]);
+  }
+  return contact_sheet(picked, columns, picked_captions);
 }
 
 }  // namespace tra::sim

@@ -45,6 +45,9 @@ struct TrainConfig {
   int per_episode = 2;  ///< batch elements drawn from one episode (SamplerOptions)
   double learning_rate = 3e-4;
   int warmup_steps = 2000;  ///< linear warm-up of the learning rate
+  /// After warm-up: "constant" (the paper's) or "cosine" (decays to 0 at `steps`, so that the
+  /// last checkpoint is not one noisy step of a constant-rate walk).
+  std::string lr_schedule = "constant";
   long long steps = 10000;
   int threads = 2;          ///< torch intra-op threads
   std::uint64_t seed = 0;

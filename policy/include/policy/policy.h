@@ -52,6 +52,12 @@ class Policy final : public sim::Driver {
   /// conditioning (NaN for gcbc and lcbc, which have no phi).
   double alignment(const sim::World& world);
 
+  /// psi of a goal state, unit length (empty for lcbc, which has no psi): compare with
+  /// state_representation() by a dot product, e.g. to name the gallery goal nearest to phi(s).
+  std::vector<float> goal_representation(const sim::World& goal);
+  /// phi of the world now, unit length (empty for gcbc and lcbc).
+  std::vector<float> state_representation(const sim::World& world);
+
  private:
   struct Impl;
   explicit Policy(std::unique_ptr<Impl> impl);

@@ -120,4 +120,28 @@ double Policy::alignment(const sim::World& world) {
       .item<double>();
 }
 
+namespace {
+std::vector<float> unit_vector(const torch::Tensor& row) {
+  namespace F = torch::nn::functional;
+  const torch::Tensor unit = F::normalize(row, F::NormalizeFuncOptions().dim(1)).contiguous();
+  return {unit.data_ptr<float>(), unit.data_ptr<float>() + unit.numel()};
+}
+}  // namespace
+
+std::vector<float> Policy::goal_representation(const sim::World& goal) {
+  const Method m = info().config.method;
+  if (m == Method::kLcbc || m == Method::kGcbc) return {};
+  torch::NoGradGuard no_grad;
+  return unit_vector(impl_->checkpoint.model->encode_goal(
+      impl_->observation(goal.proprio(), sim::object_state(goal))));
+}
+
+std::vector<float> Policy::state_representation(const sim::World& world) {
+  const Method m = info().config.method;
+  if (m == Method::kLcbc || m == Method::kGcbc) return {};
+  torch::NoGradGuard no_grad;
+  return unit_vector(impl_->checkpoint.model->encode_state(
+      impl_->observation(world.proprio(), sim::object_state(world))));
+}
+
 }  // namespace tra::policy

@@ -88,20 +88,30 @@ void save_checkpoint(const fs::path& path, PolicyModel& model, const CheckpointI
   torch::serialize::OutputArchive archive;
   model->save(archive);
   archive.write(kMetaKey, c10::IValue(nlohmann::json(info).dump()));
+  if (!path.parent_path().empty()) fs::create_directories(path.parent_path());
+  auto write = [&](torch::serialize::OutputArchive& a, const fs::path& to) {
+    fs::path temporary = to;
+    temporary.replace_filename(to.filename().string().insert(0, 1, '.') += ".tmp");
+    try {
+      a.save_to(temporary.string());
+    } catch (const c10::Error& e) {
+      fail(to, std::string("cannot write: ") + e.what_without_backtrace());
+    }
+    fs::rename(temporary, to);
+  };
+  // the optimiser's state (twice the weights, for Adam) only matters to a resumed run: beside
+  // the checkpoint, so that the checkpoint itself stays small
   if (optimizer) {
     torch::serialize::OutputArchive state;
     optimizer->save(state);
-    archive.write("optimizer", state);
+    write(state, optimizer_state_path(path));
   }
-  if (!path.parent_path().empty()) fs::create_directories(path.parent_path());
-  fs::path temporary = path;
-  temporary.replace_filename(path.filename().string().insert(0, 1, '.') += ".tmp");
-  try {
-    archive.save_to(temporary.string());
-  } catch (const c10::Error& e) {
-    fail(path, std::string("cannot write: ") + e.what_without_backtrace());
-  }
-  fs::rename(temporary, path);
+  write(archive, path);
+}
+
+fs::path optimizer_state_path(const fs::path& checkpoint) {
+  fs::path p = checkpoint;
+  return p.replace_filename(checkpoint.filename().string() + ".optimizer");
 }
 
 void load_weights(const fs::path& path, PolicyModel& model, torch::optim::Optimizer* optimizer) {
@@ -125,8 +135,12 @@ void load_weights(const fs::path& path, PolicyModel& model, torch::optim::Optimi
                        "' has shape " + c10::str(b.value().sizes()) + ")");
       }
     }
-    torch::serialize::InputArchive state;
-    if (optimizer && archive.try_read("optimizer", state)) optimizer->load(state);
+    std::error_code error;
+    if (optimizer && fs::exists(optimizer_state_path(path), error)) {
+      torch::serialize::InputArchive state;
+      state.load_from(optimizer_state_path(path).string());
+      optimizer->load(state);
+    }
   } catch (const c10::Error& e) {
     fail(path, "its weights do not fit the network its metadata describes");
   }

@@ -11,10 +11,14 @@
 
 namespace tra::policy {
 
-/// Writes weights, metadata and (optionally) the optimiser's state to `path`, through a
-/// temporary file renamed onto it: `path` is either the old checkpoint or the new one.
+/// Writes weights and metadata to `path` and (optionally) the optimiser's state beside it
+/// (optimizer_state_path), each through a temporary file renamed onto it: `path` is either the
+/// old checkpoint or the new one.
 void save_checkpoint(const std::filesystem::path& path, PolicyModel& model,
                      const CheckpointInfo& info, torch::optim::Optimizer* optimizer = nullptr);
+
+/// Where the optimiser's state of a checkpoint lives: `<checkpoint>.optimizer`.
+std::filesystem::path optimizer_state_path(const std::filesystem::path& checkpoint);
 
 /// A checkpoint's model (in eval mode) with its metadata.
 struct LoadedCheckpoint {

@@ -34,7 +34,7 @@ void to_json(nlohmann::json& j, const TrainConfig& c) {
        {"temperature", c.temperature}, {"awr_beta", c.awr_beta},
        {"awr_max_weight", c.awr_max_weight}, {"batch", c.batch},
        {"per_episode", c.per_episode}, {"learning_rate", c.learning_rate},
-       {"warmup_steps", c.warmup_steps}, {"steps", c.steps},
+       {"warmup_steps", c.warmup_steps}, {"lr_schedule", c.lr_schedule}, {"steps", c.steps},
        {"threads", c.threads}, {"seed", c.seed},
        {"checkpoint_every", c.checkpoint_every}, {"log_every", c.log_every}};
 }
@@ -69,6 +69,7 @@ void from_json(const nlohmann::json& j, TrainConfig& c) {
   read("per_episode", c.per_episode);
   read("learning_rate", c.learning_rate);
   read("warmup_steps", c.warmup_steps);
+  read("lr_schedule", c.lr_schedule);
   read("steps", c.steps);
   read("threads", c.threads);
   read("seed", c.seed);

@@ -5,6 +5,7 @@
 #include <ctime>
 #include <fstream>
 #include <limits>
+#include <numbers>
 #include <stdexcept>
 
 #include <torch/torch.h>
@@ -54,6 +55,8 @@ void validate(const TrainConfig& c) {
   require(c.temperature > 0, "temperature must be positive");
   require(c.awr_beta > 0, "awr_beta must be positive");
   require(c.threads >= 1, "threads must be at least 1");
+  require(c.lr_schedule == "constant" || c.lr_schedule == "cosine",
+          "lr_schedule '" + c.lr_schedule + "': expected 'constant' or 'cosine'");
   require(c.checkpoint_every >= 1 && c.log_every >= 1, "checkpoint_every and log_every must be at least 1");
 }
 
@@ -132,7 +135,11 @@ TrainStatus train(const TrainConfig& config, const Dataset& data, const TrainOpt
     const double warmup = config.warmup_steps > 0
                               ? std::min(1.0, static_cast<double>(step + 1) / config.warmup_steps)
                               : 1.0;
-    const double learning_rate = config.learning_rate * warmup;
+    const double decay =
+        config.lr_schedule == "cosine"
+            ? 0.5 * (1.0 + std::cos(std::numbers::pi * static_cast<double>(step) / static_cast<double>(config.steps)))
+            : 1.0;
+    const double learning_rate = config.learning_rate * warmup * decay;
     for (auto& group : optimizer.param_groups()) {
       static_cast<torch::optim::AdamOptions&>(group.options()).lr(learning_rate);
     }

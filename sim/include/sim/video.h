@@ -40,4 +40,9 @@ class VideoWriter final {
 Image contact_sheet(const std::vector<Image>& frames, int columns,
                     const std::vector<std::string>& captions = {});
 
+/// A contact sheet of an episode: `tiles` of its frames spread evenly over it, the first and the
+/// last included, with their captions, in rows of `columns`.
+Image episode_sheet(const std::vector<Image>& frames, const std::vector<std::string>& captions,
+                    int tiles = 12, int columns = 4);
+
 }  // namespace tra::sim
