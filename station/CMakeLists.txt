@@ -80,6 +80,10 @@ set_tests_properties(cli_bench_prints_json PROPERTIES LABELS "station;slow" TIME
 station_cli_test(serve_bad_speed "--speed: expected a real-time factor" "${STATION} serve --speed fast 2>&1")
 station_cli_test(serve_bad_autorun "--autorun: expected 'expert'" "${STATION} serve --autorun chaos 2>&1")
 station_cli_test(serve_unknown_scene "scene 'atlantis'" "${STATION} serve --scene atlantis --port 0 --recordings ${CLI_OUT}/serve 2>&1")
+station_cli_test(serve_missing_policy "--policy: checkpoint '/nonexistent.pt': no such file.*exit=2"
+  "${STATION} serve --policy /nonexistent.pt --port 0 --recordings ${CLI_OUT}/serve 2>&1; echo exit=$?")
+station_cli_test(serve_policy_not_a_checkpoint "--policy: checkpoint '.*not-a-checkpoint.pt': not a readable checkpoint.*exit=2"
+  "mkdir -p ${CLI_OUT} && echo junk > ${CLI_OUT}/not-a-checkpoint.pt && ${STATION} serve --policy ${CLI_OUT}/not-a-checkpoint.pt --port 0 --recordings ${CLI_OUT}/serve 2>&1; echo exit=$?")
 station_cli_test(bench_stream_prints_json "\"viewers_8\".*\"mean_fps\".*\"p95_ms\"" "${STATION} bench-stream --quick 2>/dev/null")
 set_tests_properties(cli_bench_stream_prints_json PROPERTIES LABELS "station;slow" TIMEOUT 600)
 

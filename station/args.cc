@@ -38,6 +38,7 @@ Args::Args(int argc, char** argv, int first, const std::set<std::string>& flags,
         throw std::invalid_argument("--" + name + " needs a value");
       }
       values_[name] = inline_value ? *inline_value : argv[++i];
+      all_values_[name].push_back(values_[name]);
     } else {
       throw std::invalid_argument("unknown flag --" + name + " (flags: " +
                                   list(flags, switches) + ")");
@@ -49,6 +50,11 @@ std::string Args::text(const std::string& flag, const std::optional<std::string>
   if (auto it = values_.find(flag); it != values_.end()) return it->second;
   if (fallback) return *fallback;
   throw std::invalid_argument("--" + flag + " is required");
+}
+
+std::vector<std::string> Args::texts(const std::string& flag) const {
+  const auto it = all_values_.find(flag);
+  return it == all_values_.end() ? std::vector<std::string>{} : it->second;
 }
 
 long long Args::integer(const std::string& flag, std::optional<long long> fallback, long long lo,

@@ -8,7 +8,8 @@
 
 namespace tra::station {
 
-/// Command-line flags of one subcommand: `--name value` pairs and bare `--switch`es. Every
+/// Command-line flags of one subcommand: `--name value` pairs and bare `--switch`es. A flag
+/// given twice keeps every value for texts(); the other accessors read the last one. Every
 /// problem (an unknown flag, a missing value, a value that does not parse) is an
 /// std::invalid_argument whose message names the flag and what was wrong.
 class Args final {
@@ -20,13 +21,17 @@ class Args final {
   bool has(const std::string& flag) const { return values_.count(flag) > 0; }
   bool on(const std::string& flag) const { return switches_.count(flag) > 0; }
   std::string text(const std::string& flag, const std::optional<std::string>& fallback = {}) const;
+  /// Every value of a flag that may be repeated (`--policy a.pt --policy b.pt`), in the order
+  /// given; empty when the flag is absent.
+  std::vector<std::string> texts(const std::string& flag) const;
   long long integer(const std::string& flag, std::optional<long long> fallback = {},
                     long long lo = 0, long long hi = (1LL << 62)) const;
   /// A size "WxH", both in [1, 8192].
   std::pair<int, int> size(const std::string& flag, std::pair<int, int> fallback) const;
 
  private:
-  std::map<std::string, std::string> values_;
+  std::map<std::string, std::string> values_;  // the last value of each flag
+  std::map<std::string, std::vector<std::string>> all_values_;
   std::set<std::string> switches_;
 };
 

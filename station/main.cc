@@ -35,7 +35,7 @@ const std::map<std::string, Command>& commands() {
       {"bench-stream", {run_bench_stream, "frames per second to 1 and 8 viewers, key-to-motion latency, as JSON"}},
       {"train", {run_train, "train a policy on recorded demos: --method tra|grif|gcbc|lcbc|awr --data DIR --steps N --out CKPT [--resume] [--holdout F]"}},
       {"policy-eval", {run_policy_eval, "a policy's success on single-step tasks from unseen seeds: --policy CKPT [--conditioning language|goal|both] [--seeds N] [--video DIR]"}},
-      {"serve", {run_serve, "the live station: [--scene S] [--port P] [--token T] [--recordings DIR]"}},
+      {"serve", {run_serve, "the live station: [--scene S] [--port P] [--token T] [--recordings DIR] [--policy CKPT]..."}},
   };
   return table;
 }

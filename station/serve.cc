@@ -3,6 +3,8 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
+#include <set>
 #include <stdexcept>
 
 #include <nlohmann/json.hpp>
@@ -12,6 +14,8 @@
 #include "goal_gallery.h"
 #include "index.h"
 #include "live_view.h"
+#include "policy/config.h"
+#include "policy/policy.h"
 #include "recorder.h"
 #include "server.h"
 #include "session.h"
@@ -44,6 +48,61 @@ std::filesystem::path web_dir() {
   return TRA_WEB_DIR;
 }
 
+// Every --policy checkpoint, loaded for `scene`; one that does not load is an
+// std::invalid_argument naming the file (exit 2), before anything listens.
+PolicyList load_policies(const std::vector<std::string>& paths, const std::string& scene) {
+  PolicyList policies;
+  std::set<std::string> ids;
+  for (const std::string& path : paths) {
+    std::unique_ptr<policy::Policy> loaded;
+    try {
+      loaded = policy::Policy::load(path, scene);
+    } catch (const std::exception& e) {
+      const std::string what = e.what();
+      // the policy library names the file; say it where it does not
+      throw std::invalid_argument("--policy: " + (what.find(path) == std::string::npos
+                                                      ? "checkpoint '" + path + "': " + what
+                                                      : what));
+    }
+    if (!ids.insert(loaded->info().id).second) {
+      throw std::invalid_argument("--policy: two checkpoints named '" + loaded->info().id +
+                                  "' (a policy is known by its file's stem): rename one of them");
+    }
+    policies.push_back(std::move(loaded));
+  }
+  // one small network infers fastest on one thread, and leaves the other cores to the station
+  if (!policies.empty()) policy::set_torch_threads(1);
+  return policies;
+}
+
+// What /api/policies says of a loaded checkpoint.
+PolicyListing listing_of(const policy::Policy& loaded) {
+  const policy::CheckpointInfo& info = loaded.info();
+  const policy::Method method = info.config.method;
+  nlohmann::json conditionings = nlohmann::json::array();
+  if (policy::takes_language(method)) conditionings.push_back("language");
+  if (policy::takes_goals(method)) conditionings.push_back("goal");
+  const bool has_phi = method != policy::Method::kGcbc && method != policy::Method::kLcbc;
+  PolicyListing listing;
+  listing.id = info.id;
+  listing.description = {{"id", info.id},
+                         {"driver", loaded.name()},
+                         {"path", info.path.string()},
+                         {"method", policy::to_string(method)},
+                         {"mode", policy::to_string(info.config.mode)},
+                         {"scene", info.scene},
+                         {"conditionings", conditionings},
+                         {"alignment", has_phi},
+                         {"step", info.step},
+                         {"steps", info.config.steps},
+                         {"tasks", info.tasks},
+                         {"episodes", info.episodes},
+                         {"created_at", info.created_at},
+                         {"checkpoint", info}};
+  listing.metrics = std::filesystem::path(info.path).replace_extension(".metrics.jsonl");
+  return listing;
+}
+
 }  // namespace
 
 int run_serve(int argc, char** argv) {
@@ -51,12 +110,17 @@ int run_serve(int argc, char** argv) {
             {"scene", "host", "port", "token", "recordings", "policy", "stream-size", "fps",
              "speed", "autorun", "egl", "seed"},
             {"stream-shadows"});
-  if (args.has("policy")) {
-    throw std::invalid_argument("--policy: no policy runtime is built into this station yet");
-  }
   const std::string autorun = args.text("autorun", "");
   if (!autorun.empty() && autorun != "expert") {
     throw std::invalid_argument("--autorun: expected 'expert', got '" + autorun + "'");
+  }
+  // checkpoints first: a bad one stops the station before it touches the recordings
+  PolicyList policies = load_policies(args.texts("policy"), args.text("scene", "drawer"));
+  std::vector<PolicyListing> policy_listings;
+  nlohmann::json policy_ids = nlohmann::json::array();
+  for (const auto& p : policies) {
+    policy_listings.push_back(listing_of(*p));
+    policy_ids.push_back(p->info().id);
   }
   sim::RendererOptions renderer;
   if (args.has("egl")) renderer.egl_platform = sim::parse_egl_platform(args.text("egl"));
@@ -95,14 +159,15 @@ int run_serve(int argc, char** argv) {
                     {"fps", view_options.max_fps}}},
         {"limits", {{"max_translation_m", 0.05}, {"max_rotation_rad", 0.25}}},
         {"egl", live_view ? live_view->egl_description() : ""},
-        {"policy", nullptr}};
+        {"policy", policy_ids.empty() ? nlohmann::json(nullptr) : policy_ids.front()},
+        {"policies", policy_ids}};
   };
   Server server(server_options,
                 ServerServices{index, goals,
                                [&](SessionCommand c) {
                                  if (session) session->submit(std::move(c));
                                },
-                               describe});
+                               describe, std::move(policy_listings)});
   LiveView view(
       view_options,
       [&](std::size_t slot, std::shared_ptr<const std::string> frame) {
@@ -128,7 +193,8 @@ int run_serve(int argc, char** argv) {
   Session live_session(
       session_options, view, recorder, goals, index,
       SessionLinks{[&](int viewer, const std::string& event) { server.send_event(viewer, event); },
-                   [&] { return server.viewer_count(); }});
+                   [&] { return server.viewer_count(); }},
+      std::move(policies));
   session = &live_session;
 
   const ReconcileReport& opened = index.opened_report();
@@ -137,6 +203,9 @@ int run_serve(int argc, char** argv) {
               opened.temporaries_deleted);
   std::printf("station: scene %s, stream %dx%d at up to %.0f fps\n", session_options.scene.c_str(),
               view_options.width, view_options.height, view_options.max_fps);
+  for (const auto& id : policy_ids) {
+    std::printf("station: policy %s loaded\n", id.get<std::string>().c_str());
+  }
   std::printf("station: listening on http://%s:%u\n", server_options.host.c_str(),
               static_cast<unsigned>(server.port()));
   std::fflush(stdout);

@@ -1,7 +1,9 @@
 #include "server.h"
 
+#include <algorithm>
 #include <array>
 #include <atomic>
+#include <cctype>
 #include <charconv>
 #include <cstdio>
 #include <deque>
@@ -168,6 +170,23 @@ std::string percent_decode(std::string_view text) {
   return out;
 }
 
+// a path segment with everything but RFC 3986's unreserved characters escaped
+std::string percent_encode(std::string_view text) {
+  std::string out;
+  for (const char c : text) {
+    const bool unreserved = std::isalnum(static_cast<unsigned char>(c)) || c == '-' ||
+                            c == '_' || c == '.' || c == '~';
+    if (unreserved) {
+      out.push_back(c);
+    } else {
+      char escaped[4];
+      std::snprintf(escaped, sizeof escaped, "%%%02X", static_cast<unsigned char>(c));
+      out += escaped;
+    }
+  }
+  return out;
+}
+
 struct Target {
   std::vector<std::string> segments;          // the path split at '/', decoded
   std::map<std::string, std::string> query;
@@ -226,6 +245,10 @@ json summary_json(const sim::EpisodeSummary& s) {
           {"instruction", s.instruction},
           {"driver", s.driver},
           {"checkpoint", s.checkpoint},
+          // a policy episode records its goal image exactly when it was goal-conditioned
+          {"conditioning", s.driver.rfind("policy:", 0) == 0
+                               ? json(s.has_goal_image ? "goal" : "language")
+                               : json(nullptr)},
           {"kind", s.kind},
           {"seed", s.seed},
           {"started_at", s.started_at},
@@ -701,9 +724,9 @@ std::optional<Response> Server::Impl::handle_http(const Request& request) {
   const Target target = parse_target(request.target());
   if (!target.segments.empty() && target.segments[0] == "api") {
     // episode files and goal renders can be slow: a worker answers those
-    const bool slow = target.segments.size() >= 3 &&
-                      ((target.segments[1] == "episodes" && request.method() == http::verb::get) ||
-                       (target.segments[1] == "goals" && request.method() == http::verb::get));
+    const bool slow = target.segments.size() >= 3 && request.method() == http::verb::get &&
+                      (target.segments[1] == "episodes" || target.segments[1] == "goals" ||
+                       target.segments[1] == "policies");
     if (slow) return std::nullopt;
     return handle_api(request, target);
   }
@@ -898,6 +921,40 @@ Response Server::Impl::handle_api(const Request& request, const Target& target) 
       fail(http::status::not_found, "episode '" + id + "' has no video");
     }
     fail(http::status::not_found, "no such episode resource '" + std::string(request.target()) + "'");
+  }
+  if (s.size() == 2 && s[1] == "policies") {
+    require_get();
+    json list = json::array();
+    for (const PolicyListing& p : services.policies) {
+      json entry = p.description;
+      std::error_code error;
+      const bool has_metrics = !p.metrics.empty() && fs::is_regular_file(p.metrics, error);
+      entry["metrics"] = has_metrics ? json(p.metrics.string()) : json(nullptr);
+      entry["metrics_url"] =
+          has_metrics ? json("/api/policies/" + percent_encode(p.id) + "/metrics") : json(nullptr);
+      list.push_back(std::move(entry));
+    }
+    return json_response(request, http::status::ok, list);
+  }
+  if (s.size() == 4 && s[1] == "policies" && s[3] == "metrics") {
+    require_get();
+    const auto listing = std::find_if(services.policies.begin(), services.policies.end(),
+                                      [&](const PolicyListing& p) { return p.id == s[2]; });
+    if (listing == services.policies.end()) {
+      fail(http::status::not_found, "no policy '" + s[2] + "' is loaded");
+    }
+    std::ifstream in(listing->metrics);
+    if (listing->metrics.empty() || !in) {
+      fail(http::status::not_found, "policy '" + s[2] + "' has no training metrics (" +
+                                        listing->metrics.string() + ")");
+    }
+    json lines = json::array();
+    for (std::string line; std::getline(in, line);) {
+      // a run still training may be halfway through its last line
+      json parsed = json::parse(line, nullptr, false);
+      if (!parsed.is_discarded() && parsed.is_object()) lines.push_back(std::move(parsed));
+    }
+    return json_response(request, http::status::ok, lines);
   }
   if (s.size() == 2 && s[1] == "stats") {
     require_get();

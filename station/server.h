@@ -5,6 +5,7 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -26,14 +27,25 @@ struct ServerOptions {
   std::size_t max_message_bytes = 64 * 1024;
 };
 
+/// A checkpoint the station loaded, as `GET /api/policies` lists it.
+struct PolicyListing {
+  std::string id;
+  /// The listing's JSON: what the checkpoint says of itself and what it can be conditioned on.
+  nlohmann::json description;
+  /// The training run's `<checkpoint stem>.metrics.jsonl` beside the checkpoint; served while it
+  /// exists (a run still training appends to it).
+  std::filesystem::path metrics;
+};
+
 /// What the server serves and forwards to: the episode store, the goal gallery, the session's
-/// command queue and a few facts for /api/health.
+/// command queue, a few facts for /api/health and the loaded policies.
 struct ServerServices {
   EpisodeIndex& index;
   GoalGallery& goals;
   std::function<void(SessionCommand)> submit;
   /// Extra fields for /api/health and the WebSocket `welcome` (scene, stream, policy, ...).
   std::function<nlohmann::json()> describe;
+  std::vector<PolicyListing> policies;
 };
 
 /// The station's HTTP and WebSocket server (Boost.Beast over Asio), as documented in API.md:

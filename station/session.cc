@@ -2,15 +2,19 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cctype>
 #include <chrono>
+#include <cmath>
 #include <condition_variable>
 #include <cstdio>
 #include <deque>
+#include <limits>
 #include <mutex>
 #include <thread>
 
 #include "clock.h"
 #include "goal_gallery.h"
+#include "policy/config.h"
 #include "sim/error.h"
 #include "sim/expert.h"
 #include "sim/object_state.h"
@@ -65,6 +69,122 @@ struct ModelDeleter {
   void operator()(const mjModel* m) const { mj_deleteModel(const_cast<mjModel*>(m)); }
 };
 
+double milliseconds_since(Clock::time_point began) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - began).count();
+}
+
+json finite_or_null(double value) { return std::isfinite(value) ? json(value) : json(nullptr); }
+
+// typed instructions match a task's without regard to case, spacing or a final full stop
+std::string normalised_instruction(const std::string& text) {
+  std::string out;
+  bool space = false;
+  for (const char c : text) {
+    if (std::isspace(static_cast<unsigned char>(c))) {
+      space = !out.empty();
+      continue;
+    }
+    if (space) out.push_back(' ');
+    space = false;
+    out.push_back(static_cast<char>(std::tolower(static_cast<unsigned char>(c))));
+  }
+  while (!out.empty() && (out.back() == '.' || out.back() == '!')) out.pop_back();
+  return out;
+}
+
+// A gallery goal as a policy sees it: psi of the task's goal state.
+struct GoalRepresentation {
+  std::string task;
+  std::vector<float> psi;
+};
+
+// A loaded policy driving one episode. Each act() is one inference, timed; beside it the driver
+// follows TRA's alignment phi(s).z and the gallery goal whose psi is nearest phi(s), for the
+// live page.
+class PolicyDriver final : public sim::Driver {
+ public:
+  PolicyDriver(policy::Policy& policy, std::string conditioning, std::string goal_task,
+               std::vector<GoalRepresentation> gallery)
+      : policy_(policy),
+        conditioning_(std::move(conditioning)),
+        goal_task_(std::move(goal_task)),
+        gallery_(std::move(gallery)) {}
+
+  sim::Action act(const sim::World& world) override {
+    const auto began = Clock::now();
+    const sim::Action action = policy_.act(world);
+    last_inference_ms_ = milliseconds_since(began);
+    total_inference_ms_ += last_inference_ms_;
+    max_inference_ms_ = std::max(max_inference_ms_, last_inference_ms_);
+    ++inferences_;
+    const auto telemetry_began = Clock::now();
+    alignment_.push_back(policy_.alignment(world));
+    if (!gallery_.empty()) follow_nearest_goal(world);
+    last_telemetry_ms_ = milliseconds_since(telemetry_began);
+    return action;
+  }
+  std::string name() const override { return policy_.name(); }
+
+  const std::string& checkpoint() const { return policy_.info().id; }
+  const std::string& conditioning() const { return conditioning_; }
+  const std::string& goal_task() const { return goal_task_; }
+
+  // what status.episode.policy says (API.md)
+  json telemetry() const {
+    json alignment = json::array();
+    for (const double a : alignment_) alignment.push_back(finite_or_null(a));
+    return {{"checkpoint", checkpoint()},
+            {"method", policy::to_string(policy_.info().config.method)},
+            {"conditioning", conditioning_},
+            {"goal_task", goal_task_.empty() ? json(nullptr) : json(goal_task_)},
+            {"inference_ms", inferences_ ? json(last_inference_ms_) : json(nullptr)},
+            {"mean_inference_ms", inferences_ ? json(mean_inference_ms()) : json(nullptr)},
+            {"max_inference_ms", inferences_ ? json(max_inference_ms_) : json(nullptr)},
+            {"telemetry_ms", inferences_ ? json(last_telemetry_ms_) : json(nullptr)},
+            {"alignment", alignment},
+            {"nearest_goal", nearest_goal_.empty() ? json(nullptr) : json(nearest_goal_)},
+            {"nearest_goal_similarity", finite_or_null(nearest_similarity_)},
+            {"gallery_goals", gallery_.size()}};
+  }
+  // what episode_ended says of the policy
+  json summary() const {
+    return {{"checkpoint", checkpoint()},
+            {"conditioning", conditioning_},
+            {"goal_task", goal_task_.empty() ? json(nullptr) : json(goal_task_)},
+            {"inferences", inferences_},
+            {"mean_inference_ms", inferences_ ? json(mean_inference_ms()) : json(nullptr)},
+            {"max_inference_ms", inferences_ ? json(max_inference_ms_) : json(nullptr)}};
+  }
+
+ private:
+  double mean_inference_ms() const { return total_inference_ms_ / std::max(1, inferences_); }
+
+  void follow_nearest_goal(const sim::World& world) {
+    const std::vector<float> phi = policy_.state_representation(world);
+    double best = -std::numeric_limits<double>::infinity();
+    for (const GoalRepresentation& goal : gallery_) {
+      if (goal.psi.size() != phi.size()) continue;
+      double dot = 0;
+      for (std::size_t i = 0; i < phi.size(); ++i) dot += static_cast<double>(phi[i]) * goal.psi[i];
+      if (dot > best) {
+        best = dot;
+        nearest_goal_ = goal.task;
+      }
+    }
+    nearest_similarity_ = best;
+  }
+
+  policy::Policy& policy_;
+  std::string conditioning_, goal_task_;
+  std::vector<GoalRepresentation> gallery_;
+  std::vector<double> alignment_;
+  std::string nearest_goal_;
+  double nearest_similarity_ = std::numeric_limits<double>::quiet_NaN();
+  double last_inference_ms_ = 0, total_inference_ms_ = 0, max_inference_ms_ = 0;
+  double last_telemetry_ms_ = 0;
+  int inferences_ = 0;
+};
+
 }  // namespace
 
 struct Session::Impl {
@@ -75,6 +195,7 @@ struct Session::Impl {
   EpisodeIndex& index;
   EventSink events;
   std::function<int()> viewer_count;
+  PolicyList policies;  // used by the simulation thread only
 
   // the command queue, shared with the network thread
   mutable std::mutex mutex;
@@ -94,6 +215,10 @@ struct Session::Impl {
   std::optional<sim::TaskMonitor> live_monitor;
   sim::TaskProgress live_progress;
   bool live_progress_stale = true;
+  // a world of the live scene for goal states (the expert's end from the live seed), and its
+  // renderer for the goal image a goal-conditioned policy episode records
+  std::optional<sim::World> scratch;
+  std::unique_ptr<sim::Renderer> scratch_renderer;
 
   sim::Action teleop_action{0, 0, 0, 0, 0, 0, 1};
   std::int64_t teleop_seq = 0, applied_seq = 0;
@@ -110,6 +235,7 @@ struct Session::Impl {
     int step_limit = 0;
     Clock::time_point started;
     sim::TaskProgress progress;
+    PolicyDriver* policy = nullptr;  // the driver, when a policy drives
   };
   std::optional<Episode> episode;
   std::size_t autorun_task = 0;
@@ -118,14 +244,15 @@ struct Session::Impl {
   std::thread thread;
 
   Impl(SessionOptions o, LiveView& lv, Recorder& r, GoalGallery& g, EpisodeIndex& i,
-       SessionLinks links)
+       SessionLinks links, PolicyList loaded)
       : options(std::move(o)),
         live_view(lv),
         recorder(r),
         goals(g),
         index(i),
         events(std::move(links.events)),
-        viewer_count(std::move(links.viewer_count)) {
+        viewer_count(std::move(links.viewer_count)),
+        policies(std::move(loaded)) {
     seed = options.first_seed;
     load_scene(options.scene);
     world->reset(seed, task().start);
@@ -195,7 +322,16 @@ struct Session::Impl {
   void advance() {
     if (!episode && options.autorun == "expert") start_autorun_episode();
     if (episode && episode->driver) {
-      const sim::Action action = episode->driver->act(*world);
+      sim::Action action;
+      try {
+        action = episode->driver->act(*world);
+      } catch (const std::exception& e) {
+        // a driver that fails (a policy's non-finite action) ends its episode, not the session
+        const std::string message = "the " + episode->driver_kind + " failed: " + e.what();
+        events(0, error_event(message, ""));
+        episode->record.summary.error = message;
+        return end_episode("error");
+      }
       if (episode->driver->finished()) return end_episode("finished");
       control_step(action);
     } else if (teleop_fresh()) {
@@ -303,28 +439,34 @@ struct Session::Impl {
         {"progress", episode ? episode->progress : live_progress}};
     if (episode) {
       const sim::EpisodeSummary& s = episode->record.summary;
-      status["episode"] = {{"driver", s.driver},
-                           {"kind", s.kind},
-                           {"instruction", s.instruction},
-                           {"step", episode->record.actions.size()},
-                           {"step_limit", episode->step_limit},
-                           {"goal", episode->record.goal_image.has_value()}};
+      status["episode"] = {
+          {"driver", s.driver},
+          {"kind", s.kind},
+          {"task", s.task},
+          {"instruction", s.instruction},
+          {"step", episode->record.actions.size()},
+          {"step_limit", episode->step_limit},
+          {"goal", episode->record.goal_image.has_value()},
+          {"policy", episode->policy ? episode->policy->telemetry() : json(nullptr)}};
     }
     events(0, status.dump());
   }
 
   // --- episodes ---------------------------------------------------------------------------
 
+  // `policy` drives a policy episode (start_policy_episode prepares it)
   void start_episode(const std::string& driver_kind, const std::string& instruction,
-                     std::optional<sim::Image> goal) {
+                     std::optional<sim::Image> goal,
+                     std::unique_ptr<PolicyDriver> policy = nullptr) {
     if (episode) throw sim::InputError("an episode is already running; stop it first");
     Episode e;
     e.driver_kind = driver_kind;
     if (driver_kind == "expert") {
       e.driver = std::make_unique<sim::ScriptedExpert>(task().expert);
     } else if (driver_kind == "policy") {
-      throw sim::InputError(
-          "no policy is loaded: start the station with --policy CHECKPOINT to run one");
+      if (!policy) throw sim::InputError("a policy episode needs a policy");
+      e.policy = policy.get();
+      e.driver = std::move(policy);
     } else if (driver_kind != "teleop") {
       throw sim::InputError("unknown driver '" + driver_kind +
                             "' (expected teleop, expert or policy)");
@@ -341,6 +483,7 @@ struct Session::Impl {
     s.task = task().id;
     s.instruction = instruction.empty() ? task().instruction : instruction;
     s.driver = e.driver ? e.driver->name() : "teleop";
+    s.checkpoint = e.policy ? e.policy->checkpoint() : "";
     s.kind = driver_kind == "teleop" ? "demo" : "eval";
     s.seed = seed;
     s.started_at = sim::format_utc_timestamp(started_at);
@@ -349,13 +492,18 @@ struct Session::Impl {
     s.frame_height = options.record_height;
     e.record.goal_image = std::move(goal);
     s.has_goal_image = e.record.goal_image.has_value();
-    const std::string started_event = json{{"type", "episode_started"},
-                                           {"driver", s.driver},
-                                           {"kind", s.kind},
-                                           {"task", s.task},
-                                           {"instruction", s.instruction},
-                                           {"seed", s.seed}}
-                                          .dump();
+    const bool has_goal_task = e.policy && !e.policy->goal_task().empty();
+    const json started_json = {
+        {"type", "episode_started"},
+        {"driver", s.driver},
+        {"kind", s.kind},
+        {"task", s.task},
+        {"instruction", s.instruction},
+        {"seed", s.seed},
+        {"checkpoint", e.policy ? json(s.checkpoint) : json(nullptr)},
+        {"conditioning", e.policy ? json(e.policy->conditioning()) : json(nullptr)},
+        {"goal_task", has_goal_task ? json(e.policy->goal_task()) : json(nullptr)}};
+    const std::string started_event = started_json.dump();
     episode = std::move(e);
     teleop_active = false;
     observe(episode->record, episode->progress);
@@ -376,10 +524,13 @@ struct Session::Impl {
                    {"reason", reason},
                    {"saved", saved},
                    {"id", saved ? json(s.id) : json(nullptr)},
+                   {"driver", s.driver},
+                   {"task", s.task},
                    {"success", s.progress.success},
                    {"partial", s.progress.partial},
                    {"steps", s.steps},
-                   {"error", s.error ? json(*s.error) : json(nullptr)}}
+                   {"error", s.error ? json(*s.error) : json(nullptr)},
+                   {"policy", e.policy ? e.policy->summary() : json(nullptr)}}
                   .dump());
     if (saved) recorder.submit(std::move(e.record));
     live_progress_stale = true;
@@ -490,6 +641,7 @@ struct Session::Impl {
     if (driver.empty()) throw sim::InputError("'driver' is required (teleop, expert or policy)");
     const std::string instruction = string_or(m, "instruction", "");
     if (instruction.size() > 1000) throw sim::InputError("'instruction' is longer than 1000 bytes");
+    if (driver == "policy") return start_policy_episode(m, instruction);
     std::optional<sim::Image> goal;
     if (const auto g = m.find("goal"); g != m.end() && !g->is_null()) goal = goal_image(*g);
     start_episode(driver, instruction, std::move(goal));
@@ -515,6 +667,159 @@ struct Session::Impl {
     throw sim::InputError("goal 'source' must be task, episode or current, not '" + source + "'");
   }
 
+  // --- policy episodes --------------------------------------------------------------------
+
+  policy::Policy& find_policy(const std::string& id) {
+    if (policies.empty()) {
+      throw sim::InputError(
+          "no policy is loaded: start the station with --policy CHECKPOINT to run one");
+    }
+    std::string known;
+    for (const auto& p : policies) {
+      if (p->info().id == id) return *p;
+      known += (known.empty() ? "" : ", ") + p->info().id;
+    }
+    if (id.empty()) {
+      throw sim::InputError("'policy' is required: name a checkpoint (" + known + ")");
+    }
+    throw sim::InputError("no policy '" + id + "' is loaded (loaded: " + known + ")");
+  }
+
+  // the task whose instruction or paraphrase the text is, the selected task first
+  std::optional<std::size_t> task_of_instruction(const std::string& text) const {
+    const std::string wanted = normalised_instruction(text);
+    auto says = [&](const sim::Task& t) {
+      if (normalised_instruction(t.instruction) == wanted) return true;
+      return std::any_of(t.paraphrases.begin(), t.paraphrases.end(),
+                         [&](const std::string& p) { return normalised_instruction(p) == wanted; });
+    };
+    if (says(task())) return task_index;
+    for (std::size_t i = 0; i < tasks.size(); ++i) {
+      if (says(tasks[i])) return i;
+    }
+    return std::nullopt;
+  }
+
+  // leaves the scratch world where the scripted expert ends `goal_task` from `from_seed`
+  sim::EpisodeResult reach_goal(const sim::Task& goal_task, std::uint64_t from_seed) {
+    if (!scratch || scratch->scene().name != world->scene().name) {
+      scratch_renderer.reset();  // it draws the old world's model
+      scratch.reset();
+      scratch.emplace(sim::load_scene(world->scene().name));
+    }
+    sim::ScriptedExpert expert(goal_task.expert);
+    sim::EpisodeOptions to_goal;
+    to_goal.stop_on_success = false;
+    to_goal.record = false;
+    return sim::run_episode(*scratch, goal_task, expert, from_seed, to_goal);
+  }
+
+  sim::Image render_scratch() {
+    if (!scratch_renderer) {
+      scratch_renderer = std::make_unique<sim::Renderer>(scratch->model(), options.renderer);
+    }
+    return scratch_renderer->render(scratch->data(), "over_shoulder", options.record_width,
+                                    options.record_height);
+  }
+
+  void start_policy_episode(const json& m, const std::string& typed_instruction) {
+    // validate everything before the (slower) goal states are computed
+    if (episode) throw sim::InputError("an episode is already running; stop it first");
+    policy::Policy& chosen = find_policy(
+        string_or(m, "policy", policies.size() == 1 ? policies.front()->info().id : ""));
+    const policy::CheckpointInfo& info = chosen.info();
+    if (info.scene != world->scene().name) {
+      throw sim::InputError("policy '" + info.id + "' was trained on scene '" + info.scene +
+                            "', and the station is on scene '" + world->scene().name +
+                            "': reset to scene '" + info.scene + "' first");
+    }
+    const policy::Method method = info.config.method;
+    const std::string method_name = policy::to_string(method);
+    const std::string conditioning =
+        string_or(m, "conditioning", policy::takes_language(method) ? "language" : "goal");
+    if (conditioning != "language" && conditioning != "goal") {
+      throw sim::InputError("'conditioning' must be language or goal, not '" + conditioning + "'");
+    }
+    if (conditioning == "language" && !policy::takes_language(method)) {
+      throw sim::InputError("policy '" + info.id + "' (" + method_name +
+                            ") takes goals, not instructions: use conditioning 'goal'");
+    }
+    if (conditioning == "goal" && !policy::takes_goals(method)) {
+      throw sim::InputError("policy '" + info.id + "' (" + method_name +
+                            ") takes instructions, not goals: use conditioning 'language'");
+    }
+    std::string goal_task_id = string_or(m, "goal_task", "");
+    if (const auto g = m.find("goal"); g != m.end() && !g->is_null()) {
+      // a state-mode policy's goal is a state: a task's, not an image
+      const bool task_goal = g->is_object() && string_or(*g, "source", "") == "task";
+      if (conditioning != "goal" || !task_goal) {
+        throw sim::InputError(
+            "a policy episode takes no goal image: condition on a task's goal state with "
+            "\"conditioning\": \"goal\" and \"goal_task\"");
+      }
+      if (goal_task_id.empty()) {
+        goal_task_id = string_or(*g, "id", "");
+        if (goal_task_id.rfind("task:", 0) == 0) goal_task_id = goal_task_id.substr(5);
+      }
+    }
+    std::size_t episode_task = task_index;
+    std::string instruction;
+    if (conditioning == "language") {
+      if (!goal_task_id.empty()) {
+        throw sim::InputError("'goal_task' goes with conditioning 'goal', not 'language'");
+      }
+      instruction = typed_instruction.empty() ? task().instruction : typed_instruction;
+      if (const auto matched = task_of_instruction(instruction)) episode_task = *matched;
+    } else {
+      if (goal_task_id.empty()) goal_task_id = task().id;
+      episode_task = find_task_index(goal_task_id);
+      // the instruction labels the episode; the policy never reads it
+      instruction = typed_instruction.empty() ? tasks[episode_task].instruction : typed_instruction;
+    }
+
+    // goal states from the live seed: the conditioning's, and every task's for the gallery
+    // goal nearest phi(s) (only policies with phi)
+    const bool has_phi = !chosen.state_representation(*world).empty();
+    std::vector<GoalRepresentation> gallery;
+    std::optional<sim::Image> goal_image;
+    std::vector<std::size_t> order;
+    if (conditioning == "goal") order.push_back(episode_task);
+    for (std::size_t i = 0; has_phi && i < tasks.size(); ++i) {
+      if (conditioning != "goal" || i != episode_task) order.push_back(i);
+    }
+    for (const std::size_t i : order) {
+      const sim::EpisodeResult reached = reach_goal(tasks[i], seed);
+      if (conditioning == "goal" && i == episode_task) {
+        if (reached.error) {
+          throw sim::InputError("goal_task '" + tasks[i].id +
+                                "': the scripted expert found no goal state from seed " +
+                                std::to_string(seed) + ": " + *reached.error);
+        }
+        chosen.condition_on_goal(*scratch);
+        goal_image = render_scratch();
+      }
+      if (has_phi && !reached.error) {
+        gallery.push_back({tasks[i].id, chosen.goal_representation(*scratch)});
+      }
+    }
+    if (conditioning == "language") chosen.condition_on_instruction(instruction);
+
+    if (episode_task != task_index) {
+      // the episode is of the instructed or goal task, and the checklist follows it; a world
+      // untouched since its reset starts over from that task's start (the goal's start too)
+      task_index = episode_task;
+      if (world->step_index() == 0) {
+        world->reset(seed, task().start);
+        publish_snapshot();
+      }
+      reset_live_monitor();
+    }
+    start_episode(
+        "policy", instruction, std::move(goal_image),
+        std::make_unique<PolicyDriver>(
+            chosen, conditioning, conditioning == "goal" ? goal_task_id : "", std::move(gallery)));
+  }
+
   void demo_command(const std::string& type) {
     if (!episode || episode->driver_kind != "teleop") {
       throw sim::InputError("no teleop demo is being recorded");
@@ -534,9 +839,9 @@ struct Session::Impl {
 };
 
 Session::Session(SessionOptions options, LiveView& live_view, Recorder& recorder,
-                 GoalGallery& goals, EpisodeIndex& index, SessionLinks links)
+                 GoalGallery& goals, EpisodeIndex& index, SessionLinks links, PolicyList policies)
     : impl_(std::make_unique<Impl>(std::move(options), live_view, recorder, goals, index,
-                                   std::move(links))) {
+                                   std::move(links), std::move(policies))) {
   impl_->thread = std::thread([this] { impl_->run(); });
 }
 

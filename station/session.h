@@ -5,10 +5,12 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
 #include "live_view.h"
+#include "policy/policy.h"
 #include "recorder.h"
 #include "sim/image.h"
 #include "sim/renderer.h"
@@ -45,17 +47,23 @@ struct SessionLinks {
   std::function<int()> viewer_count;
 };
 
+/// Trained policies a session may start episodes with, each named by its checkpoint id.
+using PolicyList = std::vector<std::unique_ptr<policy::Policy>>;
+
 /// The simulation thread of `station serve`: owns the world, takes commands from a queue
 /// (teleop, reset, start and stop episodes), steps in real time (or faster, see speed), publishes
 /// snapshots to the live view about every 20 ms of simulated time, reports status at 5 Hz, and
 /// hands every finished episode to the recorder. Errors in a command become an `error` event to
 /// the viewer that sent it; a diverging simulation ends the episode and resets the world.
+/// A policy episode runs one of `policies` on this thread, one inference per control step; a
+/// policy that throws ends its episode with the error recorded, and the session carries on.
 /// Not copyable; the destructor stops the thread (a running episode is recorded as stopped).
 class Session final {
  public:
-  /// Loads the scene (throws sim::InputError naming it) and starts the thread.
+  /// Loads the scene (throws sim::InputError naming it) and starts the thread, which from then
+  /// on owns `policies` (ids must be unique).
   Session(SessionOptions options, LiveView& live_view, Recorder& recorder, GoalGallery& goals,
-          EpisodeIndex& index, SessionLinks links);
+          EpisodeIndex& index, SessionLinks links, PolicyList policies = {});
   ~Session();
   Session(const Session&) = delete;
   Session& operator=(const Session&) = delete;

@@ -4,14 +4,17 @@
 //   (or TRA_STATION=<path>); screenshots of each stage go to $TRA_E2E_ARTIFACTS, else --artifacts,
 //   else ./e2e-artifacts. Exits 0 when every check passed, 1 with a message naming the failed one.
 //
-// It starts `station serve --scene drawer --port 0 --recordings <fresh temp dir>
-// --stream-size 320x240`, drives Debian's chromium through playwright-core and checks: frames
-// arrive on both canvases; picking open_drawer selects it on the station; a teleop demo starts;
-// held keys move the end effector by more than 1 cm; Enter saves the demo and it is recorded;
-// the episodes page lists it; a human score is stored and survives a reload; the replay scrubber
-// changes the frame shown. The station is always killed.
+// It first makes a tiny TRA checkpoint (`station demos`, two per training task, and `station
+// train`, 150 small-batch steps), then starts `station serve --scene drawer --port 0
+// --recordings <fresh temp dir> --stream-size 320x240 --policy <checkpoint>`, drives Debian's
+// chromium through playwright-core and checks: frames arrive on both canvases; picking
+// open_drawer selects it on the station; a teleop demo starts; held keys move the end effector by
+// more than 1 cm; Enter saves the demo and it is recorded; a policy episode on "open the drawer"
+// shows its checkpoint, inference time and alignment chart, and ends; the episodes page lists the
+// demo; a human score is stored and survives a reload; the replay scrubber changes the frame
+// shown. The station is always killed.
 
-import { spawn } from "node:child_process";
+import { execFile, spawn } from "node:child_process";
 import fs from "node:fs";
 import os from "node:os";
 import path from "node:path";
@@ -20,6 +23,7 @@ import { chromium } from "playwright-core";
 const kChromium = "/usr/bin/chromium";
 const kStartTimeoutMs = 90_000;
 const kTask = "open_drawer";
+const kPolicy = "e2e-tra";
 
 // --- arguments -----------------------------------------------------------------------------
 
@@ -78,13 +82,38 @@ async function waitFor(what, probe, timeoutMs = 15_000, intervalMs = 100) {
 let station = null;
 let stationLog = "";
 let recordings = null;
+let checkpointDir = null;
 
-function startStation() {
+/** Runs the station binary to completion; fails naming the command with its output. */
+function runStation(argv) {
+  log(`running station ${argv.join(" ")}`);
+  return new Promise((resolve, reject) => {
+    execFile(stationPath, argv, { maxBuffer: 16 << 20 }, (error, stdout, stderr) => {
+      if (error) reject(new CheckFailed(`station ${argv[0]} failed (${error.message}):\n${stdout}${stderr}`));
+      else resolve(stdout);
+    });
+  });
+}
+
+/** A tiny TRA checkpoint of the drawer scene: a few demos, 150 small-batch steps. */
+async function makeCheckpoint() {
   check(stationPath, "no station binary: pass --station PATH or set TRA_STATION");
   check(fs.existsSync(stationPath), `station binary '${stationPath}' does not exist`);
+  checkpointDir = fs.mkdtempSync(path.join(os.tmpdir(), "tra-e2e-policy-"));
+  const demos = path.join(checkpointDir, "demos");
+  await runStation(["demos", "--scene", "drawer", "--tasks", "training", "--episodes-per-task", "2",
+                    "--no-frames", "--out", demos]);
+  const checkpoint = path.join(checkpointDir, `${kPolicy}.pt`);
+  await runStation(["train", "--method", "tra", "--data", demos, "--steps", "150", "--batch", "32",
+                    "--warmup", "0", "--log-every", "25", "--threads", "1", "--out", checkpoint]);
+  check(fs.existsSync(checkpoint), `station train wrote no ${checkpoint}`);
+  return checkpoint;
+}
+
+function startStation(checkpoint) {
   recordings = fs.mkdtempSync(path.join(os.tmpdir(), "tra-e2e-recordings-"));
   const argv = ["serve", "--scene", "drawer", "--port", "0", "--recordings", recordings,
-                "--stream-size", "320x240"];
+                "--stream-size", "320x240", "--policy", checkpoint];
   log(`starting ${stationPath} ${argv.join(" ")}`);
   station = spawn(stationPath, argv, { stdio: ["ignore", "pipe", "pipe"] });
   return new Promise((resolve, reject) => {
@@ -298,6 +327,51 @@ async function run(browser, base) {
   await screenshot(page, "04-saved");
   check(pageErrors.length === 0, `the live page logged errors: ${pageErrors.join(" | ")}`);
 
+  stage = "policy episode";
+  await waitFor("the Policy driver enabled (a checkpoint is loaded)", () => page.isEnabled("#driver-policy"));
+  await page.check("#driver-policy");
+  await waitFor("the policy options shown", () => page.isVisible("#policy-options"));
+  await waitFor(`checkpoint ${kPolicy} offered`, () =>
+    page.$$eval("#policy option", (os, id) => os.some((o) => o.value === id), kPolicy));
+  await page.selectOption("#policy", kPolicy);
+  const about = await page.textContent("#policy-about");
+  check(/tra \(state mode\)/.test(about) && /language and goal/.test(about),
+        `the checkpoint's method, mode and conditionings are not shown: '${about}'`);
+  await page.check("#conditioning-language");
+  await waitFor("the training curve of the checkpoint", () =>
+    page.getAttribute("#training-chart path[data-series=loss]", "data-points").then((n) => Number(n) >= 2));
+  await page.fill("#instruction", "open the drawer");
+  await waitFor("Start enabled", () => page.isEnabled("#start"));
+  await page.click("#start");
+  await waitFor(`the policy ${kPolicy} to drive`, () =>
+    page.getAttribute("#episode-info", "data-driver").then((d) => d === `policy:${kPolicy}`), 30_000);
+  const points = await waitFor("the alignment chart to plot steps", () =>
+    page.getAttribute("#alignment-chart path[data-series]", "data-points").then((n) => (Number(n) >= 3 ? Number(n) : null)),
+    30_000, 200);
+  const inference = await waitFor("the inference time per step shown", () =>
+    page.textContent("#policy-inference").then((t) => (/\d+\.\d+ ms\/step/.test(t) ? t : null)));
+  check((await page.getAttribute("#policy-driving", "data-checkpoint")) === kPolicy,
+        "the policy panel does not name the checkpoint that drives");
+  check((await page.getAttribute("#policy-conditioning", "data-conditioning")) === "language",
+        "the policy panel does not show the language conditioning");
+  check((await page.textContent("#policy-conditioning")).includes("open the drawer"),
+        "the policy panel does not show the instruction");
+  log(`policy driving: ${points} steps plotted, inference ${inference}, nearest goal ` +
+      `${await page.textContent("#policy-nearest")}`);
+  await screenshot(page, "05-policy-driving");
+  await waitFor("the policy episode to end", () =>
+    page.getAttribute("#episode-info", "data-driver").then((d) => d === ""), 60_000, 250);
+  await waitFor("the policy episode recorded", () =>
+    page.$$eval("#log li", (items, id) => items.some((li) => li.textContent.includes(`policy:${id}`) &&
+                                                               li.textContent.includes("recorded")), kPolicy),
+    30_000, 250);
+  check((await page.textContent("#policy-state")).trim() === "last episode",
+        "the policy panel does not keep the last episode after it ended");
+  await expectNoErrorBanner(page);
+  await screenshot(page, "06-policy-ended");
+  await page.check("#driver-teleop");
+  check(pageErrors.length === 0, `the live page logged errors: ${pageErrors.join(" | ")}`);
+
   stage = "episodes page";
   await page.click("[data-testid=nav-episodes]");
   await page.waitForURL(/episodes\.html/);
@@ -311,7 +385,7 @@ async function run(browser, base) {
   check(Number(cells[5]) > 0, `the row shows ${cells[5]} steps`);
   await waitFor("a success-rate bar for the task and teleop", () =>
     page.$(`[data-testid=stat-bar][data-task="${kTask}"][data-driver="teleop"]`));
-  await screenshot(page, "05-episodes");
+  await screenshot(page, "07-episodes");
 
   stage = "score";
   await page.click(`${row} [data-testid=open-episode]`);
@@ -331,7 +405,7 @@ async function run(browser, base) {
   const scores = await page.$$eval("[data-testid=human-score]", (li) => li.map((l) => l.textContent));
   check(scores.some((s) => s.includes("partial") && s.includes("web-e2e")),
         `the human scores list lacks the stored score: ${JSON.stringify(scores)}`);
-  await screenshot(page, "06-scored");
+  await screenshot(page, "08-scored");
 
   stage = "human filter";
   await page.selectOption("[data-testid=filter-human]", "partial");
@@ -367,7 +441,7 @@ async function run(browser, base) {
   check(video.ok() && /^video\//.test(video.headers()["content-type"] ?? ""),
         `the video link answers ${video.status()} ${video.headers()["content-type"]}`);
   await expectNoErrorBanner(page);
-  await screenshot(page, "07-replay");
+  await screenshot(page, "09-replay");
   check(pageErrors.length === 0, `the pages logged errors: ${pageErrors.join(" | ")}`);
 }
 
@@ -377,7 +451,10 @@ async function main() {
   let failed = null;
   try {
     check(fs.existsSync(kChromium), `no browser at ${kChromium} (Debian's chromium package)`);
-    const base = await startStation();
+    stage = "checkpoint";
+    const checkpoint = await makeCheckpoint();
+    stage = "setup";
+    const base = await startStation(checkpoint);
     log(`station at ${base}`);
     browser = await chromium.launch({
       executablePath: kChromium,
@@ -399,6 +476,7 @@ async function main() {
     await stopStation();
     fs.writeFileSync(path.join(artifacts, "station.log"), stationLog);
     if (recordings && !process.env.TRA_E2E_KEEP) fs.rmSync(recordings, { recursive: true, force: true });
+    if (checkpointDir && !process.env.TRA_E2E_KEEP) fs.rmSync(checkpointDir, { recursive: true, force: true });
   }
   if (failed) {
     const what = failed instanceof CheckFailed ? failed.message : failed.stack ?? String(failed);

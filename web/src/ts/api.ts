@@ -10,8 +10,52 @@ export interface Health {
   egl: string;
   stream: StreamInfo;
   token_required: boolean;
+  /** The first loaded checkpoint's id (see `policies`). */
   policy: string | null;
+  /** Ids of every loaded checkpoint, in --policy order. */
+  policies: string[];
   recordings: string;
+}
+
+export type Conditioning = "language" | "goal";
+
+/** One entry of `GET /api/policies`: a checkpoint the station loaded. */
+export interface PolicyInfo {
+  id: string;
+  /** The driver name its episodes are recorded with, `policy:<id>`. */
+  driver: string;
+  path: string;
+  method: string;
+  mode: string;
+  scene: string;
+  conditionings: Conditioning[];
+  /** Whether the method has phi, so alignment and the nearest goal are shown. */
+  alignment: boolean;
+  step: number;
+  steps: number;
+  tasks: string[];
+  episodes: number;
+  created_at: string;
+  metrics: string | null;
+  metrics_url: string | null;
+  /** The checkpoint's own metadata (config, vocabulary, data fingerprint, ...). */
+  checkpoint: Record<string, unknown>;
+}
+
+/** One line of `GET /api/policies/{id}/metrics`; terms a method lacks are absent. */
+export interface MetricsLine {
+  step: number;
+  loss: number;
+  learning_rate: number;
+  samples_per_s: number;
+  elapsed_s: number;
+  bc_language?: number;
+  bc_goal?: number;
+  nce_temporal?: number;
+  nce_task?: number;
+  accuracy_temporal?: number;
+  accuracy_task?: number;
+  awr_weight?: number;
 }
 
 export interface StreamInfo {
@@ -73,6 +117,8 @@ export interface EpisodeSummary {
   instruction: string;
   driver: string;
   checkpoint: string | null;
+  /** How a policy episode was conditioned; null for teleop and expert episodes. */
+  conditioning: Conditioning | null;
   kind: "demo" | "eval";
   seed: number;
   started_at: string;
@@ -158,13 +204,34 @@ export interface ControlEvent {
   you: boolean;
 }
 
+/** What status says of the policy driving an episode. */
+export interface PolicyTelemetry {
+  checkpoint: string;
+  method: string;
+  conditioning: Conditioning;
+  goal_task: string | null;
+  /** Policy::act of the last step, and the episode's mean and maximum, ms. */
+  inference_ms: number | null;
+  mean_inference_ms: number | null;
+  max_inference_ms: number | null;
+  /** Alignment and nearest-goal work of the last step beside the inference, ms. */
+  telemetry_ms: number | null;
+  /** phi(s_t) . z per step so far (cosine); null where the method has no phi. */
+  alignment: (number | null)[];
+  nearest_goal: string | null;
+  nearest_goal_similarity: number | null;
+  gallery_goals: number;
+}
+
 export interface LiveEpisode {
   driver: string;
   kind: string;
+  task: string;
   instruction: string;
   step: number;
   step_limit: number;
   goal: boolean;
+  policy: PolicyTelemetry | null;
 }
 
 export interface StatusEvent {
@@ -190,16 +257,30 @@ export interface EpisodeStartedEvent {
   task: string;
   instruction: string;
   seed: number;
+  checkpoint: string | null;
+  conditioning: Conditioning | null;
+  goal_task: string | null;
 }
 
 export interface EpisodeEndedEvent {
   type: "episode_ended";
   reason: string;
   saved: boolean;
+  id: string | null;
+  driver: string;
+  task: string;
   success: boolean;
   partial: number;
   steps: number;
   error: string | null;
+  policy: {
+    checkpoint: string;
+    conditioning: Conditioning;
+    goal_task: string | null;
+    inferences: number;
+    mean_inference_ms: number | null;
+    max_inference_ms: number | null;
+  } | null;
 }
 
 export interface RecordedEvent {
@@ -243,7 +324,15 @@ export type Command =
   | { type: "release_control" }
   | { type: "reset"; scene?: string; task?: string; seed?: number }
   | { type: "teleop"; seq: number; action: number[] }
-  | { type: "start"; driver: string; instruction?: string; goal?: GoalRef }
+  | {
+      type: "start";
+      driver: string;
+      instruction?: string;
+      goal?: GoalRef;
+      policy?: string;
+      conditioning?: Conditioning;
+      goal_task?: string;
+    }
   | { type: "stop" }
   | { type: "save_demo" }
   | { type: "discard_demo" }

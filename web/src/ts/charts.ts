@@ -144,3 +144,110 @@ function sceneChart(scene: string, stats: Stat[]): HTMLElement {
   );
   return el("figure", { class: "chart-figure" }, el("figcaption", {}, scene), chart);
 }
+
+// --- line charts -------------------------------------------------------------------------
+
+/** One line of a line chart. */
+export interface LineSeries {
+  label: string;
+  colour: string;
+  /** y of each point; null (or a non-finite number) leaves a gap. */
+  values: (number | null)[];
+  /** x of each point; the index when absent. */
+  xs?: number[];
+}
+
+export interface LineChartOptions {
+  /** What the chart shows, for its accessible name. */
+  label: string;
+  width?: number;
+  height?: number;
+  /** A fixed y range (e.g. -1..1 for a cosine); else the data's. */
+  yMin?: number;
+  yMax?: number;
+  /** The x axis ends here at least (e.g. the step limit). */
+  xMax?: number;
+  yDecimals?: number;
+}
+
+const kPlotLeft = 34;
+const kPlotRight = 6;
+const kPlotTop = 12;
+const kPlotBottom = 14;
+
+/**
+ * A small inline-SVG line chart: one path per series (`data-series`, with `data-points`, the
+ * number of points drawn), the y range at the left, the x range below, a legend at the top.
+ */
+export function lineChart(series: LineSeries[], options: LineChartOptions): SVGSVGElement {
+  const width = options.width ?? 300;
+  const height = options.height ?? 110;
+  const decimals = options.yDecimals ?? 2;
+  const points = series.map((s) =>
+    s.values
+      .map((v, i) => ({ x: s.xs?.[i] ?? i, y: v }))
+      .filter((p): p is { x: number; y: number } => p.y !== null && Number.isFinite(p.y)),
+  );
+  const all = points.flat();
+  let yMin = options.yMin ?? Math.min(...all.map((p) => p.y));
+  let yMax = options.yMax ?? Math.max(...all.map((p) => p.y));
+  if (!Number.isFinite(yMin) || !Number.isFinite(yMax)) [yMin, yMax] = [0, 1];
+  if (yMax - yMin < 1e-9) [yMin, yMax] = [yMin - 0.5, yMax + 0.5];
+  const xMin = all.length ? Math.min(0, ...all.map((p) => p.x)) : 0;
+  const xMax = Math.max(options.xMax ?? 1, ...all.map((p) => p.x), xMin + 1);
+  const plotWidth = width - kPlotLeft - kPlotRight;
+  const plotHeight = height - kPlotTop - kPlotBottom;
+  const sx = (x: number) => kPlotLeft + ((x - xMin) / (xMax - xMin)) * plotWidth;
+  const sy = (y: number) => kPlotTop + (1 - (y - yMin) / (yMax - yMin)) * plotHeight;
+
+  const parts: SVGElement[] = [];
+  for (const y of [yMin, (yMin + yMax) / 2, yMax]) {
+    parts.push(svg("line", { x1: kPlotLeft, x2: width - kPlotRight, y1: sy(y).toFixed(1), y2: sy(y).toFixed(1), class: "grid" }));
+    parts.push(svg("text", { x: kPlotLeft - 3, y: (sy(y) + 3).toFixed(1), class: "axis", "text-anchor": "end" }, y.toFixed(decimals)));
+  }
+  if (yMin < 0 && yMax > 0) {
+    parts.push(svg("line", { x1: kPlotLeft, x2: width - kPlotRight, y1: sy(0).toFixed(1), y2: sy(0).toFixed(1), class: "grid", "stroke-dasharray": "3 2" }));
+  }
+  parts.push(svg("text", { x: kPlotLeft, y: height - 3, class: "axis" }, String(Math.round(xMin))));
+  parts.push(svg("text", { x: width - kPlotRight, y: height - 3, class: "axis", "text-anchor": "end" }, String(Math.round(xMax))));
+  const description: string[] = [];
+  series.forEach((s, index) => {
+    const drawn = points[index] ?? [];
+    // a gap (null) starts a new sub-path
+    let d = "";
+    let pen = false;
+    s.values.forEach((v, i) => {
+      if (v === null || !Number.isFinite(v)) {
+        pen = false;
+        return;
+      }
+      d += `${pen ? "L" : "M"}${sx(s.xs?.[i] ?? i).toFixed(1)} ${sy(v).toFixed(1)}`;
+      pen = true;
+    });
+    parts.push(svg("path", {
+      d: d || "M0 0",
+      class: "series",
+      stroke: s.colour,
+      "data-series": s.label,
+      "data-points": drawn.length,
+      visibility: d ? "visible" : "hidden",
+    }));
+    parts.push(svg("text", { x: width - kPlotRight - 70 * (series.length - 1 - index), y: 9, class: "legend", fill: s.colour, "text-anchor": "end" }, s.label));
+    const last = drawn[drawn.length - 1];
+    description.push(`${s.label}: ${drawn.length} points${last ? `, last ${last.y.toFixed(decimals)} at ${last.x}` : ""}`);
+  });
+  return svg(
+    "svg",
+    {
+      viewBox: `0 0 ${width} ${height}`,
+      width,
+      height,
+      role: "img",
+      "aria-label": options.label,
+      class: "line-chart",
+    },
+    svg("title", {}, options.label),
+    svg("desc", {}, description.join(". ")),
+    ...parts,
+  );
+}

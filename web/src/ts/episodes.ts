@@ -147,7 +147,7 @@ function renderTable(): void {
       el("td", {}, open),
       el("td", {}, ep.scene),
       el("td", { title: ep.instruction }, ep.task),
-      el("td", {}, ep.driver === "policy" && ep.checkpoint ? `policy ${ep.checkpoint}` : ep.driver),
+      el("td", { title: ep.conditioning ? `conditioned on ${ep.conditioning}` : undefined }, ep.driver),
       el("td", {}, ep.kind),
       el("td", { class: "num" }, String(ep.steps)),
       el("td", { class: ep.success ? "yes" : "no" }, ep.error ? "error" : ep.success ? "yes" : "no"),
@@ -200,7 +200,7 @@ function renderDetail(ep: EpisodeDetail): void {
   ui.task_.textContent = `${ep.scene} / ${ep.task}`;
   ui.instruction.textContent = `\u201C${ep.instruction}\u201D`;
   ui.meta.textContent =
-    `${ep.id} · ${ep.driver}${ep.checkpoint ? ` ${ep.checkpoint}` : ""} ${ep.kind} · seed ${ep.seed} · ` +
+    `${ep.id} · ${ep.driver}${ep.conditioning ? ` (${ep.conditioning})` : ""} ${ep.kind} · seed ${ep.seed} · ` +
     `${fmtTime(ep.started_at)} · ${ep.steps} steps in ${fmt(ep.wall_s, 1)} s`;
   ui.error.hidden = !ep.error;
   ui.error.textContent = ep.error ? `error: ${ep.error}` : "";

@@ -1,13 +1,19 @@
 // The live station page: camera streams, scene/task/seed, episode start and stop with a chosen
-// driver, instruction and goal, teleop demo collection, the control lock and the event log.
+// driver, instruction and goal, teleop demo collection, the policy panel (checkpoint,
+// conditioning, inference time, alignment per step, nearest gallery goal, training curves), the
+// control lock and the event log.
 
 import {
   ApiError,
   type Command,
+  type Conditioning,
   type ControlEvent,
   type Goal,
   type GoalRef,
   type Health,
+  type MetricsLine,
+  type PolicyInfo,
+  type PolicyTelemetry,
   type Scene,
   type ServerEvent,
   type StatusEvent,
@@ -18,6 +24,7 @@ import {
   identity,
   query,
 } from "./api.js";
+import { lineChart } from "./charts.js";
 import { EventLog, byId, el, fillSelect, fmt, fmtPercent, isTextEntry } from "./dom.js";
 import { CameraView, parseFrame } from "./frames.js";
 import { Teleop } from "./teleop.js";
@@ -41,6 +48,20 @@ const ui = {
   paraphrases: byId<HTMLDataListElement>("paraphrases"),
   policyName: byId("policy-name"),
   driverPolicy: byId<HTMLInputElement>("driver-policy"),
+  policyOptions: byId("policy-options"),
+  policy: byId<HTMLSelectElement>("policy"),
+  policyAbout: byId("policy-about"),
+  conditioningLanguage: byId<HTMLInputElement>("conditioning-language"),
+  conditioningGoal: byId<HTMLInputElement>("conditioning-goal"),
+  goalTask: byId("goal-task"),
+  policyState: byId("policy-state"),
+  policyDriving: byId("policy-driving"),
+  policyConditioning: byId("policy-conditioning"),
+  policyInference: byId("policy-inference"),
+  policyNearest: byId("policy-nearest"),
+  alignmentChart: byId("alignment-chart"),
+  trainingChart: byId("training-chart"),
+  trainingOf: byId("training-of"),
   goalSelected: byId("goal-selected"),
   start: byId<HTMLButtonElement>("start"),
   stop: byId<HTMLButtonElement>("stop"),
@@ -110,6 +131,14 @@ const state = {
   pendingReset: null as { scene: string; task: string | undefined; untilMs: number } | null,
   cmdLatency: null as number | null,
   rtt: null as number | null,
+  /** The checkpoints the station loaded (`/api/policies`). */
+  policies: [] as PolicyInfo[],
+  /** The policy telemetry of the running or the last policy episode, and its step limit. */
+  telemetry: null as PolicyTelemetry | null,
+  telemetryStepLimit: 0,
+  telemetryInstruction: "",
+  /** The checkpoint whose training curve is drawn. */
+  trainingOf: "",
 };
 
 const views = new Map<string, CameraView>();
@@ -221,16 +250,21 @@ function onMessage(data: ArrayBuffer | string): void {
       log.add(
         "ok",
         `episode started: ${event.driver || "?"} ${event.kind || ""} of ${event.task || ui.task.value}, ` +
-          `seed ${event.seed}${event.instruction ? `: "${event.instruction}"` : ""}`,
+          `seed ${event.seed}` +
+          (event.conditioning === "goal"
+            ? `, conditioned on the goal of ${event.goal_task}`
+            : event.instruction ? `: "${event.instruction}"` : ""),
       );
       announce(`${event.driver} episode started`);
       if (event.driver === "teleop") focusStage();
       break;
     case "episode_ended": {
       const outcome = event.success ? "success" : `partial ${fmtPercent(event.partial)}`;
+      const inference = event.policy?.mean_inference_ms;
       const text =
         `episode ended (${event.reason}) after ${event.steps} steps: ${outcome}` +
-        (event.saved ? ", saved" : ", not saved");
+        (event.saved ? ", saved" : ", not saved") +
+        (inference !== null && inference !== undefined ? `; inference ${fmt(inference, 2)} ms/step` : "");
       if (event.error) log.error(`${text}: ${event.error}`);
       else log.add(event.success ? "ok" : "info", text);
       announce(text);
@@ -310,6 +344,7 @@ function onStatus(status: StatusEvent): void {
   if (!episode) teleop.syncGripper(status.gripper);
 
   renderChecklist(status.progress?.sub_goals ?? [], status.progress);
+  renderPolicyPanel(status);
 
   // follow the station's scene and task, unless the operator is choosing one or the reset this
   // page sent is not applied yet
@@ -335,6 +370,7 @@ function onStatus(status: StatusEvent): void {
     prefillInstruction(status.task);
   }
   if (previous && previous.seed !== status.seed && !episode) teleop.resetGripper();
+  ui.goalTask.textContent = goalTask() || "\u2014";
   refreshButtons();
 }
 
@@ -420,14 +456,157 @@ async function loadHealth(): Promise<void> {
     if (Number.isFinite(health.uptime_s)) parts.push(`up ${formatUptime(health.uptime_s)}`);
     ui.health.textContent = parts.join(" \u00b7 ");
     ui.health.title = `EGL: ${health.egl || "unknown"}\nrecordings: ${health.recordings}`;
-    ui.driverPolicy.disabled = !health.policy;
-    ui.policyName.textContent = health.policy ? health.policy : "none loaded";
-    if (!health.policy && ui.driverPolicy.checked) byId<HTMLInputElement>("driver-teleop").checked = true;
+    const ids = health.policies ?? (health.policy ? [health.policy] : []);
+    if (ids.join("\n") !== state.policies.map((p) => p.id).join("\n")) void loadPolicies();
     showTokenField(health.token_required || (state.welcome?.token_required ?? false));
   } catch (e) {
     ui.health.textContent = "health unknown";
     log.error((e as Error).message);
   }
+}
+
+// --- policies ------------------------------------------------------------------------------
+
+async function loadPolicies(): Promise<void> {
+  try {
+    state.policies = await getJson<PolicyInfo[]>("/api/policies");
+  } catch (e) {
+    log.error((e as Error).message);
+    state.policies = [];
+  }
+  const loaded = state.policies.length > 0;
+  ui.driverPolicy.disabled = !loaded;
+  ui.policyName.textContent = loaded
+    ? `${state.policies.length} checkpoint${state.policies.length === 1 ? "" : "s"} loaded`
+    : "none loaded";
+  if (!loaded && ui.driverPolicy.checked) byId<HTMLInputElement>("driver-teleop").checked = true;
+  fillSelect(
+    ui.policy,
+    state.policies.map((p) => ({
+      value: p.id,
+      label: `${p.id} \u00b7 ${p.method} \u00b7 ${p.mode} \u00b7 ${p.conditionings.join(" + ")}`,
+    })),
+  );
+  renderPolicyOptions();
+  void loadTrainingCurve();
+}
+
+function selectedPolicy(): PolicyInfo | undefined {
+  return state.policies.find((p) => p.id === ui.policy.value);
+}
+
+function selectedConditioning(): Conditioning {
+  return ui.conditioningGoal.checked ? "goal" : "language";
+}
+
+/** The task whose goal state conditions a goal episode: the gallery's task goal, else the task. */
+function goalTask(): string {
+  return state.goal?.source === "task" ? state.goal.id : ui.task.value;
+}
+
+function renderPolicyOptions(): void {
+  const policy = selectedPolicy();
+  ui.policyOptions.hidden = !(ui.driverPolicy.checked && policy);
+  ui.policy.dataset["method"] = policy?.method ?? "";
+  if (!policy) {
+    ui.policyAbout.textContent = "";
+    return;
+  }
+  const language = policy.conditionings.includes("language");
+  const goal = policy.conditionings.includes("goal");
+  ui.conditioningLanguage.disabled = !language;
+  ui.conditioningGoal.disabled = !goal;
+  if (ui.conditioningGoal.checked && !goal) ui.conditioningLanguage.checked = true;
+  if (ui.conditioningLanguage.checked && !language) ui.conditioningGoal.checked = true;
+  ui.policyAbout.textContent =
+    `${policy.method} (${policy.mode} mode) on scene ${policy.scene}, ${policy.step} training steps, ` +
+    `takes ${policy.conditionings.join(" and ")}` +
+    (policy.alignment ? "; shows its alignment and nearest goal" : "; no phi, so no alignment");
+  ui.goalTask.textContent = goalTask() || "\u2014";
+}
+
+async function loadTrainingCurve(): Promise<void> {
+  const policy = selectedPolicy() ?? state.policies[0];
+  if (!policy) return;
+  state.trainingOf = policy.id;
+  ui.trainingOf.textContent = policy.id;
+  if (!policy.metrics_url) {
+    ui.trainingChart.replaceChildren(el("p", { class: "hint" }, `no ${policy.id}.metrics.jsonl beside the checkpoint`));
+    return;
+  }
+  let lines: MetricsLine[];
+  try {
+    lines = await getJson<MetricsLine[]>(policy.metrics_url);
+  } catch (e) {
+    log.error((e as Error).message);
+    return;
+  }
+  if (state.trainingOf !== policy.id) return;
+  const steps = lines.map((l) => l.step);
+  const value = (key: keyof MetricsLine) => lines.map((l) => (typeof l[key] === "number" ? (l[key] as number) : null));
+  const last = lines[lines.length - 1];
+  ui.trainingChart.replaceChildren(
+    lineChart([{ label: "loss", colour: "#8a5a00", values: value("loss"), xs: steps }], {
+      label: `training loss of ${policy.id} per step`,
+      height: 80,
+      xMax: policy.steps,
+    }),
+    lineChart(
+      [
+        { label: "temporal acc", colour: "#1f5fa8", values: value("accuracy_temporal"), xs: steps },
+        { label: "task acc", colour: "#1d7a3a", values: value("accuracy_task"), xs: steps },
+      ],
+      { label: `contrastive accuracy of ${policy.id} per step`, height: 80, yMin: 0, yMax: 1, xMax: policy.steps },
+    ),
+    el("p", { class: "hint" }, last ? `${lines.length} log lines; at step ${last.step}: loss ${fmt(last.loss, 3)}` : "no log lines yet"),
+  );
+}
+
+/** The policy panel: which checkpoint drives, its conditioning, inference time, alignment. */
+function renderPolicyPanel(status: StatusEvent): void {
+  const live = status.episode?.policy ?? null;
+  if (live) {
+    state.telemetry = live;
+    state.telemetryStepLimit = status.episode?.step_limit ?? 0;
+    state.telemetryInstruction = status.episode?.instruction ?? "";
+  }
+  const t = state.telemetry;
+  ui.policyState.textContent = live ? "driving" : t ? "last episode" : "idle";
+  ui.policyState.dataset["driving"] = String(live !== null);
+  if (!t) return;
+  const method = state.policies.find((p) => p.id === t.checkpoint)?.method ?? t.method;
+  ui.policyDriving.textContent = `${t.checkpoint} (${method})`;
+  ui.policyDriving.dataset["checkpoint"] = t.checkpoint;
+  ui.policyConditioning.textContent =
+    t.conditioning === "goal"
+      ? `goal: ${t.goal_task ?? "?"}`
+      : `language: \u201C${state.telemetryInstruction}\u201D`;
+  ui.policyConditioning.dataset["conditioning"] = t.conditioning;
+  ui.policyInference.textContent =
+    t.inference_ms === null
+      ? "\u2014"
+      : `${fmt(t.inference_ms, 2)} ms/step (mean ${fmt(t.mean_inference_ms, 2)}, max ${fmt(t.max_inference_ms, 2)})`;
+  ui.policyInference.dataset["ms"] = String(t.inference_ms ?? "");
+  ui.policyNearest.textContent = t.nearest_goal
+    ? `${t.nearest_goal} (${fmt(t.nearest_goal_similarity, 2)})`
+    : t.gallery_goals === 0 ? "\u2014 (no psi)" : "\u2014";
+  ui.policyNearest.dataset["task"] = t.nearest_goal ?? "";
+  const key = `${t.checkpoint}:${t.alignment.length}:${live === null}`;
+  if (ui.alignmentChart.dataset["key"] === key) return;
+  ui.alignmentChart.dataset["key"] = key;
+  const hasPhi = t.alignment.some((a) => a !== null);
+  if (!hasPhi && t.alignment.length > 0) {
+    ui.alignmentChart.replaceChildren(el("p", { class: "hint" }, `${method} has no phi: no alignment to plot`));
+    return;
+  }
+  ui.alignmentChart.replaceChildren(
+    lineChart([{ label: "\u03c6(s)\u00b7z", colour: "#6a3d9a", values: t.alignment }], {
+      label: `alignment of ${t.checkpoint} per step`,
+      yMin: -1,
+      yMax: 1,
+      xMax: state.telemetryStepLimit,
+    }),
+  );
 }
 
 async function loadScenes(): Promise<void> {
@@ -548,6 +727,7 @@ function selectGoal(goal: GoalRef | null, label: string): void {
   state.goal = goal;
   ui.goalSelected.textContent = label;
   ui.goalSelected.dataset["source"] = goal?.source ?? "";
+  ui.goalTask.textContent = goalTask() || "\u2014";
   renderGallery();
 }
 
@@ -583,6 +763,7 @@ function selectedDriver(): string {
 
 function start(): void {
   const driver = selectedDriver();
+  if (driver === "policy") return startPolicy();
   const command: Command = { type: "start", driver };
   const instruction = ui.instruction.value.trim();
   if (instruction) command.instruction = instruction;
@@ -590,6 +771,27 @@ function start(): void {
   if (send(command)) {
     log.add("info", `start ${driver}${instruction ? `: "${instruction}"` : ""}${state.goal ? ` with goal ${state.goal.source}` : ""}`);
     if (driver === "teleop") focusStage(true);
+  }
+}
+
+function startPolicy(): void {
+  const policy = selectedPolicy();
+  if (!policy) {
+    log.error("no checkpoint selected");
+    return;
+  }
+  const conditioning = selectedConditioning();
+  const command: Command = { type: "start", driver: "policy", policy: policy.id, conditioning };
+  const instruction = ui.instruction.value.trim();
+  // a goal episode is labelled with its goal task's instruction
+  if (conditioning === "language" && instruction) command.instruction = instruction;
+  if (conditioning === "goal") command.goal_task = goalTask();
+  if (send(command)) {
+    log.add(
+      "info",
+      `start policy ${policy.id} on ` +
+        (conditioning === "goal" ? `the goal of ${command.goal_task}` : `"${instruction}"`),
+    );
   }
 }
 
@@ -687,6 +889,13 @@ ui.task.addEventListener("change", () => {
   reset(ui.scene.value, ui.task.value);
 });
 ui.reset.addEventListener("click", () => reset(ui.scene.value, ui.task.value || undefined));
+for (const radio of document.querySelectorAll<HTMLInputElement>('input[name="driver"], input[name="conditioning"]')) {
+  radio.addEventListener("change", renderPolicyOptions);
+}
+ui.policy.addEventListener("change", () => {
+  renderPolicyOptions();
+  void loadTrainingCurve();
+});
 ui.start.addEventListener("click", start);
 ui.stop.addEventListener("click", () => {
   if (send({ type: "stop" })) log.add("info", "stop");
