@@ -107,19 +107,8 @@ sim::EpisodeRecord record_expert_episode(sim::World& world, sim::Renderer* rende
   };
   sim::EpisodeResult e = sim::run_episode(world, task, expert, seed, episode_options);
 
+  record.summary = sim::summarise_episode(e, options.kind, started);
   sim::EpisodeSummary& s = record.summary;
-  s.id = sim::make_episode_id(started, task.scene, task.id, seed);
-  s.scene = task.scene;
-  s.task = task.id;
-  s.instruction = task.instruction;
-  s.driver = e.driver;
-  s.kind = options.kind;
-  s.seed = seed;
-  s.started_at = sim::format_utc_timestamp(started);
-  s.wall_s = e.wall_s;
-  s.steps = e.steps;
-  s.progress = e.progress;
-  s.error = e.error;
   s.cameras = options.cameras;
   if (!options.cameras.empty()) {
     s.frame_width = options.frame_width;

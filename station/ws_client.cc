@@ -106,6 +106,21 @@ std::optional<nlohmann::json> WsClient::wait_event(const std::string& type,
   }
 }
 
+std::optional<nlohmann::json> WsClient::wait_event_until(
+    const std::string& type, const std::function<bool(const nlohmann::json&)>& until,
+    std::chrono::milliseconds timeout, nlohmann::json* last) {
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  for (;;) {
+    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+        deadline - std::chrono::steady_clock::now());
+    if (left.count() <= 0) return std::nullopt;
+    auto event = wait_event(type, left);
+    if (!event) return std::nullopt;
+    if (last) *last = *event;
+    if (until(*event)) return event;
+  }
+}
+
 bool WsClient::closed() const { return impl_->closed; }
 
 FrameMessage parse_frame_message(const std::string& message) {

@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <map>
@@ -35,6 +36,11 @@ class WsClient final {
   std::optional<Message> read(std::chrono::milliseconds timeout);
   /// The next JSON text event of `type` (skipping frames and other events), or nullopt.
   std::optional<nlohmann::json> wait_event(const std::string& type, std::chrono::milliseconds timeout);
+  /// The first event of `type` for which `until` holds within `timeout`, or nullopt; `last`
+  /// (when given) receives the last event of that type seen, to say what came instead.
+  std::optional<nlohmann::json> wait_event_until(
+      const std::string& type, const std::function<bool(const nlohmann::json&)>& until,
+      std::chrono::milliseconds timeout, nlohmann::json* last = nullptr);
   bool closed() const;
 
  private:

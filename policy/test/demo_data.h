@@ -28,18 +28,7 @@ inline void record_demos(const std::filesystem::path& dir, const std::string& sc
       options.stop_on_success = false;
       const sim::EpisodeResult e = sim::run_episode(world, task, expert, seed, options);
       sim::EpisodeRecord r;
-      sim::EpisodeSummary& s = r.summary;
-      const auto now = std::chrono::system_clock::now();
-      s.id = sim::make_episode_id(now, scene_name, id, static_cast<std::uint64_t>(seed));
-      s.scene = scene_name;
-      s.task = id;
-      s.instruction = task.instruction;
-      s.driver = "expert";
-      s.kind = "demo";
-      s.seed = static_cast<std::uint64_t>(seed);
-      s.started_at = sim::format_utc_timestamp(now);
-      s.steps = e.steps;
-      s.progress = e.progress;
+      r.summary = sim::summarise_episode(e, "demo", std::chrono::system_clock::now());
       r.states = e.states;
       r.actions = e.actions;
       r.proprio = e.proprio;
@@ -48,7 +37,7 @@ inline void record_demos(const std::filesystem::path& dir, const std::string& sc
       r.sub_goals_met.assign(static_cast<std::size_t>(e.steps) + 1,
                              std::vector<std::uint8_t>(e.progress.sub_goals.size(), 0));
       r.object_states = sim::object_states_of(world, e.states);
-      sim::write_episode_file(r, dir / (s.id + ".h5"));
+      sim::write_episode_file(r, dir / (r.summary.id + ".h5"));
     }
   }
 }

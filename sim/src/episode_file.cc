@@ -680,6 +680,24 @@ std::string format_utc_timestamp(std::chrono::system_clock::time_point time) {
   return format_utc(time, "%Y-%m-%dT%H:%M:%S", ".%03dZ");
 }
 
+EpisodeSummary summarise_episode(const EpisodeResult& e, std::string kind,
+                                 std::chrono::system_clock::time_point started) {
+  EpisodeSummary s;
+  s.id = make_episode_id(started, e.scene, e.task, e.seed);
+  s.scene = e.scene;
+  s.task = e.task;
+  s.instruction = e.instruction;
+  s.driver = e.driver;
+  s.kind = std::move(kind);
+  s.seed = e.seed;
+  s.started_at = format_utc_timestamp(started);
+  s.wall_s = e.wall_s;
+  s.steps = e.steps;
+  s.progress = e.progress;
+  s.error = e.error;
+  return s;
+}
+
 void validate_episode_record(const EpisodeRecord& record) {
   const EpisodeSummary& s = record.summary;
   if (!is_valid_episode_id(s.id)) {

@@ -164,14 +164,8 @@ class ServePolicyTest : public ::testing::Test {
     return std::make_unique<WsClient>(kHost, station_->port());
   }
   static json wait_status(WsClient& ws, const std::function<bool(const json&)>& until) {
-    const auto deadline = std::chrono::steady_clock::now() + seconds(15);
     json last;
-    while (std::chrono::steady_clock::now() < deadline) {
-      const auto s = ws.wait_event("status", seconds(3));
-      if (!s) break;
-      last = *s;
-      if (until(last)) return last;
-    }
+    if (auto s = ws.wait_event_until("status", until, seconds(15), &last)) return *s;
     ADD_FAILURE() << "no matching status; last: " << last.dump();
     return last;
   }

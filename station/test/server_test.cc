@@ -75,14 +75,8 @@ class ServerTest : public ::testing::Test {
   }
   static json wait_status(WsClient& ws, const std::function<bool(const json&)>& until,
                           milliseconds timeout = milliseconds(15000)) {
-    const auto deadline = std::chrono::steady_clock::now() + timeout;
     json last;
-    while (std::chrono::steady_clock::now() < deadline) {
-      const auto s = ws.wait_event("status", milliseconds(3000));
-      if (!s) break;
-      last = *s;
-      if (until(last)) return last;
-    }
+    if (auto s = ws.wait_event_until("status", until, timeout, &last)) return *s;
     ADD_FAILURE() << "no matching status; last: " << last.dump();
     return last;
   }

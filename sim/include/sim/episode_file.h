@@ -99,6 +99,12 @@ std::string make_episode_id(std::chrono::system_clock::time_point started_at,
 /// EpisodeSummary::started_at).
 std::string format_utc_timestamp(std::chrono::system_clock::time_point time);
 
+/// The summary of an episode run_episode ran (its id made from `started`, scene, task,
+/// instruction, driver, seed, length, score, error and wall time) with `kind`; cameras, frame
+/// size, goal image and checkpoint are left for the caller.
+EpisodeSummary summarise_episode(const EpisodeResult& episode, std::string kind,
+                                 std::chrono::system_clock::time_point started);
+
 /// Throws InputError naming the record's id and the first inconsistency: an invalid id, array
 /// lengths that disagree with `summary.steps`, frames of mixed sizes, a non-finite action.
 void validate_episode_record(const EpisodeRecord& record);
