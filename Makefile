@@ -15,10 +15,11 @@ configure: deps
 build: configure
 	@cmake --build $(BUILD_DIR) -j $(JOBS)
 
-# the main job: the live station on the default scene; open the URL it prints
+# the main job: the live station on the default scene with its TRA policy; open the URL it prints
 PORT ?= 8080
 run: build
-	@$(BUILD_DIR)/station/station serve --scene drawer --port $(PORT) --recordings recordings
+	@$(BUILD_DIR)/station/station serve --scene drawer --port $(PORT) --recordings recordings \
+	  --policy policy/checkpoints/tra-drawer.pt
 
 # every test, slow ones included
 test: build
