@@ -86,10 +86,7 @@ nlohmann::ordered_json bench_expert(const std::string& scene_name, const std::st
   int steps = 0, successes = 0;
   const double s = time_s([&] {
     for (int i = 0; i < episodes; ++i) {
-      sim::ScriptedExpert expert(task.expert);
-      sim::EpisodeOptions options;
-      options.stop_on_success = false;
-      const auto e = sim::run_episode(world, task, expert, static_cast<std::uint64_t>(i), options);
+      const auto e = sim::run_expert_episode(world, task, static_cast<std::uint64_t>(i));
       steps += e.steps;
       successes += e.progress.success ? 1 : 0;
     }

@@ -76,11 +76,7 @@ struct GoalGallery::Impl {
     sim::Scene scene = sim::load_scene(scene_name);
     const sim::Task task = sim::find_task(scene, task_id);
     sim::World world(std::move(scene));
-    sim::ScriptedExpert expert(task.expert);
-    sim::EpisodeOptions options;
-    options.record = false;
-    options.stop_on_success = false;
-    sim::run_episode(world, task, expert, kGoalSeed, options);
+    sim::run_expert_episode(world, task, kGoalSeed, /*record=*/false);
     sim::Renderer renderer(world.model(), renderer_options);
     return renderer.render(world.data(), "over_shoulder", width, height);
   }

@@ -189,11 +189,7 @@ int run_policy_eval(int argc, char** argv) {
       for (long long i = 0; i < seeds; ++i) {
         const auto seed = static_cast<std::uint64_t>(first_seed + i);
         if (conditioning == "goal") {
-          sim::ScriptedExpert expert(task.expert);
-          sim::EpisodeOptions to_goal;
-          to_goal.stop_on_success = false;
-          to_goal.record = false;
-          sim::run_episode(world, task, expert, seed, to_goal);
+          sim::run_expert_episode(world, task, seed, /*record=*/false);
           policy->condition_on_goal(world);
         } else {
           policy->condition_on_instruction(task.instruction);

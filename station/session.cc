@@ -707,11 +707,7 @@ struct Session::Impl {
       scratch.reset();
       scratch.emplace(sim::load_scene(world->scene().name));
     }
-    sim::ScriptedExpert expert(goal_task.expert);
-    sim::EpisodeOptions to_goal;
-    to_goal.stop_on_success = false;
-    to_goal.record = false;
-    return sim::run_episode(*scratch, goal_task, expert, from_seed, to_goal);
+    return sim::run_expert_episode(*scratch, goal_task, from_seed, /*record=*/false);
   }
 
   sim::Image render_scratch() {

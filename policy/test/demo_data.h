@@ -23,10 +23,7 @@ inline void record_demos(const std::filesystem::path& dir, const std::string& sc
   for (const auto& id : tasks) {
     const sim::Task task = sim::find_task(scene, id);
     for (int seed = 0; seed < per_task; ++seed) {
-      sim::ScriptedExpert expert(task.expert);
-      sim::EpisodeOptions options;
-      options.stop_on_success = false;
-      const sim::EpisodeResult e = sim::run_episode(world, task, expert, seed, options);
+      const sim::EpisodeResult e = sim::run_expert_episode(world, task, seed);
       sim::EpisodeRecord r;
       r.summary = sim::summarise_episode(e, "demo", std::chrono::system_clock::now());
       r.states = e.states;

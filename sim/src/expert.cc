@@ -191,6 +191,14 @@ ClothPinch plan_cloth_pinch(const World& world, const std::string& cloth, int ro
 
 }  // namespace
 
+EpisodeResult run_expert_episode(World& world, const Task& task, std::uint64_t seed, bool record) {
+  ScriptedExpert expert(task.expert);
+  EpisodeOptions options;
+  options.stop_on_success = false;
+  options.record = record;
+  return run_episode(world, task, expert, seed, options);
+}
+
 ScriptedExpert::ScriptedExpert(std::vector<ExpertStep> plan) : plan_(std::move(plan)) {
   if (plan_.empty()) throw InputError("scripted expert: the plan is empty");
 }

@@ -15,10 +15,7 @@ class EpisodeTest : public ::testing::Test {
   World world_{scene_};
 
   EpisodeResult expert_episode(std::uint64_t seed) {
-    ScriptedExpert expert(task_.expert);
-    EpisodeOptions options;
-    options.stop_on_success = false;
-    return run_episode(world_, task_, expert, seed, options);
+    return run_expert_episode(world_, task_, seed);
   }
 };
 

@@ -40,11 +40,8 @@ TEST_P(ExpertSuccess, MeetsTheSuccessBar) {
   double partial = 0.0;
   std::string failed;
   for (int seed = 0; seed < seeds; ++seed) {
-    ScriptedExpert expert(task.expert);
-    EpisodeOptions options;
-    options.stop_on_success = false;
-    options.record = false;
-    const EpisodeResult e = run_episode(world, task, expert, static_cast<std::uint64_t>(seed), options);
+    const EpisodeResult e =
+        run_expert_episode(world, task, static_cast<std::uint64_t>(seed), /*record=*/false);
     ASSERT_FALSE(e.error) << "seed " << seed << ": " << *e.error;
     successes += e.progress.success;
     partial += e.progress.partial;

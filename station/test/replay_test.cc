@@ -13,10 +13,7 @@ sim::EpisodeRecord drawer_episode() {
   const sim::Scene scene = sim::load_scene("drawer");
   const sim::Task task = sim::find_task(scene, "close_drawer");
   sim::World world(scene);
-  sim::ScriptedExpert expert(task.expert);
-  sim::EpisodeOptions options;
-  options.stop_on_success = false;
-  sim::EpisodeResult e = sim::run_episode(world, task, expert, 4, options);
+  sim::EpisodeResult e = sim::run_expert_episode(world, task, 4);
   sim::EpisodeRecord r;
   r.summary.id = "replayed";
   r.summary.scene = "drawer";

@@ -46,4 +46,10 @@ class ScriptedExpert final : public Driver {
   bool finished_ = false;
 };
 
+/// Runs `task`'s scripted expert from `seed` over its whole plan (not stopping at the first
+/// success: the plan ends once the scene has settled), keeping the trajectory when `record`.
+/// Leaves `world` in the episode's final state, e.g. a task's goal state.
+EpisodeResult run_expert_episode(World& world, const Task& task, std::uint64_t seed,
+                                 bool record = true);
+
 }  // namespace tra::sim
