@@ -17,4 +17,7 @@ inline std::int64_t wall_clock_ms() {
 /// The current UTC time as ISO 8601 with milliseconds, e.g. "2026-12-13T06:15:00.123Z".
 std::string utc_now_iso8601();
 
+/// A duration for a progress line, rounded to seconds: "1:05", or "2:03:04" from an hour on.
+std::string format_duration(double seconds);
+
 }  // namespace tra::station

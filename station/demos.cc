@@ -14,6 +14,7 @@
 #include <stdexcept>
 #include <thread>
 
+#include "clock.h"
 #include "sim/error.h"
 #include "sim/world.h"
 
@@ -22,19 +23,6 @@ namespace {
 
 double steady_seconds() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
-}
-
-// "1:05" or "2:03:04"
-std::string format_duration(double seconds) {
-  const long long total = std::llround(std::max(0.0, seconds));
-  char text[32];
-  if (total >= 3600) {
-    std::snprintf(text, sizeof text, "%lld:%02lld:%02lld", total / 3600, total / 60 % 60,
-                  total % 60);
-  } else {
-    std::snprintf(text, sizeof text, "%lld:%02lld", total / 60, total % 60);
-  }
-  return text;
 }
 
 sim::Task single_step_task(const sim::Scene& scene, const std::string& flag,

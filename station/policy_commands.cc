@@ -9,6 +9,7 @@
 #include <unistd.h>
 
 #include "args.h"
+#include "clock.h"
 #include "commands.h"
 #include "policy/checkpoint.h"
 #include "policy/config.h"
@@ -52,13 +53,6 @@ std::vector<std::string> comma_list(const std::string& text) {
     if (!item.empty()) items.push_back(item);
   }
   return items;
-}
-
-std::string duration_text(double seconds) {
-  const long long s = std::llround(std::max(0.0, seconds));
-  char text[32];
-  std::snprintf(text, sizeof text, "%lld:%02lld:%02lld", s / 3600, s / 60 % 60, s % 60);
-  return text;
 }
 
 }  // namespace
@@ -127,7 +121,7 @@ int run_train(int argc, char** argv) {
                   "step %lld/%lld  loss %.4f  bc %.4f/%.4f  nce %.3f/%.3f  acc %.2f/%.2f  "
                   "%.0f samples/s  ETA %s",
                   s.step, s.steps, s.loss, s.bc_language, s.bc_goal, s.nce_temporal, s.nce_task,
-                  s.accuracy_temporal, s.accuracy_task, s.samples_per_s, duration_text(eta).c_str());
+                  s.accuracy_temporal, s.accuracy_task, s.samples_per_s, format_duration(eta).c_str());
     std::fprintf(stderr, terminal ? "\r%s\033[K" : "%s\n", line);
     std::fflush(stderr);
   };
@@ -137,7 +131,7 @@ int run_train(int argc, char** argv) {
   const policy::TrainStatus last = policy::train(config, train_data, options);
   if (terminal) std::fprintf(stderr, "\n");
   std::printf("checkpoint %s: step %lld, loss %.4f, %.0f samples/s, %s\n", out.c_str(), last.step,
-              last.loss, last.samples_per_s, duration_text(last.elapsed_s).c_str());
+              last.loss, last.samples_per_s, format_duration(last.elapsed_s).c_str());
   if (held_out && !held_out->episodes().empty()) {
     const policy::AlignmentScores scores = policy::alignment_scores(out, *held_out);
     std::printf("held out: temporal retrieval %.2f (chance %.3f), task retrieval %.2f (chance %.2f)\n",
