@@ -1,6 +1,7 @@
 #include "args.h"
 
 #include <charconv>
+#include <cmath>
 #include <stdexcept>
 
 namespace tra::station {
@@ -55,6 +56,17 @@ std::string Args::text(const std::string& flag, const std::optional<std::string>
 std::vector<std::string> Args::texts(const std::string& flag) const {
   const auto it = all_values_.find(flag);
   return it == all_values_.end() ? std::vector<std::string>{} : it->second;
+}
+
+double parse_real_flag(const std::string& flag, const std::string& text, double lo, double hi,
+                       const std::string& expected) {
+  double value = 0.0;
+  const auto [end, error] = std::from_chars(text.data(), text.data() + text.size(), value);
+  if (error != std::errc() || end != text.data() + text.size() || !std::isfinite(value) ||
+      value < lo || value > hi) {
+    throw std::invalid_argument("--" + flag + ": expected " + expected + ", got '" + text + "'");
+  }
+  return value;
 }
 
 long long Args::integer(const std::string& flag, std::optional<long long> fallback, long long lo,

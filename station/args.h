@@ -12,6 +12,11 @@ namespace tra::station {
 /// given twice keeps every value for texts(); the other accessors read the last one. Every
 /// problem (an unknown flag, a missing value, a value that does not parse) is an
 /// std::invalid_argument whose message names the flag and what was wrong.
+/// `text` as a finite number in [lo, hi]; otherwise std::invalid_argument
+/// "--<flag>: expected <expected>, got '<text>'".
+double parse_real_flag(const std::string& flag, const std::string& text, double lo, double hi,
+                       const std::string& expected);
+
 class Args final {
  public:
   /// Parses argv[first..argc). `flags` take a value, `switches` do not.

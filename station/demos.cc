@@ -2,18 +2,19 @@
 
 #include <algorithm>
 #include <atomic>
-#include <charconv>
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
 #include <deque>
 #include <exception>
+#include <limits>
 #include <memory>
 #include <mutex>
 #include <set>
 #include <stdexcept>
 #include <thread>
 
+#include "args.h"
 #include "clock.h"
 #include "sim/error.h"
 #include "sim/world.h"
@@ -159,15 +160,8 @@ std::vector<sim::Task> select_demo_tasks(const sim::Scene& scene,
 }
 
 double parse_noise_flag(const std::string& text) {
-  double value = 0.0;
-  const auto [end, error] = std::from_chars(text.data(), text.data() + text.size(), value);
-  if (error != std::errc() || end != text.data() + text.size() || !std::isfinite(value) ||
-      value < 0.0) {
-    throw std::invalid_argument(
-        "--noise: expected a standard deviation in metres (a number >= 0, e.g. 0.005), got '" +
-        text + "'");
-  }
-  return value;
+  return parse_real_flag("noise", text, 0.0, std::numeric_limits<double>::max(),
+                         "a standard deviation in metres (a number >= 0, e.g. 0.005)");
 }
 
 DemoCounts record_demos(const sim::Scene& scene, const DemoPlan& plan, EpisodeIndex& index,

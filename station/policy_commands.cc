@@ -29,21 +29,9 @@ namespace fs = std::filesystem;
 
 double real_flag(const Args& args, const std::string& flag, double fallback, double lo, double hi) {
   if (!args.has(flag)) return fallback;
-  const std::string text = args.text(flag);
-  std::size_t used = 0;
-  double value = 0;
-  try {
-    value = std::stod(text, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (used != text.size() || !std::isfinite(value) || value < lo || value > hi) {
-    std::ostringstream range;
-    range << "[" << lo << ", " << hi << "]";
-    throw std::invalid_argument("--" + flag + ": expected a number in " + range.str() + ", got '" +
-                                text + "'");
-  }
-  return value;
+  std::ostringstream range;
+  range << "a number in [" << lo << ", " << hi << "]";
+  return parse_real_flag(flag, args.text(flag), lo, hi, range.str());
 }
 
 std::vector<std::string> comma_list(const std::string& text) {

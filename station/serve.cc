@@ -29,18 +29,8 @@ namespace {
 #endif
 
 double parse_speed(const std::string& text) {
-  std::size_t used = 0;
-  double value = -1;
-  try {
-    value = std::stod(text, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (used != text.size() || !(value >= 0.0 && value <= 1000.0)) {
-    throw std::invalid_argument("--speed: expected a real-time factor in [0, 1000] (0 = as fast "
-                                "as possible), got '" + text + "'");
-  }
-  return value;
+  return parse_real_flag("speed", text, 0.0, 1000.0,
+                         "a real-time factor in [0, 1000] (0 = as fast as possible)");
 }
 
 std::filesystem::path web_dir() {
