@@ -8,6 +8,7 @@
 
 #include "sim/expert.h"
 #include "sim/object_state.h"
+#include "sim/staged_start.h"
 
 namespace tra::station {
 namespace {
@@ -89,7 +90,13 @@ sim::EpisodeRecord record_expert_episode(sim::World& world, sim::Renderer* rende
     if (options.on_state) options.on_state(w, progress);
   };
   // run_episode resets the world the same way; this captures the state it starts from
-  world.reset(seed, task.start);
+  if (options.staged_start) {
+    world.reset(seed, sim::episode_start(world.scene(), task, sim::load_tasks(world.scene()), seed,
+                                         true)
+                          .conditions);
+  } else {
+    world.reset(seed, task.start);
+  }
   sim::TaskMonitor monitor(task, world);
   capture(world, monitor.update(world));
 
@@ -99,6 +106,7 @@ sim::EpisodeRecord record_expert_episode(sim::World& world, sim::Renderer* rende
   std::vector<sim::Action> clean_actions;
   sim::EpisodeOptions episode_options;
   episode_options.stop_on_success = false;
+  episode_options.staged_start = options.staged_start;
   episode_options.on_step = [&](const sim::World& w, const sim::Action&,
                                 const sim::TaskProgress& progress) {
     record.step_wall_s.push_back(expert.seconds_since_step_started());

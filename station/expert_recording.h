@@ -25,6 +25,9 @@ struct ExpertRecordingOptions {
   /// each of dx, dy and dz, clipped to the world's max_translation_m. 0 executes the expert's
   /// action unchanged.
   double translation_noise_m = 0.0;
+  /// Start from a staged start where the scene's manifest draws one for the seed (other
+  /// objects already in or on their targets; sim/staged_start.h), or from an ordinary one.
+  bool staged_start = false;
   /// Called for every state of the episode (the start, then after each step) once its frames
   /// are rendered, e.g. to write a larger video of it.
   std::function<void(const sim::World&, const sim::TaskProgress&)> on_state;

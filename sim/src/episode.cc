@@ -3,6 +3,7 @@
 #include <chrono>
 
 #include "sim/error.h"
+#include "sim/staged_start.h"
 
 namespace tra::sim {
 
@@ -16,7 +17,14 @@ EpisodeResult run_episode(World& world, const Task& task, Driver& driver, std::u
   result.driver = driver.name();
   result.seed = seed;
 
-  world.reset(seed, task.start);
+  if (options.staged_start) {
+    EpisodeStart staged =
+        episode_start(world.scene(), task, load_tasks(world.scene()), seed, /*staged=*/true);
+    result.staged_tasks = std::move(staged.staged_tasks);
+    world.reset(seed, staged.conditions);
+  } else {
+    world.reset(seed, task.start);
+  }
   TaskMonitor monitor(task, world);
   result.progress = monitor.update(world);
   const int limit = options.step_limit > 0 ? options.step_limit : task.step_limit;

@@ -78,6 +78,26 @@ SceneObject parse_object(const nlohmann::json& j, const std::string& scene_conte
   return object;
 }
 
+StagedStarts parse_staged_starts(const nlohmann::json& j, const std::string& scene_context) {
+  const std::string context = scene_context + ": staged_starts";
+  if (!j.is_object()) {
+    throw InputError(context + ": expected an object with probability, max_goals");
+  }
+  for (const auto& [key, value] : j.items()) {
+    if (key != "probability" && key != "max_goals") {
+      throw InputError(context + ": unknown key '" + key + "' (expected probability, max_goals)");
+    }
+  }
+  StagedStarts staged;
+  staged.probability = json_util::require<double>(j, "probability", context);
+  if (!(staged.probability >= 0.0 && staged.probability <= 1.0)) {
+    throw InputError(context + ": 'probability' must be in [0, 1]");
+  }
+  staged.max_goals = json_util::optional<int>(j, "max_goals", 1, context);
+  if (staged.max_goals < 1) throw InputError(context + ": 'max_goals' must be at least 1");
+  return staged;
+}
+
 }  // namespace
 
 const SceneObject& Scene::object(const std::string& object_name) const {
@@ -113,6 +133,9 @@ Scene load_scene(const std::string& name_or_path) {
   scene.mjcf_path = path.parent_path() / json_util::require<std::string>(j, "mjcf", context);
   if (!std::filesystem::exists(scene.mjcf_path)) {
     throw InputError(context + ": MJCF file '" + scene.mjcf_path.string() + "' does not exist");
+  }
+  if (j.contains("staged_starts")) {
+    scene.staged_starts = parse_staged_starts(j["staged_starts"], context);
   }
   const auto objects = json_util::require<nlohmann::json>(j, "objects", context);
   if (!objects.is_array()) throw InputError(context + ": 'objects' must be an array");

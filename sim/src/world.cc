@@ -211,7 +211,7 @@ void World::reset(std::uint64_t seed, const StartConditions& start) {
   diverged_ = false;
   for (int i = 0; i < 6; ++i) arm_command_[i] = kArmHome[i];
   finger_command_ = kFingerOpenM;
-  settle(options_.settle_s);
+  settle(start.staged.empty() ? options_.settle_s : options_.settle_s + kStagedSettleS);
   target_position_ = ee_position();
   target_orientation_ = Eigen::Quaterniond(ee_rotation());
 }
@@ -226,6 +226,7 @@ void World::place_objects(std::uint64_t seed, const StartConditions& start) {
                        "', which is not a movable object of the scene");
     }
   }
+  for (std::size_t i = 0; i < start.staged.size(); ++i) check_staged(start.staged, i);
   auto ranges_of = [&](const SceneObject& o) -> const StartRanges& {
     const auto it = start.objects.find(o.name);
     return it == start.objects.end() ? o.start : it->second;
@@ -314,6 +315,218 @@ void World::place_objects(std::uint64_t seed, const StartConditions& start) {
     }
     place(o, xy, yaw);
   }
+  // a staged start: drawn on after the ordinary draws, which it leaves as they were
+  for (const auto& staged : start.staged) stage_object(staged, rng);
+}
+
+void World::check_staged(const std::vector<StagedObject>& all, std::size_t index) const {
+  const StagedObject& staged = all[index];
+  const std::string context = "scene '" + scene_.name + "': staged object '" + staged.object + "'";
+  if (!scene_.has_object(staged.object) ||
+      scene_.object(staged.object).kind != ObjectKind::kRigid) {
+    throw InputError(context + ": not a rigid object of the scene");
+  }
+  for (const auto& o : scene_.objects) {
+    if (o.on == staged.object || o.in == staged.object) {
+      throw InputError(context + ": '" + o.name + "' starts on it");
+    }
+  }
+  for (std::size_t j = 0; j < index; ++j) {
+    if (all[j].object == staged.object) throw InputError(context + ": staged twice");
+  }
+  if (staged.target.empty()) {
+    if (!staged.area) throw InputError(context + ": has neither a target nor an area");
+    return;
+  }
+  if (!scene_.has_object(staged.target)) {
+    throw InputError(context + ": unknown target '" + staged.target + "'");
+  }
+  const ObjectKind kind = scene_.object(staged.target).kind;
+  if (kind == ObjectKind::kRigid) {
+    throw InputError(context + ": target '" + staged.target +
+                     "' is not a container, surface, drawer or cloth");
+  }
+  if (kind != ObjectKind::kCloth && !has_site(staged.target + "_region")) {
+    throw InputError(context + ": target '" + staged.target + "' has no site '" + staged.target +
+                     "_region'");
+  }
+}
+
+double World::lowest_point_z(int body) const {
+  const mjModel* m = model_.get();
+  const mjData* d = data_.get();
+  double lowest = d->xpos[3 * body + 2];
+  bool any = false;
+  for (int g = 0; g < m->ngeom; ++g) {
+    if (m->geom_bodyid[g] != body || (m->geom_contype[g] == 0 && m->geom_conaffinity[g] == 0)) {
+      continue;
+    }
+    const double z = d->geom_xpos[3 * g + 2];
+    const double* size = m->geom_size + 3 * g;
+    const double* r = d->geom_xmat + 9 * g + 6;  // row z of the row-major rotation
+    double below = 0.0;                          // how far the geom reaches below its centre
+    switch (m->geom_type[g]) {
+      case mjGEOM_SPHERE:
+        below = size[0];
+        break;
+      case mjGEOM_CAPSULE:
+        below = std::abs(r[2]) * size[1] + size[0];
+        break;
+      case mjGEOM_CYLINDER:
+        below = std::abs(r[2]) * size[1] + size[0] * std::sqrt(std::max(0.0, 1.0 - r[2] * r[2]));
+        break;
+      case mjGEOM_BOX:
+        below = std::abs(r[0]) * size[0] + std::abs(r[1]) * size[1] + std::abs(r[2]) * size[2];
+        break;
+      case mjGEOM_ELLIPSOID:
+        below = std::hypot(r[0] * size[0], r[1] * size[1], r[2] * size[2]);
+        break;
+      default:  // a mesh or another shape: its bounding sphere
+        below = m->geom_rbound[g];
+        break;
+    }
+    lowest = any ? std::min(lowest, z - below) : z - below;
+    any = true;
+  }
+  return lowest;
+}
+
+void World::stage_object(const StagedObject& staged, std::mt19937_64& rng) {
+  const mjModel* m = model_.get();
+  mjData* d = data_.get();
+  const SceneObject& object = scene_.object(staged.object);
+  const int body = body_id(staged.object);
+  const int adr = ids_->free_qpos.at(staged.object);
+  mj_kinematics(m, d);
+
+  // the other objects (not cloths, which things may lie on) a spot must keep clear of, by
+  // their footprint radii; in a target, only those already in it
+  std::optional<SiteVolume> region;
+  if (!staged.target.empty() && scene_.object(staged.target).kind != ObjectKind::kCloth) {
+    region = site_volume(staged.target + "_region");
+  }
+  auto clearance = [&](const Eigen::Vector2d& xy) {
+    double nearest = 1e9;
+    for (const auto& o : scene_.objects) {
+      if (o.name == staged.object || o.name == staged.target || !o.movable() ||
+          o.kind == ObjectKind::kCloth) {
+        continue;
+      }
+      const Eigen::Vector3d p = vec3(d->xpos + 3 * body_id(o.name));
+      if (region && !region->contains(p, 0.02)) continue;
+      nearest = std::min(nearest, (p.head<2>() - xy).norm() - o.radius_m - object.radius_m);
+    }
+    return nearest;
+  };
+  // of a few spots drawn from `draw`, the first clear of the others, else the clearest
+  auto pick = [&](const std::function<Eigen::Vector2d()>& draw) {
+    constexpr int kSpots = 24;
+    Eigen::Vector2d best = draw();
+    double best_clearance = clearance(best);
+    for (int k = 1; k < kSpots && best_clearance < 0.0; ++k) {
+      const Eigen::Vector2d xy = draw();
+      if (const double c = clearance(xy); c > best_clearance) {
+        best = xy;
+        best_clearance = c;
+      }
+    }
+    return best;
+  };
+
+  const double yaw = uniform(rng, object.start.yaw_rad);
+  Eigen::Vector2d xy;
+  std::optional<double> floor_z;  // none: at the height the ordinary draw left it
+  if (staged.target.empty()) {
+    // over a table area, its footprint inside it as far as the area allows
+    const auto& [x, y] = *staged.area;
+    auto shrunk = [&](const Range& r) {
+      const double middle = 0.5 * (r.lo + r.hi);
+      const double half = std::max(0.0, 0.5 * (r.hi - r.lo) - object.radius_m);
+      return Range{middle - half, middle + half};
+    };
+    const Range sx = shrunk(x), sy = shrunk(y);
+    xy = pick([&] { return Eigen::Vector2d(uniform(rng, sx), uniform(rng, sy)); });
+    if (const int table = mj_name2id(m, mjOBJ_GEOM, "table"); table >= 0) {
+      floor_z = d->geom_xpos[3 * table + 2] + m->geom_size[3 * table + 2];
+    }
+  } else if (!region) {
+    // on a cloth as it lies: near its middle, above its highest element
+    const std::vector<Eigen::Vector3d> points = cloth_points(staged.target);
+    Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+    double top = -1e9;
+    for (const auto& p : points) {
+      centroid += p;
+      top = std::max(top, p.z());
+    }
+    centroid /= static_cast<double>(points.size());
+    // an element's centre is its middle: the cloth's top is a geom's radius above it
+    const int element = ids_->cloth_bodies.at(staged.target).front();
+    double thickness = 0.0;
+    for (int g = 0; g < m->ngeom; ++g) {
+      if (m->geom_bodyid[g] == element) thickness = std::max(thickness, m->geom_size[3 * g]);
+    }
+    top += thickness;
+    const Range jitter{-0.02, 0.02};
+    xy = pick([&] {
+      return Eigen::Vector2d(centroid.x() + uniform(rng, jitter),
+                             centroid.y() + uniform(rng, jitter));
+    });
+    floor_z = top;
+  } else {
+    // within the region: the footprint inside a container's or drawer's walls; on a surface the
+    // centre may go out to half the footprint from the edge, leaving room beside it
+    const bool surface = scene_.object(staged.target).kind == ObjectKind::kSurface;
+    const double inset = surface ? 0.5 * object.radius_m : object.radius_m;
+    const Range unit{-1.0, 1.0};
+    xy = pick([&] {
+      Eigen::Vector3d local = Eigen::Vector3d::Zero();
+      if (region->shape == SiteVolume::Shape::kCylinder) {
+        const double reach = std::max(0.0, region->half_size.x() - inset);
+        do {  // uniform over the disc
+          local.head<2>() = Eigen::Vector2d(uniform(rng, unit), uniform(rng, unit));
+        } while (local.head<2>().squaredNorm() > 1.0);
+        local.head<2>() *= reach;
+      } else {
+        local.x() = std::max(0.0, region->half_size.x() - inset) * uniform(rng, unit);
+        local.y() = std::max(0.0, region->half_size.y() - inset) * uniform(rng, unit);
+      }
+      return Eigen::Vector2d((region->center + region->rotation * local).head<2>());
+    });
+    floor_z =
+        (region->center + region->rotation * Eigen::Vector3d(0, 0, -region->half_size.z())).z();
+  }
+
+  // set down turned by its yaw, upright as the MJCF has it, its lowest point just above the floor
+  const Eigen::Quaterniond q0(m->qpos0[adr + 3], m->qpos0[adr + 4], m->qpos0[adr + 5],
+                              m->qpos0[adr + 6]);
+  const Eigen::Quaterniond q =
+      Eigen::Quaterniond(Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ())) * q0;
+  const double pose[7] = {xy.x(), xy.y(), d->qpos[adr + 2], q.w(), q.x(), q.y(), q.z()};
+  std::copy(pose, pose + 7, d->qpos + adr);
+  for (int j = 0; j < m->njnt; ++j) {
+    if (m->jnt_qposadr[j] == adr) mju_zero(d->qvel + m->jnt_dofadr[j], 6);
+  }
+  constexpr double kDropM = 0.002;
+  if (floor_z) {
+    mj_kinematics(m, d);
+    d->qpos[adr + 2] += *floor_z + kDropM - lowest_point_z(body);
+  }
+  // then up until it penetrates nothing (a wall it leans on, an object staged before it)
+  constexpr int kLifts = 50;
+  for (int lift = 0; lift < kLifts; ++lift) {
+    mj_fwdPosition(m, d);
+    double deepest = 0.0;
+    for (int i = 0; i < d->ncon; ++i) {
+      const mjContact& c = d->contact[i];
+      if (m->geom_bodyid[c.geom1] == body || m->geom_bodyid[c.geom2] == body) {
+        deepest = std::min(deepest, c.dist);
+      }
+    }
+    if (deepest > -1e-4) return;
+    d->qpos[adr + 2] += -deepest + 0.001;
+  }
+  throw InputError("scene '" + scene_.name + "': cannot set staged object '" + staged.object +
+                   "' down on '" + staged.target + "' without it penetrating something");
 }
 
 Eigen::Vector3d World::particle_cloth_layout_centroid(const std::string& name) const {

@@ -10,6 +10,8 @@
 
 #include "expert_recording.h"
 #include "sim/expert.h"
+#include "sim/staged_start.h"
+#include "sim/task.h"
 
 namespace tra::station {
 namespace {
@@ -166,6 +168,26 @@ TEST(ExpertRecording, NoiseMovesTheStatesButRecordsTheExpertsOwnActions) {
     executed_differs += world.save_state() != noisy.states[t + 1] ? 1 : 0;
   }
   EXPECT_GT(executed_differs, 0);
+}
+
+TEST(ExpertRecording, AStagedStartBeginsWithAnotherTasksGoalMetAndIsStillSolved) {
+  const sim::Scene scene = sim::load_scene("drawer");
+  const std::vector<sim::Task> tasks = sim::load_tasks(scene);
+  const sim::Task task = sim::find_task(scene, "close_drawer");
+  // the first seed the manifest stages for this task
+  std::uint64_t seed = 0;
+  while (sim::episode_start(scene, task, tasks, seed, true).staged_tasks.empty()) ++seed;
+  sim::World world(scene);
+  ExpertRecordingOptions options = state_only(0);
+  const sim::EpisodeRecord ordinary = record_expert_episode(world, nullptr, task, seed, options);
+  options.staged_start = true;
+  const sim::EpisodeRecord staged = record_expert_episode(world, nullptr, task, seed, options);
+  EXPECT_NE(staged.states.front(), ordinary.states.front());
+  // the recorded start is the staged one, and the record replays from it
+  world.reset(seed, sim::episode_start(scene, task, tasks, seed, true).conditions);
+  EXPECT_EQ(world.save_state(), staged.states.front());
+  EXPECT_TRUE(staged.summary.progress.success);
+  EXPECT_NO_THROW(sim::validate_episode_record(staged));
 }
 
 TEST(ExpertRecording, RefusesBadNoiseAndFramesWithoutARenderer) {

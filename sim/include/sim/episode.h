@@ -31,6 +31,10 @@ struct EpisodeOptions {
   bool stop_on_success = true;
   /// Keep every state, action and proprio reading in the result.
   bool record = true;
+  /// Start from a staged start (sim/staged_start.h: episode_start with the scene's task file)
+  /// where the scene's staged_starts draw comes up for the seed; otherwise, and by default, from
+  /// the task's own start.
+  bool staged_start = false;
   /// Called after every step, e.g. to render frames.
   StepCallback on_step;
 };
@@ -40,6 +44,8 @@ struct EpisodeOptions {
 struct EpisodeResult {
   std::string scene, task, instruction, driver;
   std::uint64_t seed = 0;
+  /// The tasks whose goals the start set up (EpisodeStart::staged_tasks); empty if none.
+  std::vector<std::string> staged_tasks;
   int steps = 0;
   TaskProgress progress;  ///< at the end of the episode
   std::optional<std::string> error;  ///< a SimulationError that ended the episode
@@ -49,9 +55,10 @@ struct EpisodeResult {
   std::vector<WorldState> states;
 };
 
-/// Resets `world` with `seed` and the task's initial joints, then lets `driver` act until the
-/// task succeeds (if stop_on_success), the driver finishes, or the step limit. A simulation
-/// error ends the episode and is reported in the result; the caller's process keeps running.
+/// Resets `world` with `seed` and the task's start (or a staged start, see EpisodeOptions), then
+/// lets `driver` act until the task succeeds (if stop_on_success), the driver finishes, or the
+/// step limit. A simulation error ends the episode and is reported in the result; the caller's
+/// process keeps running.
 EpisodeResult run_episode(World& world, const Task& task, Driver& driver, std::uint64_t seed,
                           const EpisodeOptions& options = {});
 

@@ -50,6 +50,16 @@ struct SceneObject {
   bool movable() const { return kind != ObjectKind::kDrawer; }
 };
 
+/// A scene manifest's `staged_starts`: how a staged start (sim/staged_start.h), when a caller
+/// asks for one, is drawn. A staged start has other objects already where the scene's other
+/// single-step tasks leave them (the corn on the plate while the sushi goes into the bowl), as
+/// Bridge's cluttered, half-done scenes have, so that single-step demos cover the stages a
+/// composed task passes through.
+struct StagedStarts {
+  double probability = 0.0;  ///< that a seed's start is staged, in [0, 1]; 0: never
+  int max_goals = 1;         ///< other tasks' goals set up at most in one start, >= 1
+};
+
 /// A scene manifest (scenes/NAME.json): the MJCF file and the objects and their start ranges.
 struct Scene {
   std::string name;
@@ -57,6 +67,9 @@ struct Scene {
   std::filesystem::path manifest_path;
   std::filesystem::path mjcf_path;
   std::vector<SceneObject> objects;
+  /// From the manifest's optional `"staged_starts": {"probability": p, "max_goals": n}`;
+  /// probability 0 when it has none.
+  StagedStarts staged_starts;
 
   /// The object called `name`; throws InputError naming the scene and the object if absent.
   const SceneObject& object(const std::string& name) const;

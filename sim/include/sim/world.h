@@ -5,6 +5,8 @@
 #include <functional>
 #include <map>
 #include <memory>
+#include <optional>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -38,6 +40,15 @@ struct Workspace {
   Eigen::Vector3d hi{0.45, 0.28, 0.18};
 };
 
+/// An object that a staged start (sim/staged_start.h) puts where another task's goal leaves it:
+/// resting in or on `target` (a container, surface, drawer or cloth), or, with no target, on the
+/// table over `area` (world x, y ranges, m).
+struct StagedObject {
+  std::string object;
+  std::string target;
+  std::optional<std::array<Range, 2>> area;
+};
+
 /// How an episode starts beyond the seed: joint positions (e.g. a drawer's opening) and, for
 /// some objects, start ranges that replace the scene's (e.g. a towel that must have room to be
 /// swept right).
@@ -48,6 +59,9 @@ struct StartConditions {
   /// (its footprint radius included), e.g. where a task asks for something to be put down.
   /// Cloths may lie there.
   std::vector<std::array<Range, 2>> keep_clear;
+  /// Rigid objects that, once every object has been drawn, are moved in or on their target
+  /// (a staged start); empty for an ordinary start, which it then leaves exactly as it was.
+  std::vector<StagedObject> staged;
 };
 
 struct WorldOptions {
@@ -103,8 +117,14 @@ class World final {
 
   /// Puts the arm at home with the gripper open, sets the start joints, draws every movable
   /// object's start pose with `seed` from its ranges (the start's, else the manifest's),
-  /// rejecting overlapping draws, and lets the objects settle. Throws InputError for a start
-  /// that names an unknown joint or object, or ranges in which the objects cannot be placed.
+  /// rejecting overlapping draws, and lets the objects settle. Then moves each of
+  /// `start.staged` in order onto its target: at a spot drawn with the seed within the target's
+  /// `_region` site (its footprint radius inside a container's or drawer's walls), turned by a
+  /// yaw from its start range, its lowest point just above the region's floor (or a cloth's
+  /// top, or the table) and raised further until it penetrates nothing; and lets the scene settle
+  /// kStagedSettleS longer. Throws InputError for a start that names an unknown joint or
+  /// object, ranges in which the objects cannot be placed, or a staged object that is not a
+  /// rigid one, has others resting on it or has a target that cannot hold it.
   void reset(std::uint64_t seed, const StartConditions& start = {});
 
   /// Advances one control period (1 / control_hz s). Throws InputError for a NaN or out-of-range
@@ -188,6 +208,12 @@ class World final {
   struct Ids;
   int body_id(const std::string& name) const;
   void place_objects(std::uint64_t seed, const StartConditions& start);
+  // throws InputError unless all[index] can be staged (see reset)
+  void check_staged(const std::vector<StagedObject>& all, std::size_t index) const;
+  // moves a rigid object onto its staged target (see reset); derived state is left current
+  void stage_object(const StagedObject& staged, std::mt19937_64& rng);
+  // the world z of the lowest point of a body's collision geoms, from the current kinematics
+  double lowest_point_z(int body) const;
   // Where the MJCF lays out a particle cloth's grid: the centroid of its elements.
   Eigen::Vector3d particle_cloth_layout_centroid(const std::string& name) const;
   // Lays a particle cloth's elements out as the MJCF does, turned by `orientation` about their
@@ -219,6 +245,10 @@ class World final {
   Eigen::Matrix<double, 6, 1> arm_command_ = Eigen::Matrix<double, 6, 1>::Zero();
   double finger_command_ = 0.037;
 };
+
+/// How much longer (s) a staged start settles than an ordinary one: objects set down in a bowl
+/// may slide down its wall to its floor.
+inline constexpr double kStagedSettleS = 0.6;
 
 /// Home joint positions of the arm (waist .. wrist_rotate), radians: ROBOT.md's usable home with
 /// the wrist pitched so that the gripper points straight down, as Bridge episodes start.
