@@ -26,7 +26,7 @@ namespace {
 namespace fs = std::filesystem;
 
 // bumped whenever the schema changes: an index of another version is rebuilt from the files
-constexpr int kSchemaVersion = 2;
+constexpr int kSchemaVersion = 3;
 // a temporary file touched more recently may be a write in progress in another process
 constexpr auto kTemporaryMinAge = std::chrono::seconds(60);
 constexpr std::size_t kMaxNoteBytes = 2000;
@@ -37,7 +37,8 @@ constexpr const char* kSchema = R"sql(
 CREATE TABLE episodes (
   id TEXT PRIMARY KEY,
   scene TEXT NOT NULL, task TEXT NOT NULL, instruction TEXT NOT NULL, driver TEXT NOT NULL,
-  checkpoint TEXT NOT NULL, kind TEXT NOT NULL, seed INTEGER NOT NULL, started_at TEXT NOT NULL,
+  checkpoint TEXT NOT NULL, conditioning TEXT NOT NULL, kind TEXT NOT NULL, seed INTEGER NOT NULL,
+  started_at TEXT NOT NULL,
   wall_s REAL NOT NULL, steps INTEGER NOT NULL, success INTEGER NOT NULL, partial REAL NOT NULL,
   sub_goals TEXT NOT NULL, error TEXT, has_goal_image INTEGER NOT NULL, cameras TEXT NOT NULL,
   frame_width INTEGER NOT NULL, frame_height INTEGER NOT NULL, control_hz REAL NOT NULL,
@@ -58,7 +59,8 @@ constexpr const char* kSelectRows = R"sql(
 SELECT e.id, e.scene, e.task, e.instruction, e.driver, e.checkpoint, e.kind, e.seed,
        e.started_at, e.wall_s, e.steps, e.success, e.partial, e.sub_goals, e.error,
        e.has_goal_image, e.cameras, e.frame_width, e.frame_height, e.control_hz,
-       e.predicate_version, e.recorded_score, h.label, h.note, h.scorer, h.scored_at
+       e.predicate_version, e.recorded_score, e.conditioning,
+       h.label, h.note, h.scorer, h.scored_at
 FROM episodes e
 LEFT JOIN human_scores h
   ON h.seq = (SELECT MAX(seq) FROM human_scores WHERE episode_id = e.id)
@@ -218,7 +220,19 @@ sim::EpisodeSummary summary_from(const Statement& row) {
     s.recorded_score = sim::EpisodeSummary::RecordedScore{
         recorded.at("predicate_version").get<int>(), recorded.at("progress").get<sim::TaskProgress>()};
   }
+  s.conditioning = row.text(22);
   return s;
+}
+
+// one row of kSelectRows in the store `dir`: the episode and its latest human score
+EpisodeRow row_from(const Statement& row, const fs::path& dir) {
+  EpisodeRow out;
+  out.summary = summary_from(row);
+  if (!row.is_null(23)) {
+    out.human = HumanScore{out.summary.id, row.text(23), row.text(24), row.text(25), row.text(26)};
+  }
+  out.file = dir / (out.summary.id + ".h5");
+  return out;
 }
 
 }  // namespace
@@ -317,8 +331,8 @@ struct EpisodeIndex::Impl {
     }
     statement(
         "INSERT OR REPLACE INTO episodes VALUES "
-        "(?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17, ?18, ?19, "
-        "?20, ?24, ?25, ?21, ?22, ?23, 0)")
+        "(?1, ?2, ?3, ?4, ?5, ?6, ?26, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17, ?18, "
+        "?19, ?20, ?24, ?25, ?21, ?22, ?23, 0)")
         .bind_text(1, s.id)
         .bind_text(2, s.scene)
         .bind_text(3, s.task)
@@ -344,6 +358,7 @@ struct EpisodeIndex::Impl {
         .bind_int(23, stamp.bytes)
         .bind_int(24, s.predicate_version)
         .bind_optional_text(25, recorded_score)
+        .bind_text(26, s.conditioning)
         .run();
   }
 
@@ -565,16 +580,7 @@ ORDER BY e.started_at DESC, e.id DESC LIMIT ?6 OFFSET ?7)sql");
   }
   rows.bind_int(6, filter.limit).bind_int(7, filter.offset);
   std::vector<EpisodeRow> out;
-  while (rows.next()) {
-    EpisodeRow row;
-    row.summary = summary_from(rows);
-    if (!rows.is_null(22)) {
-      row.human =
-          HumanScore{row.summary.id, rows.text(22), rows.text(23), rows.text(24), rows.text(25)};
-    }
-    row.file = x.dir / (row.summary.id + ".h5");
-    out.push_back(std::move(row));
-  }
+  while (rows.next()) out.push_back(row_from(rows, x.dir));
   return out;
 }
 
@@ -585,14 +591,7 @@ std::optional<EpisodeRow> EpisodeIndex::find(std::string_view id) const {
   Statement rows = x.statement(std::string(kSelectRows) + "WHERE e.id = ?1");
   rows.bind_text(1, id);
   if (!rows.next()) return std::nullopt;
-  EpisodeRow row;
-  row.summary = summary_from(rows);
-  if (!rows.is_null(22)) {
-    row.human =
-        HumanScore{row.summary.id, rows.text(22), rows.text(23), rows.text(24), rows.text(25)};
-  }
-  row.file = x.dir / (row.summary.id + ".h5");
-  return row;
+  return row_from(rows, x.dir);
 }
 
 HumanScore EpisodeIndex::add_human_score(std::string_view id, std::string_view label,

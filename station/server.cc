@@ -238,6 +238,15 @@ int query_int(const Target& t, const std::string& key, int fallback, int lo, int
   return value;
 }
 
+// What a policy episode was conditioned on: as recorded, or for a file recorded before episodes
+// stored it, inferred from its goal image (a policy episode has one exactly when it was
+// goal-conditioned). Null for teleop and expert episodes.
+json conditioning_json(const sim::EpisodeSummary& s) {
+  if (!s.conditioning.empty()) return s.conditioning;
+  if (s.driver.rfind("policy:", 0) != 0) return nullptr;
+  return s.has_goal_image ? "goal" : "language";
+}
+
 json summary_json(const sim::EpisodeSummary& s) {
   return {{"id", s.id},
           {"scene", s.scene},
@@ -245,10 +254,7 @@ json summary_json(const sim::EpisodeSummary& s) {
           {"instruction", s.instruction},
           {"driver", s.driver},
           {"checkpoint", s.checkpoint},
-          // a policy episode records its goal image exactly when it was goal-conditioned
-          {"conditioning", s.driver.rfind("policy:", 0) == 0
-                               ? json(s.has_goal_image ? "goal" : "language")
-                               : json(nullptr)},
+          {"conditioning", conditioning_json(s)},
           {"kind", s.kind},
           {"seed", s.seed},
           {"started_at", s.started_at},

@@ -484,6 +484,7 @@ struct Session::Impl {
     s.instruction = instruction.empty() ? task().instruction : instruction;
     s.driver = e.driver ? e.driver->name() : "teleop";
     s.checkpoint = e.policy ? e.policy->checkpoint() : "";
+    s.conditioning = e.policy ? e.policy->conditioning() : "";
     s.kind = driver_kind == "teleop" ? "demo" : "eval";
     s.seed = seed;
     s.started_at = sim::format_utc_timestamp(started_at);

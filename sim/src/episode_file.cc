@@ -93,6 +93,13 @@ class FileContext final {
   FileContext(std::string kind, const fs::path& path)
       : name_(std::move(kind) + " '" + path.string() + "'") {}
 
+  // the same file, errors naming a part of it too: "dataset file 'x.h5': demo_2: <problem>"
+  FileContext within(const std::string& part) const {
+    FileContext part_ctx = *this;
+    part_ctx.name_ += ": " + part;
+    return part_ctx;
+  }
+
   [[noreturn]] void fail(const std::string& problem) const {
     throw InputError(name_ + ": " + problem);
   }
@@ -306,6 +313,7 @@ void write_summary_attributes(const FileContext& ctx, hid_t demo, const EpisodeS
   write_text_attribute(ctx, demo, "instruction", s.instruction);
   write_text_attribute(ctx, demo, "driver", s.driver);
   write_text_attribute(ctx, demo, "checkpoint", s.checkpoint);
+  write_text_attribute(ctx, demo, "conditioning", s.conditioning);
   write_text_attribute(ctx, demo, "kind", s.kind);
   write_attribute(ctx, demo, "seed", s.seed);
   write_text_attribute(ctx, demo, "started_at", s.started_at);
@@ -543,6 +551,11 @@ int read_int_attribute(const FileContext& ctx, hid_t loc, const char* name, int 
   return static_cast<int>(value);
 }
 
+// what EpisodeSummary::conditioning may hold
+bool is_valid_conditioning(std::string_view conditioning) {
+  return conditioning.empty() || conditioning == "language" || conditioning == "goal";
+}
+
 EpisodeSummary read_summary(const FileContext& ctx, hid_t demo) {
   const std::string format = read_text_attribute(ctx, demo, "format");
   if (format != kEpisodeFormat) {
@@ -556,6 +569,14 @@ EpisodeSummary read_summary(const FileContext& ctx, hid_t demo) {
   s.instruction = read_text_attribute(ctx, demo, "instruction");
   s.driver = read_text_attribute(ctx, demo, "driver");
   s.checkpoint = read_text_attribute(ctx, demo, "checkpoint");
+  // files written before episodes recorded their conditioning have no such attribute
+  if (H5Aexists(demo, "conditioning") > 0) {
+    s.conditioning = read_text_attribute(ctx, demo, "conditioning");
+    if (!is_valid_conditioning(s.conditioning)) {
+      ctx.fail("attribute 'conditioning' = '" + s.conditioning +
+               "' is not 'language', 'goal' or empty");
+    }
+  }
   s.kind = read_text_attribute(ctx, demo, "kind");
   s.seed = read_attribute<std::uint64_t>(ctx, demo, "seed");
   s.started_at = read_text_attribute(ctx, demo, "started_at");
@@ -611,13 +632,101 @@ struct OpenEpisode {
   EpisodeSummary summary;
 };
 
+// opens the demo `group` ("data/demo_<n>") of an open file and reads its summary
+OpenEpisode open_demo(FileContext ctx, Handle file, const std::string& group) {
+  Handle demo = open_group(ctx, file.get(), group);
+  EpisodeSummary summary = read_summary(ctx, demo.get());
+  return {std::move(ctx), std::move(file), std::move(demo), std::move(summary)};
+}
+
+// an episode file is the one demo data/demo_0
 OpenEpisode open_episode(const fs::path& path) {
   silence_hdf5_errors();
   FileContext ctx("episode file", path);
   Handle file = open_episode_file(ctx, path);
-  Handle demo = open_group(ctx, file.get(), "data/demo_0");
-  EpisodeSummary summary = read_summary(ctx, demo.get());
-  return {std::move(ctx), std::move(file), std::move(demo), std::move(summary)};
+  return open_demo(std::move(ctx), std::move(file), "data/demo_0");
+}
+
+// n for a canonical "demo_<n>" (no sign, no leading zero, fits an int), else nullopt
+std::optional<int> demo_index_of(std::string_view name) {
+  constexpr std::string_view prefix = "demo_";
+  if (!name.starts_with(prefix)) return std::nullopt;
+  const std::string_view digits = name.substr(prefix.size());
+  if (digits.empty() || digits.size() > 9 || (digits.size() > 1 && digits.front() == '0') ||
+      !std::all_of(digits.begin(), digits.end(), [](char c) { return c >= '0' && c <= '9'; })) {
+    return std::nullopt;
+  }
+  int index = 0;
+  for (const char c : digits) index = index * 10 + (c - '0');
+  return index;
+}
+
+// The number of demos under a dataset file's /data: its members demo_0 .. demo_<n-1>, numbered
+// without gaps (members not named demo_* are not demos). Reads only link names.
+int count_demo_groups(const FileContext& ctx, hid_t data) {
+  std::vector<std::string> names;
+  ctx.check(H5Literate(
+                data, H5_INDEX_NAME, H5_ITER_NATIVE, nullptr,
+                [](hid_t, const char* name, const H5L_info_t*, void* out) -> herr_t {
+                  static_cast<std::vector<std::string>*>(out)->push_back(name);
+                  return 0;
+                },
+                &names),
+            "cannot list group 'data'");
+  std::vector<int> indices;
+  for (const std::string& name : names) {
+    if (!name.starts_with("demo_")) continue;
+    const std::optional<int> index = demo_index_of(name);
+    if (!index) ctx.fail("group 'data/" + name + "' is not named demo_<n>");
+    indices.push_back(*index);
+  }
+  std::sort(indices.begin(), indices.end());
+  for (std::size_t i = 0; i < indices.size(); ++i) {
+    if (indices[i] != static_cast<int>(i)) {
+      ctx.fail("no group 'data/demo_" + std::to_string(i) + "' though there is 'data/demo_" +
+               std::to_string(indices.back()) + "': demos are not numbered 0.." +
+               std::to_string(indices.size() - 1));
+    }
+  }
+  return static_cast<int>(indices.size());
+}
+
+// /data's `total` must be the sum of its demos' num_samples (one attribute read per demo, each
+// reading that demo's header from disk: tens of microseconds apiece)
+void check_total_samples(const FileContext& ctx, hid_t data, int demos) {
+  std::int64_t samples = 0;
+  for (int i = 0; i < demos; ++i) {
+    const std::string name = "demo_" + std::to_string(i);
+    const Handle demo = open_group(ctx, data, name);
+    samples += read_attribute<std::int64_t>(ctx.within(name), demo.get(), "num_samples");
+  }
+  const auto total = read_attribute<std::int64_t>(ctx, data, "total");
+  if (total != samples) {
+    ctx.fail("attribute 'total' of group 'data' = " + std::to_string(total) + " differs from the " +
+             std::to_string(samples) + " samples (num_samples) of its " + std::to_string(demos) +
+             " demos");
+  }
+}
+
+// A dataset file's demo_<index>, its errors naming the demo. Only that demo's link is looked
+// up, so that reading every demo in turn stays linear in their number; /data is listed only to
+// name the valid range of an index outside it.
+OpenEpisode open_dataset_demo(const fs::path& path, int index) {
+  silence_hdf5_errors();
+  const FileContext ctx("dataset file", path);
+  Handle file = open_episode_file(ctx, path);
+  const std::string name = "demo_" + std::to_string(index);
+  {
+    const Handle data = open_group(ctx, file.get(), "data");
+    if (index < 0 || H5Lexists(data.get(), name.c_str(), H5P_DEFAULT) <= 0) {
+      const int demos = count_demo_groups(ctx, data.get());
+      ctx.fail("demo " + std::to_string(index) + " is outside " +
+               (demos == 0 ? std::string("the file's demos (it holds none)")
+                           : "0.." + std::to_string(demos - 1) + " (the file holds " +
+                                 std::to_string(demos) + " demos)"));
+    }
+  }
+  return open_demo(ctx.within(name), std::move(file), "data/" + name);
 }
 
 bool is_valid_camera_name(std::string_view name) {
@@ -706,6 +815,9 @@ void validate_episode_record(const EpisodeRecord& record) {
   const std::string context = "episode '" + s.id + "': ";
   auto fail = [&](const std::string& problem) { throw InputError(context + problem); };
   if (s.steps < 0) fail("steps = " + std::to_string(s.steps) + " is negative");
+  if (!is_valid_conditioning(s.conditioning)) {
+    fail("conditioning '" + s.conditioning + "' is not 'language', 'goal' or empty");
+  }
   const auto steps = static_cast<std::size_t>(s.steps);
   auto expect_count = [&](const char* field, std::size_t count, std::size_t expected) {
     if (count != expected) {
@@ -895,8 +1007,9 @@ void write_dataset_file(const std::vector<EpisodeRecord>& records, const fs::pat
 
 EpisodeSummary read_episode_summary(const fs::path& path) { return open_episode(path).summary; }
 
-EpisodeRecord read_episode_file(const fs::path& path, EpisodeContent content) {
-  OpenEpisode episode = open_episode(path);
+namespace {
+// the trajectory of an opened demo, and its frames unless `content` leaves them out
+EpisodeRecord read_demo(OpenEpisode episode, EpisodeContent content) {
   const FileContext& ctx = episode.ctx;
   const hid_t demo = episode.demo.get();
   EpisodeRecord record;
@@ -961,6 +1074,29 @@ EpisodeRecord read_episode_file(const fs::path& path, EpisodeContent content) {
     record.goal_image = read_image(ctx, demo, "goal_image", kAnyExtent, kAnyExtent);
   }
   return record;
+}
+}  // namespace
+
+EpisodeRecord read_episode_file(const fs::path& path, EpisodeContent content) {
+  return read_demo(open_episode(path), content);
+}
+
+int dataset_file_episodes(const fs::path& path) {
+  silence_hdf5_errors();
+  const FileContext ctx("dataset file", path);
+  const Handle file = open_episode_file(ctx, path);
+  const Handle data = open_group(ctx, file.get(), "data");
+  const int demos = count_demo_groups(ctx, data.get());
+  check_total_samples(ctx, data.get(), demos);
+  return demos;
+}
+
+EpisodeSummary read_dataset_summary(const fs::path& path, int index) {
+  return open_dataset_demo(path, index).summary;
+}
+
+EpisodeRecord read_dataset_episode(const fs::path& path, int index, EpisodeContent content) {
+  return read_demo(open_dataset_demo(path, index), content);
 }
 
 Image read_episode_frame(const fs::path& path, std::string_view camera, int index) {

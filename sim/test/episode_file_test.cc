@@ -3,6 +3,7 @@
 #include <hdf5.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <bit>
 #include <cmath>
 #include <cstring>
@@ -30,6 +31,7 @@ EpisodeRecord make_record(const std::string& id, int steps, int width = 16, int 
   s.instruction = "öffne die Schublade — 打开抽屉";
   s.driver = "policy:tra-0042";
   s.checkpoint = "tra-0042";
+  s.conditioning = "goal";
   s.kind = "eval";
   s.seed = (1ULL << 63) + 5;
   s.started_at = "2026-12-13T06:15:00.123Z";
@@ -163,6 +165,7 @@ TEST_F(EpisodeFileTest, RoundTripKeepsEveryValueBitForBit) {
   EXPECT_EQ(s.instruction, r.summary.instruction);
   EXPECT_EQ(s.driver, "policy:tra-0042");
   EXPECT_EQ(s.checkpoint, "tra-0042");
+  EXPECT_EQ(s.conditioning, "goal");
   EXPECT_EQ(s.kind, "eval");
   EXPECT_EQ(s.seed, (1ULL << 63) + 5);
   EXPECT_EQ(s.started_at, "2026-12-13T06:15:00.123Z");
@@ -183,6 +186,7 @@ TEST_F(EpisodeFileTest, RoundTripKeepsEveryValueBitForBit) {
 
   const EpisodeSummary summary = read_episode_summary(dir_ / "ep-1.h5");
   EXPECT_EQ(summary.instruction, r.summary.instruction);
+  EXPECT_EQ(summary.conditioning, "goal");
   EXPECT_EQ(summary.steps, 6);
 }
 
@@ -383,6 +387,8 @@ TEST_F(EpisodeFileTest, InconsistentRecordsAreRejectedNamingTheField) {
             std::string::npos);
   EXPECT_NE(error_of([](EpisodeRecord& r) { r.goal_image.reset(); }).find("has_goal_image"),
             std::string::npos);
+  EXPECT_EQ(error_of([](EpisodeRecord& r) { r.summary.conditioning = "Goal"; }),
+            "episode 'ep': conditioning 'Goal' is not 'language', 'goal' or empty");
 }
 
 TEST_F(EpisodeFileTest, TruncatedGarbageOrMissingFilesAreInputErrorsNamingTheFile) {
@@ -459,6 +465,312 @@ TEST_F(EpisodeFileTest, ADatasetRejectsMixedControlRatesAndLeavesNoFile) {
   });
   EXPECT_NE(error.find("episode 'fast': control_hz 10"), std::string::npos) << error;
   EXPECT_TRUE(fs::is_empty(dir_));
+}
+
+// three records that differ in every summary field a reader could mix up, in their lengths, and
+// in what they hold: frames, goal image, error and object states, or none of them
+std::vector<EpisodeRecord> three_different_records() {
+  std::vector<EpisodeRecord> records = {make_record("first", 3), make_record("second", 5, 8, 6),
+                                        make_record("third", 0, 4, 2)};
+  EpisodeSummary& second = records[1].summary;
+  second.scene = "kitchen";
+  second.task = "stack_cups";
+  second.instruction = "stack the cups";
+  second.driver = "teleop";
+  second.checkpoint = "";
+  second.conditioning = "";
+  second.kind = "demo";
+  second.seed = 7;
+  second.started_at = "2026-12-14T01:02:03.004Z";
+  second.wall_s = 0.5;
+  second.progress = {true, 1.0, {{"cups stacked", true, ""}, {"gripper clear", true, ""}}};
+  second.predicate_version = kPredicateVersion + 1;
+  second.error.reset();
+  second.has_goal_image = false;
+  second.cameras = {"wrist"};
+  records[1].goal_image.reset();
+  records[1].frames.erase("over_shoulder");
+  records[1].object_states.clear();
+  for (auto& row : records[1].sub_goals_met) row = {1, 1};
+  records[2].summary.conditioning = "language";
+  records[2].summary.seed = 0;
+  records[2].summary.error = "scene 'drawer': step 0: physics diverged";
+  return records;
+}
+
+// every field write_dataset_file keeps, compared one by one so that a failure names the field
+void expect_same_record(const EpisodeRecord& back, const EpisodeRecord& r,
+                        EpisodeContent content = EpisodeContent::kEverything) {
+  const EpisodeSummary& a = back.summary;
+  const EpisodeSummary& e = r.summary;
+  SCOPED_TRACE("episode '" + e.id + "'");
+  EXPECT_EQ(a.id, e.id);
+  EXPECT_EQ(a.scene, e.scene);
+  EXPECT_EQ(a.task, e.task);
+  EXPECT_EQ(a.instruction, e.instruction);
+  EXPECT_EQ(a.driver, e.driver);
+  EXPECT_EQ(a.checkpoint, e.checkpoint);
+  EXPECT_EQ(a.conditioning, e.conditioning);
+  EXPECT_EQ(a.kind, e.kind);
+  EXPECT_EQ(a.seed, e.seed);
+  EXPECT_EQ(a.started_at, e.started_at);
+  EXPECT_EQ(a.wall_s, e.wall_s);
+  EXPECT_EQ(a.steps, e.steps);
+  EXPECT_EQ(a.progress.success, e.progress.success);
+  EXPECT_EQ(a.progress.partial, e.progress.partial);
+  ASSERT_EQ(a.progress.sub_goals.size(), e.progress.sub_goals.size());
+  for (std::size_t i = 0; i < e.progress.sub_goals.size(); ++i) {
+    EXPECT_EQ(a.progress.sub_goals[i].description, e.progress.sub_goals[i].description) << i;
+    EXPECT_EQ(a.progress.sub_goals[i].met, e.progress.sub_goals[i].met) << i;
+    EXPECT_EQ(a.progress.sub_goals[i].why_not, e.progress.sub_goals[i].why_not) << i;
+  }
+  EXPECT_EQ(a.predicate_version, e.predicate_version);
+  EXPECT_FALSE(a.recorded_score.has_value());  // a file keeps only the score it was written with
+  EXPECT_EQ(a.error, e.error);
+  EXPECT_EQ(a.has_goal_image, e.has_goal_image);
+  EXPECT_EQ(a.cameras, e.cameras);
+  EXPECT_EQ(a.frame_width, e.frame_width);
+  EXPECT_EQ(a.frame_height, e.frame_height);
+  EXPECT_EQ(a.control_hz, e.control_hz);
+
+  EXPECT_TRUE(same_bits(back.states, r.states));
+  EXPECT_EQ(back.actions, r.actions);
+  EXPECT_EQ(back.proprio, r.proprio);
+  EXPECT_EQ(back.step_wall_s, r.step_wall_s);
+  EXPECT_EQ(back.sub_goals_met, r.sub_goals_met);
+  EXPECT_EQ(back.object_states, r.object_states);
+  if (content == EpisodeContent::kWithoutFrames) {
+    EXPECT_TRUE(back.frames.empty());
+  } else {
+    ASSERT_EQ(back.frames.size(), r.frames.size());
+    for (const auto& [camera, frames] : r.frames) {
+      ASSERT_EQ(back.frames.count(camera), 1u) << camera;
+      ASSERT_EQ(back.frames.at(camera).size(), frames.size()) << camera;
+      for (std::size_t t = 0; t < frames.size(); ++t) {
+        const Image& frame = back.frames.at(camera)[t];
+        EXPECT_EQ(frame.width, frames[t].width) << camera << " frame " << t;
+        EXPECT_EQ(frame.height, frames[t].height) << camera << " frame " << t;
+        EXPECT_EQ(frame.rgb, frames[t].rgb) << camera << " frame " << t;
+      }
+    }
+  }
+  ASSERT_EQ(back.goal_image.has_value(), r.goal_image.has_value());
+  if (r.goal_image) {
+    EXPECT_EQ(back.goal_image->width, r.goal_image->width);
+    EXPECT_EQ(back.goal_image->height, r.goal_image->height);
+    EXPECT_EQ(back.goal_image->rgb, r.goal_image->rgb);
+  }
+}
+
+// runs `change` on the open HDF5 file at `path` (read-write), as another tool would
+template <typename F>
+void edit_hdf5(const fs::path& path, F&& change) {
+  const hid_t file = H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+  ASSERT_GE(file, 0) << path;
+  change(file);
+  ASSERT_GE(H5Fclose(file), 0) << path;
+}
+
+TEST_F(EpisodeFileTest, EveryEpisodeOfADatasetFileReadsBackFieldForField) {
+  const std::vector<EpisodeRecord> records = three_different_records();
+  const fs::path whole = dir_ / "whole.h5";
+  write_dataset_file(records, whole);
+  const fs::path streamed = dir_ / "streamed.h5";
+  DatasetFileWriter writer(streamed);
+  for (const EpisodeRecord& r : records) writer.add(r);
+  writer.commit();
+
+  for (const fs::path& path : {whole, streamed}) {
+    SCOPED_TRACE(path.filename().string());
+    ASSERT_EQ(dataset_file_episodes(path), 3);
+    for (int i = 0; i < 3; ++i) {
+      const EpisodeRecord& r = records[static_cast<std::size_t>(i)];
+      expect_same_record(read_dataset_episode(path, i), r);
+      expect_same_record(read_dataset_episode(path, i, EpisodeContent::kWithoutFrames), r,
+                         EpisodeContent::kWithoutFrames);
+      const EpisodeSummary summary = read_dataset_summary(path, i);
+      EXPECT_EQ(summary.id, r.summary.id);
+      EXPECT_EQ(summary.steps, r.summary.steps);
+      EXPECT_EQ(summary.cameras, r.summary.cameras);
+      EXPECT_EQ(summary.has_goal_image, r.summary.has_goal_image);
+    }
+  }
+}
+
+TEST_F(EpisodeFileTest, AnEpisodeFileIsTheDatasetFileOfItsOneEpisode) {
+  const EpisodeRecord r = three_different_records()[1];
+  const fs::path path = dir_ / "one.h5";
+  write_episode_file(r, path);
+  EXPECT_EQ(dataset_file_episodes(path), 1);
+  expect_same_record(read_dataset_episode(path, 0), r);
+  expect_same_record(read_episode_file(path), r);
+  EXPECT_EQ(read_dataset_summary(path, 0).id, read_episode_summary(path).id);
+}
+
+TEST_F(EpisodeFileTest, ADatasetIndexOutsideItsDemosNamesTheFileTheIndexAndTheRange) {
+  const fs::path path = dir_ / "three.h5";
+  write_dataset_file(three_different_records(), path);
+  for (int index : {3, -1, 1000}) {
+    const std::string expected = "dataset file '" + path.string() + "': demo " +
+                                 std::to_string(index) +
+                                 " is outside 0..2 (the file holds 3 demos)";
+    EXPECT_EQ(input_error_of([&] { read_dataset_episode(path, index); }), expected);
+    EXPECT_EQ(input_error_of([&] { read_dataset_summary(path, index); }), expected);
+  }
+
+  const fs::path empty = dir_ / "empty.h5";
+  DatasetFileWriter(empty).commit();
+  EXPECT_EQ(dataset_file_episodes(empty), 0);
+  EXPECT_EQ(
+      input_error_of([&] { read_dataset_summary(empty, 0); }),
+      "dataset file '" + empty.string() + "': demo 0 is outside the file's demos (it holds none)");
+}
+
+TEST_F(EpisodeFileTest, TruncatedGarbageMissingOrOtherFilesAreNotDatasetFiles) {
+  write_dataset_file(three_different_records(), dir_ / "whole.h5");
+  const auto size = fs::file_size(dir_ / "whole.h5");
+  fs::copy_file(dir_ / "whole.h5", dir_ / "half.h5");
+  fs::resize_file(dir_ / "half.h5", size / 2);
+  std::ofstream(dir_ / "garbage.h5") << std::string(5000, 'g');
+  const hid_t other =
+      H5Fcreate((dir_ / "other.h5").c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+  H5Gclose(H5Gcreate2(other, "observations", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
+  H5Fclose(other);
+
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"half.h5", "not a readable HDF5 file (truncated file"},
+      {"garbage.h5", "not a readable HDF5 file"},
+      {"missing.h5", "no such file"},
+      {"other.h5", "no group 'data'"}};
+  for (const auto& [name, problem] : cases) {
+    const fs::path path = dir_ / name;
+    const std::string prefix = "dataset file '" + path.string() + "': " + problem;
+    const std::string count = input_error_of([&] { dataset_file_episodes(path); });
+    EXPECT_EQ(count.substr(0, prefix.size()), prefix) << count;
+    const std::string episode = input_error_of([&] { read_dataset_episode(path, 0); });
+    EXPECT_EQ(episode.substr(0, prefix.size()), prefix) << episode;
+    const std::string summary = input_error_of([&] { read_dataset_summary(path, 0); });
+    EXPECT_EQ(summary.substr(0, prefix.size()), prefix) << summary;
+  }
+}
+
+TEST_F(EpisodeFileTest, ADatasetWhoseTotalDisagreesWithItsDemosIsRejected) {
+  const fs::path path = dir_ / "dataset.h5";
+  write_dataset_file(three_different_records(), path);  // 3 + 5 + 0 samples
+  edit_hdf5(path, [](hid_t file) {
+    const hid_t data = H5Gopen2(file, "data", H5P_DEFAULT);
+    const hid_t total = H5Aopen(data, "total", H5P_DEFAULT);
+    const std::int64_t wrong = 3;  // the number of demos, not of samples
+    EXPECT_GE(H5Awrite(total, H5T_NATIVE_INT64, &wrong), 0);
+    H5Aclose(total);
+    H5Gclose(data);
+  });
+  const std::string expected =
+      "dataset file '" + path.string() +
+      "': attribute 'total' of group 'data' = 3 differs from the 8 samples "
+      "(num_samples) of its 3 demos";
+  EXPECT_EQ(input_error_of([&] { dataset_file_episodes(path); }), expected);
+  // a demo read by index does not depend on the total
+  EXPECT_EQ(read_dataset_summary(path, 1).id, "second");
+}
+
+TEST_F(EpisodeFileTest, DatasetDemosAreCountedFromTheirGroupsNumberedWithoutGaps) {
+  const fs::path path = dir_ / "dataset.h5";
+  write_dataset_file(three_different_records(), path);
+  // a member that is no demo is not counted
+  edit_hdf5(path, [](hid_t file) {
+    H5Gclose(H5Gcreate2(file, "data/mask", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
+  });
+  EXPECT_EQ(dataset_file_episodes(path), 3);
+
+  const fs::path gap = dir_ / "gap.h5";
+  fs::copy_file(path, gap);
+  edit_hdf5(gap, [](hid_t file) { H5Ldelete(file, "data/demo_1", H5P_DEFAULT); });
+  EXPECT_EQ(input_error_of([&] { dataset_file_episodes(gap); }),
+            "dataset file '" + gap.string() +
+                "': no group 'data/demo_1' though there is 'data/demo_2': demos are not "
+                "numbered 0..1");
+  const std::string missing = input_error_of([&] { read_dataset_episode(gap, 1); });
+  EXPECT_NE(missing.find("no group 'data/demo_1' though there is 'data/demo_2'"), std::string::npos)
+      << missing;
+
+  const fs::path odd = dir_ / "odd.h5";
+  fs::copy_file(path, odd);
+  edit_hdf5(odd, [](hid_t file) {
+    H5Lmove(file, "data/demo_2", file, "data/demo_02", H5P_DEFAULT, H5P_DEFAULT);
+  });
+  EXPECT_EQ(input_error_of([&] { dataset_file_episodes(odd); }),
+            "dataset file '" + odd.string() + "': group 'data/demo_02' is not named demo_<n>");
+}
+
+TEST_F(EpisodeFileTest, AMalformedDemoOfADatasetIsNamedInTheError) {
+  const fs::path path = dir_ / "dataset.h5";
+  const std::vector<EpisodeRecord> records = three_different_records();
+  write_dataset_file(records, path);
+  edit_hdf5(path, [](hid_t file) { H5Ldelete(file, "data/demo_1/actions", H5P_DEFAULT); });
+  EXPECT_EQ(input_error_of([&] { read_dataset_episode(path, 1); }),
+            "dataset file '" + path.string() + "': demo_1: no dataset 'actions'");
+  // the summary and the other demos are untouched
+  EXPECT_EQ(read_dataset_summary(path, 1).id, "second");
+  expect_same_record(read_dataset_episode(path, 2), records[2]);
+}
+
+// replaces the text attribute `name` of demo_0 with `value` (UTF-8, as the writer's own)
+void set_demo_text_attribute(const fs::path& path, const char* name, const std::string& value) {
+  edit_hdf5(path, [&](hid_t file) {
+    const hid_t demo = H5Gopen2(file, "data/demo_0", H5P_DEFAULT);
+    ASSERT_GE(demo, 0);
+    if (H5Aexists(demo, name) > 0) H5Adelete(demo, name);
+    const hid_t type = H5Tcopy(H5T_C_S1);
+    H5Tset_size(type, std::max<std::size_t>(1, value.size()));
+    H5Tset_cset(type, H5T_CSET_UTF8);
+    H5Tset_strpad(type, H5T_STR_NULLPAD);
+    const hid_t space = H5Screate(H5S_SCALAR);
+    const hid_t attribute = H5Acreate2(demo, name, type, space, H5P_DEFAULT, H5P_DEFAULT);
+    std::string padded = value;
+    padded.resize(std::max<std::size_t>(1, value.size()), '\0');
+    EXPECT_GE(H5Awrite(attribute, type, padded.data()), 0);
+    H5Aclose(attribute);
+    H5Sclose(space);
+    H5Tclose(type);
+    H5Gclose(demo);
+  });
+}
+
+TEST_F(EpisodeFileTest, EachConditioningIsWrittenAsAnAttributeAndReadBack) {
+  for (const std::string conditioning : {"language", "goal", ""}) {
+    EpisodeRecord r = make_record("cond", 2);
+    r.summary.conditioning = conditioning;
+    const fs::path path = dir_ / "cond.h5";
+    write_episode_file(r, path);
+    EXPECT_EQ(read_episode_summary(path).conditioning, conditioning);
+    EXPECT_EQ(read_episode_file(path).summary.conditioning, conditioning);
+    const hid_t file = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+    ASSERT_GE(file, 0);
+    EXPECT_EQ(text_attribute(file, "/data/demo_0", "conditioning"), conditioning);
+    H5Fclose(file);
+  }
+}
+
+TEST_F(EpisodeFileTest, AFileRecordedBeforeConditioningWasStoredReadsBackWithNone) {
+  const fs::path path = dir_ / "older.h5";
+  write_episode_file(make_record("older", 2), path);
+  edit_hdf5(path, [](hid_t file) {
+    EXPECT_GE(H5Adelete_by_name(file, "data/demo_0", "conditioning", H5P_DEFAULT), 0);
+  });
+  EXPECT_EQ(read_episode_summary(path).conditioning, "");
+  EXPECT_EQ(read_episode_file(path).summary.conditioning, "");
+}
+
+TEST_F(EpisodeFileTest, AnUnknownConditioningInAFileIsRejectedNamingTheFileAndTheValue) {
+  const fs::path path = dir_ / "smell.h5";
+  write_episode_file(make_record("smell", 2), path);
+  set_demo_text_attribute(path, "conditioning", "smell");
+  const std::string expected = "episode file '" + path.string() +
+                               "': attribute 'conditioning' = 'smell' is not 'language', 'goal' "
+                               "or empty";
+  EXPECT_EQ(input_error_of([&] { read_episode_summary(path); }), expected);
+  EXPECT_EQ(input_error_of([&] { read_episode_file(path); }), expected);
 }
 
 TEST(EpisodeId, NamesTheUtcMillisecondSceneTaskAndSeed) {

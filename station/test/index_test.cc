@@ -8,6 +8,7 @@
 #include <thread>
 
 #include <gtest/gtest.h>
+#include <sqlite3.h>
 
 #include "sim/error.h"
 
@@ -20,7 +21,8 @@ namespace fs = std::filesystem;
 sim::EpisodeSummary write_episode(const fs::path& dir, const std::string& id,
                                   const std::string& task = "open_drawer", bool success = true,
                                   const std::string& driver = "expert",
-                                  const std::string& started_at = "2026-12-13T06:15:00.000Z") {
+                                  const std::string& started_at = "2026-12-13T06:15:00.000Z",
+                                  const std::string& conditioning = "") {
   sim::EpisodeRecord r;
   sim::EpisodeSummary& s = r.summary;
   s.id = id;
@@ -28,6 +30,7 @@ sim::EpisodeSummary write_episode(const fs::path& dir, const std::string& id,
   s.task = task;
   s.instruction = "open the drawer";
   s.driver = driver;
+  s.conditioning = conditioning;
   s.kind = driver == "teleop" ? "demo" : "eval";
   s.seed = 3;
   s.started_at = started_at;
@@ -153,6 +156,48 @@ TEST_F(IndexTest, HumanScoresGoToTheScoresFileAndSurviveARebuild) {
   fs::remove(dir_ / "index.sqlite-wal");
   fs::remove(dir_ / "index.sqlite-shm");
   check(EpisodeIndex(dir_));
+}
+
+TEST_F(IndexTest, AnIndexOfTheSchemaBeforeConditioningIsRebuiltFromTheFilesKeepingHumanScores) {
+  {
+    EpisodeIndex index(dir_);
+    index.add(write_episode(dir_, "ep", "open_drawer", true, "policy:tra", "2026-12-13T06:15:00.000Z",
+                            "goal"));
+    index.add_human_score("ep", "partial", "slow", "alice");
+    EXPECT_EQ(index.find("ep")->summary.conditioning, "goal");
+  }
+  // the database as version 2 left it: no conditioning column
+  {
+    sqlite3* raw = nullptr;
+    ASSERT_EQ(sqlite3_open((dir_ / "index.sqlite").c_str(), &raw), SQLITE_OK);
+    const std::unique_ptr<sqlite3, decltype(&sqlite3_close)> db(raw, &sqlite3_close);
+    ASSERT_EQ(sqlite3_exec(db.get(), R"sql(
+DROP TABLE episodes;
+CREATE TABLE episodes (
+  id TEXT PRIMARY KEY,
+  scene TEXT NOT NULL, task TEXT NOT NULL, instruction TEXT NOT NULL, driver TEXT NOT NULL,
+  checkpoint TEXT NOT NULL, kind TEXT NOT NULL, seed INTEGER NOT NULL, started_at TEXT NOT NULL,
+  wall_s REAL NOT NULL, steps INTEGER NOT NULL, success INTEGER NOT NULL, partial REAL NOT NULL,
+  sub_goals TEXT NOT NULL, error TEXT, has_goal_image INTEGER NOT NULL, cameras TEXT NOT NULL,
+  frame_width INTEGER NOT NULL, frame_height INTEGER NOT NULL, control_hz REAL NOT NULL,
+  predicate_version INTEGER NOT NULL, recorded_score TEXT,
+  file_inode INTEGER NOT NULL, file_mtime_ns INTEGER NOT NULL, file_bytes INTEGER NOT NULL,
+  scores_bytes INTEGER NOT NULL
+);
+PRAGMA user_version = 2;
+)sql",
+                           nullptr, nullptr, nullptr),
+              SQLITE_OK)
+        << sqlite3_errmsg(db.get());
+  }
+  EpisodeIndex index(dir_);
+  EXPECT_EQ(index.opened_report().indexed, 1);
+  const std::optional<EpisodeRow> row = index.find("ep");
+  ASSERT_TRUE(row.has_value());
+  EXPECT_EQ(row->summary.conditioning, "goal");
+  ASSERT_TRUE(row->human.has_value());
+  EXPECT_EQ(row->human->label, "partial");
+  EXPECT_EQ(index.human_scores("ep").size(), 1u);
 }
 
 TEST_F(IndexTest, ListsByTheLatestHumanLabelOrTheUnscored) {

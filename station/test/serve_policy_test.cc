@@ -22,6 +22,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "sim/episode_file.h"
 #include "station_process.h"
 #include "ws_client.h"
 
@@ -118,6 +119,34 @@ void write_nan_checkpoint(const std::filesystem::path& from, const std::filesyst
   std::ofstream(to, std::ios::binary) << bytes;
 }
 
+// A two-step episode file of driver `policy:tiny-old` in `dir`, recorded with `conditioning`
+// ("" as in a file from before episodes stored it) and a goal image or none.
+void write_old_policy_episode(const std::filesystem::path& dir, const std::string& id,
+                              const std::string& conditioning, bool goal_image) {
+  sim::EpisodeRecord r;
+  sim::EpisodeSummary& s = r.summary;
+  s.id = id;
+  s.scene = "drawer";
+  s.task = "open_drawer";
+  s.instruction = "open the drawer";
+  s.driver = "policy:tiny-old";
+  s.checkpoint = "tiny-old";
+  s.conditioning = conditioning;
+  s.kind = "eval";
+  s.started_at = "2026-12-13T06:15:00.000Z";
+  s.steps = 2;
+  s.progress = {false, 0.0, {}};
+  s.has_goal_image = goal_image;
+  r.states.assign(3, sim::WorldState{{1.0, 2.0}});
+  r.actions.assign(2, sim::Action{});
+  r.proprio.assign(3, sim::Proprio{});
+  r.step_wall_s.assign(2, 0.2);
+  r.sub_goals_met.assign(3, {});
+  if (goal_image) r.goal_image = sim::Image{4, 3, std::vector<std::uint8_t>(36, 128)};
+  std::filesystem::create_directories(dir);
+  sim::write_episode_file(r, dir / (id + ".h5"));
+}
+
 class ServePolicyTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
@@ -138,6 +167,11 @@ class ServePolicyTest : public ::testing::Test {
             "--warmup 0 --log-every 10 --threads 1 --out " + (*dir_ / "tiny-lcbc.pt").string());
     ASSERT_EQ(lcbc_status, 0) << lcbc_output;
     write_nan_checkpoint(*dir_ / "tiny-lcbc.pt", *dir_ / "tiny-nan.pt");
+    // recordings of a policy no longer loaded, indexed when the station opens its store
+    write_old_policy_episode(*dir_ / "recordings", "old-goal-unrecorded", "", true);
+    write_old_policy_episode(*dir_ / "recordings", "old-language-unrecorded", "", false);
+    write_old_policy_episode(*dir_ / "recordings", "old-language-with-goal-image", "language",
+                             true);
     // four times real time: a 60-step episode takes about 3 s
     station_ = new StationProcess(
         STATION_BINARY,
@@ -319,12 +353,39 @@ TEST_F(ServePolicyTest, LanguageAndGoalConditionedEpisodesAreRecorded) {
   EXPECT_EQ(goal_row["task"], "close_drawer");
   EXPECT_EQ(goal_row["conditioning"], "goal");
   EXPECT_TRUE(goal_row["has_goal_image"].get<bool>());
+  // the files themselves record each episode's conditioning
+  const std::filesystem::path recordings = *dir_ / "recordings";
+  EXPECT_EQ(sim::read_episode_summary(recordings /
+                                      (language.recorded["id"].get<std::string>() + ".h5"))
+                .conditioning,
+            "language");
+  EXPECT_EQ(
+      sim::read_episode_summary(recordings / (goal.recorded["id"].get<std::string>() + ".h5"))
+          .conditioning,
+      "goal");
+  EXPECT_EQ(get_json("/api/episodes/" + language.recorded["id"].get<std::string>())["conditioning"],
+            "language");
+  EXPECT_EQ(get_json("/api/episodes/" + goal.recorded["id"].get<std::string>())["conditioning"],
+            "goal");
   EXPECT_EQ(http_request(kHost, station_->port(),
                          "/api/episodes/" + goal.recorded["id"].get<std::string>() + "/goal.jpg")
                 .status,
             200);
   // every policy episode is filed under `policy` too
   EXPECT_GE(get_json("/api/episodes?driver=policy")["count"].get<int>(), 2);
+}
+
+TEST_F(ServePolicyTest, TheApiShowsTheRecordedConditioningOrForOlderFilesTheGoalImages) {
+  const json listed = get_json("/api/episodes?driver=policy:tiny-old");
+  std::map<std::string, json> by_id;
+  for (const json& e : listed["episodes"]) by_id[e["id"]] = e;
+  ASSERT_EQ(by_id.size(), 3u) << listed.dump();
+  // recorded before files stored it: inferred from the goal image
+  EXPECT_EQ(by_id["old-goal-unrecorded"]["conditioning"], "goal");
+  EXPECT_EQ(by_id["old-language-unrecorded"]["conditioning"], "language");
+  // recorded: the file's word stands, whatever else it holds
+  EXPECT_EQ(by_id["old-language-with-goal-image"]["conditioning"], "language");
+  EXPECT_EQ(get_json("/api/episodes/old-language-with-goal-image")["conditioning"], "language");
 }
 
 TEST_F(ServePolicyTest, BadPolicyRequestsGetErrorsAndTheStationKeepsServing) {

@@ -28,6 +28,10 @@ struct EpisodeSummary {
   std::string driver;
   /// The policy checkpoint's id; empty when no policy drove the episode.
   std::string checkpoint;
+  /// What the policy was conditioned on: "language" (an instruction) or "goal" (a goal image)
+  /// for a policy episode, empty otherwise. Files recorded before the attribute existed read
+  /// back as empty.
+  std::string conditioning;
   /// Why it was recorded: "demo" (teleop demonstration), "eval" (a policy or expert episode).
   std::string kind;
   std::uint64_t seed = 0;
@@ -185,5 +189,28 @@ class DatasetFileWriter final {
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
+
+/// The number of demos N in a dataset file (as write_dataset_file and DatasetFileWriter write
+/// it), counted from /data's groups demo_0 .. demo_<N-1> (members of /data not named demo_* are
+/// not demos), and checked against /data's `total` attribute, the number of samples. Reads one
+/// attribute per demo. Throws InputError naming the file and the problem for a file that is
+/// missing, not HDF5 or without /data; a demo_* name that is not demo_<n> ("demo_01"); demos
+/// numbered with a gap; and a `total` that differs from the sum of the demos' num_samples.
+/// An episode file is a dataset file of one demo.
+int dataset_file_episodes(const std::filesystem::path& path);
+
+/// Reads only the attributes of demo_<index> of a dataset file, as read_episode_summary reads
+/// demo_0 of an episode file. Looks up only that demo (a file's consistency as a whole is
+/// dataset_file_episodes's to check), so reading every demo in turn costs one open per demo.
+/// Throws InputError naming the file, the index and the valid range 0..N-1 for an index outside
+/// it, and otherwise naming the file, the demo and what is missing or malformed.
+EpisodeSummary read_dataset_summary(const std::filesystem::path& path, int index);
+
+/// Reads demo_<index> of a dataset file as read_episode_file reads an episode file (with
+/// kWithoutFrames, `frames` is left empty): the index-th record given to write_dataset_file or
+/// DatasetFileWriter::add, every field as it was written. Throws as read_dataset_summary does,
+/// naming the demo for a missing dataset or one of the wrong shape.
+EpisodeRecord read_dataset_episode(const std::filesystem::path& path, int index,
+                                   EpisodeContent content = EpisodeContent::kEverything);
 
 }  // namespace tra::sim
