@@ -3,6 +3,9 @@
 BUILD_DIR ?= build
 JOBS ?= $(shell nproc)
 CTEST_ARGS ?=
+# torch's OpenMP threads spin while they wait by default; on a busy 2-core machine that starves
+# the other thread (84 against 1,963 training samples/s measured by `station bench --policy`)
+export OMP_WAIT_POLICY ?= passive
 
 .PHONY: deps configure build run test check bench clean default-policy
 

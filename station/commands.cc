@@ -11,6 +11,7 @@
 #include <map>
 #include <numeric>
 #include <optional>
+#include <sstream>
 
 #include <nlohmann/json.hpp>
 
@@ -49,6 +50,29 @@ sim::RendererOptions renderer_options(const Args& args) {
 }
 
 // the tasks selected by --scene / --task (all scenes' tasks when neither is given)
+// --cameras a,b: names of the scene's cameras, each once
+std::vector<std::string> camera_list(const std::string& text, const sim::World& world) {
+  std::vector<std::string> cameras;
+  std::stringstream in(text);
+  for (std::string name; std::getline(in, name, ',');) {
+    if (name.empty()) continue;
+    if (mj_name2id(world.model(), mjOBJ_CAMERA, name.c_str()) < 0) {
+      std::string known;
+      for (int i = 0; i < world.model()->ncam; ++i) {
+        known += (known.empty() ? "" : ", ") + std::string(mj_id2name(world.model(), mjOBJ_CAMERA, i));
+      }
+      throw std::invalid_argument("--cameras: scene '" + world.scene().name + "' has no camera '" +
+                                  name + "' (it has " + known + ")");
+    }
+    if (std::find(cameras.begin(), cameras.end(), name) != cameras.end()) {
+      throw std::invalid_argument("--cameras: '" + name + "' is listed twice");
+    }
+    cameras.push_back(name);
+  }
+  if (cameras.empty()) throw std::invalid_argument("--cameras: no camera named (use --no-frames for none)");
+  return cameras;
+}
+
 std::vector<sim::Task> selected_tasks(const Args& args) {
   std::vector<std::string> scenes;
   if (args.has("scene")) {
@@ -137,8 +161,8 @@ int run_render(int argc, char** argv) {
 int run_demos(int argc, char** argv) {
   Args args(argc, argv, 2,
             {"scene", "task", "tasks", "episodes", "episodes-per-task", "out", "seed-start", "size",
-             "egl", "workers", "noise"},
-            {"no-frames"});
+             "egl", "workers", "noise", "cameras"},
+            {"no-frames", "staged-starts"});
   if (args.has("episodes") && args.has("episodes-per-task")) {
     throw std::invalid_argument("--episodes and --episodes-per-task are one setting: give one");
   }
@@ -149,8 +173,9 @@ int run_demos(int argc, char** argv) {
   plan.workers = static_cast<int>(args.integer("workers", 1, 1, 256));
   plan.recording.kind = "demo";
   if (args.has("noise")) plan.recording.translation_noise_m = parse_noise_flag(args.text("noise"));
+  plan.recording.staged_start = args.on("staged-starts");
   if (args.on("no-frames")) {
-    for (const std::string flag : {"size", "egl"}) {
+    for (const std::string flag : {"size", "egl", "cameras"}) {
       if (args.has(flag)) {
         throw std::invalid_argument("--" + flag + " sets how frames are rendered; --no-frames " +
                                     "records none");
@@ -161,6 +186,7 @@ int run_demos(int argc, char** argv) {
     std::tie(plan.recording.frame_width, plan.recording.frame_height) =
         args.size("size", {128, 128});
     plan.renderer = renderer_options(args);
+
   }
   const std::string out = args.text("out");
   const sim::Scene scene = sim::load_scene(args.text("scene"));
@@ -168,6 +194,7 @@ int run_demos(int argc, char** argv) {
     return args.has(name) ? std::optional<std::string>(args.text(name)) : std::nullopt;
   };
   plan.tasks = select_demo_tasks(scene, flag("task"), flag("tasks"));
+  if (args.has("cameras")) plan.recording.cameras = camera_list(args.text("cameras"), sim::World(scene));
 
   EpisodeIndex index(out);
   const int total = static_cast<int>(plan.tasks.size()) * plan.episodes_per_task;

@@ -1,6 +1,8 @@
 // The `station` executable: one binary for rendering, demonstrations, expert evaluation,
 // benchmarks and (from the next issue) the server.
 
+#include <malloc.h>
+
 #include <cstdio>
 #include <exception>
 #include <iostream>
@@ -24,16 +26,16 @@ const std::map<std::string, Command>& commands() {
       {"scenes", {run_scenes, "list the scenes and their objects"}},
       {"tasks", {run_tasks, "list a scene's tasks: --scene S"}},
       {"render", {run_render, "render one frame: --scene S --camera C --size WxH --seed N --out F.png"}},
-      {"demos", {run_demos, "expert training data: --scene S --task T|--tasks training|a,b --episodes-per-task N --out DIR [--workers W] [--noise M] [--no-frames]"}},
+      {"demos", {run_demos, "expert training data: --scene S --task T|--tasks training|a,b --episodes-per-task N --out DIR [--workers W] [--noise M] [--staged-starts] [--no-frames | --cameras a,b]"}},
       {"expert-eval", {run_expert_eval, "expert success table: [--scene S] [--task T] [--seeds N] [--trace]"}},
       {"showcase", {run_showcase, "video + contact sheet of an expert episode: --out DIR"}},
-      {"bench", {run_bench, "simulation, rendering and expert throughput as JSON"}},
+      {"bench", {run_bench, "simulation, rendering and expert throughput as JSON; --policy: training samples/s against python3-torch and inference latency"}},
       {"index", {run_index, "index an episode folder and count its episodes: --recordings DIR [--rebuild]"}},
       {"replay", {run_replay, "re-simulate an episode and compare every state: EPISODE [--recordings DIR]"}},
       {"export", {run_export, "a robomimic dataset of indexed episodes: --recordings DIR --out DIR [--scene S] [--task T] [--driver D] [--kind K] [--success B]"}},
       {"rescore", {run_rescore, "score recorded episodes again with today's predicates, beside the recorded score: [--recordings DIR] [--scene S] [--task T]"}},
       {"bench-stream", {run_bench_stream, "frames per second to 1 and 8 viewers, key-to-motion latency, as JSON"}},
-      {"train", {run_train, "train a policy on recorded demos: --method tra|grif|gcbc|lcbc|awr --data DIR --steps N --out CKPT [--resume] [--holdout F]"}},
+      {"train", {run_train, "train a policy on recorded demos: --method tra|grif|gcbc|lcbc|awr [--mode state|pixels] --data DIR --steps N --out CKPT [--resume] [--holdout F]"}},
       {"policy-eval", {run_policy_eval, "a policy's success on single-step tasks from unseen seeds: --policy CKPT [--conditioning language|goal|both] [--seeds N] [--video DIR]"}},
       {"serve", {run_serve, "the live station: [--scene S] [--port P] [--token T] [--recordings DIR] [--policy CKPT]..."}},
   };
@@ -50,6 +52,10 @@ void usage(std::FILE* out) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // torch frees and re-maps its step-sized buffers on every training step under glibc's
+  // defaults: keeping them mapped took pixels training from about 180 to 600 samples/s
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);
+  mallopt(M_TRIM_THRESHOLD, 256 << 20);
   if (argc < 2 || std::string(argv[1]) == "--help" || std::string(argv[1]) == "help") {
     usage(argc < 2 ? stderr : stdout);
     return argc < 2 ? 2 : 0;

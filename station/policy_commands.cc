@@ -49,11 +49,12 @@ int run_train(int argc, char** argv) {
   Args args(argc, argv, 2,
             {"method", "mode", "data", "scene", "tasks", "steps", "out", "metrics", "batch",
              "lr", "lr-schedule", "warmup", "alpha", "alpha-task", "gamma", "latent", "hidden", "seed",
-             "threads", "per-episode", "checkpoint-every", "log-every", "holdout"},
+             "threads", "per-episode", "checkpoint-every", "log-every", "holdout", "image-size"},
             {"resume", "include-failed"});
   policy::TrainConfig config;
   config.method = policy::parse_method(args.text("method", "tra"));
   config.mode = policy::parse_observation_mode(args.text("mode", "state"));
+  config.image_size = static_cast<int>(args.integer("image-size", config.image_size, 16, 1024));
   config.steps = args.integer("steps", config.steps, 0);
   config.batch = static_cast<int>(args.integer("batch", config.batch, 2, 1 << 16));
   config.learning_rate = real_flag(args, "lr", config.learning_rate, 1e-8, 1.0);
@@ -77,7 +78,8 @@ int run_train(int argc, char** argv) {
   filter.scene = args.text("scene", "");
   if (args.has("tasks")) filter.tasks = comma_list(args.text("tasks"));
   filter.include_failed = args.on("include-failed");
-  const policy::Dataset all = policy::Dataset::load({fs::path(args.text("data", "recordings"))}, filter);
+  const policy::Dataset all = policy::Dataset::load({fs::path(args.text("data", "recordings"))},
+                                                    filter, {config.mode, config.image_size});
   const policy::DatasetReport& report = all.report();
   std::fprintf(stderr,
                "data     %d episodes, %lld steps of scene '%s', %zu tasks (skipped: %d failed, %d "

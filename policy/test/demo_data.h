@@ -1,6 +1,7 @@
 #pragma once
 // Expert demonstrations recorded into a folder for the policy tests, as `station demos
-// --no-frames` records them (no frames; object states stored).
+// --no-frames` records them (no frames; object states stored), or with over_shoulder frames of
+// a given size for pixels mode.
 
 #include <chrono>
 #include <filesystem>
@@ -11,15 +12,18 @@
 #include "sim/episode_file.h"
 #include "sim/expert.h"
 #include "sim/object_state.h"
+#include "sim/renderer.h"
 #include "sim/task.h"
 
 namespace tra::policy::test {
 
 inline void record_demos(const std::filesystem::path& dir, const std::string& scene_name,
-                         const std::vector<std::string>& tasks, int per_task) {
+                         const std::vector<std::string>& tasks, int per_task, int frame_size = 0) {
   std::filesystem::create_directories(dir);
   const sim::Scene scene = sim::load_scene(scene_name);
   sim::World world(scene);
+  std::unique_ptr<sim::Renderer> renderer;
+  if (frame_size > 0) renderer = std::make_unique<sim::Renderer>(world.model());
   for (const auto& id : tasks) {
     const sim::Task task = sim::find_task(scene, id);
     for (int seed = 0; seed < per_task; ++seed) {
@@ -34,6 +38,15 @@ inline void record_demos(const std::filesystem::path& dir, const std::string& sc
       r.sub_goals_met.assign(static_cast<std::size_t>(e.steps) + 1,
                              std::vector<std::uint8_t>(e.progress.sub_goals.size(), 0));
       r.object_states = sim::object_states_of(world, e.states);
+      if (renderer) {
+        r.summary.cameras = {"over_shoulder"};
+        r.summary.frame_width = r.summary.frame_height = frame_size;
+        for (const auto& state : e.states) {
+          world.restore_state(state);
+          r.frames["over_shoulder"].push_back(
+              renderer->render(world.data(), "over_shoulder", frame_size, frame_size));
+        }
+      }
       sim::write_episode_file(r, dir / (r.summary.id + ".h5"));
     }
   }

@@ -73,7 +73,8 @@ TEST(SymmetricInfoNce, ItsGradientReachesBothEncoders) {
   config.hidden = 16;
   PolicyModel model(config, 5, 10);
   const torch::Tensor s = torch::randn({6, 5}), future = torch::randn({6, 5});
-  symmetric_infonce(model->encode_state(s), model->encode_goal(future), model->temporal_scale())
+  symmetric_infonce(model->encode_state(model->observe(s)), model->encode_goal(model->observe(future)),
+                    model->temporal_scale())
       .loss.backward();
   for (const char* encoder : {"phi", "psi"}) {
     double gradient = 0;
@@ -83,6 +84,29 @@ TEST(SymmetricInfoNce, ItsGradientReachesBothEncoders) {
       }
     }
     EXPECT_GT(gradient, 0.0) << encoder;
+  }
+}
+
+TEST(SymmetricInfoNce, InPixelsModeItsGradientReachesBothImageTrunks) {
+  TrainConfig config;
+  config.mode = ObservationMode::kPixels;
+  config.image_size = 16;
+  config.latent = 8;
+  config.hidden = 16;
+  PolicyModel model(config, 7, 10);
+  auto images = [] { return torch::randint(0, 256, {6, 16, 16, 3}, torch::kLong).to(torch::kUInt8); };
+  const Observations s = augment(model->observe(torch::randn({6, 7}), images()));
+  const Observations future = augment(model->observe(torch::randn({6, 7}), images()));
+  symmetric_infonce(model->encode_state(s), model->encode_goal(future), model->temporal_scale())
+      .loss.backward();
+  for (const char* trunk : {"state_images", "goal_images"}) {
+    double gradient = 0;
+    for (const auto& p : model->named_parameters()) {
+      if (p.key().rfind(trunk, 0) == 0 && p.value().grad().defined()) {
+        gradient += p.value().grad().abs().sum().item<double>();
+      }
+    }
+    EXPECT_GT(gradient, 0.0) << trunk;
   }
 }
 

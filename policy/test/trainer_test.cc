@@ -4,6 +4,7 @@
 
 #include "policy/trainer.h"
 
+#include <algorithm>
 #include <fstream>
 
 #include <gtest/gtest.h>
@@ -101,8 +102,8 @@ TEST_F(TrainerTest, ASavedModelLoadsWithIdenticalOutputs) {
   const torch::Tensor s = torch::randn({4, 9}), g = torch::randn({4, 9});
   const torch::Tensor tokens = torch::tensor({{2, 3, 0}, {4, 0, 0}, {5, 6, 7}, {1, 0, 0}}, torch::kLong);
   auto outputs = [&](PolicyModel& m) {
-    const torch::Tensor state = m->encode_state(m->normalise(s));
-    return torch::cat({m->denormalise_action(m->act(state, m->encode_goal(m->normalise(g)))),
+    const torch::Tensor state = m->encode_state(m->observe(s));
+    return torch::cat({m->denormalise_action(m->act(state, m->encode_goal(m->observe(g)))),
                        m->act(state, m->encode_instruction(tokens))}, 1);
   };
   EXPECT_TRUE(torch::equal(outputs(model), outputs(loaded.model)));
@@ -150,7 +151,9 @@ TEST_F(TrainerTest, EveryLoadingErrorNamesTheFileAndTheProblem) {
   CheckpointInfo pixels = good.info;
   pixels.config.mode = ObservationMode::kPixels;
   save_checkpoint(dir_ / "pixels.pt", good.model, pixels);
-  EXPECT_NE(error_of(dir_ / "pixels.pt").find("mode 'pixels'"), std::string::npos);
+  // a pixels network has image trunks that a state checkpoint's weights do not hold
+  EXPECT_NE(error_of(dir_ / "pixels.pt").find("pixels.pt': its weights do not fit"), std::string::npos)
+      << error_of(dir_ / "pixels.pt");
 
   CheckpointInfo wider = good.info;
   wider.config.hidden = 128;  // metadata that does not describe the weights
@@ -201,7 +204,13 @@ TEST_F(TrainerTest, ABadConfigIsRefusedNamingTheField) {
             std::string::npos);
   EXPECT_NE(error_of([](TrainConfig& c) { c.batch = 1; }).find("batch must be at least 2"),
             std::string::npos);
-  EXPECT_NE(error_of([](TrainConfig& c) { c.mode = ObservationMode::kPixels; }).find("pixels"),
+  EXPECT_NE(error_of([](TrainConfig& c) { c.mode = ObservationMode::kPixels; })
+                .find("mode 'pixels' (image size 64) but the dataset was loaded in mode 'state'"),
+            std::string::npos);
+  EXPECT_NE(error_of([](TrainConfig& c) {
+              c.mode = ObservationMode::kPixels;
+              c.image_size = 24;
+            }).find("image_size 24 must be a positive multiple of 16"),
             std::string::npos);
   EXPECT_FALSE(fs::exists(options.checkpoint));
 }
@@ -258,6 +267,89 @@ TEST_F(TrainerTest, AlignmentRetrievesFuturesAndInstructionsOfHeldOutEpisodesAbo
   EXPECT_GT(scores.task, 1.0 / 3 + 0.2) << "chance is 1/3";
   std::printf("held out: temporal retrieval %.2f (chance 0.06), task retrieval %.2f (chance 0.33)\n",
               scores.temporal, scores.task);
+}
+
+
+// Pixels mode end to end on a few demonstrations with 32 x 32 over_shoulder frames: images
+// averaged to 16 x 16, a short run with augmentation, and a policy that renders what it sees.
+class PixelsTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = fs::temp_directory_path() / ("tra_pixels_test_" + std::to_string(::getpid()));
+    fs::remove_all(dir_);
+    test::record_demos(dir_ / "frames", "drawer", {"open_drawer", "close_drawer"}, 3, 32);
+    test::record_demos(dir_ / "no_frames", "drawer", {"open_drawer"}, 1);
+  }
+  static void TearDownTestSuite() { fs::remove_all(dir_); }
+  static fs::path dir_;
+};
+fs::path PixelsTest::dir_;
+
+TEST_F(PixelsTest, EpisodesLoadAsProprioAndAveragedImages) {
+  const Dataset data = Dataset::load({dir_ / "frames"}, {}, {ObservationMode::kPixels, 16});
+  EXPECT_EQ(data.mode(), ObservationMode::kPixels);
+  EXPECT_EQ(data.observation_size(), 7);
+  EXPECT_EQ(data.image_size(), 16);
+  EXPECT_EQ(data.frame_size(), 32);
+  ASSERT_FALSE(data.episodes().empty());
+  for (const auto& e : data.episodes()) {
+    EXPECT_EQ(e.images.size(), static_cast<std::size_t>((e.steps + 1) * 16 * 16 * 3));
+  }
+  // a rendered table is not one flat colour
+  const auto& images = data.episodes().front().images;
+  EXPECT_GT(*std::max_element(images.begin(), images.end()) - *std::min_element(images.begin(), images.end()), 50);
+
+  try {
+    Dataset::load({dir_ / "no_frames"}, {}, {ObservationMode::kPixels, 16});
+    FAIL() << "an episode without frames loads in pixels mode";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("no over_shoulder frames"), std::string::npos) << e.what();
+  }
+}
+
+TEST_F(PixelsTest, ATrainedPixelsPolicyRendersWhatItSeesAndDrivesTheArm) {
+  const Dataset data = Dataset::load({dir_ / "frames"}, {}, {ObservationMode::kPixels, 16});
+  TrainConfig c;
+  c.mode = ObservationMode::kPixels;
+  c.image_size = 16;
+  c.latent = 16;
+  c.hidden = 32;
+  c.batch = 16;
+  c.steps = 200;
+  c.warmup_steps = 0;
+  c.learning_rate = 1e-3;
+  c.log_every = 10;
+  c.checkpoint_every = 1000000;
+  std::vector<double> bc;
+  TrainOptions options;
+  options.checkpoint = dir_ / "pixels.pt";
+  options.on_log = [&](const TrainStatus& s) { bc.push_back(s.bc_goal + s.bc_language); };
+  train(c, data, options);
+  ASSERT_GE(bc.size(), 10u);
+  EXPECT_LT(bc.back(), bc.front() / 2) << "first " << bc.front() << ", last " << bc.back();
+
+  auto policy = Policy::load(options.checkpoint, "drawer");
+  EXPECT_EQ(policy->info().frame_size, 32);
+  const sim::Scene scene = sim::load_scene("drawer");
+  sim::World world(scene), goal(scene);
+  world.reset(100);
+  goal.reset(101);
+  EXPECT_THROW(policy->condition_on_goal(goal.proprio(), sim::object_state(goal)), std::invalid_argument);
+  policy->condition_on_goal(goal);
+  const sim::Action a = policy->act(world);
+  world.step(a);
+  // what the policy sees is rendered from the world it is given: two starts with the arm in the
+  // same pose differ only in the picture, and so in phi
+  sim::World other(scene);
+  other.reset(102);
+  goal.reset(101);
+  ASSERT_EQ(other.proprio(), goal.proprio());
+  const std::vector<float> here = policy->state_representation(goal);
+  const std::vector<float> there = policy->state_representation(other);
+  ASSERT_EQ(here.size(), 16u);
+  EXPECT_NE(here, there);
+  policy->condition_on_instruction("open the drawer");
+  EXPECT_TRUE(std::isfinite(policy->alignment(world)));
 }
 
 }  // namespace

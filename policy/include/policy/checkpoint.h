@@ -10,8 +10,9 @@
 
 namespace tra::policy {
 
-/// The format a checkpoint's metadata names.
-inline constexpr const char* kCheckpointFormat = "tra-policy/1";
+/// The format a checkpoint's metadata names. 2: yaw features in state observations and bounded
+/// normalisation; a checkpoint of format 1 is refused rather than fed features it never saw.
+inline constexpr const char* kCheckpointFormat = "tra-policy/2";
 
 /// What a checkpoint says of itself: everything but the weights.
 struct CheckpointInfo {
@@ -20,6 +21,7 @@ struct CheckpointInfo {
   TrainConfig config;
   std::string scene;
   int observation_size = 0;
+  int frame_size = 0;  ///< pixels mode: the side of the recorded frames it learnt from
   std::vector<std::string> vocabulary;  ///< words from id 2 (Vocabulary::words)
   std::vector<std::string> tasks;       ///< task ids of its training data
   std::string data_fingerprint;         ///< Dataset::fingerprint of its training data

@@ -30,6 +30,9 @@ bool takes_goals(Method method);
 struct TrainConfig {
   Method method = Method::kTra;
   ObservationMode mode = ObservationMode::kState;
+  /// pixels mode: the side the recorded over_shoulder frames are averaged down to (a divisor
+  /// of the recorded size and a multiple of 16, the image encoder's stride)
+  int image_size = 64;
   int latent = 64;            ///< d, the representation size
   int hidden = 256;           ///< width of every hidden layer
   int encoder_layers = 2;     ///< hidden layers of phi and psi

@@ -24,7 +24,7 @@ struct DatasetFilter {
 
 /// What loading skipped, and why, beside what it took.
 struct DatasetReport {
-  int files = 0;          ///< episode files looked at
+  int files = 0;          ///< episodes looked at (each demo of an exported dataset file counts)
   int episodes = 0;       ///< taken
   int filtered_out = 0;   ///< not matching the filter
   int failed = 0;         ///< skipped as failed
@@ -38,6 +38,8 @@ struct DatasetEpisode {
   int task_index = 0;  ///< into Dataset::tasks()
   int steps = 0;
   std::vector<float> observations;  ///< (T + 1) x observation_size, unnormalised
+  /// pixels mode: (T + 1) over_shoulder images of image_size x image_size RGB bytes
+  std::vector<std::uint8_t> images;
   std::vector<float> actions;       ///< T x 7, as recorded
   /// Into Dataset::instructions(): the recorded instruction and its task's paraphrases.
   std::vector<int> instructions;
@@ -49,22 +51,43 @@ struct Normalisation {
   std::vector<float> mean, std;
 };
 
-/// Demonstrations of one scene loaded once into memory, in state mode: every step's
-/// observation (StateObservation) and action. Episodes recorded before object states were stored
-/// get them derived from their saved states.
+/// How a Dataset sees each step.
+struct ObservationSpec {
+  ObservationMode mode = ObservationMode::kState;
+  /// pixels: the side frames are averaged down to (TrainConfig::image_size)
+  int image_size = 64;
+};
+
+/// Demonstrations of one scene loaded once into memory: every step's action and observation.
+/// In state mode the observation is a StateObservation (episodes recorded before object states
+/// were stored get them derived from their saved states); in pixels mode it is the proprio (7)
+/// beside the over_shoulder frame averaged down to image_size (a 64 x 64 frame is 12 KB, so
+/// a few thousand demonstrations fit in memory as bytes).
 class Dataset final {
  public:
-  /// Loads every episode file (*.h5) in the folders, or the files, of `sources` that the filter
-  /// takes. Throws std::invalid_argument naming the source that does not exist, or when nothing
+  /// Loads every episode (*.h5) in the folders, or the files, of `sources` that the filter
+  /// takes: episode files as the station records them and dataset files as `station export`
+  /// writes them (every demo in one file), alike. Throws std::invalid_argument naming the source that does not exist, or when nothing
   /// matched (listing what was skipped and why), or when the episodes are of several scenes.
+  /// In pixels mode an episode without over_shoulder frames (recorded with --no-frames) is
+  /// unreadable, and the report says why.
   static Dataset load(const std::vector<std::filesystem::path>& sources,
-                      const DatasetFilter& filter = {});
-  /// A dataset of given episodes (tests, splits); `tasks` and `instructions` as the accessors.
+                      const DatasetFilter& filter = {}, const ObservationSpec& spec = {});
+  /// A dataset of given episodes (tests, splits); `tasks` and `instructions` as the accessors;
+  /// `image_size` 0 for state mode.
   Dataset(std::string scene, int observation_size, std::vector<DatasetEpisode> episodes,
-          std::vector<std::string> tasks, std::vector<std::string> instructions);
+          std::vector<std::string> tasks, std::vector<std::string> instructions,
+          int image_size = 0);
 
   const std::string& scene() const { return scene_; }
   int observation_size() const { return observation_size_; }
+  /// The side of the episodes' images, 0 in state mode.
+  int image_size() const { return image_size_; }
+  /// pixels mode: the side of the recorded frames the images were averaged from.
+  int frame_size() const { return frame_size_; }
+  ObservationMode mode() const {
+    return image_size_ > 0 ? ObservationMode::kPixels : ObservationMode::kState;
+  }
   const std::vector<DatasetEpisode>& episodes() const { return episodes_; }
   /// Task ids, sorted.
   const std::vector<std::string>& tasks() const { return tasks_; }
@@ -81,7 +104,8 @@ class Dataset final {
   Normalisation action_normalisation() const;
   /// A word vocabulary of the instructions.
   Vocabulary vocabulary() const;
-  /// Sixteen hex digits that change with the scene, the episodes' ids and their lengths.
+  /// Sixteen hex digits that change with the scene, the observation, the episodes' ids and
+  /// their lengths.
   std::string fingerprint() const;
 
   /// The episodes split in two by a seeded shuffle: about `fraction` of each task's episodes
@@ -91,6 +115,8 @@ class Dataset final {
  private:
   std::string scene_;
   int observation_size_ = 0;
+  int image_size_ = 0;
+  int frame_size_ = 0;
   std::vector<DatasetEpisode> episodes_;
   std::vector<std::string> tasks_, instructions_;
   DatasetReport report_;
@@ -117,6 +143,9 @@ struct Batch {
   std::vector<float> futures;            ///< s_min(t + k, T)
   std::vector<float> goals;              ///< s_T, the episode's final observation
   std::vector<float> actions;            ///< a_t, 7 each, as recorded
+  /// pixels mode (image_size > 0): the images of the same four, image_size^2 x 3 bytes each
+  int image_size = 0;
+  std::vector<std::uint8_t> images, next_images, future_images, goal_images;
   std::vector<int> instructions;         ///< into Dataset::instructions()
   std::vector<int> episodes, tasks, times, offsets;
 };

@@ -1,8 +1,10 @@
 #pragma once
 
+#include <cstdint>
 #include <string>
 #include <vector>
 
+#include "sim/image.h"
 #include "sim/object_state.h"
 #include "sim/scene.h"
 #include "sim/world.h"
@@ -13,6 +15,9 @@ namespace tra::policy {
 /// over_shoulder camera (plus proprio).
 enum class ObservationMode { kState, kPixels };
 
+/// The camera a pixels policy sees, as episodes record it.
+inline constexpr const char* kPolicyCamera = "over_shoulder";
+
 /// "state" or "pixels".
 std::string to_string(ObservationMode mode);
 /// Parses "state" or "pixels"; throws std::invalid_argument naming the text otherwise.
@@ -20,12 +25,15 @@ ObservationMode parse_observation_mode(const std::string& text);
 
 /// The state-mode observation of a scene: proprio (7), the object state (sim/object_state.h,
 /// D values), then every object position of that layout minus the end-effector position (3
-/// each: an object-centric view of where things are from the gripper). Floats, unnormalised.
+/// each: an object-centric view of where things are from the gripper), then for every object
+/// with an orientation the sine and cosine of 1, 2 and 4 times its yaw less the gripper's (6
+/// each: how far the gripper is from a grasp of an object whose shape repeats every turn, half
+/// turn or quarter turn; the quaternion alone wraps at a half turn). Floats, unnormalised.
 class StateObservation final {
  public:
   explicit StateObservation(const sim::Scene& scene);
 
-  /// Values per observation: 7 + D + 3 x (positions in the layout).
+  /// Values per observation: 7 + D + 3 x (positions in the layout) + 6 x (oriented objects).
   int size() const { return size_; }
   const sim::ObjectStateLayout& layout() const { return layout_; }
 
@@ -40,5 +48,10 @@ class StateObservation final {
   sim::ObjectStateLayout layout_;
   int size_ = 0;
 };
+
+/// A pixels observation's image: `image` (square, its side a multiple of `size`) averaged down
+/// to `size` x `size` pixels, each the mean of its block, RGB bytes row by row as sim::Image
+/// keeps them. Throws std::invalid_argument naming both sizes otherwise.
+std::vector<std::uint8_t> downsample(const sim::Image& image, int size);
 
 }  // namespace tra::policy

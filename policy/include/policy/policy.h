@@ -20,8 +20,10 @@ void set_torch_threads(int threads);
 /// thread. Movable, not copyable.
 class Policy final : public sim::Driver {
  public:
-  /// Loads a checkpoint. With `scene`, it must have been trained on that scene. Throws
-  /// std::invalid_argument naming the file and what does not fit.
+  /// Loads a checkpoint. With `scene`, it must have been trained on that scene. A pixels policy
+  /// renders each observation itself (over_shoulder, at the size it learnt from) with a
+  /// renderer of its own. Throws std::invalid_argument naming the file and what does not fit,
+  /// or why a pixels policy cannot render.
   static std::unique_ptr<Policy> load(const std::filesystem::path& checkpoint,
                                       const std::string& scene = "");
   ~Policy() override;
@@ -34,10 +36,12 @@ class Policy final : public sim::Driver {
   /// std::invalid_argument for a method without language (gcbc).
   void condition_on_instruction(const std::string& instruction);
   /// Conditions on a goal state (state mode): the proprio and object state of the goal.
-  /// Throws std::invalid_argument for a method without goals (lcbc) or an object state not of
-  /// the checkpoint's scene.
+  /// Throws std::invalid_argument for a method without goals (lcbc), a pixels policy (which
+  /// needs the goal's image: the overload of a World) or an object state not of the
+  /// checkpoint's scene.
   void condition_on_goal(const sim::Proprio& proprio, const std::vector<double>& object_state);
-  /// Conditions on the world's current state as the goal.
+  /// Conditions on the world's current state as the goal: its state, or for a pixels policy its
+  /// over_shoulder image and proprio.
   void condition_on_goal(const sim::World& goal);
   /// "language", "goal", or "" before any conditioning.
   const std::string& conditioning() const;

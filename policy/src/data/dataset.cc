@@ -20,7 +20,10 @@ namespace {
 
 namespace fs = std::filesystem;
 
-constexpr float kMinStd = 1e-3f;
+// A dimension that barely moves in the data (a resting object's tilt) would otherwise be scaled
+// up so far that the first nudge at test time reads as dozens of standard deviations: 1 cm, or
+// about a degree of a quaternion component.
+constexpr float kMinStd = 1e-2f;
 
 void fnv(std::uint64_t& hash, const void* data, std::size_t size) {
   const auto* bytes = static_cast<const unsigned char*>(data);
@@ -82,18 +85,31 @@ Normalisation normalisation_of(const std::vector<const float*>& rows, int width)
 }  // namespace
 
 Dataset::Dataset(std::string scene, int observation_size, std::vector<DatasetEpisode> episodes,
-                 std::vector<std::string> tasks, std::vector<std::string> instructions)
+                 std::vector<std::string> tasks, std::vector<std::string> instructions,
+                 int image_size)
     : scene_(std::move(scene)),
       observation_size_(observation_size),
+      image_size_(image_size),
       episodes_(std::move(episodes)),
       tasks_(std::move(tasks)),
       instructions_(std::move(instructions)) {
   report_.episodes = static_cast<int>(episodes_.size());
 }
 
-Dataset Dataset::load(const std::vector<fs::path>& sources, const DatasetFilter& filter) {
+Dataset Dataset::load(const std::vector<fs::path>& sources, const DatasetFilter& filter,
+                      const ObservationSpec& spec) {
+  const bool pixels = spec.mode == ObservationMode::kPixels;
+  if (pixels && (spec.image_size < 1)) {
+    throw std::invalid_argument("dataset: image size " + std::to_string(spec.image_size) +
+                                " must be positive");
+  }
   DatasetReport report;
-  std::vector<std::pair<fs::path, sim::EpisodeSummary>> taken;
+  struct Taken {
+    fs::path file;
+    int index = 0;
+    sim::EpisodeSummary summary;
+  };
+  std::vector<Taken> taken;
   std::string scene_name = filter.scene;
   std::map<std::string, std::vector<sim::Task>> tasks_of_scene;
   auto task_of = [&](const std::string& scene, const std::string& id) -> const sim::Task* {
@@ -114,11 +130,22 @@ Dataset Dataset::load(const std::vector<fs::path>& sources, const DatasetFilter&
     return nullptr;
   };
 
+  // an episode file is a dataset file of one demo; an export holds many
+  std::vector<std::pair<fs::path, int>> demos;
   for (const auto& file : episode_files(sources)) {
+    try {
+      const int count = sim::dataset_file_episodes(file);
+      for (int i = 0; i < count; ++i) demos.emplace_back(file, i);
+    } catch (const sim::InputError& e) {
+      ++report.files;
+      report.unreadable.push_back(e.what());
+    }
+  }
+  for (const auto& [file, index] : demos) {
     ++report.files;
     sim::EpisodeSummary summary;
     try {
-      summary = sim::read_episode_summary(file);
+      summary = sim::read_dataset_summary(file, index);
     } catch (const sim::InputError& e) {
       report.unreadable.push_back(e.what());
       continue;
@@ -141,10 +168,10 @@ Dataset Dataset::load(const std::vector<fs::path>& sources, const DatasetFilter&
                                   "' and '" + summary.scene + "' in '" + file.string() +
                                   "'); pick one with a scene filter");
     }
-    taken.emplace_back(file, std::move(summary));
+    taken.push_back({file, index, std::move(summary)});
   }
   if (taken.empty()) {
-    std::string why = std::to_string(report.files) + " episode files, " +
+    std::string why = std::to_string(report.files) + " episodes, " +
                       std::to_string(report.filtered_out) + " not matching the filter, " +
                       std::to_string(report.failed) + " failed, " +
                       std::to_string(report.compositional) + " of compositional tasks, " +
@@ -157,6 +184,8 @@ Dataset Dataset::load(const std::vector<fs::path>& sources, const DatasetFilter&
 
   const sim::Scene scene = sim::load_scene(scene_name);
   const StateObservation observe(scene);
+  const int observation_size = pixels ? 7 : observe.size();
+  int frame_size = 0;  // pixels: every episode's frames must be of the first one's size
   std::unique_ptr<sim::World> world;  // only for files recorded before object states were
   std::vector<DatasetEpisode> episodes;
   std::vector<std::string> instructions;
@@ -167,11 +196,13 @@ Dataset Dataset::load(const std::vector<fs::path>& sources, const DatasetFilter&
     if (added) instructions.push_back(text);
     return it->second;
   };
-  for (const auto& [file, summary] : taken) {
+  for (const auto& [file, index, summary] : taken) {
     sim::EpisodeRecord record;
     try {
-      record = sim::read_episode_file(file, sim::EpisodeContent::kWithoutFrames);
-      if (record.object_states.empty()) {
+      record = sim::read_dataset_episode(file, index,
+                                         pixels ? sim::EpisodeContent::kEverything
+                                                : sim::EpisodeContent::kWithoutFrames);
+      if (!pixels && record.object_states.empty()) {
         if (!world) world = std::make_unique<sim::World>(scene);
         record.object_states = sim::object_states_of(*world, record.states);
       }
@@ -180,11 +211,36 @@ Dataset Dataset::load(const std::vector<fs::path>& sources, const DatasetFilter&
       e.task = summary.task;
       e.steps = summary.steps;
       e.observations.reserve(static_cast<std::size_t>(e.steps + 1) *
-                             static_cast<std::size_t>(observe.size()));
+                             static_cast<std::size_t>(observation_size));
       for (int t = 0; t <= e.steps; ++t) {
-        const auto row = observe(record.proprio[static_cast<std::size_t>(t)],
-                                 record.object_states[static_cast<std::size_t>(t)]);
-        e.observations.insert(e.observations.end(), row.begin(), row.end());
+        const auto& proprio = record.proprio[static_cast<std::size_t>(t)];
+        if (pixels) {
+          for (const double v : proprio) e.observations.push_back(static_cast<float>(v));
+        } else {
+          const auto row = observe(proprio, record.object_states[static_cast<std::size_t>(t)]);
+          e.observations.insert(e.observations.end(), row.begin(), row.end());
+        }
+      }
+      if (pixels) {
+        const auto frames = record.frames.find(kPolicyCamera);
+        if (frames == record.frames.end()) {
+          throw std::invalid_argument(std::string("no ") + kPolicyCamera +
+                                      " frames (recorded with --no-frames?), which pixels "
+                                      "mode learns from");
+        }
+        const int side = frames->second.front().width;
+        if (frame_size != 0 && side != frame_size) {
+          throw std::invalid_argument(std::string(kPolicyCamera) + " frames of " + std::to_string(side) +
+                                      " pixels, where the first episode's are " +
+                                      std::to_string(frame_size));
+        }
+        frame_size = side;
+        e.images.reserve(static_cast<std::size_t>(e.steps + 1) * 3 *
+                         static_cast<std::size_t>(spec.image_size * spec.image_size));
+        for (const auto& frame : frames->second) {
+          const auto small = downsample(frame, spec.image_size);
+          e.images.insert(e.images.end(), small.begin(), small.end());
+        }
       }
       for (const auto& a : record.actions) {
         for (const double v : a) e.actions.push_back(static_cast<float>(v));
@@ -201,7 +257,8 @@ Dataset Dataset::load(const std::vector<fs::path>& sources, const DatasetFilter&
       episodes.push_back(std::move(e));
     } catch (const std::exception& error) {
       // an unreadable file or one recorded by another build: say which, learn from the rest
-      report.unreadable.push_back(file.string() + ": " + error.what());
+      report.unreadable.push_back(file.string() + (index > 0 ? " demo " + std::to_string(index) : "") +
+                                  ": " + error.what());
     }
   }
   std::vector<std::string> tasks(task_ids.begin(), task_ids.end());
@@ -209,10 +266,11 @@ Dataset Dataset::load(const std::vector<fs::path>& sources, const DatasetFilter&
     e.task_index = static_cast<int>(std::lower_bound(tasks.begin(), tasks.end(), e.task) -
                                     tasks.begin());
   }
-  Dataset dataset(scene_name, observe.size(), std::move(episodes), std::move(tasks),
-                  std::move(instructions));
+  Dataset dataset(scene_name, observation_size, std::move(episodes), std::move(tasks),
+                  std::move(instructions), pixels ? spec.image_size : 0);
   report.episodes = static_cast<int>(dataset.episodes_.size());
   dataset.report_ = std::move(report);
+  dataset.frame_size_ = frame_size;
   if (dataset.episodes_.empty()) {
     throw std::invalid_argument("dataset: none of the " + std::to_string(taken.size()) +
                                 " matching episodes could be read; first: " +
@@ -251,6 +309,7 @@ std::string Dataset::fingerprint() const {
   std::uint64_t hash = 0xcbf29ce484222325ULL;
   fnv(hash, scene_.data(), scene_.size());
   fnv(hash, &observation_size_, sizeof observation_size_);
+  if (image_size_ > 0) fnv(hash, &image_size_, sizeof image_size_);
   for (const auto& e : episodes_) {
     fnv(hash, e.id.data(), e.id.size() + 1);
     fnv(hash, &e.steps, sizeof e.steps);
@@ -275,8 +334,11 @@ std::pair<Dataset, Dataset> Dataset::split(double fraction, std::uint64_t seed) 
       (k < held ? second : first).push_back(episodes_[indices[k]]);
     }
   }
-  return {Dataset(scene_, observation_size_, std::move(first), tasks_, instructions_),
-          Dataset(scene_, observation_size_, std::move(second), tasks_, instructions_)};
+  std::pair<Dataset, Dataset> halves{
+      Dataset(scene_, observation_size_, std::move(first), tasks_, instructions_, image_size_),
+      Dataset(scene_, observation_size_, std::move(second), tasks_, instructions_, image_size_)};
+  halves.first.frame_size_ = halves.second.frame_size_ = frame_size_;
+  return halves;
 }
 
 BatchSampler::BatchSampler(const Dataset& dataset, SamplerOptions options)
@@ -307,6 +369,11 @@ Batch BatchSampler::next() {
   b.futures.resize(rows * w);
   b.goals.resize(rows * w);
   b.actions.resize(rows * 7);
+  b.image_size = dataset_.image_size();
+  const auto image_bytes = static_cast<std::size_t>(3 * b.image_size * b.image_size);
+  for (auto* images : {&b.images, &b.next_images, &b.future_images, &b.goal_images}) {
+    images->resize(rows * image_bytes);
+  }
   std::uniform_int_distribution<std::size_t> pick_episode(0, episodes.size() - 1);
   std::size_t episode = 0;
   for (int i = 0; i < b.size; ++i) {
@@ -329,6 +396,16 @@ Batch BatchSampler::next() {
     copy(b.next_observations, t + 1);
     copy(b.futures, future);
     copy(b.goals, e.steps);
+    if (image_bytes > 0) {
+      auto copy_image = [&](std::vector<std::uint8_t>& to, int step) {
+        std::copy_n(e.images.begin() + static_cast<std::ptrdiff_t>(step * image_bytes), image_bytes,
+                    to.begin() + static_cast<std::ptrdiff_t>(row * image_bytes));
+      };
+      copy_image(b.images, t);
+      copy_image(b.next_images, t + 1);
+      copy_image(b.future_images, future);
+      copy_image(b.goal_images, e.steps);
+    }
     std::copy_n(e.actions.begin() + 7 * t, 7, b.actions.begin() + static_cast<std::ptrdiff_t>(7 * row));
     const auto which = std::uniform_int_distribution<std::size_t>(0, e.instructions.size() - 1)(rng_);
     b.instructions.push_back(e.instructions[which]);

@@ -9,6 +9,7 @@
 
 #include "policy/observation.h"
 #include "policy/vocabulary.h"
+#include "sim/renderer.h"
 #include "sim/scene.h"
 #include "trainer/checkpoint_file.h"
 #include "trainer/tensors.h"
@@ -21,13 +22,29 @@ struct Policy::Impl {
   LoadedCheckpoint checkpoint;
   Vocabulary vocabulary;
   std::unique_ptr<StateObservation> observe;
+  // pixels mode: a world of the scene that takes each observed state, and its camera
+  std::unique_ptr<sim::World> view;
+  std::unique_ptr<sim::Renderer> renderer;
   torch::Tensor z;  // [1, *]: the conditioning as the head reads it
   std::string conditioning;
 
-  torch::Tensor observation(const sim::Proprio& proprio, const std::vector<double>& objects) {
+  bool pixels() const { return checkpoint.info.config.mode == ObservationMode::kPixels; }
+
+  Observations observation(const sim::Proprio& proprio, const std::vector<double>& objects) {
     const std::vector<float> row = (*observe)(proprio, objects);
-    return checkpoint.model->normalise(
-        torch::tensor(row, torch::kFloat).unsqueeze(0));
+    return checkpoint.model->observe(torch::tensor(row, torch::kFloat).unsqueeze(0));
+  }
+
+  Observations observation(const sim::World& world) {
+    if (!pixels()) return observation(world.proprio(), sim::object_state(world));
+    const CheckpointInfo& info = checkpoint.info;
+    view->restore_state(world.save_state());
+    const sim::Image frame = renderer->render(view->data(), kPolicyCamera, info.frame_size, info.frame_size);
+    std::vector<std::uint8_t> image = downsample(frame, info.config.image_size);
+    const sim::Proprio proprio = world.proprio();
+    const std::vector<float> vector(proprio.begin(), proprio.end());
+    return checkpoint.model->observe(torch::tensor(vector, torch::kFloat).unsqueeze(0),
+                                     image_tensor(image.data(), 1, info.config.image_size));
   }
 };
 
@@ -42,12 +59,23 @@ std::unique_ptr<Policy> Policy::load(const std::filesystem::path& path, const st
     throw std::invalid_argument("checkpoint '" + path.string() + "' was trained on scene '" +
                                 info.scene + "', not '" + scene + "'");
   }
-  if (info.config.mode != ObservationMode::kState) {
-    throw std::invalid_argument("checkpoint '" + path.string() + "': mode '" +
-                                to_string(info.config.mode) + "' cannot drive yet");
-  }
-  impl->observe = std::make_unique<StateObservation>(sim::load_scene(info.scene));
-  if (impl->observe->size() != info.observation_size) {
+  const sim::Scene trained_on = sim::load_scene(info.scene);
+  impl->observe = std::make_unique<StateObservation>(trained_on);
+  if (impl->pixels()) {
+    if (info.observation_size != 7 || info.frame_size < info.config.image_size) {
+      throw std::invalid_argument("checkpoint '" + path.string() + "': a pixels policy of " +
+                                  std::to_string(info.observation_size) + " proprio values and " +
+                                  std::to_string(info.frame_size) + "-pixel frames for " +
+                                  std::to_string(info.config.image_size) + "-pixel images");
+    }
+    impl->view = std::make_unique<sim::World>(trained_on);
+    try {
+      impl->renderer = std::make_unique<sim::Renderer>(impl->view->model());
+    } catch (const std::exception& e) {
+      throw std::invalid_argument("checkpoint '" + path.string() +
+                                  "': a pixels policy needs a renderer: " + e.what());
+    }
+  } else if (impl->observe->size() != info.observation_size) {
     throw std::invalid_argument("checkpoint '" + path.string() + "' sees " +
                                 std::to_string(info.observation_size) +
                                 " values per observation; scene '" + info.scene + "' now has " +
@@ -75,13 +103,23 @@ void Policy::condition_on_goal(const sim::Proprio& proprio, const std::vector<do
     throw std::invalid_argument("policy '" + info().id + "' (" + to_string(info().config.method) +
                                 ") takes instructions, not goals");
   }
+  if (impl_->pixels()) {
+    throw std::invalid_argument("policy '" + info().id +
+                                "' sees pixels: give it a goal world to render, not a goal state");
+  }
   torch::NoGradGuard no_grad;
   impl_->z = impl_->checkpoint.model->encode_goal(impl_->observation(proprio, objects));
   impl_->conditioning = "goal";
 }
 
 void Policy::condition_on_goal(const sim::World& goal) {
-  condition_on_goal(goal.proprio(), sim::object_state(goal));
+  if (!takes_goals(info().config.method)) {
+    throw std::invalid_argument("policy '" + info().id + "' (" + to_string(info().config.method) +
+                                ") takes instructions, not goals");
+  }
+  torch::NoGradGuard no_grad;
+  impl_->z = impl_->checkpoint.model->encode_goal(impl_->observation(goal));
+  impl_->conditioning = "goal";
 }
 
 sim::Action Policy::act(const sim::World& world) {
@@ -90,7 +128,7 @@ sim::Action Policy::act(const sim::World& world) {
   }
   torch::NoGradGuard no_grad;
   PolicyModel& model = impl_->checkpoint.model;
-  const torch::Tensor s = impl_->observation(world.proprio(), sim::object_state(world));
+  const Observations s = impl_->observation(world);
   const torch::Tensor raw = model->denormalise_action(model->act(model->encode_state(s), impl_->z));
   const auto a = raw.accessor<float, 2>();
   const sim::ActionLimits& limits = world.options().action_limits;
@@ -114,8 +152,7 @@ double Policy::alignment(const sim::World& world) {
   }
   torch::NoGradGuard no_grad;
   namespace F = torch::nn::functional;
-  const torch::Tensor s = impl_->observation(world.proprio(), sim::object_state(world));
-  const torch::Tensor phi = impl_->checkpoint.model->encode_state(s);
+  const torch::Tensor phi = impl_->checkpoint.model->encode_state(impl_->observation(world));
   return F::cosine_similarity(phi, impl_->z, F::CosineSimilarityFuncOptions().dim(1))
       .item<double>();
 }
@@ -132,16 +169,14 @@ std::vector<float> Policy::goal_representation(const sim::World& goal) {
   const Method m = info().config.method;
   if (m == Method::kLcbc || m == Method::kGcbc) return {};
   torch::NoGradGuard no_grad;
-  return unit_vector(impl_->checkpoint.model->encode_goal(
-      impl_->observation(goal.proprio(), sim::object_state(goal))));
+  return unit_vector(impl_->checkpoint.model->encode_goal(impl_->observation(goal)));
 }
 
 std::vector<float> Policy::state_representation(const sim::World& world) {
   const Method m = info().config.method;
   if (m == Method::kLcbc || m == Method::kGcbc) return {};
   torch::NoGradGuard no_grad;
-  return unit_vector(impl_->checkpoint.model->encode_state(
-      impl_->observation(world.proprio(), sim::object_state(world))));
+  return unit_vector(impl_->checkpoint.model->encode_state(impl_->observation(world)));
 }
 
 }  // namespace tra::policy

@@ -18,6 +18,45 @@ MlpImpl::MlpImpl(int in, int hidden, int hidden_layers, int out) {
 
 torch::Tensor MlpImpl::forward(const torch::Tensor& x) { return net_->forward(x); }
 
+ImageEncoderImpl::ImageEncoderImpl(int image_size) {
+  int channels = 3, side = image_size;
+  for (const int out : {16, 32, 32, 32}) {
+    net_->push_back(torch::nn::Conv2d(torch::nn::Conv2dOptions(channels, out, 3).stride(2).padding(1)));
+    net_->push_back(torch::nn::ReLU());
+    channels = out;
+    side = (side + 1) / 2;
+  }
+  net_->push_back(torch::nn::Flatten());
+  output_size_ = channels * side * side;
+  register_module("net", net_);
+}
+
+torch::Tensor ImageEncoderImpl::forward(const torch::Tensor& images) {
+  // oneDNN's convolutions run about 1.5x faster on channels-last (NHWC) images here
+  return net_->forward(images.contiguous(torch::MemoryFormat::ChannelsLast));
+}
+
+Observations augment(const Observations& o, int shift) {
+  if (!o.images.defined()) return o;
+  const std::int64_t batch = o.images.size(0), side = o.images.size(2);
+  namespace F = torch::nn::functional;
+  const torch::Tensor padded =
+      F::pad(o.images, F::PadFuncOptions({shift, shift, shift, shift}).mode(torch::kReplicate));
+  const torch::Tensor offsets = torch::randint(0, 2 * shift + 1, {batch, 2}, torch::kLong);
+  const auto at = offsets.accessor<std::int64_t, 2>();
+  std::vector<torch::Tensor> shifted;
+  shifted.reserve(static_cast<std::size_t>(batch));
+  for (std::int64_t i = 0; i < batch; ++i) {
+    shifted.push_back(padded[i].narrow(1, at[i][0], side).narrow(2, at[i][1], side));
+  }
+  torch::Tensor images = torch::stack(shifted);
+  const torch::Tensor brightness = (torch::rand({batch, 1, 1, 1}) - 0.5) * 0.2;
+  const torch::Tensor contrast = 0.8 + torch::rand({batch, 1, 1, 1}) * 0.4;
+  const torch::Tensor mean = images.mean({1, 2, 3}, true);
+  images = (images - mean) * contrast + mean + brightness;
+  return {o.vector, images};
+}
+
 InstructionEncoderImpl::InstructionEncoderImpl(std::int64_t vocabulary, int embedding, int hidden,
                                                int out)
     : words_(register_module(
@@ -40,14 +79,22 @@ PolicyModelImpl::PolicyModelImpl(const TrainConfig& config, int observation_size
                                  std::int64_t vocabulary)
     : config_(config) {
   const int d = config.latent;
+  int features = observation_size;
+  if (config.mode == ObservationMode::kPixels) {
+    state_images_ = register_module("state_images", ImageEncoder(config.image_size));
+    if (takes_goals(config.method)) {
+      goal_images_ = register_module("goal_images", ImageEncoder(config.image_size));
+    }
+    features += state_images_->output_size();
+  }
   int state_code = d, z = d, head_layers = config.head_layers;
   if (aligned(config.method)) {
-    phi_ = register_module("phi", Mlp(observation_size, config.hidden, config.encoder_layers, d));
-    psi_ = register_module("psi", Mlp(observation_size, config.hidden, config.encoder_layers, d));
+    phi_ = register_module("phi", Mlp(features, config.hidden, config.encoder_layers, d));
+    psi_ = register_module("psi", Mlp(features, config.hidden, config.encoder_layers, d));
   } else {
     // early fusion: the same depth as encoders plus head, over the raw inputs
-    state_code = observation_size;
-    z = config.method == Method::kGcbc ? observation_size : d;
+    state_code = features;
+    z = config.method == Method::kGcbc ? features : d;
     head_layers += config.encoder_layers;
   }
   if (takes_language(config.method)) {
@@ -65,7 +112,19 @@ PolicyModelImpl::PolicyModelImpl(const TrainConfig& config, int observation_size
 }
 
 torch::Tensor PolicyModelImpl::normalise(const torch::Tensor& observation) const {
-  return (observation - observation_mean_) / observation_std_;
+  // bounded, so that a state far outside the data (an object knocked over) cannot swamp the rest
+  constexpr double kBound = 5.0;
+  return ((observation - observation_mean_) / observation_std_).clamp(-kBound, kBound);
+}
+
+Observations PolicyModelImpl::observe(const torch::Tensor& vectors,
+                                      const torch::Tensor& images) const {
+  Observations o{normalise(vectors), {}};
+  if (state_images_) {
+    TORCH_CHECK(images.defined(), "a pixels model needs images");
+    o.images = images.permute({0, 3, 1, 2}).to(torch::kFloat) / 255.0 - 0.5;
+  }
+  return o;
 }
 
 torch::Tensor PolicyModelImpl::normalise_action(const torch::Tensor& action) const {
@@ -80,12 +139,20 @@ torch::Tensor PolicyModelImpl::denormalise_action(const torch::Tensor& normalise
   return torch::cat({motion, gripper}, 1);
 }
 
-torch::Tensor PolicyModelImpl::encode_state(const torch::Tensor& observation) {
-  return phi_ ? phi_->forward(observation) : observation;
+namespace {
+torch::Tensor features_of(const Observations& o, ImageEncoder& images) {
+  return images ? torch::cat({images->forward(o.images), o.vector}, 1) : o.vector;
+}
+}  // namespace
+
+torch::Tensor PolicyModelImpl::encode_state(const Observations& observation) {
+  const torch::Tensor f = features_of(observation, state_images_);
+  return phi_ ? phi_->forward(f) : f;
 }
 
-torch::Tensor PolicyModelImpl::encode_goal(const torch::Tensor& observation) {
-  return psi_ ? psi_->forward(observation) : observation;
+torch::Tensor PolicyModelImpl::encode_goal(const Observations& observation) {
+  const torch::Tensor f = features_of(observation, goal_images_);
+  return psi_ ? psi_->forward(f) : f;
 }
 
 torch::Tensor PolicyModelImpl::encode_instruction(const torch::Tensor& tokens) {

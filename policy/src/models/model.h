@@ -18,6 +18,29 @@ class MlpImpl : public torch::nn::Module {
 };
 TORCH_MODULE(Mlp);
 
+/// The image trunk of a pixels encoder: four 3 x 3 convolutions of stride 2 (16, 32, 32, 32
+/// channels) with ReLU, flattened: [B, 3, S, S] in, [B, 32 (S / 16)^2] out. Narrow, because
+/// training runs on two CPU cores: twice these widths cost 3.5x the time per step.
+class ImageEncoderImpl : public torch::nn::Module {
+ public:
+  explicit ImageEncoderImpl(int image_size);
+  torch::Tensor forward(const torch::Tensor& images);
+  int output_size() const { return output_size_; }
+
+ private:
+  torch::nn::Sequential net_;
+  int output_size_ = 0;
+};
+TORCH_MODULE(ImageEncoder);
+
+/// Observations as a model reads them: the normalised vector (the state, or in pixels mode the
+/// proprio) and, in pixels mode, images as floats [B, 3, S, S] centred on 0 (undefined in state
+/// mode).
+struct Observations {
+  torch::Tensor vector;
+  torch::Tensor images;
+};
+
 /// xi: word vectors averaged over the instruction's words, then an MLP.
 class InstructionEncoderImpl : public torch::nn::Module {
  public:
@@ -34,23 +57,29 @@ TORCH_MODULE(InstructionEncoder);
 /// The policy and its encoders. The head reads [state code, z] and returns a normalised action
 /// (six z-scored motion components and the gripper as -1 closed / +1 open):
 ///   tra, grif, awr: state code phi(s), z = psi(goal) or xi(l), all in R^latent;
-///   gcbc: state code = the normalised observation, z = the normalised goal observation;
-///   lcbc: state code = the normalised observation, z = xi(l).
+///   gcbc: state code = the observation's features, z = the goal observation's features;
+///   lcbc: state code = the observation's features, z = xi(l).
+/// An observation's features are its normalised vector in state mode, and in pixels mode an
+/// image trunk's output beside the normalised proprio; the observation side (phi) and the goal
+/// side (psi) have image trunks of their own.
 /// Normalisation statistics are buffers, saved with the weights.
 class PolicyModelImpl : public torch::nn::Module {
  public:
   PolicyModelImpl(const TrainConfig& config, int observation_size, std::int64_t vocabulary);
 
+  /// Normalised observation vectors [B, D] of raw ones.
   torch::Tensor normalise(const torch::Tensor& observation) const;
+  /// Observations of raw vectors [B, D] and, in pixels mode, raw images [B, S, S, 3] uint8.
+  Observations observe(const torch::Tensor& vectors, const torch::Tensor& images = {}) const;
   /// Normalised actions [B, 7] from raw ones: motion z-scored, gripper binarised to -1 / +1.
   torch::Tensor normalise_action(const torch::Tensor& action) const;
   /// Raw actions from the head's output: motion de-normalised, gripper 0 or 1.
   torch::Tensor denormalise_action(const torch::Tensor& normalised) const;
 
-  /// The state code of normalised observations.
-  torch::Tensor encode_state(const torch::Tensor& observation);
-  /// The conditioning of normalised goal (or future) observations; gcbc: the observation.
-  torch::Tensor encode_goal(const torch::Tensor& observation);
+  /// The state code of observations.
+  torch::Tensor encode_state(const Observations& observation);
+  /// The conditioning of goal (or future) observations; gcbc: their features.
+  torch::Tensor encode_goal(const Observations& observation);
   /// xi(l) of padded token ids.
   torch::Tensor encode_instruction(const torch::Tensor& tokens);
   /// The head's normalised action for a state code and a conditioning.
@@ -70,10 +99,17 @@ class PolicyModelImpl : public torch::nn::Module {
  private:
   TrainConfig config_;
   Mlp phi_{nullptr}, psi_{nullptr}, head_{nullptr};
+  ImageEncoder state_images_{nullptr}, goal_images_{nullptr};  // pixels mode
   InstructionEncoder xi_{nullptr};
   torch::Tensor log_temporal_scale_, log_task_scale_;
   torch::Tensor observation_mean_, observation_std_, action_mean_, action_std_;
 };
 TORCH_MODULE(PolicyModel);
+
+/// Pixels-mode data augmentation of observations in training (DrQ's shift and a colour
+/// jitter), drawn from torch's generator: each image shifted by up to `shift` pixels (edges
+/// repeated), its brightness offset by up to +-0.1 and its contrast scaled by 0.8 to 1.2.
+/// Returns state-mode observations unchanged.
+Observations augment(const Observations& observations, int shift = 4);
 
 }  // namespace tra::policy

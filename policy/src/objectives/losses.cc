@@ -18,7 +18,7 @@ LossTerms method_loss(PolicyModel& model, const TensorBatch& b) {
   const torch::Tensor state = model->encode_state(b.observations);
   switch (c.method) {
     case Method::kGcbc: {
-      terms.bc_goal = squared_error(model->act(state, b.futures), b.actions).mean();
+      terms.bc_goal = squared_error(model->act(state, model->encode_goal(b.futures)), b.actions).mean();
       terms.total = terms.bc_goal;
       return terms;
     }

@@ -6,9 +6,9 @@
 
 namespace tra::policy {
 
-/// A batch as tensors: observations normalised, actions normalised (PolicyModel).
+/// A batch as tensors: observations as the model reads them, actions normalised (PolicyModel).
 struct TensorBatch {
-  torch::Tensor observations, next_observations, futures, goals;  ///< [K, D]
+  Observations observations, next_observations, futures, goals;  ///< next: awr only
   torch::Tensor actions;                                          ///< [K, 7]
   torch::Tensor tokens;                                           ///< [K, L] int64, 0-padded
   torch::Tensor episodes, tasks;                                  ///< [K] int64
@@ -26,7 +26,7 @@ struct LossTerms {
 /// The loss of `model`'s method (METHOD.md):
 ///   tra  = BC(xi(l)) + BC(psi(s+)) + alpha NCE(phi(s), psi(s+)) + alpha_task NCE(psi(g), xi(l))
 ///   grif = tra without the temporal NCE
-///   gcbc = BC on [s, s+], lcbc = BC on [s, xi(l)]
+///   gcbc = BC on [s, s+] (features), lcbc = BC on [s, xi(l)]
 ///   awr  = tra's terms with both BC terms conditioned on the final goal (psi(g), xi(l)) and
 ///          weighted by min(exp(A / beta), max), A = l(s_t) - l(s_t+1) for l the temporal
 ///          NCE row loss of phi(.) against psi(g) (how much closer the step brings g).

@@ -39,6 +39,7 @@ CheckpointInfo info_from_json(const fs::path& path, const std::string& text) {
     j.at("data_steps").get_to(info.data_steps);
     j.at("step").get_to(info.step);
     info.created_at = j.value("created_at", "");
+    info.frame_size = j.value("frame_size", 0);
   } catch (const nlohmann::json::exception& e) {
     fail(path, std::string("malformed metadata: ") + e.what());
   } catch (const std::invalid_argument& e) {
@@ -75,7 +76,8 @@ void to_json(nlohmann::json& j, const CheckpointInfo& info) {
        {"observation_size", info.observation_size}, {"vocabulary", info.vocabulary},
        {"tasks", info.tasks},                 {"data_fingerprint", info.data_fingerprint},
        {"episodes", info.episodes},           {"data_steps", info.data_steps},
-       {"step", info.step},                   {"created_at", info.created_at}};
+       {"step", info.step},                   {"created_at", info.created_at},
+       {"frame_size", info.frame_size}};
 }
 
 CheckpointInfo read_checkpoint_info(const fs::path& path) {

@@ -27,6 +27,7 @@ bool takes_goals(Method method) { return method != Method::kLcbc; }
 
 void to_json(nlohmann::json& j, const TrainConfig& c) {
   j = {{"method", to_string(c.method)}, {"mode", to_string(c.mode)},
+       {"image_size", c.image_size},
        {"latent", c.latent}, {"hidden", c.hidden},
        {"encoder_layers", c.encoder_layers}, {"head_layers", c.head_layers},
        {"word_embedding", c.word_embedding}, {"alpha", c.alpha},
@@ -54,6 +55,7 @@ void from_json(const nlohmann::json& j, TrainConfig& c) {
   read("mode", mode);
   c.method = parse_method(method);
   c.mode = parse_observation_mode(mode);
+  read("image_size", c.image_size);
   read("latent", c.latent);
   read("hidden", c.hidden);
   read("encoder_layers", c.encoder_layers);

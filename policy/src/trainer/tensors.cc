@@ -19,12 +19,17 @@ torch::Tensor pad_tokens(const std::vector<std::vector<std::int64_t>>& rows) {
   return t;
 }
 
+torch::Tensor image_tensor(const std::uint8_t* bytes, std::int64_t count, int size) {
+  return torch::from_blob(const_cast<std::uint8_t*>(bytes), {count, size, size, 3}, torch::kUInt8)
+      .clone();
+}
+
 BatchTensors::BatchTensors(const Dataset& data, const Vocabulary& vocabulary)
     : data_(data), vocabulary_(vocabulary) {
   for (const auto& text : data.instructions()) encoded_.push_back(vocabulary.encode(text));
 }
 
-TensorBatch BatchTensors::of(const Batch& b, const PolicyModelImpl& model) const {
+TensorBatch BatchTensors::of(const Batch& b, const PolicyModelImpl& model, bool augmented) const {
   const std::int64_t k = b.size, d = b.observation_size;
   auto matrix = [&](const std::vector<float>& values, std::int64_t width) {
     return torch::from_blob(const_cast<float*>(values.data()), {k, width}, torch::kFloat).clone();
@@ -32,11 +37,19 @@ TensorBatch BatchTensors::of(const Batch& b, const PolicyModelImpl& model) const
   auto longs = [&](const std::vector<int>& values) {
     return torch::tensor(std::vector<std::int64_t>(values.begin(), values.end()), torch::kLong);
   };
+  auto observations = [&](const std::vector<float>& values, const std::vector<std::uint8_t>& images) {
+    const Observations o = model.observe(
+        matrix(values, d), b.image_size > 0 ? image_tensor(images.data(), k, b.image_size) : torch::Tensor());
+    return augmented ? augment(o) : o;
+  };
   TensorBatch t;
-  t.observations = model.normalise(matrix(b.observations, d));
-  t.next_observations = model.normalise(matrix(b.next_observations, d));
-  t.futures = model.normalise(matrix(b.futures, d));
-  t.goals = model.normalise(matrix(b.goals, d));
+  t.observations = observations(b.observations, b.images);
+  // only awr's advantage reads the next observation; encoding it costs a fifth of a pixels step
+  if (model.config().method == Method::kAwr) {
+    t.next_observations = observations(b.next_observations, b.next_images);
+  }
+  t.futures = observations(b.futures, b.future_images);
+  t.goals = observations(b.goals, b.goal_images);
   t.actions = model.normalise_action(matrix(b.actions, 7));
   std::vector<std::vector<std::int64_t>> rows;
   rows.reserve(b.instructions.size());
@@ -53,10 +66,16 @@ torch::Tensor BatchTensors::tokens(const std::vector<std::string>& texts) const 
   return pad_tokens(rows);
 }
 
-torch::Tensor BatchTensors::observation(const DatasetEpisode& e, int step) const {
+Observations BatchTensors::observation(const DatasetEpisode& e, int step,
+                                       const PolicyModelImpl& model) const {
   const std::int64_t d = data_.observation_size();
-  return torch::from_blob(const_cast<float*>(e.observations.data()) + step * d, {d}, torch::kFloat)
-      .clone();
+  const torch::Tensor vector =
+      torch::from_blob(const_cast<float*>(e.observations.data()) + step * d, {1, d}, torch::kFloat)
+          .clone();
+  const int size = data_.image_size();
+  if (size == 0) return model.observe(vector);
+  const auto bytes = static_cast<std::size_t>(3 * size * size);
+  return model.observe(vector, image_tensor(e.images.data() + static_cast<std::size_t>(step) * bytes, 1, size));
 }
 
 }  // namespace tra::policy

@@ -17,18 +17,23 @@ class BatchTensors final {
   /// Encodes every instruction of `data` once with `vocabulary`.
   BatchTensors(const Dataset& data, const Vocabulary& vocabulary);
 
-  /// The batch as tensors, observations and actions normalised by `model`'s statistics.
-  TensorBatch of(const Batch& batch, const PolicyModelImpl& model) const;
+  /// The batch as tensors, observations and actions normalised by `model`'s statistics; with
+  /// `augmented`, pixels are shifted and jittered (augment()).
+  TensorBatch of(const Batch& batch, const PolicyModelImpl& model, bool augmented = false) const;
   /// Token ids [N, L] of texts, 0-padded.
   torch::Tensor tokens(const std::vector<std::string>& texts) const;
-  /// One raw observation of an episode, [D].
-  torch::Tensor observation(const DatasetEpisode& episode, int step) const;
+  /// One observation of an episode as `model` reads it, a batch of one.
+  Observations observation(const DatasetEpisode& episode, int step,
+                           const PolicyModelImpl& model) const;
 
  private:
   const Dataset& data_;
   const Vocabulary& vocabulary_;
   std::vector<std::vector<std::int64_t>> encoded_;  // per Dataset::instructions()
 };
+
+/// Images [N, S, S, 3] uint8 of N images of S x S RGB bytes laid end to end.
+torch::Tensor image_tensor(const std::uint8_t* bytes, std::int64_t count, int size);
 
 /// Pads rows of token ids into an int64 tensor [N, longest].
 torch::Tensor pad_tokens(const std::vector<std::vector<std::int64_t>>& rows);

@@ -44,8 +44,8 @@ void validate(const TrainConfig& c) {
   auto require = [](bool ok, const std::string& what) {
     if (!ok) throw std::invalid_argument("training config: " + what);
   };
-  require(c.mode == ObservationMode::kState,
-          "mode 'pixels' is not trained yet; train in 'state' mode");
+  require(c.mode == ObservationMode::kState || (c.image_size >= 16 && c.image_size % 16 == 0),
+          "image_size " + std::to_string(c.image_size) + " must be a positive multiple of 16");
   require(c.latent >= 1 && c.hidden >= 1, "latent and hidden must be at least 1");
   require(c.encoder_layers >= 0 && c.head_layers >= 0, "layers must not be negative");
   require(c.batch >= 2, "batch must be at least 2 (the contrastive terms need negatives)");
@@ -64,6 +64,12 @@ void validate(const TrainConfig& c) {
 
 TrainStatus train(const TrainConfig& config, const Dataset& data, const TrainOptions& options) {
   validate(config);
+  if (config.mode != data.mode() || (data.mode() == ObservationMode::kPixels && config.image_size != data.image_size())) {
+    throw std::invalid_argument("training config: mode '" + to_string(config.mode) +
+                                "' (image size " + std::to_string(config.image_size) +
+                                ") but the dataset was loaded in mode '" + to_string(data.mode()) +
+                                "' (image size " + std::to_string(data.image_size()) + ")");
+  }
   torch::set_num_threads(config.threads);
   torch::manual_seed(static_cast<std::uint64_t>(config.seed));
   const Vocabulary vocabulary = data.vocabulary();
@@ -74,6 +80,7 @@ TrainStatus train(const TrainConfig& config, const Dataset& data, const TrainOpt
   info.config = config;
   info.scene = data.scene();
   info.observation_size = data.observation_size();
+  info.frame_size = data.frame_size();
   info.vocabulary = vocabulary.words();
   info.tasks = data.tasks();
   info.data_fingerprint = data.fingerprint();
@@ -143,7 +150,7 @@ TrainStatus train(const TrainConfig& config, const Dataset& data, const TrainOpt
     for (auto& group : optimizer.param_groups()) {
       static_cast<torch::optim::AdamOptions&>(group.options()).lr(learning_rate);
     }
-    const TensorBatch batch = tensors.of(sampler.next(), *model);
+    const TensorBatch batch = tensors.of(sampler.next(), *model, /*augmented=*/true);
     const LossTerms terms = method_loss(model, batch);
     optimizer.zero_grad();
     terms.total.backward();
@@ -238,8 +245,7 @@ AlignmentScores alignment_scores(const fs::path& checkpoint, const Dataset& data
   const torch::Tensor language = model->encode_instruction(tensors.tokens(task_instruction));
   int right = 0;
   for (const auto& e : data.episodes()) {
-    const torch::Tensor goal = model->encode_goal(model->normalise(
-        tensors.observation(e, e.steps).unsqueeze(0)));
+    const torch::Tensor goal = model->encode_goal(tensors.observation(e, e.steps, *model));
     namespace F = torch::nn::functional;
     const torch::Tensor similarity =
         torch::matmul(F::normalize(goal, F::NormalizeFuncOptions().dim(1)),
