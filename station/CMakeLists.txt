@@ -5,7 +5,10 @@ list(REMOVE_ITEM TRA_STATION_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/main.cc)
 add_library(tra_station STATIC ${TRA_STATION_SOURCES})
 target_include_directories(tra_station PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_options(tra_station PRIVATE ${TRA_WARNINGS})
+# `station bench --policy` times the trainer against this script in Debian's python3-torch (the
+# benchmark's reference side only; --reference overrides it)
 target_compile_definitions(tra_station PRIVATE TRA_WEB_DIR="${CMAKE_BINARY_DIR}/web"
+                                               TRA_POLICY_REFERENCE="${PROJECT_SOURCE_DIR}/policy/bench/reference_train.py"
                                                BOOST_BEAST_USE_STD_STRING_VIEW)
 target_include_directories(tra_station SYSTEM PRIVATE ${Boost_INCLUDE_DIRS} ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(tra_station
@@ -77,6 +80,10 @@ station_cli_test(showcase_writes_video_and_sheet "video .*\\.mp4 \\(h264.*sheet 
   "${STATION} showcase --out ${CLI_OUT}/show --size 320x240 2>&1; echo bytes=$(stat -c %s ${CLI_OUT}/show/*.mp4)")
 station_cli_test(bench_prints_json "\"overhead\".*\"256x256_fps\".*\"episodes_per_s\"" "${STATION} bench --quick 2>/dev/null")
 set_tests_properties(cli_bench_prints_json PROPERTIES LABELS "station;slow" TIMEOUT 900)
+station_cli_test(bench_policy_flag_alone "--steps: only with --policy.*exit=2" "${STATION} bench --steps 3 2>&1; echo exit=$?")
+station_cli_test(bench_policy_prints_json "\"cpp\".*\"python\".*\"parameters_match\": true.*\"act_ms\".*\"problems\": \\[\\]"
+  "${STATION} bench --policy --steps 1 --rounds 1 --batch 8 --threads 1 --inference-steps 2 2>/dev/null")
+set_tests_properties(cli_bench_policy_prints_json PROPERTIES LABELS "station;slow" TIMEOUT 600)
 station_cli_test(serve_bad_speed "--speed: expected a real-time factor" "${STATION} serve --speed fast 2>&1")
 station_cli_test(serve_bad_autorun "--autorun: expected 'expert'" "${STATION} serve --autorun chaos 2>&1")
 station_cli_test(serve_unknown_scene "scene 'atlantis'" "${STATION} serve --scene atlantis --port 0 --recordings ${CLI_OUT}/serve 2>&1")

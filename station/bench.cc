@@ -1,15 +1,22 @@
 // `station bench`: throughput of the simulation, the renderer and the expert, as JSON. Costs
 // that are compared are measured interleaved in one run, so machine noise hits both alike.
+// `station bench --policy`: the trainer against Debian's python3-torch and the policy's latency
+// per control step instead (bench_policy.h).
 
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <fstream>
+#include <iterator>
+#include <set>
+#include <stdexcept>
+#include <string>
 #include <vector>
 
 #include <nlohmann/json.hpp>
 
 #include "args.h"
+#include "bench_policy.h"
 #include "commands.h"
 #include "sim/episode.h"
 #include "sim/expert.h"
@@ -96,12 +103,8 @@ nlohmann::ordered_json bench_expert(const std::string& scene_name, const std::st
           {"episodes_per_s", episodes / s}, {"control_steps_per_s", steps / s}};
 }
 
-}  // namespace
-
-int run_bench(int argc, char** argv) {
-  Args args(argc, argv, 2, {"out"}, {"quick"});
-  const bool quick = args.on("quick");
-  nlohmann::ordered_json report;
+// the simulation, renderer and expert throughput of every scene
+void run_sim_bench(nlohmann::ordered_json& report, bool quick) {
   for (const char* scene : {"empty", "drawer", "semantic_generalization", "dependency",
                             "task_generalization"}) {
     report["step_overhead"].push_back(bench_step_overhead(scene, quick ? 10 : 60));
@@ -114,6 +117,43 @@ int run_bench(int argc, char** argv) {
       {"task_generalization", "sweep_towel_a_right"}};
   for (const auto& [scene, task] : experts) {
     report["expert"].push_back(bench_expert(scene, task, quick ? 1 : 5));
+  }
+}
+
+// --policy: the trainer against python3-torch and the policy's latency (bench_policy.h)
+nlohmann::ordered_json policy_report(const Args& args, bool quick) {
+  PolicyBenchOptions o;
+  o.rounds = static_cast<int>(args.integer("rounds", quick ? 2 : 3, 1, 100));
+  o.steps = static_cast<int>(args.integer("steps", quick ? 8 : 30, 1, 100000));
+  o.warmup_steps = std::clamp(o.steps / 4, 1, 3);
+  o.inference_steps =
+      static_cast<int>(args.integer("inference-steps", quick ? 30 : 200, 1, 100000));
+  o.batch = static_cast<int>(args.integer("batch", 128, 2, 65536));
+  o.threads = static_cast<int>(args.integer("threads", 2, 1, 256));
+  o.reference = args.text("reference", default_policy_reference().string());
+  o.python = args.text("python", o.python.string());
+  return bench_policy(o);
+}
+
+constexpr const char* kPolicyFlags[] = {"reference", "python",  "steps",          "rounds",
+                                        "batch",     "threads", "inference-steps"};
+
+}  // namespace
+
+int run_bench(int argc, char** argv) {
+  std::set<std::string> flags = {"out"};
+  flags.insert(std::begin(kPolicyFlags), std::end(kPolicyFlags));
+  Args args(argc, argv, 2, flags, {"quick", "policy"});
+  const bool quick = args.on("quick");
+  nlohmann::ordered_json report;
+  if (args.on("policy")) {
+    report = policy_report(args, quick);
+  } else {
+    for (const char* flag : kPolicyFlags) {
+      if (args.has(flag))
+        throw std::invalid_argument(std::string("--") + flag + ": only with --policy");
+    }
+    run_sim_bench(report, quick);
   }
   const std::string text = report.dump(2);
   std::printf("%s\n", text.c_str());
