@@ -50,7 +50,7 @@ int run_train(int argc, char** argv) {
             {"method", "mode", "data", "scene", "tasks", "steps", "out", "metrics", "batch",
              "lr", "lr-schedule", "warmup", "alpha", "alpha-task", "gamma", "latent", "hidden", "seed",
              "threads", "per-episode", "checkpoint-every", "log-every", "holdout", "image-size"},
-            {"resume", "include-failed"});
+            {"resume", "include-failed", "head-features", "film"});
   policy::TrainConfig config;
   config.method = policy::parse_method(args.text("method", "tra"));
   config.mode = policy::parse_observation_mode(args.text("mode", "state"));
@@ -65,6 +65,8 @@ int run_train(int argc, char** argv) {
   config.gamma = real_flag(args, "gamma", config.gamma, 0.0, 0.9999);
   config.latent = static_cast<int>(args.integer("latent", config.latent, 1, 4096));
   config.hidden = static_cast<int>(args.integer("hidden", config.hidden, 1, 8192));
+  config.head_features = args.on("head-features");
+  config.film = args.on("film");
   config.seed = static_cast<std::uint64_t>(args.integer("seed", 0));
   config.threads = static_cast<int>(args.integer("threads", config.threads, 1, 256));
   config.per_episode = static_cast<int>(args.integer("per-episode", config.per_episode, 1, 1 << 16));
@@ -123,9 +125,10 @@ int run_train(int argc, char** argv) {
   std::printf("checkpoint %s: step %lld, loss %.4f, %.0f samples/s, %s\n", out.c_str(), last.step,
               last.loss, last.samples_per_s, format_duration(last.elapsed_s).c_str());
   if (held_out && !held_out->episodes().empty()) {
-    const policy::AlignmentScores scores = policy::alignment_scores(out, *held_out);
-    std::printf("held out: temporal retrieval %.2f (chance %.3f), task retrieval %.2f (chance %.2f)\n",
-                scores.temporal, 1.0 / 64, scores.task, 1.0 / std::max(1, scores.tasks));
+    const policy::HeldOutScores scores = policy::held_out_scores(out, *held_out);
+    std::printf("held out: bc %.4f/%.4f (language/goal), temporal retrieval %.2f (chance %.3f), task retrieval %.2f (chance %.2f)\n",
+                scores.bc_language, scores.bc_goal, scores.temporal, 1.0 / 64, scores.task,
+                1.0 / std::max(1, scores.tasks));
   }
   return 0;
 }

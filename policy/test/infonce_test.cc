@@ -73,7 +73,7 @@ TEST(SymmetricInfoNce, ItsGradientReachesBothEncoders) {
   config.hidden = 16;
   PolicyModel model(config, 5, 10);
   const torch::Tensor s = torch::randn({6, 5}), future = torch::randn({6, 5});
-  symmetric_infonce(model->encode_state(model->observe(s)), model->encode_goal(model->observe(future)),
+  symmetric_infonce(model->encode_state(model->observe(s)).code, model->encode_goal(model->observe(future)),
                     model->temporal_scale())
       .loss.backward();
   for (const char* encoder : {"phi", "psi"}) {
@@ -97,7 +97,7 @@ TEST(SymmetricInfoNce, InPixelsModeItsGradientReachesBothImageTrunks) {
   auto images = [] { return torch::randint(0, 256, {6, 16, 16, 3}, torch::kLong).to(torch::kUInt8); };
   const Observations s = augment(model->observe(torch::randn({6, 7}), images()));
   const Observations future = augment(model->observe(torch::randn({6, 7}), images()));
-  symmetric_infonce(model->encode_state(s), model->encode_goal(future), model->temporal_scale())
+  symmetric_infonce(model->encode_state(s).code, model->encode_goal(future), model->temporal_scale())
       .loss.backward();
   for (const char* trunk : {"state_images", "goal_images"}) {
     double gradient = 0;

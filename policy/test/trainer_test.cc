@@ -5,6 +5,7 @@
 #include "policy/trainer.h"
 
 #include <algorithm>
+#include <cmath>
 #include <fstream>
 
 #include <gtest/gtest.h>
@@ -71,44 +72,64 @@ TEST_F(TrainerTest, LoadsEveryDemoWithObservationsOfTheScenesLayout) {
   EXPECT_THROW(Dataset::load({dir_ / "nowhere"}), std::invalid_argument);
 }
 
+// The head as the paper has it, and with FiLM conditioning and the observation's features.
+std::vector<TrainConfig> head_variants(TrainConfig plain) {
+  TrainConfig conditioned = plain;
+  conditioned.film = true;
+  conditioned.head_features = true;
+  return {plain, conditioned};
+}
+
 TEST_F(TrainerTest, OverfitsATinyDatasetTenfold) {
   DatasetFilter filter;
   filter.tasks = {"close_drawer"};
   const Dataset all = Dataset::load({dir_ / "demos"}, filter);
   const Dataset tiny = all.split(0.5, 1).second;  // three episodes
-  TrainConfig config = small(Method::kTra, 1000);
-  std::vector<double> bc;
-  TrainOptions options;
-  options.checkpoint = dir_ / "overfit.pt";
-  options.on_log = [&](const TrainStatus& s) { bc.push_back(s.bc_goal + s.bc_language); };
-  train(config, tiny, options);
-  ASSERT_GE(bc.size(), 10u);
-  EXPECT_LT(bc.back(), bc.front() / 10) << "first " << bc.front() << ", last " << bc.back();
+  for (const TrainConfig& config : head_variants(small(Method::kTra, 1000))) {
+    SCOPED_TRACE(config.film ? "film + head features" : "plain head");
+    std::vector<double> bc;
+    TrainOptions options;
+    options.checkpoint = dir_ / "overfit.pt";
+    fs::remove(options.checkpoint);
+    options.on_log = [&](const TrainStatus& s) { bc.push_back(s.bc_goal + s.bc_language); };
+    train(config, tiny, options);
+    ASSERT_GE(bc.size(), 10u);
+    EXPECT_LT(bc.back(), bc.front() / 10) << "first " << bc.front() << ", last " << bc.back();
+  }
 }
 
 TEST_F(TrainerTest, ASavedModelLoadsWithIdenticalOutputs) {
-  const TrainConfig config = small(Method::kTra, 0);
-  PolicyModel model(config, 9, 12);
-  model->set_normalisation(std::vector<float>(9, 0.5f), std::vector<float>(9, 2.0f),
-                           std::vector<float>(6, 0.1f), std::vector<float>(6, 3.0f));
-  CheckpointInfo info;
-  info.config = config;
-  info.scene = "drawer";
-  info.observation_size = 9;
-  info.vocabulary = {"a", "b", "c", "d", "e", "f", "g", "h", "i", "j"};
-  save_checkpoint(dir_ / "round.pt", model, info);
-  LoadedCheckpoint loaded = load_checkpoint(dir_ / "round.pt");
-  model->eval();
-  const torch::Tensor s = torch::randn({4, 9}), g = torch::randn({4, 9});
-  const torch::Tensor tokens = torch::tensor({{2, 3, 0}, {4, 0, 0}, {5, 6, 7}, {1, 0, 0}}, torch::kLong);
-  auto outputs = [&](PolicyModel& m) {
-    const torch::Tensor state = m->encode_state(m->observe(s));
-    return torch::cat({m->denormalise_action(m->act(state, m->encode_goal(m->observe(g)))),
-                       m->act(state, m->encode_instruction(tokens))}, 1);
-  };
-  EXPECT_TRUE(torch::equal(outputs(model), outputs(loaded.model)));
-  EXPECT_EQ(loaded.info.vocabulary, info.vocabulary);
-  EXPECT_EQ(loaded.info.id, "round");
+  for (const TrainConfig& config : head_variants(small(Method::kTra, 0))) {
+    SCOPED_TRACE(config.film ? "film + head features" : "plain head");
+    PolicyModel model(config, 9, 12);
+    model->set_normalisation(std::vector<float>(9, 0.5f), std::vector<float>(9, 2.0f),
+                             std::vector<float>(6, 0.1f), std::vector<float>(6, 3.0f));
+    {
+      // FiLM's modulations start at zero: move every weight so that a lost one shows
+      torch::NoGradGuard no_grad;
+      for (auto& p : model->parameters()) p.add_(torch::randn_like(p) * 0.1);
+    }
+    CheckpointInfo info;
+    info.config = config;
+    info.scene = "drawer";
+    info.observation_size = 9;
+    info.vocabulary = {"a", "b", "c", "d", "e", "f", "g", "h", "i", "j"};
+    save_checkpoint(dir_ / "round.pt", model, info);
+    LoadedCheckpoint loaded = load_checkpoint(dir_ / "round.pt");
+    model->eval();
+    const torch::Tensor s = torch::randn({4, 9}), g = torch::randn({4, 9});
+    const torch::Tensor tokens = torch::tensor({{2, 3, 0}, {4, 0, 0}, {5, 6, 7}, {1, 0, 0}}, torch::kLong);
+    auto outputs = [&](PolicyModel& m) {
+      const EncodedState state = m->encode_state(m->observe(s));
+      return torch::cat({m->denormalise_action(m->act(state, m->encode_goal(m->observe(g)))),
+                         m->act(state, m->encode_instruction(tokens))}, 1);
+    };
+    EXPECT_TRUE(torch::equal(outputs(model), outputs(loaded.model)));
+    EXPECT_EQ(loaded.info.config.film, config.film);
+    EXPECT_EQ(loaded.info.config.head_features, config.head_features);
+    EXPECT_EQ(loaded.info.vocabulary, info.vocabulary);
+    EXPECT_EQ(loaded.info.id, "round");
+  }
 }
 
 TEST_F(TrainerTest, EveryLoadingErrorNamesTheFileAndTheProblem) {
@@ -256,17 +277,30 @@ TEST_F(TrainerTest, EveryMethodTrainsAndDrivesTheArm) {
   }
 }
 
-TEST_F(TrainerTest, AlignmentRetrievesFuturesAndInstructionsOfHeldOutEpisodesAboveChance) {
+TEST_F(TrainerTest, HeldOutEpisodesAreRetrievedAboveChanceAndImitatedBetterThanUntrained) {
   const auto [train_data, held_out] = Dataset::load({dir_ / "demos"}).split(0.34, 2);
-  TrainConfig config = small(Method::kTra, 600);
   TrainOptions options;
+  options.checkpoint = dir_ / "untrained.pt";
+  train(small(Method::kTra, 0), train_data, options);
+  const HeldOutScores untrained = held_out_scores(options.checkpoint, held_out, 16, 8);
   options.checkpoint = dir_ / "aligned.pt";
-  train(config, train_data, options);
-  const AlignmentScores scores = alignment_scores(options.checkpoint, held_out, 16, 8);
+  train(small(Method::kTra, 600), train_data, options);
+  const HeldOutScores scores = held_out_scores(options.checkpoint, held_out, 16, 8);
   EXPECT_GT(scores.temporal, 3.0 / 16) << "chance is 1/16";
   EXPECT_GT(scores.task, 1.0 / 3 + 0.2) << "chance is 1/3";
-  std::printf("held out: temporal retrieval %.2f (chance 0.06), task retrieval %.2f (chance 0.33)\n",
+  EXPECT_LT(scores.bc_language, untrained.bc_language / 2);
+  EXPECT_LT(scores.bc_goal, untrained.bc_goal / 2);
+  std::printf("held out: bc %.3f/%.3f (untrained %.3f/%.3f), temporal retrieval %.2f (chance "
+              "0.06), task retrieval %.2f (chance 0.33)\n",
+              scores.bc_language, scores.bc_goal, untrained.bc_language, untrained.bc_goal,
               scores.temporal, scores.task);
+
+  options.checkpoint = dir_ / "held_out_lcbc.pt";
+  train(small(Method::kLcbc, 5), train_data, options);  // aligns nothing, takes no goals
+  const HeldOutScores lcbc = held_out_scores(options.checkpoint, held_out, 16, 2);
+  EXPECT_TRUE(std::isfinite(lcbc.bc_language));
+  EXPECT_TRUE(std::isnan(lcbc.bc_goal));
+  EXPECT_EQ(lcbc.temporal, 0.0);
 }
 
 

@@ -38,6 +38,12 @@ struct TrainConfig {
   int encoder_layers = 2;     ///< hidden layers of phi and psi
   int head_layers = 3;        ///< hidden layers of the policy head
   int word_embedding = 64;    ///< xi's word vectors
+  /// The head reads the observation's own features beside the state code phi(s), so the
+  /// precision a grasp needs does not have to pass through the aligned representation.
+  bool head_features = false;
+  /// z also scales and shifts every hidden layer of the head (FiLM), so the conditioning
+  /// selects what the head does instead of being one input among many.
+  bool film = false;
   double alpha = 1.0;         ///< weight of the temporal NCE
   double alpha_task = 1.0;    ///< weight of the task NCE
   double gamma = 0.95;        ///< future offset k ~ Geom(1 - gamma)

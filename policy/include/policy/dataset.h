@@ -132,6 +132,9 @@ struct SamplerOptions {
   /// future), while the task term masks pairs of the same task.
   int per_episode = 2;
   std::uint64_t seed = 0;
+  /// Whether batches carry s_t+1 (only awr's advantage reads it); without, next_observations
+  /// and next_images stay empty.
+  bool next_observations = true;
 };
 
 /// One batch, flat row-major arrays of `size` rows.
@@ -139,7 +142,7 @@ struct Batch {
   int size = 0;
   int observation_size = 0;
   std::vector<float> observations;       ///< s_t
-  std::vector<float> next_observations;  ///< s_t+1
+  std::vector<float> next_observations;  ///< s_t+1 (empty unless SamplerOptions asks for it)
   std::vector<float> futures;            ///< s_min(t + k, T)
   std::vector<float> goals;              ///< s_T, the episode's final observation
   std::vector<float> actions;            ///< a_t, 7 each, as recorded

@@ -34,15 +34,19 @@ struct TrainOptions {
 /// a resume whose checkpoint disagrees, naming the field).
 TrainStatus train(const TrainConfig& config, const Dataset& data, const TrainOptions& options);
 
-/// How well a checkpoint's representations pick out what belongs together on `data` (e.g.
-/// held-out episodes), over batches of `batch` drawn as in training (fractions; chance is
-/// about 1 / batch for the temporal term, 1 / tasks for the task term).
-struct AlignmentScores {
-  double temporal = 0;  ///< phi(s) finds psi(s+) among the batch's futures
-  double task = 0;      ///< psi(g) finds its task's instruction among every task's
+/// How a checkpoint does on `data` (e.g. held-out episodes), over batches of `batch` drawn as in
+/// training: its BC losses (as in training, without augmentation; the two tell underfitting
+/// from overfitting beside the training losses) and how well its representations pick out what
+/// belongs together (fractions; chance is about 1 / batch for the temporal term, 1 / tasks for
+/// the task term; zero for gcbc and lcbc, which align nothing).
+struct HeldOutScores {
+  double bc_language = 0;  ///< NaN for a method that takes no instructions
+  double bc_goal = 0;      ///< NaN for a method that takes no goals
+  double temporal = 0;     ///< phi(s) finds psi(s+) among the batch's futures
+  double task = 0;         ///< psi(g) finds its task's instruction among every task's
   int tasks = 0;
 };
-AlignmentScores alignment_scores(const std::filesystem::path& checkpoint, const Dataset& data,
-                                 int batch = 64, int batches = 8, std::uint64_t seed = 1);
+HeldOutScores held_out_scores(const std::filesystem::path& checkpoint, const Dataset& data,
+                              int batch = 64, int batches = 8, std::uint64_t seed = 1);
 
 }  // namespace tra::policy

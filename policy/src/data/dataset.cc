@@ -365,15 +365,17 @@ Batch BatchSampler::next() {
   const auto rows = static_cast<std::size_t>(b.size);
   const auto w = static_cast<std::size_t>(width);
   b.observations.resize(rows * w);
-  b.next_observations.resize(rows * w);
+  const bool next = options_.next_observations;
+  if (next) b.next_observations.resize(rows * w);
   b.futures.resize(rows * w);
   b.goals.resize(rows * w);
   b.actions.resize(rows * 7);
   b.image_size = dataset_.image_size();
   const auto image_bytes = static_cast<std::size_t>(3 * b.image_size * b.image_size);
-  for (auto* images : {&b.images, &b.next_images, &b.future_images, &b.goal_images}) {
+  for (auto* images : {&b.images, &b.future_images, &b.goal_images}) {
     images->resize(rows * image_bytes);
   }
+  if (next) b.next_images.resize(rows * image_bytes);
   std::uniform_int_distribution<std::size_t> pick_episode(0, episodes.size() - 1);
   std::size_t episode = 0;
   for (int i = 0; i < b.size; ++i) {
@@ -393,7 +395,7 @@ Batch BatchSampler::next() {
                   to.begin() + static_cast<std::ptrdiff_t>(row * w));
     };
     copy(b.observations, t);
-    copy(b.next_observations, t + 1);
+    if (next) copy(b.next_observations, t + 1);
     copy(b.futures, future);
     copy(b.goals, e.steps);
     if (image_bytes > 0) {
@@ -402,7 +404,7 @@ Batch BatchSampler::next() {
                     to.begin() + static_cast<std::ptrdiff_t>(row * image_bytes));
       };
       copy_image(b.images, t);
-      copy_image(b.next_images, t + 1);
+      if (next) copy_image(b.next_images, t + 1);
       copy_image(b.future_images, future);
       copy_image(b.goal_images, e.steps);
     }

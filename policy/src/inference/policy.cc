@@ -21,7 +21,7 @@ void set_torch_threads(int threads) { torch::set_num_threads(std::max(1, threads
 struct Policy::Impl {
   LoadedCheckpoint checkpoint;
   Vocabulary vocabulary;
-  std::unique_ptr<StateObservation> observe;
+  std::unique_ptr<StateObservation> observe;  // state mode
   // pixels mode: a world of the scene that takes each observed state, and its camera
   std::unique_ptr<sim::World> view;
   std::unique_ptr<sim::Renderer> renderer;
@@ -60,7 +60,6 @@ std::unique_ptr<Policy> Policy::load(const std::filesystem::path& path, const st
                                 info.scene + "', not '" + scene + "'");
   }
   const sim::Scene trained_on = sim::load_scene(info.scene);
-  impl->observe = std::make_unique<StateObservation>(trained_on);
   if (impl->pixels()) {
     if (info.observation_size != 7 || info.frame_size < info.config.image_size) {
       throw std::invalid_argument("checkpoint '" + path.string() + "': a pixels policy of " +
@@ -75,11 +74,14 @@ std::unique_ptr<Policy> Policy::load(const std::filesystem::path& path, const st
       throw std::invalid_argument("checkpoint '" + path.string() +
                                   "': a pixels policy needs a renderer: " + e.what());
     }
-  } else if (impl->observe->size() != info.observation_size) {
-    throw std::invalid_argument("checkpoint '" + path.string() + "' sees " +
-                                std::to_string(info.observation_size) +
-                                " values per observation; scene '" + info.scene + "' now has " +
-                                std::to_string(impl->observe->size()));
+  } else {
+    impl->observe = std::make_unique<StateObservation>(trained_on);
+    if (impl->observe->size() != info.observation_size) {
+      throw std::invalid_argument("checkpoint '" + path.string() + "' sees " +
+                                  std::to_string(info.observation_size) +
+                                  " values per observation; scene '" + info.scene + "' now has " +
+                                  std::to_string(impl->observe->size()));
+    }
   }
   impl->vocabulary = Vocabulary::from_words(info.vocabulary);
   return std::unique_ptr<Policy>(new Policy(std::move(impl)));
@@ -152,7 +154,7 @@ double Policy::alignment(const sim::World& world) {
   }
   torch::NoGradGuard no_grad;
   namespace F = torch::nn::functional;
-  const torch::Tensor phi = impl_->checkpoint.model->encode_state(impl_->observation(world));
+  const torch::Tensor phi = impl_->checkpoint.model->encode_state(impl_->observation(world)).code;
   return F::cosine_similarity(phi, impl_->z, F::CosineSimilarityFuncOptions().dim(1))
       .item<double>();
 }
@@ -176,7 +178,7 @@ std::vector<float> Policy::state_representation(const sim::World& world) {
   const Method m = info().config.method;
   if (m == Method::kLcbc || m == Method::kGcbc) return {};
   torch::NoGradGuard no_grad;
-  return unit_vector(impl_->checkpoint.model->encode_state(impl_->observation(world)));
+  return unit_vector(impl_->checkpoint.model->encode_state(impl_->observation(world)).code);
 }
 
 }  // namespace tra::policy

@@ -18,6 +18,36 @@ MlpImpl::MlpImpl(int in, int hidden, int hidden_layers, int out) {
 
 torch::Tensor MlpImpl::forward(const torch::Tensor& x) { return net_->forward(x); }
 
+FilmMlpImpl::FilmMlpImpl(int in, int conditioning, int hidden, int hidden_layers, int out) {
+  int width = in;
+  for (int i = 0; i < hidden_layers; ++i) {
+    layers_->push_back(torch::nn::Linear(width, hidden));
+    norms_->push_back(torch::nn::LayerNorm(torch::nn::LayerNormOptions({hidden})));
+    torch::nn::Linear modulation(conditioning, 2 * hidden);
+    torch::NoGradGuard no_grad;
+    modulation->weight.zero_();
+    modulation->bias.zero_();
+    modulations_->push_back(modulation);
+    width = hidden;
+  }
+  out_ = torch::nn::Linear(width, out);
+  register_module("layers", layers_);
+  register_module("norms", norms_);
+  register_module("modulations", modulations_);
+  register_module("out", out_);
+}
+
+torch::Tensor FilmMlpImpl::forward(const torch::Tensor& x, const torch::Tensor& conditioning) {
+  torch::Tensor h = x;
+  for (std::size_t i = 0; i < layers_->size(); ++i) {
+    h = norms_[i]->as<torch::nn::LayerNorm>()->forward(layers_[i]->as<torch::nn::Linear>()->forward(h));
+    const auto scale_shift =
+        modulations_[i]->as<torch::nn::Linear>()->forward(conditioning).chunk(2, 1);
+    h = torch::relu(h * (1 + scale_shift[0]) + scale_shift[1]);
+  }
+  return out_->forward(h);
+}
+
 ImageEncoderImpl::ImageEncoderImpl(int image_size) {
   int channels = 3, side = image_size;
   for (const int out : {16, 32, 32, 32}) {
@@ -91,6 +121,7 @@ PolicyModelImpl::PolicyModelImpl(const TrainConfig& config, int observation_size
   if (aligned(config.method)) {
     phi_ = register_module("phi", Mlp(features, config.hidden, config.encoder_layers, d));
     psi_ = register_module("psi", Mlp(features, config.hidden, config.encoder_layers, d));
+    if (config.head_features) state_code += features;
   } else {
     // early fusion: the same depth as encoders plus head, over the raw inputs
     state_code = features;
@@ -101,7 +132,12 @@ PolicyModelImpl::PolicyModelImpl(const TrainConfig& config, int observation_size
     xi_ = register_module("xi", InstructionEncoder(vocabulary, config.word_embedding,
                                                    config.hidden, d));
   }
-  head_ = register_module("head", Mlp(state_code + z, config.hidden, head_layers, 7));
+  if (config.film) {
+    film_head_ =
+        register_module("head", FilmMlp(state_code + z, z, config.hidden, head_layers, 7));
+  } else {
+    head_ = register_module("head", Mlp(state_code + z, config.hidden, head_layers, 7));
+  }
   const double initial = std::log(1.0 / config.temperature);
   log_temporal_scale_ = register_parameter("log_temporal_scale", torch::full({1}, initial));
   log_task_scale_ = register_parameter("log_task_scale", torch::full({1}, initial));
@@ -145,9 +181,11 @@ torch::Tensor features_of(const Observations& o, ImageEncoder& images) {
 }
 }  // namespace
 
-torch::Tensor PolicyModelImpl::encode_state(const Observations& observation) {
+EncodedState PolicyModelImpl::encode_state(const Observations& observation) {
   const torch::Tensor f = features_of(observation, state_images_);
-  return phi_ ? phi_->forward(f) : f;
+  if (!phi_) return {f, f};
+  const torch::Tensor code = phi_->forward(f);
+  return {code, config_.head_features ? torch::cat({code, f}, 1) : code};
 }
 
 torch::Tensor PolicyModelImpl::encode_goal(const Observations& observation) {
@@ -160,8 +198,9 @@ torch::Tensor PolicyModelImpl::encode_instruction(const torch::Tensor& tokens) {
   return xi_->forward(tokens);
 }
 
-torch::Tensor PolicyModelImpl::act(const torch::Tensor& state_code, const torch::Tensor& z) {
-  return head_->forward(torch::cat({state_code, z}, 1));
+torch::Tensor PolicyModelImpl::act(const EncodedState& state, const torch::Tensor& z) {
+  const torch::Tensor input = torch::cat({state.head_input, z}, 1);
+  return film_head_ ? film_head_->forward(input, z) : head_->forward(input);
 }
 
 torch::Tensor PolicyModelImpl::temporal_scale() const {

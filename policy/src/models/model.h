@@ -18,6 +18,20 @@ class MlpImpl : public torch::nn::Module {
 };
 TORCH_MODULE(Mlp);
 
+/// An MLP whose hidden layers a conditioning vector scales and shifts (FiLM, Perez et al.
+/// 2018): h <- LN(W h) * (1 + gamma_l(c)) + beta_l(c), then ReLU; no activation after the last
+/// layer. gamma and beta start at zero, so it starts as the plain MLP on the same input.
+class FilmMlpImpl : public torch::nn::Module {
+ public:
+  FilmMlpImpl(int in, int conditioning, int hidden, int hidden_layers, int out);
+  torch::Tensor forward(const torch::Tensor& x, const torch::Tensor& conditioning);
+
+ private:
+  torch::nn::ModuleList layers_, norms_, modulations_;
+  torch::nn::Linear out_{nullptr};
+};
+TORCH_MODULE(FilmMlp);
+
 /// The image trunk of a pixels encoder: four 3 x 3 convolutions of stride 2 (16, 32, 32, 32
 /// channels) with ReLU, flattened: [B, 3, S, S] in, [B, 32 (S / 16)^2] out. Narrow, because
 /// training runs on two CPU cores: twice these widths cost 3.5x the time per step.
@@ -41,6 +55,14 @@ struct Observations {
   torch::Tensor images;
 };
 
+/// An encoded observation: the state code the temporal NCE aligns (phi(s); the features for
+/// gcbc and lcbc) and what the head reads of the state (the code, or with `head_features` the
+/// code beside the observation's features).
+struct EncodedState {
+  torch::Tensor code;
+  torch::Tensor head_input;
+};
+
 /// xi: word vectors averaged over the instruction's words, then an MLP.
 class InstructionEncoderImpl : public torch::nn::Module {
  public:
@@ -54,7 +76,9 @@ class InstructionEncoderImpl : public torch::nn::Module {
 };
 TORCH_MODULE(InstructionEncoder);
 
-/// The policy and its encoders. The head reads [state code, z] and returns a normalised action
+/// The policy and its encoders. The head reads [state code, z] (with `film`, z also modulates
+/// its hidden layers; with `head_features`, the observation's features come beside the code)
+/// and returns a normalised action
 /// (six z-scored motion components and the gripper as -1 closed / +1 open):
 ///   tra, grif, awr: state code phi(s), z = psi(goal) or xi(l), all in R^latent;
 ///   gcbc: state code = the observation's features, z = the goal observation's features;
@@ -76,14 +100,14 @@ class PolicyModelImpl : public torch::nn::Module {
   /// Raw actions from the head's output: motion de-normalised, gripper 0 or 1.
   torch::Tensor denormalise_action(const torch::Tensor& normalised) const;
 
-  /// The state code of observations.
-  torch::Tensor encode_state(const Observations& observation);
+  /// The state code of observations and what the head reads of them.
+  EncodedState encode_state(const Observations& observation);
   /// The conditioning of goal (or future) observations; gcbc: their features.
   torch::Tensor encode_goal(const Observations& observation);
   /// xi(l) of padded token ids.
   torch::Tensor encode_instruction(const torch::Tensor& tokens);
   /// The head's normalised action for a state code and a conditioning.
-  torch::Tensor act(const torch::Tensor& state_code, const torch::Tensor& z);
+  torch::Tensor act(const EncodedState& state, const torch::Tensor& z);
 
   /// The scale of the temporal / task NCE logits, exp of a learned log (init 1 / temperature).
   torch::Tensor temporal_scale() const;
@@ -99,6 +123,7 @@ class PolicyModelImpl : public torch::nn::Module {
  private:
   TrainConfig config_;
   Mlp phi_{nullptr}, psi_{nullptr}, head_{nullptr};
+  FilmMlp film_head_{nullptr};
   ImageEncoder state_images_{nullptr}, goal_images_{nullptr};  // pixels mode
   InstructionEncoder xi_{nullptr};
   torch::Tensor log_temporal_scale_, log_task_scale_;

@@ -15,7 +15,7 @@ torch::Tensor squared_error(const torch::Tensor& predicted, const torch::Tensor&
 LossTerms method_loss(PolicyModel& model, const TensorBatch& b) {
   const TrainConfig& c = model->config();
   LossTerms terms;
-  const torch::Tensor state = model->encode_state(b.observations);
+  const EncodedState state = model->encode_state(b.observations);
   switch (c.method) {
     case Method::kGcbc: {
       terms.bc_goal = squared_error(model->act(state, model->encode_goal(b.futures)), b.actions).mean();
@@ -47,8 +47,8 @@ LossTerms method_loss(PolicyModel& model, const TensorBatch& b) {
       torch::NoGradGuard no_grad;
       const torch::Tensor exclude = same_label_pairs(b.episodes);
       const torch::Tensor now =
-          symmetric_infonce(state, goal, model->temporal_scale(), exclude).row_loss;
-      const torch::Tensor next = symmetric_infonce(model->encode_state(b.next_observations), goal,
+          symmetric_infonce(state.code, goal, model->temporal_scale(), exclude).row_loss;
+      const torch::Tensor next = symmetric_infonce(model->encode_state(b.next_observations).code, goal,
                                                    model->temporal_scale(), exclude)
                                      .row_loss;
       weights = ((now - next) / c.awr_beta).exp().clamp_max(c.awr_max_weight);
@@ -63,7 +63,7 @@ LossTerms method_loss(PolicyModel& model, const TensorBatch& b) {
   total = total + terms.bc_language + terms.bc_goal;
 
   if (c.method == Method::kTra || c.method == Method::kAwr) {
-    const InfoNceResult temporal = symmetric_infonce(state, future, model->temporal_scale());
+    const InfoNceResult temporal = symmetric_infonce(state.code, future, model->temporal_scale());
     terms.nce_temporal = temporal.loss;
     terms.accuracy_temporal = temporal.accuracy;
     total = total + c.alpha * temporal.loss;

@@ -30,7 +30,8 @@ void to_json(nlohmann::json& j, const TrainConfig& c) {
        {"image_size", c.image_size},
        {"latent", c.latent}, {"hidden", c.hidden},
        {"encoder_layers", c.encoder_layers}, {"head_layers", c.head_layers},
-       {"word_embedding", c.word_embedding}, {"alpha", c.alpha},
+       {"word_embedding", c.word_embedding}, {"head_features", c.head_features},
+       {"film", c.film}, {"alpha", c.alpha},
        {"alpha_task", c.alpha_task}, {"gamma", c.gamma},
        {"temperature", c.temperature}, {"awr_beta", c.awr_beta},
        {"awr_max_weight", c.awr_max_weight}, {"batch", c.batch},
@@ -61,6 +62,8 @@ void from_json(const nlohmann::json& j, TrainConfig& c) {
   read("encoder_layers", c.encoder_layers);
   read("head_layers", c.head_layers);
   read("word_embedding", c.word_embedding);
+  read("head_features", c.head_features);
+  read("film", c.film);
   read("alpha", c.alpha);
   read("alpha_task", c.alpha_task);
   read("gamma", c.gamma);

@@ -46,6 +46,8 @@ TensorBatch BatchTensors::of(const Batch& b, const PolicyModelImpl& model, bool 
   t.observations = observations(b.observations, b.images);
   // only awr's advantage reads the next observation; encoding it costs a fifth of a pixels step
   if (model.config().method == Method::kAwr) {
+    TORCH_CHECK(!b.next_observations.empty(),
+                "awr reads s_t+1: draw its batches with SamplerOptions::next_observations");
     t.next_observations = observations(b.next_observations, b.next_images);
   }
   t.futures = observations(b.futures, b.future_images);

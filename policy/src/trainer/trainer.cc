@@ -121,7 +121,8 @@ TrainStatus train(const TrainConfig& config, const Dataset& data, const TrainOpt
   const BatchTensors tensors(data, vocabulary);
   // a resumed run draws batches of its own, not a replay of the first run's
   BatchSampler sampler(data, {config.batch, config.gamma, config.per_episode,
-                              config.seed * 1000003ULL + static_cast<std::uint64_t>(start)});
+                              config.seed * 1000003ULL + static_cast<std::uint64_t>(start),
+                              /*next_observations=*/config.method == Method::kAwr});
   std::ofstream metrics;
   if (options.metrics) {
     metrics.open(*options.metrics, std::ios::app);
@@ -212,26 +213,35 @@ TrainStatus train(const TrainConfig& config, const Dataset& data, const TrainOpt
   return status;
 }
 
-AlignmentScores alignment_scores(const fs::path& checkpoint, const Dataset& data, int batch,
-                                 int batches, std::uint64_t seed) {
+HeldOutScores held_out_scores(const fs::path& checkpoint, const Dataset& data, int batch,
+                              int batches, std::uint64_t seed) {
   LoadedCheckpoint loaded = load_checkpoint(checkpoint);
   PolicyModel& model = loaded.model;
   const Vocabulary vocabulary = Vocabulary::from_words(loaded.info.vocabulary);
   const BatchTensors tensors(data, vocabulary);
   torch::NoGradGuard no_grad;
-  AlignmentScores scores;
+  HeldOutScores scores;
   const TrainConfig& c = loaded.info.config;
-  if (c.method == Method::kGcbc || c.method == Method::kLcbc) return scores;
+  const bool aligned = c.method != Method::kGcbc && c.method != Method::kLcbc;
 
   // one element per episode, so that the only right future is the element's own
-  BatchSampler sampler(data, {batch, c.gamma, 1, seed});
-  double temporal = 0;
+  BatchSampler sampler(data, {batch, c.gamma, 1, seed, c.method == Method::kAwr});
+  double temporal = 0, bc_language = 0, bc_goal = 0;
   for (int i = 0; i < batches; ++i) {
     const TensorBatch b = tensors.of(sampler.next(), *model);
-    temporal += symmetric_infonce(model->encode_state(b.observations),
-                                  model->encode_goal(b.futures), model->temporal_scale())
-                    .accuracy.item<double>();
+    const LossTerms terms = method_loss(model, b);
+    if (terms.bc_language.defined()) bc_language += terms.bc_language.item<double>();
+    if (terms.bc_goal.defined()) bc_goal += terms.bc_goal.item<double>();
+    if (aligned) {
+      temporal += symmetric_infonce(model->encode_state(b.observations).code,
+                                    model->encode_goal(b.futures), model->temporal_scale())
+                      .accuracy.item<double>();
+    }
   }
+  constexpr double kNone = std::numeric_limits<double>::quiet_NaN();
+  scores.bc_language = takes_language(c.method) ? bc_language / batches : kNone;
+  scores.bc_goal = takes_goals(c.method) ? bc_goal / batches : kNone;
+  if (!aligned) return scores;
   scores.temporal = temporal / batches;
 
   // every task's instruction as the candidates; each held-out episode's goal picks one
