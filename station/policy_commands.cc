@@ -1,5 +1,7 @@
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <deque>
 #include <filesystem>
 #include <fstream>
 #include <memory>
@@ -49,7 +51,8 @@ int run_train(int argc, char** argv) {
   Args args(argc, argv, 2,
             {"method", "mode", "data", "scene", "tasks", "steps", "out", "metrics", "batch",
              "lr", "lr-schedule", "warmup", "alpha", "alpha-task", "gamma", "latent", "hidden", "seed",
-             "threads", "per-episode", "checkpoint-every", "log-every", "holdout", "image-size"},
+             "threads", "per-episode", "checkpoint-every", "log-every", "holdout", "image-size",
+             "weight-decay", "state-noise"},
             {"resume", "include-failed", "head-features", "film"});
   policy::TrainConfig config;
   config.method = policy::parse_method(args.text("method", "tra"));
@@ -65,6 +68,8 @@ int run_train(int argc, char** argv) {
   config.gamma = real_flag(args, "gamma", config.gamma, 0.0, 0.9999);
   config.latent = static_cast<int>(args.integer("latent", config.latent, 1, 4096));
   config.hidden = static_cast<int>(args.integer("hidden", config.hidden, 1, 8192));
+  config.weight_decay = real_flag(args, "weight-decay", config.weight_decay, 0.0, 10.0);
+  config.state_noise = real_flag(args, "state-noise", config.state_noise, 0.0, 10.0);
   config.head_features = args.on("head-features");
   config.film = args.on("film");
   config.seed = static_cast<std::uint64_t>(args.integer("seed", 0));
@@ -80,8 +85,9 @@ int run_train(int argc, char** argv) {
   filter.scene = args.text("scene", "");
   if (args.has("tasks")) filter.tasks = comma_list(args.text("tasks"));
   filter.include_failed = args.on("include-failed");
-  const policy::Dataset all = policy::Dataset::load({fs::path(args.text("data", "recordings"))},
-                                                    filter, {config.mode, config.image_size});
+  std::vector<fs::path> sources;  // --data a,b: several folders or dataset files as one set
+  for (const auto& source : comma_list(args.text("data", "recordings"))) sources.push_back(source);
+  const policy::Dataset all = policy::Dataset::load(sources, filter, {config.mode, config.image_size});
   const policy::DatasetReport& report = all.report();
   std::fprintf(stderr,
                "data     %d episodes, %lld steps of scene '%s', %zu tasks (skipped: %d failed, %d "
@@ -133,12 +139,63 @@ int run_train(int argc, char** argv) {
   return 0;
 }
 
+// How a failed policy episode went: whether the object a pick and place moves was ever lifted
+// (its centre 3 cm above where it started), and whether the gripper stood still (under 1 cm of
+// travel) over the last 10 steps, as a policy stuck between two actions does.
+class FailureWatch {
+ public:
+  void observe(const sim::World& world, const std::string& object) {
+    if (!object.empty()) {
+      const double z = world.object_pose(object).position_m.z();
+      if (!start_z_) start_z_ = z;
+      rise_ = std::max(rise_, z - *start_z_);
+    }
+    recent_ee_.push_back(world.ee_position());
+    if (recent_ee_.size() > kStallSteps + 1) recent_ee_.pop_front();
+  }
+  bool lifted() const { return rise_ > 0.03; }
+  bool stalled() const {
+    if (recent_ee_.size() <= kStallSteps) return false;
+    double travel = 0;
+    for (std::size_t i = 1; i < recent_ee_.size(); ++i) {
+      travel += (recent_ee_[i] - recent_ee_[i - 1]).norm();
+    }
+    return travel < 0.01;
+  }
+
+ private:
+  static constexpr std::size_t kStallSteps = 10;
+  std::optional<double> start_z_;
+  double rise_ = 0;
+  std::deque<Eigen::Vector3d> recent_ee_;
+};
+
+// A step of --trace: the proprio after the step, the action that led to it and, for a pick and
+// place, the moved object's grasp site and its yaw.
+void write_trace_step(std::ofstream& out, const sim::World& world, const sim::Action& action,
+                      const sim::TaskProgress& progress, const std::string& task,
+                      const std::string& conditioning, std::uint64_t seed,
+                      const std::string& moved) {
+  nlohmann::json line = {{"task", task},          {"conditioning", conditioning},
+                         {"seed", seed},          {"step", world.step_index()},
+                         {"action", action},      {"proprio", world.proprio()},
+                         {"success", progress.success}};
+  if (!moved.empty()) {
+    const Eigen::Vector3d grasp = world.site_position(moved + "_grasp");
+    const Eigen::Matrix3d r = world.site_rotation(moved + "_grasp");
+    line["grasp_site"] = {grasp.x(), grasp.y(), grasp.z()};
+    line["grasp_yaw"] = std::atan2(r(1, 0), r(0, 0));
+  }
+  out << line.dump() << "\n";
+}
+
 // The first gate of issue 9: a policy's success on single-step tasks from seeds it was not
 // trained on, conditioned on each task's instruction or on the scripted expert's final state
 // from the same seed. Headless; `station eval` (issue 10) will build the full suite on it.
 int run_policy_eval(int argc, char** argv) {
   Args args(argc, argv, 2,
-            {"policy", "tasks", "seeds", "seed-start", "conditioning", "json", "video", "threads"});
+            {"policy", "tasks", "seeds", "seed-start", "conditioning", "json", "video", "threads",
+             "trace"});
   const fs::path checkpoint = args.text("policy");
   auto policy = policy::Policy::load(checkpoint);
   const policy::CheckpointInfo& info = policy->info();
@@ -162,17 +219,29 @@ int run_policy_eval(int argc, char** argv) {
   const std::optional<fs::path> video_dir =
       args.has("video") ? std::optional<fs::path>(args.text("video")) : std::nullopt;
   if (video_dir) fs::create_directories(*video_dir);
+  // --trace: one JSON line per step of every episode, to see where a policy goes wrong
+  std::ofstream trace;
+  if (args.has("trace")) {
+    trace.open(args.text("trace"));
+    if (!trace) throw std::invalid_argument("--trace '" + args.text("trace") + "': cannot write it");
+  }
 
   sim::World world(scene);
   std::unique_ptr<sim::Renderer> renderer;
   nlohmann::json table = nlohmann::json::array();
-  std::printf("%-28s %-9s %8s %8s %7s\n", "task", "cond", "success", "partial", "steps");
+  std::printf("%-28s %-9s %8s %8s %7s  %s\n", "task", "cond", "success", "partial", "steps",
+              "failures (pick and place: never lifted / lifted; stalled at the end)");
   for (const auto& id : task_ids) {
     const sim::Task task = sim::find_task(scene, id);
     for (const auto& conditioning : conditionings) {
-      int successes = 0;
+      int successes = 0, never_lifted = 0, lifted = 0, stalled = 0;
       double partial = 0, steps = 0;
       std::vector<long long> failed;
+      // what a pick and place task moves, to tell a failed grasp from a failed carry
+      const std::string moved = !task.expert.empty() &&
+                                        task.expert.front().kind == sim::ExpertStep::Kind::kPickPlace
+                                    ? task.expert.front().object
+                                    : std::string();
       for (long long i = 0; i < seeds; ++i) {
         const auto seed = static_cast<std::uint64_t>(first_seed + i);
         if (conditioning == "goal") {
@@ -187,15 +256,16 @@ int run_policy_eval(int argc, char** argv) {
         const bool filmed = video_dir && i == 0;
         std::vector<sim::Image> frames;
         std::vector<std::string> captions;
-        if (filmed) {
-          if (!renderer) renderer = std::make_unique<sim::Renderer>(world.model());
-          options.on_step = [&](const sim::World& w, const sim::Action&,
-                                const sim::TaskProgress& p) {
-            frames.push_back(renderer->render(w.data(), "over_shoulder", 320, 240));
-            captions.push_back("step " + std::to_string(w.step_index()) +
-                               (p.success ? "  success" : ""));
-          };
-        }
+        if (filmed && !renderer) renderer = std::make_unique<sim::Renderer>(world.model());
+        FailureWatch watch;
+        options.on_step = [&](const sim::World& w, const sim::Action& a, const sim::TaskProgress& p) {
+          watch.observe(w, moved);
+          if (trace.is_open()) write_trace_step(trace, w, a, p, id, conditioning, seed, moved);
+          if (!filmed) return;
+          frames.push_back(renderer->render(w.data(), "over_shoulder", 320, 240));
+          captions.push_back("step " + std::to_string(w.step_index()) +
+                             (p.success ? "  success" : ""));
+        };
         const sim::EpisodeResult e = sim::run_episode(world, task, *policy, seed, options);
         if (filmed && !frames.empty()) {
           const std::string stem =
@@ -207,18 +277,28 @@ int run_policy_eval(int argc, char** argv) {
           sim::write_png(sim::episode_sheet(frames, captions), (*video_dir / (stem + "-sheet.png")).string());
         }
         successes += e.progress.success ? 1 : 0;
-        if (!e.progress.success) failed.push_back(first_seed + i);
+        if (!e.progress.success) {
+          failed.push_back(first_seed + i);
+          if (!moved.empty()) ++(watch.lifted() ? lifted : never_lifted);
+          stalled += watch.stalled() ? 1 : 0;
+        }
         partial += e.progress.partial;
         steps += e.steps;
       }
       const double rate = static_cast<double>(successes) / static_cast<double>(seeds);
-      std::printf("%-28s %-9s %4d/%-3lld %8.2f %7.1f\n", id.c_str(), conditioning.c_str(),
+      std::printf("%-28s %-9s %4d/%-3lld %8.2f %7.1f  ", id.c_str(), conditioning.c_str(),
                   successes, seeds, partial / seeds, steps / seeds);
+      if (!moved.empty()) std::printf("%d / %d; ", never_lifted, lifted);
+      std::printf("%d stalled\n", stalled);
       std::fflush(stdout);
       table.push_back({{"task", id}, {"conditioning", conditioning}, {"seeds", seeds},
                        {"first_seed", first_seed}, {"success_rate", rate},
                        {"mean_partial", partial / seeds}, {"mean_steps", steps / seeds},
-                       {"failed_seeds", failed}});
+                       {"failed_seeds", failed}, {"failed_stalled", stalled}});
+      if (!moved.empty()) {
+        table.back()["failed_never_lifted"] = never_lifted;
+        table.back()["failed_lifted"] = lifted;
+      }
     }
   }
   if (args.has("json")) {

@@ -95,8 +95,8 @@ TEST(SymmetricInfoNce, InPixelsModeItsGradientReachesBothImageTrunks) {
   config.hidden = 16;
   PolicyModel model(config, 7, 10);
   auto images = [] { return torch::randint(0, 256, {6, 16, 16, 3}, torch::kLong).to(torch::kUInt8); };
-  const Observations s = augment(model->observe(torch::randn({6, 7}), images()));
-  const Observations future = augment(model->observe(torch::randn({6, 7}), images()));
+  const Observations s = augment(model->observe(torch::randn({6, 7}), images()), 0.0);
+  const Observations future = augment(model->observe(torch::randn({6, 7}), images()), 0.0);
   symmetric_infonce(model->encode_state(s).code, model->encode_goal(future), model->temporal_scale())
       .loss.backward();
   for (const char* trunk : {"state_images", "goal_images"}) {
@@ -108,6 +108,14 @@ TEST(SymmetricInfoNce, InPixelsModeItsGradientReachesBothImageTrunks) {
     }
     EXPECT_GT(gradient, 0.0) << trunk;
   }
+}
+
+TEST(Augment, StateNoiseHasTheAskedStandardDeviationAndZeroLeavesTheStateAlone) {
+  const Observations o{torch::randn({4096, 16}), {}};
+  EXPECT_TRUE(torch::equal(augment(o, 0.0).vector, o.vector));
+  const torch::Tensor noise = augment(o, 0.1).vector - o.vector;
+  EXPECT_NEAR(noise.std().item<double>(), 0.1, 0.005);
+  EXPECT_NEAR(noise.mean().item<double>(), 0.0, 0.005);
 }
 
 TEST(GeometricOffset, HasTheMeanOneOverOneMinusGamma) {

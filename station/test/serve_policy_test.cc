@@ -8,6 +8,7 @@
 
 #include <array>
 #include <chrono>
+#include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
@@ -274,6 +275,58 @@ TEST_F(ServePolicyTest, ListsTheLoadedPoliciesAndTheirTrainingCurves) {
   EXPECT_TRUE(curve.back()["loss"].is_number());
   EXPECT_TRUE(curve.back()["accuracy_temporal"].is_number());
   EXPECT_EQ(get_json("/api/policies/nope/metrics", 404)["error"], "no policy 'nope' is loaded");
+}
+
+// `station policy-eval` headless on the same checkpoint: every seed accounted for, failures of
+// a pick and place sorted into never lifted and lifted, and --trace one line per step.
+TEST_F(ServePolicyTest, PolicyEvalSortsItsFailuresAndTracesEveryStep) {
+  const std::string station = STATION_BINARY;
+  const std::string table = (*dir_ / "eval.json").string(), trace = (*dir_ / "trace.jsonl").string();
+  const auto [status, output] =
+      run(station + " policy-eval --policy " + (*dir_ / "tiny-tra.pt").string() +
+          " --tasks open_drawer,put_mushroom_in_drawer --seeds 2 --conditioning language" +
+          " --threads 1 --json " + table + " --trace " + trace);
+  ASSERT_EQ(status, 0) << output;
+  EXPECT_NE(output.find("never lifted / lifted"), std::string::npos) << output;
+  std::ifstream table_file(table);
+  const json results = json::parse(table_file)["results"];
+  ASSERT_EQ(results.size(), 2u) << results.dump();
+  std::map<std::string, int> trace_steps_expected;
+  for (const json& r : results) {
+    const auto failed = static_cast<int>(r["failed_seeds"].size());
+    EXPECT_LE(r["failed_stalled"].get<int>(), failed) << r.dump();
+    if (r["task"] == "put_mushroom_in_drawer") {
+      EXPECT_EQ(r["failed_never_lifted"].get<int>() + r["failed_lifted"].get<int>(), failed)
+          << r.dump();
+    } else {
+      EXPECT_FALSE(r.contains("failed_never_lifted")) << "a drawer lifts nothing: " << r.dump();
+    }
+    trace_steps_expected[r["task"]] =
+        static_cast<int>(std::lround(r["mean_steps"].get<double>() * r["seeds"].get<double>()));
+  }
+  std::ifstream trace_file(trace);
+  std::map<std::string, int> trace_steps;
+  std::map<std::pair<std::string, std::uint64_t>, int> last_step;
+  for (std::string line; std::getline(trace_file, line);) {
+    const json step = json::parse(line);
+    const std::string task = step["task"];
+    ++trace_steps[task];
+    int& last = last_step[{task, step["seed"].get<std::uint64_t>()}];
+    EXPECT_EQ(step["step"].get<int>(), last + 1) << "steps in order, none missing: " << line;
+    last = step["step"].get<int>();
+    EXPECT_EQ(step["action"].size(), 7u) << line;
+    EXPECT_EQ(step["proprio"].size(), 7u) << line;
+    EXPECT_EQ(step.contains("grasp_site"), task == "put_mushroom_in_drawer") << line;
+  }
+  EXPECT_EQ(trace_steps, trace_steps_expected);
+
+  const auto [bad_status, bad_output] =
+      run(station + " policy-eval --policy " + (*dir_ / "tiny-tra.pt").string() +
+          " --seeds 1 --trace /nonexistent/dir/trace.jsonl");
+  EXPECT_NE(bad_status, 0);
+  EXPECT_NE(bad_output.find("--trace '/nonexistent/dir/trace.jsonl': cannot write it"),
+            std::string::npos)
+      << bad_output;
 }
 
 TEST_F(ServePolicyTest, LanguageAndGoalConditionedEpisodesAreRecorded) {

@@ -50,6 +50,11 @@ struct TrainConfig {
   double temperature = 0.07;  ///< initial temperature of the learned NCE scale
   double awr_beta = 1.0;
   double awr_max_weight = 20.0;
+  /// Decoupled weight decay (AdamW) when above 0; plain Adam, as the paper trains, at 0.
+  double weight_decay = 0.0;
+  /// State mode: the standard deviation of Gaussian noise added to every normalised
+  /// observation value in training (phi's, psi's and the goals' inputs alike); 0 adds none.
+  double state_noise = 0.0;
   int batch = 128;
   int per_episode = 2;  ///< batch elements drawn from one episode (SamplerOptions)
   double learning_rate = 3e-4;

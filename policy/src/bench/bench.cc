@@ -89,7 +89,7 @@ RawBatch synthetic_batch(const TrainingBenchOptions& o) {
 TensorBatch observed(const PolicyModelImpl& model, const RawBatch& r, bool augmented) {
   auto observe = [&](int k) {
     const Observations o = model.observe(r.vectors[k], r.images[k]);
-    return augmented ? augment(o) : o;
+    return augmented ? augment(o, model.config().state_noise) : o;
   };
   TensorBatch t;
   t.observations = observe(0);

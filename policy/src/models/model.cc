@@ -66,8 +66,11 @@ torch::Tensor ImageEncoderImpl::forward(const torch::Tensor& images) {
   return net_->forward(images.contiguous(torch::MemoryFormat::ChannelsLast));
 }
 
-Observations augment(const Observations& o, int shift) {
-  if (!o.images.defined()) return o;
+Observations augment(const Observations& o, double state_noise, int shift) {
+  if (!o.images.defined()) {
+    if (state_noise <= 0) return o;
+    return {o.vector + torch::randn_like(o.vector) * state_noise, {}};
+  }
   const std::int64_t batch = o.images.size(0), side = o.images.size(2);
   namespace F = torch::nn::functional;
   const torch::Tensor padded =

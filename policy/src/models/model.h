@@ -131,10 +131,11 @@ class PolicyModelImpl : public torch::nn::Module {
 };
 TORCH_MODULE(PolicyModel);
 
-/// Pixels-mode data augmentation of observations in training (DrQ's shift and a colour
-/// jitter), drawn from torch's generator: each image shifted by up to `shift` pixels (edges
+/// Data augmentation of observations in training, drawn from torch's generator. Pixels mode:
+/// DrQ's shift and a colour jitter, each image shifted by up to `shift` pixels (edges
 /// repeated), its brightness offset by up to +-0.1 and its contrast scaled by 0.8 to 1.2.
-/// Returns state-mode observations unchanged.
-Observations augment(const Observations& observations, int shift = 4);
+/// State mode: Gaussian noise of standard deviation `state_noise` on every normalised value
+/// (none at 0).
+Observations augment(const Observations& observations, double state_noise, int shift = 4);
 
 }  // namespace tra::policy

@@ -34,7 +34,8 @@ void to_json(nlohmann::json& j, const TrainConfig& c) {
        {"film", c.film}, {"alpha", c.alpha},
        {"alpha_task", c.alpha_task}, {"gamma", c.gamma},
        {"temperature", c.temperature}, {"awr_beta", c.awr_beta},
-       {"awr_max_weight", c.awr_max_weight}, {"batch", c.batch},
+       {"awr_max_weight", c.awr_max_weight}, {"weight_decay", c.weight_decay},
+       {"state_noise", c.state_noise}, {"batch", c.batch},
        {"per_episode", c.per_episode}, {"learning_rate", c.learning_rate},
        {"warmup_steps", c.warmup_steps}, {"lr_schedule", c.lr_schedule}, {"steps", c.steps},
        {"threads", c.threads}, {"seed", c.seed},
@@ -70,6 +71,8 @@ void from_json(const nlohmann::json& j, TrainConfig& c) {
   read("temperature", c.temperature);
   read("awr_beta", c.awr_beta);
   read("awr_max_weight", c.awr_max_weight);
+  read("weight_decay", c.weight_decay);
+  read("state_noise", c.state_noise);
   read("batch", c.batch);
   read("per_episode", c.per_episode);
   read("learning_rate", c.learning_rate);

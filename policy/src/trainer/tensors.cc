@@ -40,7 +40,7 @@ TensorBatch BatchTensors::of(const Batch& b, const PolicyModelImpl& model, bool 
   auto observations = [&](const std::vector<float>& values, const std::vector<std::uint8_t>& images) {
     const Observations o = model.observe(
         matrix(values, d), b.image_size > 0 ? image_tensor(images.data(), k, b.image_size) : torch::Tensor());
-    return augmented ? augment(o) : o;
+    return augmented ? augment(o, model.config().state_noise) : o;
   };
   TensorBatch t;
   t.observations = observations(b.observations, b.images);

@@ -55,6 +55,7 @@ void validate(const TrainConfig& c) {
   require(c.temperature > 0, "temperature must be positive");
   require(c.awr_beta > 0, "awr_beta must be positive");
   require(c.threads >= 1, "threads must be at least 1");
+  require(c.weight_decay >= 0 && c.state_noise >= 0, "weight_decay and state_noise must not be negative");
   require(c.lr_schedule == "constant" || c.lr_schedule == "cosine",
           "lr_schedule '" + c.lr_schedule + "': expected 'constant' or 'cosine'");
   require(c.checkpoint_every >= 1 && c.log_every >= 1, "checkpoint_every and log_every must be at least 1");
@@ -91,7 +92,16 @@ TrainStatus train(const TrainConfig& config, const Dataset& data, const TrainOpt
   const Normalisation observations = data.observation_normalisation();
   const Normalisation actions = data.action_normalisation();
   model->set_normalisation(observations.mean, observations.std, actions.mean, actions.std);
-  torch::optim::Adam optimizer(model->parameters(), torch::optim::AdamOptions(config.learning_rate));
+  std::unique_ptr<torch::optim::Optimizer> optimizer_owner;
+  if (config.weight_decay > 0) {
+    optimizer_owner = std::make_unique<torch::optim::AdamW>(
+        model->parameters(),
+        torch::optim::AdamWOptions(config.learning_rate).weight_decay(config.weight_decay));
+  } else {
+    optimizer_owner = std::make_unique<torch::optim::Adam>(
+        model->parameters(), torch::optim::AdamOptions(config.learning_rate));
+  }
+  torch::optim::Optimizer& optimizer = *optimizer_owner;
 
   long long start = 0;
   std::error_code error;
@@ -149,7 +159,7 @@ TrainStatus train(const TrainConfig& config, const Dataset& data, const TrainOpt
             : 1.0;
     const double learning_rate = config.learning_rate * warmup * decay;
     for (auto& group : optimizer.param_groups()) {
-      static_cast<torch::optim::AdamOptions&>(group.options()).lr(learning_rate);
+      group.options().set_lr(learning_rate);
     }
     const TensorBatch batch = tensors.of(sampler.next(), *model, /*augmented=*/true);
     const LossTerms terms = method_loss(model, batch);
