@@ -224,6 +224,13 @@ int run_demos(int argc, char** argv) {
   return 0;
 }
 
+std::string failure_reason(const sim::EpisodeResult& e) {
+  for (const auto& g : e.progress.sub_goals) {
+    if (!g.met) return g.why_not.empty() ? g.description + ": not met" : g.why_not;
+  }
+  return e.error ? "simulation error" : "not settled long enough";
+}
+
 int run_expert_eval(int argc, char** argv) {
   Args args(argc, argv, 2, {"scene", "task", "seeds", "seed-start", "json"}, {"trace"});
   const long long seeds = args.integer("seeds", 50, 1, 100000);
@@ -248,14 +255,7 @@ int run_expert_eval(int argc, char** argv) {
       successes += e.progress.success ? 1 : 0;
       if (!e.progress.success) {
         failed.push_back(seed);
-        std::string reason = e.error ? "simulation error" : "not settled long enough";
-        for (const auto& g : e.progress.sub_goals) {
-          if (!g.met) {
-            reason = g.why_not.empty() ? g.description + ": not met" : g.why_not;
-            break;
-          }
-        }
-        ++failure_reasons[reason];
+        ++failure_reasons[failure_reason(e)];
       }
       partial += e.progress.partial;
       steps += e.steps;

@@ -1,6 +1,15 @@
 #pragma once
 
+#include <string>
+
+#include "sim/episode.h"
+
 namespace tra::station {
+
+/// Why a failed episode failed, as evaluation tables count it: the first unmet sub-goal's
+/// explanation (or its description), "simulation error", or "not settled long enough" when
+/// every sub-goal is met but not for long enough.
+std::string failure_reason(const sim::EpisodeResult& episode);
 
 // Each subcommand parses argv from index 2 and returns the process exit code. Bad flags throw
 // std::invalid_argument, bad scene or task input tra::sim::InputError; main reports them.

@@ -4,6 +4,7 @@
 #include <deque>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <memory>
 #include <optional>
 #include <sstream>
@@ -237,6 +238,7 @@ int run_policy_eval(int argc, char** argv) {
       int successes = 0, never_lifted = 0, lifted = 0, stalled = 0;
       double partial = 0, steps = 0;
       std::vector<long long> failed;
+      std::map<std::string, int> failure_reasons;
       // what a pick and place task moves, to tell a failed grasp from a failed carry
       const std::string moved = !task.expert.empty() &&
                                         task.expert.front().kind == sim::ExpertStep::Kind::kPickPlace
@@ -279,6 +281,7 @@ int run_policy_eval(int argc, char** argv) {
         successes += e.progress.success ? 1 : 0;
         if (!e.progress.success) {
           failed.push_back(first_seed + i);
+          ++failure_reasons[failure_reason(e)];
           if (!moved.empty()) ++(watch.lifted() ? lifted : never_lifted);
           stalled += watch.stalled() ? 1 : 0;
         }
@@ -290,11 +293,15 @@ int run_policy_eval(int argc, char** argv) {
                   successes, seeds, partial / seeds, steps / seeds);
       if (!moved.empty()) std::printf("%d / %d; ", never_lifted, lifted);
       std::printf("%d stalled\n", stalled);
+      for (const auto& [reason, count] : failure_reasons) {
+        std::printf("    %d failed: %s\n", count, reason.c_str());
+      }
       std::fflush(stdout);
       table.push_back({{"task", id}, {"conditioning", conditioning}, {"seeds", seeds},
                        {"first_seed", first_seed}, {"success_rate", rate},
                        {"mean_partial", partial / seeds}, {"mean_steps", steps / seeds},
-                       {"failed_seeds", failed}, {"failed_stalled", stalled}});
+                       {"failed_seeds", failed}, {"failed_stalled", stalled},
+                       {"failure_reasons", failure_reasons}});
       if (!moved.empty()) {
         table.back()["failed_never_lifted"] = never_lifted;
         table.back()["failed_lifted"] = lifted;

@@ -295,6 +295,12 @@ TEST_F(ServePolicyTest, PolicyEvalSortsItsFailuresAndTracesEveryStep) {
   for (const json& r : results) {
     const auto failed = static_cast<int>(r["failed_seeds"].size());
     EXPECT_LE(r["failed_stalled"].get<int>(), failed) << r.dump();
+    int explained = 0;
+    for (const auto& [reason, count] : r["failure_reasons"].items()) {
+      EXPECT_FALSE(reason.empty()) << r.dump();
+      explained += count.get<int>();
+    }
+    EXPECT_EQ(explained, failed) << "every failure has its reason: " << r.dump();
     if (r["task"] == "put_mushroom_in_drawer") {
       EXPECT_EQ(r["failed_never_lifted"].get<int>() + r["failed_lifted"].get<int>(), failed)
           << r.dump();
