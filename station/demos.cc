@@ -172,6 +172,14 @@ DemoCounts record_demos(const sim::Scene& scene, const DemoPlan& plan, EpisodeIn
   }
   DemoCounts counts;
   std::vector<WorkItem> items;
+  if (plan.seed_stride != 0 &&
+      plan.seed_stride < static_cast<std::uint64_t>(plan.episodes_per_task)) {
+    throw std::invalid_argument("record_demos: a seed stride of " +
+                                std::to_string(plan.seed_stride) + " overlaps the " +
+                                std::to_string(plan.episodes_per_task) +
+                                " seeds of each task; give 0 or at least " +
+                                std::to_string(plan.episodes_per_task));
+  }
   for (std::size_t t = 0; t < plan.tasks.size(); ++t) {
     if (plan.tasks[t].scene != scene.name) {
       throw std::invalid_argument("record_demos: task '" + plan.tasks[t].id +
@@ -180,7 +188,7 @@ DemoCounts record_demos(const sim::Scene& scene, const DemoPlan& plan, EpisodeIn
     }
     counts.tasks.push_back({plan.tasks[t].id, 0, 0});
     for (int i = 0; i < plan.episodes_per_task; ++i) {
-      items.push_back({t, plan.first_seed + static_cast<std::uint64_t>(i)});
+      items.push_back({t, plan.first_seed + t * plan.seed_stride + static_cast<std::uint64_t>(i)});
     }
   }
 

@@ -30,13 +30,18 @@ std::vector<sim::Task> select_demo_tasks(const sim::Scene& scene,
 /// std::invalid_argument naming --noise for anything else.
 double parse_noise_flag(const std::string& text);
 
-/// What a `station demos` run records: for every task, one expert episode from each of the
-/// seeds first_seed .. first_seed + episodes_per_task - 1.
+/// What a `station demos` run records: for the t-th task, one expert episode from each of the
+/// seeds first_seed + t seed_stride .. that + episodes_per_task - 1.
 struct DemoPlan {
   /// Tasks of one scene.
   std::vector<sim::Task> tasks;
   int episodes_per_task = 10;
   std::uint64_t first_seed = 0;
+  /// 0: every task gets the same seeds, so a seed's start layout is seen with every task. A
+  /// stride of at least episodes_per_task gives each task layouts of its own, which is what
+  /// a policy needs to generalise over layouts (policy/RESULTS.md). record_demos refuses a
+  /// stride between 0 and episodes_per_task, whose seed ranges would partly overlap.
+  std::uint64_t seed_stride = 0;
   /// Worker threads, each with its own World and (when frames are recorded) Renderer.
   int workers = 1;
   /// How each episode is recorded; empty cameras record no frames and create no renderer.

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <map>
+#include <set>
 #include <utility>
 
 #include "expert_recording.h"
@@ -257,6 +258,32 @@ TEST_F(RecordDemosTest, TheSameEpisodesWhateverTheNumberOfWorkers) {
   ASSERT_EQ(by_workers[1].size(), 3u);
   EXPECT_EQ(by_workers[1].count({"close_drawer", 5}), 1u);
   EXPECT_TRUE(by_workers[1] == by_workers[3]);
+}
+
+TEST_F(RecordDemosTest, ASeedStrideGivesEachTaskSeedsOfItsOwn) {
+  const sim::Scene scene = sim::load_scene("drawer");
+  DemoPlan plan;
+  plan.tasks = select_demo_tasks(scene, std::nullopt, "open_drawer,close_drawer");
+  plan.episodes_per_task = 2;
+  plan.first_seed = 7;
+  plan.seed_stride = 100;
+  plan.recording = state_only(0.0);
+  EpisodeIndex index(dir_);
+  record_demos(scene, plan, index, {});
+  std::set<std::pair<std::string, std::uint64_t>> seeds;
+  for (const auto& [key, trajectory] : read_folder(dir_)) seeds.insert(key);
+  EXPECT_EQ(seeds, (std::set<std::pair<std::string, std::uint64_t>>{
+                       {"open_drawer", 7}, {"open_drawer", 8}, {"close_drawer", 107}, {"close_drawer", 108}}));
+
+  plan.seed_stride = 1;  // task 2's first seed would be task 1's second
+  try {
+    record_demos(scene, plan, index, {});
+    FAIL() << "an overlapping stride is taken";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("a seed stride of 1 overlaps the 2 seeds of each task"),
+              std::string::npos)
+        << e.what();
+  }
 }
 
 TEST_F(RecordDemosTest, RefusesATaskOfAnotherScene) {
