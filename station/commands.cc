@@ -227,7 +227,11 @@ int run_demos(int argc, char** argv) {
 
 std::string failure_reason(const sim::EpisodeResult& e) {
   for (const auto& g : e.progress.sub_goals) {
-    if (!g.met) return g.why_not.empty() ? g.description + ": not met" : g.why_not;
+    if (g.met) continue;
+    if (g.why_not.empty()) return g.description + ": not met";
+    // "banana is not over plate (17.1 cm from its middle, ...)": the measurements make every
+    // episode's text its own, so a table counts the reason without them
+    return g.why_not.substr(0, g.why_not.find(" ("));
   }
   return e.error ? "simulation error" : "not settled long enough";
 }

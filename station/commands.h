@@ -7,8 +7,9 @@
 namespace tra::station {
 
 /// Why a failed episode failed, as evaluation tables count it: the first unmet sub-goal's
-/// explanation (or its description), "simulation error", or "not settled long enough" when
-/// every sub-goal is met but not for long enough.
+/// explanation without its parenthesised measurements (or the sub-goal's description),
+/// "simulation error", or "not settled long enough" when every sub-goal is met but not for
+/// long enough.
 std::string failure_reason(const sim::EpisodeResult& episode);
 
 // Each subcommand parses argv from index 2 and returns the process exit code. Bad flags throw

@@ -298,6 +298,7 @@ TEST_F(ServePolicyTest, PolicyEvalSortsItsFailuresAndTracesEveryStep) {
     int explained = 0;
     for (const auto& [reason, count] : r["failure_reasons"].items()) {
       EXPECT_FALSE(reason.empty()) << r.dump();
+      EXPECT_EQ(reason.find(" ("), std::string::npos) << "counted without measurements: " << reason;
       explained += count.get<int>();
     }
     EXPECT_EQ(explained, failed) << "every failure has its reason: " << r.dump();
