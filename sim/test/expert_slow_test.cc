@@ -9,15 +9,12 @@
 #include "sim/expert.h"
 #include "sim/task.h"
 
+#include "task_case.h"
+
 namespace tra::sim {
 namespace {
 
-struct TaskCase {
-  std::string scene;
-  std::string task;
-};
-
-void PrintTo(const TaskCase& c, std::ostream* os) { *os << c.scene << "/" << c.task; }
+using test::TaskCase;
 
 std::vector<TaskCase> every_task() {
   std::vector<TaskCase> cases;
@@ -59,12 +56,7 @@ TEST_P(ExpertSuccess, MeetsTheSuccessBar) {
 }
 
 INSTANTIATE_TEST_SUITE_P(EveryTask, ExpertSuccess, ::testing::ValuesIn(every_task()),
-                         [](const ::testing::TestParamInfo<TaskCase>& param) {
-                           std::string name = param.param.scene;
-                           name += "__";
-                           name += param.param.task;
-                           return name;
-                         });
+                         test::task_case_name);
 
 }  // namespace
 }  // namespace tra::sim

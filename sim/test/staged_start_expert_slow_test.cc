@@ -10,15 +10,12 @@
 #include "sim/expert.h"
 #include "sim/staged_start.h"
 
+#include "task_case.h"
+
 namespace tra::sim {
 namespace {
 
-struct TaskCase {
-  std::string scene;
-  std::string task;
-};
-
-void PrintTo(const TaskCase& c, std::ostream* os) { *os << c.scene << "/" << c.task; }
+using test::TaskCase;
 
 std::vector<TaskCase> staged_tasks() {
   std::vector<TaskCase> cases;
@@ -80,9 +77,7 @@ TEST_P(ExpertFromStagedStarts, MeetsTheSuccessBar) {
 
 INSTANTIATE_TEST_SUITE_P(EveryStagedTask, ExpertFromStagedStarts,
                          ::testing::ValuesIn(staged_tasks()),
-                         [](const ::testing::TestParamInfo<TaskCase>& param) {
-                           return param.param.scene + "__" + param.param.task;
-                         });
+                         test::task_case_name);
 
 }  // namespace
 }  // namespace tra::sim

@@ -39,6 +39,14 @@ const Task& task_named(const std::vector<Task>& tasks, const std::string& id) {
   throw InputError("no task '" + id + "'");
 }
 
+// The ids of the tasks whose goals a staged start of task `id` may set up, in the scene's order.
+std::vector<std::string> stageable_ids(const Scene& scene, const std::vector<Task>& tasks,
+                                       const std::string& id) {
+  std::vector<std::string> ids;
+  for (const Task* t : stageable_goals(scene, task_named(tasks, id), tasks)) ids.push_back(t->id);
+  return ids;
+}
+
 class StagedScene : public ::testing::TestWithParam<std::string> {
  protected:
   Scene scene_ = load_scene(GetParam());
@@ -243,11 +251,7 @@ INSTANTIATE_TEST_SUITE_P(Scenes, StagedScene, ::testing::ValuesIn(kStagedScenes)
 TEST(StageableGoals, InTheKitchenEveryOtherFoodsGoalButNotTheTasksOwnFood) {
   const Scene scene = load_scene("semantic_generalization");
   const std::vector<Task> tasks = load_tasks(scene);
-  std::vector<std::string> ids;
-  for (const Task* t : stageable_goals(scene, task_named(tasks, "put_sushi_in_bowl"), tasks)) {
-    ids.push_back(t->id);
-  }
-  EXPECT_EQ(ids, (std::vector<std::string>{"put_corn_in_bowl", "put_corn_on_plate",
+  EXPECT_EQ(stageable_ids(scene, tasks, "put_sushi_in_bowl"), (std::vector<std::string>{"put_corn_in_bowl", "put_corn_on_plate",
                                            "put_banana_in_bowl", "put_banana_on_plate",
                                            "put_mushroom_in_bowl", "put_mushroom_on_plate"}));
 }
@@ -255,11 +259,7 @@ TEST(StageableGoals, InTheKitchenEveryOtherFoodsGoalButNotTheTasksOwnFood) {
 TEST(StageableGoals, AtTheDrawerTheMushroomGoesInUnlessItIsTheTasksOwnOrTheDrawerIsFixed) {
   const Scene scene = load_scene("drawer");
   const std::vector<Task> tasks = load_tasks(scene);
-  auto ids_for = [&](const std::string& id) {
-    std::vector<std::string> ids;
-    for (const Task* t : stageable_goals(scene, task_named(tasks, id), tasks)) ids.push_back(t->id);
-    return ids;
-  };
+  auto ids_for = [&](const std::string& id) { return stageable_ids(scene, tasks, id); };
   EXPECT_EQ(ids_for("open_drawer"), std::vector<std::string>{"put_mushroom_in_drawer"});
   EXPECT_EQ(ids_for("close_drawer"), std::vector<std::string>{"put_mushroom_in_drawer"});
   // its own mushroom, and a drawer its start opens: nothing else there is to stage
@@ -270,22 +270,16 @@ TEST(StageableGoals, ADrawerOpenedAndAnObjectPutInAnAreaAreStaged) {
   // the dependency scene's pepper goes to a corner; the drawer opens for another task
   const Scene scene = load_scene("dependency");
   const std::vector<Task> tasks = load_tasks(scene);
-  std::set<std::string> ids;
-  for (const Task* t : stageable_goals(scene, task_named(tasks, "put_corn_on_plate"), tasks)) {
-    ids.insert(t->id);
-  }
-  EXPECT_EQ(ids, (std::set<std::string>{"open_drawer", "take_mushroom_out_of_drawer",
+  const std::vector<std::string> ids = stageable_ids(scene, tasks, "put_corn_on_plate");
+  EXPECT_EQ(std::set<std::string>(ids.begin(), ids.end()), (std::set<std::string>{"open_drawer", "take_mushroom_out_of_drawer",
                                         "move_pepper_bottom_right", "put_sushi_in_pot"}));
 }
 
 TEST(StageableGoals, NothingIsPutOnATowelThatTheTaskSweeps) {
   const Scene scene = load_scene("task_generalization");
   const std::vector<Task> tasks = load_tasks(scene);
-  std::set<std::string> ids;
-  for (const Task* t : stageable_goals(scene, task_named(tasks, "sweep_towel_a_right"), tasks)) {
-    ids.insert(t->id);
-  }
-  EXPECT_EQ(ids, (std::set<std::string>{"put_spoon_a_on_plate_a", "put_spoon_a_on_plate_b",
+  const std::vector<std::string> ids = stageable_ids(scene, tasks, "sweep_towel_a_right");
+  EXPECT_EQ(std::set<std::string>(ids.begin(), ids.end()), (std::set<std::string>{"put_spoon_a_on_plate_a", "put_spoon_a_on_plate_b",
                                         "put_spoon_a_on_towel_b", "put_spoon_b_on_plate_a",
                                         "put_spoon_b_on_plate_b", "put_spoon_b_on_towel_b"}));
 }
