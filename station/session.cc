@@ -8,12 +8,14 @@
 #include <condition_variable>
 #include <cstdio>
 #include <deque>
+#include <future>
 #include <limits>
 #include <mutex>
 #include <thread>
 
 #include "clock.h"
 #include "goal_gallery.h"
+#include "policy_thread.h"
 #include "policy/config.h"
 #include "sim/error.h"
 #include "sim/expert.h"
@@ -98,36 +100,75 @@ struct GoalRepresentation {
   std::vector<float> psi;
 };
 
-// A loaded policy driving one episode. Each act() is one inference, timed; beside it the driver
-// follows TRA's alignment phi(s).z and the gallery goal whose psi is nearest phi(s), for the
-// live page.
-class PolicyDriver final : public sim::Driver {
+// One control step of a policy episode, computed on the policy thread: the action, and beside it
+// TRA's alignment phi(s).z and the gallery goal whose psi is nearest phi(s), for the live page.
+struct PolicyStep {
+  sim::Action action{};
+  double inference_ms = 0, telemetry_ms = 0;
+  double alignment = std::numeric_limits<double>::quiet_NaN();
+  std::string nearest_goal;
+  double nearest_similarity = std::numeric_limits<double>::quiet_NaN();
+};
+
+PolicyStep infer_step(policy::Policy& policy, const std::vector<GoalRepresentation>& gallery,
+                      const sim::World& world) {
+  PolicyStep step;
+  const auto began = Clock::now();
+  step.action = policy.act(world);
+  step.inference_ms = milliseconds_since(began);
+  const auto telemetry_began = Clock::now();
+  step.alignment = policy.alignment(world);
+  if (!gallery.empty()) {
+    const std::vector<float> phi = policy.state_representation(world);
+    double best = -std::numeric_limits<double>::infinity();
+    for (const GoalRepresentation& goal : gallery) {
+      if (goal.psi.size() != phi.size()) continue;
+      double dot = 0;
+      for (std::size_t i = 0; i < phi.size(); ++i) dot += static_cast<double>(phi[i]) * goal.psi[i];
+      if (dot > best) {
+        best = dot;
+        step.nearest_goal = goal.task;
+      }
+    }
+    step.nearest_similarity = best;
+  }
+  step.telemetry_ms = milliseconds_since(telemetry_began);
+  return step;
+}
+
+// A loaded policy driving one episode, as the simulation thread sees it: what it was conditioned
+// on, the step being inferred on the policy thread, and the telemetry of the steps so far.
+class PolicyDriver final {
  public:
   PolicyDriver(policy::Policy& policy, std::string conditioning, std::string goal_task,
                std::vector<GoalRepresentation> gallery)
       : policy_(policy),
         conditioning_(std::move(conditioning)),
         goal_task_(std::move(goal_task)),
-        gallery_(std::move(gallery)) {}
+        gallery_(std::make_shared<const std::vector<GoalRepresentation>>(std::move(gallery))) {}
 
-  sim::Action act(const sim::World& world) override {
-    const auto began = Clock::now();
-    const sim::Action action = policy_.act(world);
-    last_inference_ms_ = milliseconds_since(began);
-    total_inference_ms_ += last_inference_ms_;
-    max_inference_ms_ = std::max(max_inference_ms_, last_inference_ms_);
-    ++inferences_;
-    const auto telemetry_began = Clock::now();
-    alignment_.push_back(policy_.alignment(world));
-    if (!gallery_.empty()) follow_nearest_goal(world);
-    last_telemetry_ms_ = milliseconds_since(telemetry_began);
-    return action;
-  }
-  std::string name() const override { return policy_.name(); }
-
+  policy::Policy& policy() const { return policy_; }
+  std::shared_ptr<const std::vector<GoalRepresentation>> gallery() const { return gallery_; }
+  std::string name() const { return policy_.name(); }
   const std::string& checkpoint() const { return policy_.info().id; }
   const std::string& conditioning() const { return conditioning_; }
   const std::string& goal_task() const { return goal_task_; }
+
+  // the step the policy thread is inferring, if any
+  std::optional<std::future<PolicyStep>> pending;
+
+  void record(const PolicyStep& step) {
+    last_inference_ms_ = step.inference_ms;
+    total_inference_ms_ += step.inference_ms;
+    max_inference_ms_ = std::max(max_inference_ms_, step.inference_ms);
+    ++inferences_;
+    alignment_.push_back(step.alignment);
+    if (!step.nearest_goal.empty()) {
+      nearest_goal_ = step.nearest_goal;
+      nearest_similarity_ = step.nearest_similarity;
+    }
+    last_telemetry_ms_ = step.telemetry_ms;
+  }
 
   // what status.episode.policy says (API.md)
   json telemetry() const {
@@ -144,7 +185,7 @@ class PolicyDriver final : public sim::Driver {
             {"alignment", alignment},
             {"nearest_goal", nearest_goal_.empty() ? json(nullptr) : json(nearest_goal_)},
             {"nearest_goal_similarity", finite_or_null(nearest_similarity_)},
-            {"gallery_goals", gallery_.size()}};
+            {"gallery_goals", gallery_->size()}};
   }
   // what episode_ended says of the policy
   json summary() const {
@@ -159,24 +200,9 @@ class PolicyDriver final : public sim::Driver {
  private:
   double mean_inference_ms() const { return total_inference_ms_ / std::max(1, inferences_); }
 
-  void follow_nearest_goal(const sim::World& world) {
-    const std::vector<float> phi = policy_.state_representation(world);
-    double best = -std::numeric_limits<double>::infinity();
-    for (const GoalRepresentation& goal : gallery_) {
-      if (goal.psi.size() != phi.size()) continue;
-      double dot = 0;
-      for (std::size_t i = 0; i < phi.size(); ++i) dot += static_cast<double>(phi[i]) * goal.psi[i];
-      if (dot > best) {
-        best = dot;
-        nearest_goal_ = goal.task;
-      }
-    }
-    nearest_similarity_ = best;
-  }
-
   policy::Policy& policy_;
   std::string conditioning_, goal_task_;
-  std::vector<GoalRepresentation> gallery_;
+  std::shared_ptr<const std::vector<GoalRepresentation>> gallery_;
   std::vector<double> alignment_;
   std::string nearest_goal_;
   double nearest_similarity_ = std::numeric_limits<double>::quiet_NaN();
@@ -195,13 +221,14 @@ struct Session::Impl {
   EpisodeIndex& index;
   EventSink events;
   std::function<int()> viewer_count;
-  PolicyList policies;  // used by the simulation thread only
+  PolicyList policies;  // called on the policy thread only (their info() on any)
 
   // the command queue, shared with the network thread
   mutable std::mutex mutex;
   std::condition_variable wake;
   std::deque<SessionCommand> commands;
   bool stopping = false;
+  std::uint64_t policy_steps_done = 0;  // policy-thread steps finished, in submission order
   std::string scene_name;  // guarded by mutex for scene()
   std::atomic<int> started{0};
 
@@ -235,13 +262,21 @@ struct Session::Impl {
     int step_limit = 0;
     Clock::time_point started;
     sim::TaskProgress progress;
-    PolicyDriver* policy = nullptr;  // the driver, when a policy drives
+    std::unique_ptr<PolicyDriver> policy;  // when a policy drives (then `driver` is null)
+    std::uint64_t policy_ticket = 0;       // the number of the step it waits for
+    bool driven() const { return driver || policy; }
   };
   std::optional<Episode> episode;
   std::size_t autorun_task = 0;
 
   Clock::time_point last_status{}, last_snapshot{};
+  std::uint64_t policy_steps_submitted = 0;
   std::thread thread;
+
+  // the live world's state as the policy thread reads it; touched on that thread only
+  std::optional<sim::World> policy_world;
+  // last, so that it stops (and no call of its can touch the rest) before anything else goes
+  PolicyThread policy_thread;
 
   Impl(SessionOptions o, LiveView& lv, Recorder& r, GoalGallery& g, EpisodeIndex& i,
        SessionLinks links, PolicyList loaded)
@@ -316,17 +351,22 @@ struct Session::Impl {
   }
 
   bool wants_to_step() const {
-    return (episode && episode->driver) || teleop_fresh() || (!options.autorun.empty());
+    if (episode && episode->policy && episode->policy->pending) {
+      return policy_steps_done >= episode->policy_ticket;  // (under mutex) the step is ready
+    }
+    return (episode && episode->driven()) || teleop_fresh() || (!options.autorun.empty());
   }
 
   void advance() {
     if (!episode && options.autorun == "expert") start_autorun_episode();
-    if (episode && episode->driver) {
+    if (episode && episode->policy) {
+      advance_policy_episode();
+    } else if (episode && episode->driver) {
       sim::Action action;
       try {
         action = episode->driver->act(*world);
       } catch (const std::exception& e) {
-        // a driver that fails (a policy's non-finite action) ends its episode, not the session
+        // a driver that fails ends its episode, not the session
         const std::string message = "the " + episode->driver_kind + " failed: " + e.what();
         events(0, error_event(message, ""));
         episode->record.summary.error = message;
@@ -339,6 +379,56 @@ struct Session::Impl {
       control_step(teleop_action);
     }
   }
+
+  // Hands the policy thread the state to act on, or, once it has answered, steps with its action.
+  // In between the loop serves commands and the live view.
+  void advance_policy_episode() {
+    PolicyDriver& driver = *episode->policy;
+    if (!driver.pending) {
+      episode->policy_ticket = ++policy_steps_submitted;
+      driver.pending = policy_thread.submit(
+          [this, &policy = driver.policy(), gallery = driver.gallery(),
+           state = world->save_state(), scene = world->scene().name] {
+            const FinishedStepNotice notice{*this};
+            if (!policy_world || policy_world->scene().name != scene) {
+              policy_world.reset();
+              policy_world.emplace(sim::load_scene(scene));
+            }
+            policy_world->restore_state(state);
+            return infer_step(policy, *gallery, *policy_world);
+          });
+      return;
+    }
+    {
+      std::lock_guard lock(mutex);
+      if (policy_steps_done < episode->policy_ticket) return;
+    }
+    PolicyStep step;
+    try {
+      step = driver.pending->get();  // finished, or within microseconds of it
+    } catch (const std::exception& e) {
+      // a policy that fails (a non-finite action) ends its episode, not the session
+      const std::string message = "the policy failed: " + std::string(e.what());
+      events(0, error_event(message, ""));
+      episode->record.summary.error = message;
+      return end_episode("error");
+    }
+    driver.pending.reset();
+    driver.record(step);
+    control_step(step.action);
+  }
+
+  // counts a policy-thread step as done when it ends, thrown or not, and wakes the loop
+  struct FinishedStepNotice {
+    Impl& impl;
+    ~FinishedStepNotice() {
+      {
+        std::lock_guard lock(impl.mutex);
+        ++impl.policy_steps_done;
+      }
+      impl.wake.notify_all();
+    }
+  };
 
   void control_step(const sim::Action& action) {
     const auto step_start = Clock::now();
@@ -374,7 +464,7 @@ struct Session::Impl {
     r.step_wall_s.push_back(std::chrono::duration<double>(Clock::now() - step_start).count());
     observe(r, e.progress);
     const int steps = static_cast<int>(r.actions.size());
-    if (e.driver && e.progress.success) return end_episode("success");
+    if (e.driven() && e.progress.success) return end_episode("success");
     if (steps >= e.step_limit) return end_episode("step_limit");
   }
 
@@ -465,8 +555,7 @@ struct Session::Impl {
       e.driver = std::make_unique<sim::ScriptedExpert>(task().expert);
     } else if (driver_kind == "policy") {
       if (!policy) throw sim::InputError("a policy episode needs a policy");
-      e.policy = policy.get();
-      e.driver = std::move(policy);
+      e.policy = std::move(policy);
     } else if (driver_kind != "teleop") {
       throw sim::InputError("unknown driver '" + driver_kind +
                             "' (expected teleop, expert or policy)");
@@ -482,7 +571,7 @@ struct Session::Impl {
     s.scene = world->scene().name;
     s.task = task().id;
     s.instruction = instruction.empty() ? task().instruction : instruction;
-    s.driver = e.driver ? e.driver->name() : "teleop";
+    s.driver = e.driver ? e.driver->name() : (e.policy ? e.policy->name() : "teleop");
     s.checkpoint = e.policy ? e.policy->checkpoint() : "";
     s.conditioning = e.policy ? e.policy->conditioning() : "";
     s.kind = driver_kind == "teleop" ? "demo" : "eval";
@@ -609,7 +698,7 @@ struct Session::Impl {
   }
 
   void teleop(const json& m) {
-    if (episode && episode->driver) {
+    if (episode && episode->driven()) {
       throw sim::InputError("the " + episode->driver_kind +
                             " is driving; stop its episode before teleoperating");
     }
@@ -776,7 +865,8 @@ struct Session::Impl {
 
     // goal states from the live seed: the conditioning's, and every task's for the gallery
     // goal nearest phi(s) (only policies with phi)
-    const bool has_phi = !chosen.state_representation(*world).empty();
+    const bool has_phi =
+        !policy_thread.run([&] { return chosen.state_representation(*world); }).empty();
     std::vector<GoalRepresentation> gallery;
     std::optional<sim::Image> goal_image;
     std::vector<std::size_t> order;
@@ -792,14 +882,17 @@ struct Session::Impl {
                                 "': the scripted expert found no goal state from seed " +
                                 std::to_string(seed) + ": " + *reached.error);
         }
-        chosen.condition_on_goal(*scratch);
+        policy_thread.run([&] { chosen.condition_on_goal(*scratch); });
         goal_image = render_scratch();
       }
       if (has_phi && !reached.error) {
-        gallery.push_back({tasks[i].id, chosen.goal_representation(*scratch)});
+        gallery.push_back(
+            {tasks[i].id, policy_thread.run([&] { return chosen.goal_representation(*scratch); })});
       }
     }
-    if (conditioning == "language") chosen.condition_on_instruction(instruction);
+    if (conditioning == "language") {
+      policy_thread.run([&] { chosen.condition_on_instruction(instruction); });
+    }
 
     if (episode_task != task_index) {
       // the episode is of the instructed or goal task, and the checklist follows it; a world

@@ -55,8 +55,10 @@ using PolicyList = std::vector<std::unique_ptr<policy::Policy>>;
 /// snapshots to the live view about every 20 ms of simulated time, reports status at 5 Hz, and
 /// hands every finished episode to the recorder. Errors in a command become an `error` event to
 /// the viewer that sent it; a diverging simulation ends the episode and resets the world.
-/// A policy episode runs one of `policies` on this thread, one inference per control step; a
-/// policy that throws ends its episode with the error recorded, and the session carries on.
+/// A policy episode runs one of `policies` on a policy thread of its own (PolicyThread), one
+/// inference per control step on a copy of the state the step starts from, while this thread
+/// keeps serving commands and the live view; a policy that throws ends its episode with the
+/// error recorded, and the session carries on.
 /// Not copyable; the destructor stops the thread (a running episode is recorded as stopped).
 class Session final {
  public:

@@ -23,7 +23,10 @@
 
 #include <nlohmann/json.hpp>
 
+#include "policy/policy.h"
 #include "sim/episode_file.h"
+#include "sim/scene.h"
+#include "sim/world.h"
 #include "station_process.h"
 #include "ws_client.h"
 
@@ -378,6 +381,24 @@ TEST_F(ServePolicyTest, LanguageAndGoalConditionedEpisodesAreRecorded) {
   std::printf("inference per step (tiny tra, state mode): mean %.3f ms, max %.3f ms over %d\n",
               ended["policy"]["mean_inference_ms"].get<double>(),
               ended["policy"]["max_inference_ms"].get<double>(), ended["steps"].get<int>());
+  // the policy thread acted on exactly the states the episode went through: the same
+  // checkpoint, run here on each recorded state, chooses each recorded action bit for bit
+  {
+    const sim::EpisodeRecord record = sim::read_episode_file(
+        *dir_ / "recordings" / (language.recorded["id"].get<std::string>() + ".h5"));
+    ASSERT_EQ(record.states.size(), record.actions.size() + 1);
+    policy::set_torch_threads(1);  // as the station runs its policies
+    const auto in_process = policy::Policy::load(*dir_ / "tiny-tra.pt", "drawer");
+    in_process->condition_on_instruction("  Open the drawer. ");
+    sim::World replica(sim::load_scene("drawer"));
+    for (std::size_t t = 0; t < record.actions.size(); ++t) {
+      replica.restore_state(record.states[t]);
+      const sim::Action chosen = in_process->act(replica);
+      for (int i = 0; i < 7; ++i) {
+        ASSERT_EQ(chosen[i], record.actions[t][i]) << "step " << t << ", action[" << i << "]";
+      }
+    }
+  }
 
   // goal: close_drawer's goal state, where the expert leaves it from this same seed
   ws->send_json({{"type", "reset"}, {"task", "open_drawer"}, {"seed", 32}});
