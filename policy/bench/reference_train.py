@@ -61,12 +61,17 @@ class Mlp(nn.Module):
 
 
 class ImageEncoder(nn.Module):
-    """Four 3 x 3 convolutions of stride 2 (16, 32, 32, 32 channels) with ReLU, flattened."""
+    """3 x 3 convolutions of stride 2 with ReLU, flattened: 8 channels while the side is over 64,
+    then 16, 32, 32, 32."""
 
     def __init__(self, image_size):
         super().__init__()
         layers, channels, side = [], 3, image_size
-        for out in (16, 32, 32, 32):
+        widths, s = [], image_size
+        while s > 64:
+            widths.append(8)
+            s = (s + 1) // 2
+        for out in widths + [16, 32, 32, 32]:
             layers += [nn.Conv2d(channels, out, 3, stride=2, padding=1), nn.ReLU()]
             channels, side = out, (side + 1) // 2
         layers.append(nn.Flatten())

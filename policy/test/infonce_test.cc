@@ -136,3 +136,29 @@ TEST(GeometricOffset, HasTheMeanOneOverOneMinusGamma) {
 
 }  // namespace
 }  // namespace tra::policy
+
+namespace tra::policy {
+namespace {
+
+// the trunk keeps the 64-pixel layers for every size up to 64, and halves larger images first
+TEST(ImageEncoderTrunk, HalvesImagesOver64PixelsWithNarrowLayersFirst) {
+  auto convolutions = [](ImageEncoder& trunk) {
+    std::vector<std::int64_t> widths;
+    for (const auto& p : trunk->named_parameters()) {
+      if (p.value().dim() == 4) widths.push_back(p.value().size(0));
+    }
+    return widths;
+  };
+  ImageEncoder small(16), standard(64), large(128);
+  EXPECT_EQ(convolutions(small), (std::vector<std::int64_t>{16, 32, 32, 32}));
+  EXPECT_EQ(convolutions(standard), (std::vector<std::int64_t>{16, 32, 32, 32}));
+  EXPECT_EQ(convolutions(large), (std::vector<std::int64_t>{8, 16, 32, 32, 32}));
+  EXPECT_EQ(small->output_size(), 32);
+  EXPECT_EQ(standard->output_size(), 32 * 4 * 4);
+  EXPECT_EQ(large->output_size(), 32 * 4 * 4);
+  const torch::Tensor out = large->forward(torch::rand({2, 3, 128, 128}));
+  EXPECT_EQ(out.sizes(), (std::vector<std::int64_t>{2, 32 * 4 * 4}));
+}
+
+}  // namespace
+}  // namespace tra::policy

@@ -50,7 +50,12 @@ torch::Tensor FilmMlpImpl::forward(const torch::Tensor& x, const torch::Tensor& 
 
 ImageEncoderImpl::ImageEncoderImpl(int image_size) {
   int channels = 3, side = image_size;
-  for (const int out : {16, 32, 32, 32}) {
+  // images larger than 64 pixels are first halved by cheap 8-channel layers, so that a small
+  // object keeps its pixels at about the cost of the 64-pixel trunk
+  std::vector<int> widths;
+  for (int s = image_size; s > 64; s = (s + 1) / 2) widths.push_back(8);
+  for (const int out : {16, 32, 32, 32}) widths.push_back(out);
+  for (const int out : widths) {
     net_->push_back(torch::nn::Conv2d(torch::nn::Conv2dOptions(channels, out, 3).stride(2).padding(1)));
     net_->push_back(torch::nn::ReLU());
     channels = out;

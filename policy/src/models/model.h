@@ -32,9 +32,11 @@ class FilmMlpImpl : public torch::nn::Module {
 };
 TORCH_MODULE(FilmMlp);
 
-/// The image trunk of a pixels encoder: four 3 x 3 convolutions of stride 2 (16, 32, 32, 32
-/// channels) with ReLU, flattened: [B, 3, S, S] in, [B, 32 (S / 16)^2] out. Narrow, because
-/// training runs on two CPU cores: twice these widths cost 3.5x the time per step.
+/// The image trunk of a pixels encoder: 3 x 3 convolutions of stride 2 with ReLU, flattened:
+/// 8-channel ones while the side is over 64 pixels, then four of 16, 32, 32 and 32 channels.
+/// [B, 3, S, S] in, [B, 32 (S' / 16)^2] out, S' the side after the 8-channel layers (S up to
+/// 64: S' = S; 128: 64). Narrow, because training runs on two CPU cores: twice these widths
+/// cost 3.5x the time per step.
 class ImageEncoderImpl : public torch::nn::Module {
  public:
   explicit ImageEncoderImpl(int image_size);
