@@ -1,6 +1,7 @@
 # station: the `station` executable and its library (CLI commands, HTTP/WebSocket server,
 # sessions, recorder and episode index, replay).
-file(GLOB TRA_STATION_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc)
+file(GLOB TRA_STATION_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc
+                                                 ${CMAKE_CURRENT_SOURCE_DIR}/eval/*.cc)
 list(REMOVE_ITEM TRA_STATION_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/main.cc)
 add_library(tra_station STATIC ${TRA_STATION_SOURCES})
 target_include_directories(tra_station PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

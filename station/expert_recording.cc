@@ -22,11 +22,30 @@ std::mt19937_64 noise_generator(std::uint64_t seed) {
   return std::mt19937_64(sequence);
 }
 
-// the expert, noting when each decision starts so a step's wall time leaves out rendering, and
-// perturbing the translation it hands the world while remembering its own clean action
-class TimedExpert final : public sim::Driver {
+// a driver, noting when each decision starts so that a step's wall time leaves out rendering
+class TimedDriver final : public sim::Driver {
  public:
-  TimedExpert(std::vector<sim::ExpertStep> plan, double noise_m, double max_translation_m,
+  explicit TimedDriver(sim::Driver& driver) : driver_(driver) {}
+  sim::Action act(const sim::World& world) override {
+    step_started_ = Clock::now();
+    return driver_.act(world);
+  }
+  bool finished() const override { return driver_.finished(); }
+  std::string name() const override { return driver_.name(); }
+  double seconds_since_step_started() const {
+    return std::chrono::duration<double>(Clock::now() - step_started_).count();
+  }
+
+ private:
+  sim::Driver& driver_;
+  Clock::time_point step_started_;
+};
+
+// the expert, perturbing the translation it hands the world while remembering its own clean
+// actions
+class NoisyExpert final : public sim::Driver {
+ public:
+  NoisyExpert(std::vector<sim::ExpertStep> plan, double noise_m, double max_translation_m,
               std::uint64_t seed)
       : expert_(std::move(plan)),
         noise_m_(noise_m),
@@ -34,9 +53,9 @@ class TimedExpert final : public sim::Driver {
         rng_(noise_generator(seed)) {}
 
   sim::Action act(const sim::World& world) override {
-    step_started_ = Clock::now();
-    clean_action_ = expert_.act(world);
-    sim::Action executed = clean_action_;
+    const sim::Action clean = expert_.act(world);
+    clean_actions_.push_back(clean);
+    sim::Action executed = clean;
     if (noise_m_ > 0.0) {
       std::normal_distribution<double> noise(0.0, noise_m_);
       for (int i = 0; i < 3; ++i) {
@@ -48,30 +67,22 @@ class TimedExpert final : public sim::Driver {
   }
   bool finished() const override { return expert_.finished(); }
   std::string name() const override { return expert_.name(); }
-  double seconds_since_step_started() const {
-    return std::chrono::duration<double>(Clock::now() - step_started_).count();
-  }
-  // the expert's own decision behind the last action handed out
-  const sim::Action& clean_action() const { return clean_action_; }
+  // the expert's own decisions behind the actions handed out, in order
+  std::vector<sim::Action> take_clean_actions() { return std::move(clean_actions_); }
 
  private:
   sim::ScriptedExpert expert_;
   double noise_m_;
   double max_translation_m_;
   std::mt19937_64 rng_;
-  Clock::time_point step_started_;
-  sim::Action clean_action_{};
+  std::vector<sim::Action> clean_actions_;
 };
 
 }  // namespace
 
-sim::EpisodeRecord record_expert_episode(sim::World& world, sim::Renderer* renderer,
-                                         const sim::Task& task, std::uint64_t seed,
-                                         const ExpertRecordingOptions& options) {
-  if (!std::isfinite(options.translation_noise_m) || options.translation_noise_m < 0.0) {
-    throw std::invalid_argument("translation noise must be a finite number of metres >= 0, not " +
-                                std::to_string(options.translation_noise_m));
-  }
+sim::EpisodeRecord record_episode(sim::World& world, sim::Renderer* renderer,
+                                  const sim::Task& task, sim::Driver& driver, std::uint64_t seed,
+                                  const RecordingOptions& options) {
   if (!options.cameras.empty() && renderer == nullptr) {
     throw std::invalid_argument("recording camera frames needs a renderer");
   }
@@ -100,20 +111,17 @@ sim::EpisodeRecord record_expert_episode(sim::World& world, sim::Renderer* rende
   sim::TaskMonitor monitor(task, world);
   capture(world, monitor.update(world));
 
-  TimedExpert expert(task.expert, options.translation_noise_m,
-                     world.options().action_limits.max_translation_m, seed);
-  // run_episode keeps the executed (perturbed) actions; the record keeps the expert's own
-  std::vector<sim::Action> clean_actions;
+  TimedDriver timed(driver);
   sim::EpisodeOptions episode_options;
-  episode_options.stop_on_success = false;
+  episode_options.stop_on_success = options.stop_on_success;
   episode_options.staged_start = options.staged_start;
-  episode_options.on_step = [&](const sim::World& w, const sim::Action&,
+  episode_options.on_step = [&](const sim::World& w, const sim::Action& action,
                                 const sim::TaskProgress& progress) {
-    record.step_wall_s.push_back(expert.seconds_since_step_started());
-    clean_actions.push_back(expert.clean_action());
+    record.step_wall_s.push_back(timed.seconds_since_step_started());
+    record.actions.push_back(action);
     capture(w, progress);
   };
-  sim::EpisodeResult e = sim::run_episode(world, task, expert, seed, episode_options);
+  sim::EpisodeResult e = sim::run_episode(world, task, timed, seed, episode_options);
 
   record.summary = sim::summarise_episode(e, options.kind, started);
   sim::EpisodeSummary& s = record.summary;
@@ -124,7 +132,26 @@ sim::EpisodeRecord record_expert_episode(sim::World& world, sim::Renderer* rende
   }
   s.control_hz = world.options().control_hz;
   record.states = std::move(e.states);
-  record.actions = std::move(clean_actions);
+  return record;
+}
+
+sim::EpisodeRecord record_expert_episode(sim::World& world, sim::Renderer* renderer,
+                                         const sim::Task& task, std::uint64_t seed,
+                                         const ExpertRecordingOptions& options) {
+  if (!std::isfinite(options.translation_noise_m) || options.translation_noise_m < 0.0) {
+    throw std::invalid_argument("translation noise must be a finite number of metres >= 0, not " +
+                                std::to_string(options.translation_noise_m));
+  }
+  NoisyExpert expert(task.expert, options.translation_noise_m,
+                     world.options().action_limits.max_translation_m, seed);
+  RecordingOptions recording = options;
+  recording.stop_on_success = false;
+  sim::EpisodeRecord record = record_episode(world, renderer, task, expert, seed, recording);
+  // the world executed the perturbed actions; the record keeps the expert's own. An expert may
+  // be asked once more after its last step and find its plan done: that decision was not taken
+  std::vector<sim::Action> clean = expert.take_clean_actions();
+  clean.resize(record.actions.size());
+  record.actions = std::move(clean);
   return record;
 }
 

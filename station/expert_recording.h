@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "sim/episode.h"
 #include "sim/episode_file.h"
 #include "sim/renderer.h"
 #include "sim/task.h"
@@ -12,34 +13,49 @@
 
 namespace tra::station {
 
-/// What record_expert_episode renders besides the physics, and how it labels and perturbs it.
-struct ExpertRecordingOptions {
+/// What record_episode renders besides the physics, and how it labels the record.
+struct RecordingOptions {
   /// Cameras whose frames are stored, each at frame_width x frame_height pixels; empty records
   /// no frames (state-only data, no renderer needed).
   std::vector<std::string> cameras = {"over_shoulder", "wrist"};
   int frame_width = 128;
   int frame_height = 128;
-  /// The record's EpisodeSummary::kind: "eval" for showcases, "demo" for training data.
+  /// The record's EpisodeSummary::kind: "eval" for showcases and evaluations, "demo" for
+  /// training data.
   std::string kind = "eval";
-  /// DART-style noise, metres: the world executes the expert's action with N(0, noise) added to
-  /// each of dx, dy and dz, clipped to the world's max_translation_m. 0 executes the expert's
-  /// action unchanged.
-  double translation_noise_m = 0.0;
   /// Start from a staged start where the scene's manifest draws one for the seed (other
   /// objects already in or on their targets; sim/staged_start.h), or from an ordinary one.
   bool staged_start = false;
+  /// End at the first success (policies); otherwise run until the driver finishes (the expert,
+  /// whose demonstration goes on to its release) or the step limit.
+  bool stop_on_success = false;
   /// Called for every state of the episode (the start, then after each step) once its frames
   /// are rendered, e.g. to write a larger video of it.
   std::function<void(const sim::World&, const sim::TaskProgress&)> on_state;
 };
 
-/// Runs the scripted expert on `task` from `seed` until its plan ends (past success) and returns
-/// the episode as a record ready for sim::write_episode_file: id from sim::make_episode_id, kind
-/// `options.kind`, driver "expert", the frames of each camera rendered by `renderer` (made for
-/// `world`'s model; may be null when options.cameras is empty), the sub-goals met in every state
-/// and the wall time of every step (the expert's decision, the physics and the task check;
+/// What record_expert_episode records: RecordingOptions, and how it perturbs the expert.
+struct ExpertRecordingOptions : RecordingOptions {
+  /// DART-style noise, metres: the world executes the expert's action with N(0, noise) added to
+  /// each of dx, dy and dz, clipped to the world's max_translation_m. 0 executes the expert's
+  /// action unchanged.
+  double translation_noise_m = 0.0;
+};
+
+/// Runs `driver` on `task` from `seed` (sim::run_episode) and returns the episode as a record
+/// ready for sim::write_episode_file: id from sim::make_episode_id, kind `options.kind`, driver
+/// `driver.name()`, the actions executed, the frames of each camera rendered by `renderer` (made
+/// for `world`'s model; may be null when options.cameras is empty), the sub-goals met in every
+/// state and the wall time of every step (the driver's decision, the physics and the task check;
 /// rendering excluded). A failed episode is returned like a successful one (progress.success
-/// false).
+/// false). The checkpoint, conditioning and goal image are left for the caller. Throws
+/// std::invalid_argument for cameras without a renderer.
+sim::EpisodeRecord record_episode(sim::World& world, sim::Renderer* renderer,
+                                  const sim::Task& task, sim::Driver& driver, std::uint64_t seed,
+                                  const RecordingOptions& options = {});
+
+/// Records the scripted expert on `task` from `seed` until its plan ends (past success; the
+/// options' stop_on_success is ignored) as record_episode does, with driver "expert".
 ///
 /// With translation noise, `states` (and proprio, frames, sub-goals) are what the perturbed
 /// actions did, while `actions` are the expert's own, noise-free decisions in those states: the

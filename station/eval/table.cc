@@ -1,0 +1,302 @@
+#include "eval/table.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <sstream>
+#include <tuple>
+
+namespace tra::station::eval {
+
+namespace {
+
+using nlohmann::json;
+
+void add_once(std::vector<std::string>& list, const std::string& value) {
+  if (std::find(list.begin(), list.end(), value) == list.end()) list.push_back(value);
+}
+
+struct Tally {
+  int episodes = 0, successes = 0;
+  double partial = 0;
+  void add(const EpisodeOutcome& o) {
+    ++episodes;
+    successes += o.success ? 1 : 0;
+    partial += o.partial;
+  }
+};
+
+Cell cell_of(std::string set, std::string task, std::string method, std::string conditioning,
+             const Tally& t) {
+  return {std::move(set),   std::move(task), std::move(method), std::move(conditioning),
+          t.episodes,       t.successes,     t.episodes ? t.partial / t.episodes : 0.0,
+          wilson_interval(t.successes, t.episodes)};
+}
+
+std::string format(const char* pattern, double a, double b = 0, double c = 0) {
+  char buffer[64];
+  std::snprintf(buffer, sizeof buffer, pattern, a, b, c);
+  return buffer;
+}
+
+// text for an SVG element: labels are the user's (method names), so escape them
+std::string xml(const std::string& text) {
+  std::string out;
+  for (const char c : text) {
+    switch (c) {
+      case '<': out += "&lt;"; break;
+      case '>': out += "&gt;"; break;
+      case '&': out += "&amp;"; break;
+      case '"': out += "&quot;"; break;
+      default: out.push_back(c);
+    }
+  }
+  return out;
+}
+
+int percent(double rate) { return static_cast<int>(std::lround(100.0 * rate)); }
+
+// "17/20 · 85% [64, 95]"
+std::string rate_text(const Cell& c) {
+  const double rate = c.episodes ? static_cast<double>(c.successes) / c.episodes : 0.0;
+  return std::to_string(c.successes) + "/" + std::to_string(c.episodes) + " · " +
+         std::to_string(percent(rate)) + "% [" + std::to_string(percent(c.wilson95.low)) + ", " +
+         std::to_string(percent(c.wilson95.high)) + "]";
+}
+
+const Cell* find_cell(const std::vector<Cell>& cells, const std::string& set,
+                      const std::string& task, const std::string& method,
+                      const std::string& conditioning) {
+  for (const Cell& c : cells) {
+    if (c.set == set && c.task == task && c.method == method && c.conditioning == conditioning) {
+      return &c;
+    }
+  }
+  return nullptr;
+}
+
+json cell_json(const Cell& c) {
+  json j = {{"set", c.set},
+            {"method", c.method},
+            {"conditioning", c.conditioning},
+            {"episodes", c.episodes},
+            {"successes", c.successes},
+            {"success_rate", c.episodes ? static_cast<double>(c.successes) / c.episodes : 0.0},
+            {"wilson95", {c.wilson95.low, c.wilson95.high}},
+            {"mean_partial", c.mean_partial}};
+  if (!c.task.empty()) j["task"] = c.task;
+  return j;
+}
+
+}  // namespace
+
+EvalTable summarise(const std::vector<EpisodeOutcome>& outcomes, const std::string& reference) {
+  EvalTable table;
+  table.reference = reference;
+  std::vector<std::string> sets;
+  std::vector<std::pair<std::string, std::string>> tasks;  // (set, task)
+  bool has_reference = false;
+  for (const EpisodeOutcome& o : outcomes) has_reference |= o.method == reference;
+  if (has_reference) table.methods.push_back(reference);
+  for (const EpisodeOutcome& o : outcomes) {
+    add_once(table.methods, o.method);
+    add_once(sets, o.set);
+    if (std::find(tasks.begin(), tasks.end(), std::pair(o.set, o.task)) == tasks.end()) {
+      tasks.emplace_back(o.set, o.task);
+    }
+  }
+  for (const char* c : {"language", "goal"}) {
+    if (std::any_of(outcomes.begin(), outcomes.end(),
+                    [&](const EpisodeOutcome& o) { return o.conditioning == c; })) {
+      table.conditionings.push_back(c);
+    }
+  }
+  // (set, task, method, conditioning); task "" for the set's aggregate
+  std::map<std::tuple<std::string, std::string, std::string, std::string>, Tally> tallies;
+  for (const EpisodeOutcome& o : outcomes) {
+    tallies[{o.set, o.task, o.method, o.conditioning}].add(o);
+    tallies[{o.set, "", o.method, o.conditioning}].add(o);
+  }
+  for (const std::string& set : sets) {
+    for (const auto& [task_set, task] : tasks) {
+      if (task_set != set) continue;
+      for (const std::string& conditioning : table.conditionings) {
+        for (const std::string& method : table.methods) {
+          const auto it = tallies.find({set, task, method, conditioning});
+          if (it != tallies.end()) table.tasks.push_back(cell_of(set, task, method, conditioning, it->second));
+        }
+      }
+    }
+    for (const std::string& conditioning : table.conditionings) {
+      for (const std::string& method : table.methods) {
+        const auto it = tallies.find({set, "", method, conditioning});
+        if (it != tallies.end()) table.sets.push_back(cell_of(set, "", method, conditioning, it->second));
+      }
+      const auto ours = tallies.find({set, "", reference, conditioning});
+      if (ours == tallies.end()) continue;
+      for (const std::string& method : table.methods) {
+        if (method == reference) continue;
+        const auto theirs = tallies.find({set, "", method, conditioning});
+        if (theirs == tallies.end()) continue;
+        const Tally& r = ours->second;
+        const Tally& b = theirs->second;
+        table.comparisons.push_back(
+            {set, conditioning, method, r.successes, r.episodes, b.successes, b.episodes,
+             fisher_exact_two_sided(r.successes, r.episodes - r.successes, b.successes,
+                                    b.episodes - b.successes)});
+      }
+    }
+  }
+  return table;
+}
+
+std::string to_markdown(const EvalTable& table) {
+  std::ostringstream out;
+  auto header = [&](const std::string& first) {
+    out << "| " << first << " |";
+    for (const std::string& m : table.methods) out << " " << m << " |";
+    out << "\n|---|";
+    for (std::size_t i = 0; i < table.methods.size(); ++i) out << "---|";
+    out << "\n";
+  };
+  out << "Success of episodes, rate, Wilson 95% interval and mean partial success.\n";
+  for (const std::string& conditioning : table.conditionings) {
+    out << "\n### Per task, " << conditioning << "\n\n";
+    header("set / task");
+    std::vector<std::pair<std::string, std::string>> rows;
+    for (const Cell& c : table.tasks) {
+      if (c.conditioning == conditioning &&
+          std::find(rows.begin(), rows.end(), std::pair(c.set, c.task)) == rows.end()) {
+        rows.emplace_back(c.set, c.task);
+      }
+    }
+    for (const auto& [set, task] : rows) {
+      out << "| " << set << " / " << task << " |";
+      for (const std::string& m : table.methods) {
+        const Cell* c = find_cell(table.tasks, set, task, m, conditioning);
+        out << " " << (c ? rate_text(*c) + " · " + format("%.2f", c->mean_partial) : "–") << " |";
+      }
+      out << "\n";
+    }
+  }
+  out << "\n### Per set\n\n";
+  header("set, conditioning");
+  std::vector<std::pair<std::string, std::string>> rows;
+  for (const Cell& c : table.sets) {
+    if (std::find(rows.begin(), rows.end(), std::pair(c.set, c.conditioning)) == rows.end()) {
+      rows.emplace_back(c.set, c.conditioning);
+    }
+  }
+  for (const auto& [set, conditioning] : rows) {
+    out << "| " << set << ", " << conditioning << " |";
+    for (const std::string& m : table.methods) {
+      const Cell* c = find_cell(table.sets, set, "", m, conditioning);
+      out << " " << (c ? rate_text(*c) : "–") << " |";
+    }
+    out << "\n";
+  }
+  if (!table.comparisons.empty()) {
+    out << "\n### " << table.reference << " against each baseline (Fisher's exact test, two-sided)\n\n";
+    out << "| set | conditioning | baseline | " << table.reference << " | baseline | p |\n";
+    out << "|---|---|---|---|---|---|\n";
+    for (const Comparison& c : table.comparisons) {
+      out << "| " << c.set << " | " << c.conditioning << " | " << c.baseline << " | "
+          << c.reference_successes << "/" << c.reference_episodes << " | " << c.baseline_successes
+          << "/" << c.baseline_episodes << " | " << format("%.3g", c.p_value)
+          << (c.p_value < 0.05 ? " *" : "") << " |\n";
+    }
+    out << "\n\\* p < 0.05\n";
+  }
+  return out.str();
+}
+
+json to_json(const EvalTable& table) {
+  json tasks = json::array(), sets = json::array(), comparisons = json::array();
+  for (const Cell& c : table.tasks) tasks.push_back(cell_json(c));
+  for (const Cell& c : table.sets) sets.push_back(cell_json(c));
+  for (const Comparison& c : table.comparisons) {
+    comparisons.push_back({{"set", c.set},
+                           {"conditioning", c.conditioning},
+                           {"baseline", c.baseline},
+                           {"reference", {{"successes", c.reference_successes},
+                                          {"episodes", c.reference_episodes}}},
+                           {"baseline_result", {{"successes", c.baseline_successes},
+                                                {"episodes", c.baseline_episodes}}},
+                           {"p_value", c.p_value},
+                           {"significant", c.p_value < 0.05}});
+  }
+  return {{"reference", table.reference}, {"methods", table.methods},
+          {"conditionings", table.conditionings}, {"tasks", tasks},
+          {"sets", sets}, {"comparisons", comparisons}};
+}
+
+std::string to_svg(const EvalTable& table) {
+  std::vector<std::string> sets;
+  for (const Cell& c : table.sets) add_once(sets, c.set);
+  const int panels = std::max<int>(1, static_cast<int>(table.conditionings.size()));
+  const int methods = std::max<int>(1, static_cast<int>(table.methods.size()));
+  constexpr int kBar = 14, kGap = 18, kPlotHeight = 200, kTop = 40, kLeft = 50;
+  const int group = methods * kBar + kGap;
+  const int panel_width = std::max(200, static_cast<int>(sets.size()) * group + kGap);
+  const int width = kLeft + panels * (panel_width + 30) + 20;
+  const int height = kTop + kPlotHeight + 70 + 14 * static_cast<int>(sets.size());
+  // a palette that stays apart in grey scale too
+  const char* colours[] = {"#1b6ca8", "#e07b39", "#3a9d5d", "#b23a48", "#7a5195", "#8c8c8c"};
+  std::ostringstream svg;
+  svg << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << width << "\" height=\""
+      << height << "\" font-family=\"sans-serif\" font-size=\"11\">\n"
+      << "<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n";
+  for (int p = 0; p < panels; ++p) {
+    const std::string conditioning =
+        table.conditionings.empty() ? "" : table.conditionings[static_cast<std::size_t>(p)];
+    const int x0 = kLeft + p * (panel_width + 30);
+    svg << "<text x=\"" << x0 << "\" y=\"20\" font-size=\"13\">success per set, " << xml(conditioning)
+        << " (bars: Wilson 95%)</text>\n";
+    for (int tick = 0; tick <= 100; tick += 25) {
+      const int y = kTop + kPlotHeight - tick * kPlotHeight / 100;
+      svg << "<line x1=\"" << x0 << "\" x2=\"" << x0 + panel_width << "\" y1=\"" << y
+          << "\" y2=\"" << y << "\" stroke=\"#ddd\"/>\n"
+          << "<text x=\"" << x0 - 6 << "\" y=\"" << y + 4 << "\" text-anchor=\"end\">" << tick
+          << "%</text>\n";
+    }
+    for (std::size_t s = 0; s < sets.size(); ++s) {
+      const int gx = x0 + kGap + static_cast<int>(s) * group;
+      for (std::size_t m = 0; m < table.methods.size(); ++m) {
+        const Cell* c = find_cell(table.sets, sets[s], "", table.methods[m], conditioning);
+        if (!c || c->episodes == 0) continue;
+        const double rate = static_cast<double>(c->successes) / c->episodes;
+        const int x = gx + static_cast<int>(m) * kBar;
+        const double bar_height = rate * kPlotHeight;
+        svg << "<rect x=\"" << x << "\" y=\"" << format("%.1f", kTop + kPlotHeight - bar_height)
+            << "\" width=\"" << kBar - 2 << "\" height=\"" << format("%.1f", bar_height)
+            << "\" fill=\"" << colours[m % 6] << "\"><title>" << xml(table.methods[m]) << ", "
+            << xml(sets[s]) << ": " << rate_text(*c) << "</title></rect>\n";
+        const double cx = x + (kBar - 2) / 2.0;
+        svg << "<line x1=\"" << cx << "\" x2=\"" << cx << "\" y1=\""
+            << format("%.1f", kTop + kPlotHeight * (1 - c->wilson95.low)) << "\" y2=\""
+            << format("%.1f", kTop + kPlotHeight * (1 - c->wilson95.high))
+            << "\" stroke=\"black\"/>\n";
+      }
+      svg << "<text x=\"" << gx << "\" y=\"" << kTop + kPlotHeight + 16 << "\">"
+          << xml(sets[s].substr(0, 1)) << "</text>\n";
+    }
+  }
+  // legends: the methods' colours, and the sets' full names
+  int y = kTop + kPlotHeight + 40;
+  for (std::size_t m = 0; m < table.methods.size(); ++m) {
+    const int x = kLeft + static_cast<int>(m) * 90;
+    svg << "<rect x=\"" << x << "\" y=\"" << y - 10 << "\" width=\"10\" height=\"10\" fill=\""
+        << colours[m % 6] << "\"/><text x=\"" << x + 14 << "\" y=\"" << y << "\">"
+        << xml(table.methods[m]) << "</text>\n";
+  }
+  y += 18;
+  for (const std::string& s : sets) {
+    svg << "<text x=\"" << kLeft << "\" y=\"" << y << "\">" << xml(s) << "</text>\n";
+    y += 14;
+  }
+  svg << "</svg>\n";
+  return svg.str();
+}
+
+}  // namespace tra::station::eval

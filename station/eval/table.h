@@ -1,0 +1,70 @@
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "eval/stats.h"
+
+namespace tra::station::eval {
+
+/// One evaluated episode, as the table counts it.
+struct EpisodeOutcome {
+  std::string scene;
+  std::string task;
+  std::string set;           ///< the task's evaluation set (SuiteTask::set)
+  std::string method;        ///< the arm of the comparison: "tra", "gcbc", ...
+  std::string checkpoint;    ///< the checkpoint id that drove it
+  std::string conditioning;  ///< "language" or "goal"
+  std::uint64_t seed = 0;
+  bool success = false;
+  double partial = 0;        ///< the task's partial success in [0, 1]
+  int steps = 0;
+  std::string episode_id;    ///< its recording
+};
+
+/// Success of one method on one task with one conditioning (or on a whole set: `task` empty).
+struct Cell {
+  std::string set, task, method, conditioning;
+  int episodes = 0;
+  int successes = 0;
+  double mean_partial = 0;
+  Interval wilson95;  ///< of the success rate
+};
+
+/// Fisher's exact test of the reference method against a baseline on one set and conditioning.
+struct Comparison {
+  std::string set, conditioning, baseline;
+  int reference_successes = 0, reference_episodes = 0;
+  int baseline_successes = 0, baseline_episodes = 0;
+  double p_value = 1;  ///< two-sided
+};
+
+/// The evaluation table in the shape of the paper's: per task, method and conditioning; per set;
+/// and the reference method against each baseline per set.
+struct EvalTable {
+  std::string reference;                   ///< the method the others are tested against
+  std::vector<std::string> methods;        ///< in order of first appearance, reference first
+  std::vector<std::string> conditionings;  ///< language before goal, those present only
+  std::vector<Cell> tasks;                 ///< by set, task (first appearance), conditioning, method
+  std::vector<Cell> sets;                  ///< by set, conditioning, method
+  std::vector<Comparison> comparisons;     ///< by set, conditioning, baseline
+};
+
+/// Counts `outcomes` into the table. Methods without episodes in a set get no cell there;
+/// a comparison needs both methods to have episodes in that set and conditioning.
+EvalTable summarise(const std::vector<EpisodeOutcome>& outcomes,
+                    const std::string& reference = "tra");
+
+/// Markdown: one task table per conditioning (methods as columns: successes/episodes, rate,
+/// Wilson 95% interval, mean partial success), the per-set aggregates and the Fisher tests.
+std::string to_markdown(const EvalTable& table);
+/// The same numbers as JSON (rates in [0, 1]).
+nlohmann::json to_json(const EvalTable& table);
+/// A grouped bar chart of the per-set success rates with their Wilson intervals, one panel per
+/// conditioning, as a standalone SVG document.
+std::string to_svg(const EvalTable& table);
+
+}  // namespace tra::station::eval

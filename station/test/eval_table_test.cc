@@ -1,0 +1,220 @@
+// The numbers `station eval` reports: Wilson intervals and Fisher's exact test against published
+// values, and the table of a fixed set of episodes as Markdown, JSON and SVG.
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "eval/stats.h"
+#include "eval/table.h"
+
+namespace tra::station::eval {
+namespace {
+
+using nlohmann::json;
+
+TEST(WilsonIntervalTest, MatchesPublishedValues) {
+  // R's binom::binom.wilson(8, 10): 0.4901625, 0.9433178
+  const Interval eight_of_ten = wilson_interval(8, 10);
+  EXPECT_NEAR(eight_of_ten.low, 0.4901625, 1e-6);
+  EXPECT_NEAR(eight_of_ten.high, 0.9433178, 1e-6);
+  // at the ends the interval is not empty: 0/20 reaches 16.1%, 20/20 starts at 83.9%
+  const Interval none = wilson_interval(0, 20), all = wilson_interval(20, 20);
+  EXPECT_DOUBLE_EQ(none.low, 0.0);
+  EXPECT_NEAR(none.high, 0.1611252, 1e-6);
+  EXPECT_NEAR(all.low, 0.8388748, 1e-6);
+  EXPECT_DOUBLE_EQ(all.high, 1.0);
+}
+
+TEST(WilsonIntervalTest, NoTrialsSayNothingAndBadCountsAreRefused) {
+  const Interval nothing = wilson_interval(0, 0);
+  EXPECT_EQ(nothing.low, 0.0);
+  EXPECT_EQ(nothing.high, 1.0);
+  EXPECT_THROW(wilson_interval(3, 2), std::invalid_argument);
+  EXPECT_THROW(wilson_interval(-1, 2), std::invalid_argument);
+}
+
+TEST(FisherExactTest, MatchesPublishedValues) {
+  // Fisher's lady tasting tea: 3 of 4 cups right each way, p = 34/70
+  EXPECT_NEAR(fisher_exact_two_sided(3, 1, 1, 3), 34.0 / 70.0, 1e-12);
+  // the dieting example of Fisher's test's Wikipedia article: p = 0.002759
+  EXPECT_NEAR(fisher_exact_two_sided(1, 9, 11, 3), 0.002759456, 1e-8);
+  // two equal arms are not told apart at all
+  EXPECT_NEAR(fisher_exact_two_sided(10, 10, 10, 10), 1.0, 1e-12);
+  EXPECT_LE(fisher_exact_two_sided(10, 10, 10, 10), 1.0);
+  // 16/20 against 6/20, as an evaluation would meet it; the test is symmetric in its arms
+  EXPECT_NEAR(fisher_exact_two_sided(16, 4, 6, 14), 0.003641027, 1e-8);
+  EXPECT_DOUBLE_EQ(fisher_exact_two_sided(16, 4, 6, 14), fisher_exact_two_sided(6, 14, 16, 4));
+  EXPECT_THROW(fisher_exact_two_sided(1, -1, 0, 0), std::invalid_argument);
+}
+
+// two tasks of two sets; tra and lcbc with language, tra and gcbc with goals
+std::vector<EpisodeOutcome> fixed_outcomes() {
+  std::vector<EpisodeOutcome> out;
+  auto add = [&](const std::string& set, const std::string& task, const std::string& method,
+                 const std::string& conditioning, const std::vector<double>& partials) {
+    std::uint64_t seed = 1000;
+    for (const double p : partials) {
+      out.push_back({"scene", task, set, method, method + "-ckpt", conditioning, seed++, p == 1.0,
+                     p, 10, task + "-" + method + "-" + std::to_string(seed)});
+    }
+  };
+  add("A one-step", "open_drawer", "lcbc", "language", {1, 0, 0.5, 0});
+  add("A one-step", "open_drawer", "tra", "language", {1, 1, 1, 0.5});
+  add("A one-step", "open_drawer", "tra", "goal", {1, 1, 0, 0});
+  add("A one-step", "open_drawer", "gcbc", "goal", {0, 0, 0, 0});
+  add("C semantic generalisation", "food_on_plate", "tra", "language", {1, 0.5});
+  add("C semantic generalisation", "food_on_plate", "lcbc", "language", {0, 0});
+  return out;
+}
+
+TEST(EvalTableTest, CountsFixedEpisodesIntoTheExpectedMarkdown) {
+  const EvalTable table = summarise(fixed_outcomes());
+  EXPECT_EQ(table.methods, (std::vector<std::string>{"tra", "lcbc", "gcbc"}));
+  EXPECT_EQ(table.conditionings, (std::vector<std::string>{"language", "goal"}));
+  const std::string expected = R"(Success of episodes, rate, Wilson 95% interval and mean partial success.
+
+### Per task, language
+
+| set / task | tra | lcbc | gcbc |
+|---|---|---|---|
+| A one-step / open_drawer | 3/4 · 75% [30, 95] · 0.88 | 1/4 · 25% [5, 70] · 0.38 | – |
+| C semantic generalisation / food_on_plate | 1/2 · 50% [9, 91] · 0.75 | 0/2 · 0% [0, 66] · 0.00 | – |
+
+### Per task, goal
+
+| set / task | tra | lcbc | gcbc |
+|---|---|---|---|
+| A one-step / open_drawer | 2/4 · 50% [15, 85] · 0.50 | – | 0/4 · 0% [0, 49] · 0.00 |
+
+### Per set
+
+| set, conditioning | tra | lcbc | gcbc |
+|---|---|---|---|
+| A one-step, language | 3/4 · 75% [30, 95] | 1/4 · 25% [5, 70] | – |
+| A one-step, goal | 2/4 · 50% [15, 85] | – | 0/4 · 0% [0, 49] |
+| C semantic generalisation, language | 1/2 · 50% [9, 91] | 0/2 · 0% [0, 66] | – |
+
+### tra against each baseline (Fisher's exact test, two-sided)
+
+| set | conditioning | baseline | tra | baseline | p |
+|---|---|---|---|---|---|
+| A one-step | language | lcbc | 3/4 | 1/4 | 0.486 |
+| A one-step | goal | gcbc | 2/4 | 0/4 | 0.429 |
+| C semantic generalisation | language | lcbc | 1/2 | 0/2 | 1 |
+
+\* p < 0.05
+)";
+  EXPECT_EQ(to_markdown(table), expected);
+}
+
+// equal as JSON, numbers to within `tolerance`
+void expect_json_near(const json& actual, const json& expected, const std::string& path,
+                      double tolerance = 5e-5) {
+  if (expected.is_number() && actual.is_number()) {
+    EXPECT_NEAR(actual.get<double>(), expected.get<double>(), tolerance) << path;
+    return;
+  }
+  ASSERT_EQ(actual.type(), expected.type()) << path << ": " << actual.dump();
+  if (expected.is_object()) {
+    ASSERT_EQ(actual.size(), expected.size()) << path << ": " << actual.dump();
+    for (const auto& [key, value] : expected.items()) {
+      ASSERT_TRUE(actual.contains(key)) << path << "." << key;
+      expect_json_near(actual[key], value, path + "." + key, tolerance);
+    }
+  } else if (expected.is_array()) {
+    ASSERT_EQ(actual.size(), expected.size()) << path << ": " << actual.dump();
+    for (std::size_t i = 0; i < expected.size(); ++i) {
+      expect_json_near(actual[i], expected[i], path + "[" + std::to_string(i) + "]", tolerance);
+    }
+  } else {
+    EXPECT_EQ(actual, expected) << path;
+  }
+}
+
+TEST(EvalTableTest, TheJsonHoldsTheSameNumbers) {
+  const json actual = to_json(summarise(fixed_outcomes()));
+  const json expected = json::parse(R"({
+    "reference": "tra", "methods": ["tra", "lcbc", "gcbc"], "conditionings": ["language", "goal"],
+    "tasks": [
+      {"set": "A one-step", "task": "open_drawer", "method": "tra", "conditioning": "language",
+       "episodes": 4, "successes": 3, "success_rate": 0.75, "wilson95": [0.3006, 0.9544],
+       "mean_partial": 0.875},
+      {"set": "A one-step", "task": "open_drawer", "method": "lcbc", "conditioning": "language",
+       "episodes": 4, "successes": 1, "success_rate": 0.25, "wilson95": [0.0456, 0.6994],
+       "mean_partial": 0.375},
+      {"set": "A one-step", "task": "open_drawer", "method": "tra", "conditioning": "goal",
+       "episodes": 4, "successes": 2, "success_rate": 0.5, "wilson95": [0.1500, 0.8500],
+       "mean_partial": 0.5},
+      {"set": "A one-step", "task": "open_drawer", "method": "gcbc", "conditioning": "goal",
+       "episodes": 4, "successes": 0, "success_rate": 0.0, "wilson95": [0.0, 0.4899],
+       "mean_partial": 0.0},
+      {"set": "C semantic generalisation", "task": "food_on_plate", "method": "tra",
+       "conditioning": "language", "episodes": 2, "successes": 1, "success_rate": 0.5,
+       "wilson95": [0.0945, 0.9055], "mean_partial": 0.75},
+      {"set": "C semantic generalisation", "task": "food_on_plate", "method": "lcbc",
+       "conditioning": "language", "episodes": 2, "successes": 0, "success_rate": 0.0,
+       "wilson95": [0.0, 0.6576], "mean_partial": 0.0}],
+    "sets": [
+      {"set": "A one-step", "method": "tra", "conditioning": "language", "episodes": 4,
+       "successes": 3, "success_rate": 0.75, "wilson95": [0.3006, 0.9544], "mean_partial": 0.875},
+      {"set": "A one-step", "method": "lcbc", "conditioning": "language", "episodes": 4,
+       "successes": 1, "success_rate": 0.25, "wilson95": [0.0456, 0.6994], "mean_partial": 0.375},
+      {"set": "A one-step", "method": "tra", "conditioning": "goal", "episodes": 4,
+       "successes": 2, "success_rate": 0.5, "wilson95": [0.1500, 0.8500], "mean_partial": 0.5},
+      {"set": "A one-step", "method": "gcbc", "conditioning": "goal", "episodes": 4,
+       "successes": 0, "success_rate": 0.0, "wilson95": [0.0, 0.4899], "mean_partial": 0.0},
+      {"set": "C semantic generalisation", "method": "tra", "conditioning": "language",
+       "episodes": 2, "successes": 1, "success_rate": 0.5, "wilson95": [0.0945, 0.9055],
+       "mean_partial": 0.75},
+      {"set": "C semantic generalisation", "method": "lcbc", "conditioning": "language",
+       "episodes": 2, "successes": 0, "success_rate": 0.0, "wilson95": [0.0, 0.6576],
+       "mean_partial": 0.0}],
+    "comparisons": [
+      {"set": "A one-step", "conditioning": "language", "baseline": "lcbc",
+       "reference": {"successes": 3, "episodes": 4},
+       "baseline_result": {"successes": 1, "episodes": 4}, "p_value": 0.4857, "significant": false},
+      {"set": "A one-step", "conditioning": "goal", "baseline": "gcbc",
+       "reference": {"successes": 2, "episodes": 4},
+       "baseline_result": {"successes": 0, "episodes": 4}, "p_value": 0.4286, "significant": false},
+      {"set": "C semantic generalisation", "conditioning": "language", "baseline": "lcbc",
+       "reference": {"successes": 1, "episodes": 2},
+       "baseline_result": {"successes": 0, "episodes": 2}, "p_value": 1.0, "significant": false}]
+  })");
+  expect_json_near(actual, expected, "table");
+}
+
+TEST(EvalTableTest, TheChartIsAnSvgWithABarPerSetMethodAndConditioning) {
+  const std::string svg = to_svg(summarise(fixed_outcomes()));
+  EXPECT_EQ(svg.rfind("<svg xmlns=\"http://www.w3.org/2000/svg\"", 0), 0u);
+  EXPECT_NE(svg.find("</svg>"), std::string::npos);
+  std::size_t bars = 0;
+  for (std::size_t at = svg.find("<title>"); at != std::string::npos; at = svg.find("<title>", at + 1)) {
+    ++bars;
+  }
+  EXPECT_EQ(bars, 6u) << "one bar per set cell: " << svg;
+  EXPECT_NE(svg.find("<title>gcbc, A one-step: 0/4 · 0% [0, 49]</title>"), std::string::npos);
+}
+
+TEST(EvalTableTest, SignificantDifferencesAreMarked) {
+  std::vector<EpisodeOutcome> outcomes;
+  for (int i = 0; i < 20; ++i) {
+    outcomes.push_back({"s", "t", "B task concatenation", "tra", "a", "language",
+                        static_cast<std::uint64_t>(i), i < 16, i < 16 ? 1.0 : 0.0, 5, ""});
+    outcomes.push_back({"s", "t", "B task concatenation", "lcbc", "b", "language",
+                        static_cast<std::uint64_t>(i), i < 6, i < 6 ? 1.0 : 0.0, 5, ""});
+  }
+  const EvalTable table = summarise(outcomes);
+  ASSERT_EQ(table.comparisons.size(), 1u);
+  EXPECT_NEAR(table.comparisons[0].p_value, 0.003641027, 1e-8);
+  EXPECT_NE(to_markdown(table).find("| 16/20 | 6/20 | 0.00364 * |"), std::string::npos)
+      << to_markdown(table);
+}
+
+}  // namespace
+}  // namespace tra::station::eval
