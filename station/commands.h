@@ -29,5 +29,6 @@ int run_serve(int argc, char** argv);
 int run_bench_stream(int argc, char** argv);
 int run_train(int argc, char** argv);
 int run_policy_eval(int argc, char** argv);
+int run_eval(int argc, char** argv);
 
 }  // namespace tra::station

@@ -236,7 +236,7 @@ std::string to_svg(const EvalTable& table) {
   for (const Cell& c : table.sets) add_once(sets, c.set);
   const int panels = std::max<int>(1, static_cast<int>(table.conditionings.size()));
   const int methods = std::max<int>(1, static_cast<int>(table.methods.size()));
-  constexpr int kBar = 14, kGap = 18, kPlotHeight = 200, kTop = 40, kLeft = 50;
+  constexpr int kBar = 14, kGap = 18, kPlotHeight = 200, kTop = 56, kLeft = 50;
   const int group = methods * kBar + kGap;
   const int panel_width = std::max(200, static_cast<int>(sets.size()) * group + kGap);
   const int width = kLeft + panels * (panel_width + 30) + 20;
@@ -246,13 +246,15 @@ std::string to_svg(const EvalTable& table) {
   std::ostringstream svg;
   svg << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << width << "\" height=\""
       << height << "\" font-family=\"sans-serif\" font-size=\"11\">\n"
-      << "<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n";
+      << "<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n"
+      << "<text x=\"" << kLeft << "\" y=\"20\" font-size=\"13\">success per set and method "
+      << "(lines: Wilson 95% intervals)</text>\n";
   for (int p = 0; p < panels; ++p) {
     const std::string conditioning =
         table.conditionings.empty() ? "" : table.conditionings[static_cast<std::size_t>(p)];
     const int x0 = kLeft + p * (panel_width + 30);
-    svg << "<text x=\"" << x0 << "\" y=\"20\" font-size=\"13\">success per set, " << xml(conditioning)
-        << " (bars: Wilson 95%)</text>\n";
+    svg << "<text x=\"" << x0 << "\" y=\"" << kTop - 12 << "\" font-size=\"12\">" << xml(conditioning)
+        << "</text>\n";
     for (int tick = 0; tick <= 100; tick += 25) {
       const int y = kTop + kPlotHeight - tick * kPlotHeight / 100;
       svg << "<line x1=\"" << x0 << "\" x2=\"" << x0 + panel_width << "\" y1=\"" << y

@@ -8,6 +8,7 @@
 #include <unistd.h>
 
 #include "index.h"
+#include "station_process.h"
 #include "sim/error.h"
 #include "sim/expert.h"
 
@@ -27,13 +28,9 @@ std::string slurp(const fs::path& path) {
 
 // runs the station binary; returns its exit status and fills `output` with stdout and stderr
 int run_station(const std::string& arguments, std::string* output) {
-  const std::string command = std::string(STATION_BINARY) + " " + arguments + " 2>&1";
-  FILE* pipe = ::popen(command.c_str(), "r");
-  char buffer[4096];
-  std::size_t n;
-  while ((n = std::fread(buffer, 1, sizeof buffer, pipe)) > 0) output->append(buffer, n);
-  const int status = ::pclose(pipe);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  auto [status, printed] = run_command(std::string(STATION_BINARY) + " " + arguments);
+  *output += printed;
+  return status;
 }
 
 class RescoreTest : public ::testing::Test {

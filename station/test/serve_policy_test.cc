@@ -39,16 +39,6 @@ using std::chrono::seconds;
 
 constexpr const char* kHost = "127.0.0.1";
 
-// runs a shell command; returns its exit status and what it printed
-std::pair<int, std::string> run(const std::string& command) {
-  FILE* pipe = popen((command + " 2>&1").c_str(), "r");
-  if (!pipe) return {-1, "popen failed"};
-  std::string output;
-  char buffer[512];
-  while (std::fgets(buffer, sizeof buffer, pipe)) output += buffer;
-  const int status = pclose(pipe);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, output};
-}
 
 std::uint32_t crc32_of(const char* data, std::size_t size) {
   static const std::array<std::uint32_t, 256> table = [] {
@@ -158,16 +148,16 @@ class ServePolicyTest : public ::testing::Test {
     const std::string station = STATION_BINARY;
     const std::string demos = (*dir_ / "demos").string();
     // kept tiny: two demos per training task, a couple of hundred small-batch steps
-    const auto [demos_status, demos_output] = run(
+    const auto [demos_status, demos_output] = run_command(
         station +
         " demos --scene drawer --tasks training --episodes-per-task 2 --no-frames --out " + demos);
     ASSERT_EQ(demos_status, 0) << demos_output;
     const auto [tra_status, tra_output] =
-        run(station + " train --method tra --data " + demos + " --steps 200 --batch 32 " +
+        run_command(station + " train --method tra --data " + demos + " --steps 200 --batch 32 " +
             "--warmup 0 --log-every 20 --threads 1 --out " + (*dir_ / "tiny-tra.pt").string());
     ASSERT_EQ(tra_status, 0) << tra_output;
     const auto [lcbc_status, lcbc_output] =
-        run(station + " train --method lcbc --data " + demos + " --steps 20 --batch 16 " +
+        run_command(station + " train --method lcbc --data " + demos + " --steps 20 --batch 16 " +
             "--warmup 0 --log-every 10 --threads 1 --out " + (*dir_ / "tiny-lcbc.pt").string());
     ASSERT_EQ(lcbc_status, 0) << lcbc_output;
     write_nan_checkpoint(*dir_ / "tiny-lcbc.pt", *dir_ / "tiny-nan.pt");
@@ -286,7 +276,7 @@ TEST_F(ServePolicyTest, PolicyEvalSortsItsFailuresAndTracesEveryStep) {
   const std::string station = STATION_BINARY;
   const std::string table = (*dir_ / "eval.json").string(), trace = (*dir_ / "trace.jsonl").string();
   const auto [status, output] =
-      run(station + " policy-eval --policy " + (*dir_ / "tiny-tra.pt").string() +
+      run_command(station + " policy-eval --policy " + (*dir_ / "tiny-tra.pt").string() +
           " --tasks open_drawer,put_mushroom_in_drawer --seeds 2 --conditioning language" +
           " --threads 1 --json " + table + " --trace " + trace);
   ASSERT_EQ(status, 0) << output;
@@ -331,7 +321,7 @@ TEST_F(ServePolicyTest, PolicyEvalSortsItsFailuresAndTracesEveryStep) {
   EXPECT_EQ(trace_steps, trace_steps_expected);
 
   const auto [bad_status, bad_output] =
-      run(station + " policy-eval --policy " + (*dir_ / "tiny-tra.pt").string() +
+      run_command(station + " policy-eval --policy " + (*dir_ / "tiny-tra.pt").string() +
           " --seeds 1 --trace /nonexistent/dir/trace.jsonl");
   EXPECT_NE(bad_status, 0);
   EXPECT_NE(bad_output.find("--trace '/nonexistent/dir/trace.jsonl': cannot write it"),

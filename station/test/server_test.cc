@@ -388,15 +388,9 @@ TEST_F(ServerTest, TeleopDemoReplaysStateForState) {
   EXPECT_EQ(detail["instruction"], "wiggle the arm");
   EXPECT_GE(detail["steps"].get<int>(), 8);
 
-  const std::string command = std::string(STATION_BINARY) + " replay " + id + " --recordings " +
-                              recordings_->string() + " 2>&1";
-  FILE* pipe = popen(command.c_str(), "r");
-  ASSERT_NE(pipe, nullptr);
-  std::string output;
-  char buffer[512];
-  while (std::fgets(buffer, sizeof buffer, pipe)) output += buffer;
-  const int status = pclose(pipe);
-  EXPECT_EQ(WEXITSTATUS(status), 0) << output;
+  const auto [status, output] = run_command(std::string(STATION_BINARY) + " replay " + id +
+                                            " --recordings " + recordings_->string());
+  EXPECT_EQ(status, 0) << output;
   EXPECT_NE(output.find("states match"), std::string::npos) << output;
 }
 

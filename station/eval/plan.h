@@ -1,0 +1,85 @@
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "eval/suite.h"
+#include "policy/checkpoint.h"
+
+namespace tra::station::eval {
+
+/// The seeds an evaluation uses unless told otherwise: 1000 and up, which no training set of
+/// this project records from (`station demos` starts at 0, its noised sets far above).
+inline constexpr std::uint64_t kDefaultFirstSeed = 1000;
+inline constexpr int kDefaultSeeds = 20;
+
+/// What `station eval` was asked to run; stored with the run so that --resume makes the same plan.
+struct EvalRequest {
+  /// Names the run and begins every episode id it records, e.g. "eval20261218T042233".
+  std::string run_id;
+  std::vector<std::string> suite;  ///< names for resolve_suite
+  std::vector<std::filesystem::path> checkpoints;
+  std::vector<std::string> conditionings = {"language", "goal"};
+  std::uint64_t first_seed = kDefaultFirstSeed;
+  int seeds = kDefaultSeeds;  ///< per task, method and conditioning
+  /// "task" (each task's own instruction), "paraphrases" (its paraphrases in turn, seed by
+  /// seed) or the path of a TSV file of task id (or SCENE:TASK) and instruction, one per line;
+  /// several lines for a task are used in turn, and a task the file does not name keeps its own.
+  std::string instructions = "task";
+  /// "state" or "pixels": every checkpoint must be of that observation mode; empty: any.
+  std::string mode;
+};
+
+/// One checkpoint of an evaluation and the method its episodes are counted under.
+struct EvalArm {
+  std::filesystem::path checkpoint;
+  policy::CheckpointInfo info;
+  /// The method's name ("tra", "gcbc", ...), "-pixels" appended for a pixels checkpoint.
+  /// Checkpoints of one method (several scenes, several training seeds) pool their episodes.
+  std::string method;
+};
+
+/// One episode to run.
+struct PlannedEpisode {
+  int index = 0;  ///< its place in the plan
+  /// Episodes of one task and seed form a group, run by one worker, which computes the goal
+  /// state once for all of them.
+  int group = 0;
+  SuiteTask task;
+  int arm = 0;  ///< into EvalPlan::arms
+  std::string conditioning;
+  std::uint64_t seed = 0;
+  /// What a language-conditioned policy is told; for goal conditioning it labels the episode.
+  std::string instruction;
+};
+
+/// Every episode of a request, in a fixed order: task by task (the suite's order), seed by
+/// seed, conditioning, then checkpoint. The same request and checkpoints always give the same
+/// plan, so workers, shards and resumed runs agree on what each index means.
+struct EvalPlan {
+  EvalRequest request;
+  std::vector<SuiteTask> tasks;
+  std::vector<EvalArm> arms;
+  std::vector<PlannedEpisode> episodes;
+  int groups = 0;
+};
+
+/// Makes the plan: each checkpoint runs the suite's tasks of the scene it was trained on, with
+/// every requested conditioning its method takes. Throws sim::InputError or
+/// std::invalid_argument naming what is wrong: an unknown suite or task, no checkpoint, one
+/// that does not load its metadata, one of a scene no task of the suite is in, of another mode
+/// than `mode`, or a conditioning asked for alone that its method does not take; seeds < 1; an
+/// instructions file that cannot be read, has a line without a tab, or names a task that the
+/// suite does not have; a plan without episodes.
+EvalPlan make_plan(const EvalRequest& request);
+
+/// The request as stored in a run's folder, and back (throws std::invalid_argument naming the
+/// field that is missing or wrong).
+nlohmann::json request_json(const EvalRequest& request);
+EvalRequest request_from_json(const nlohmann::json& j);
+
+}  // namespace tra::station::eval

@@ -1,0 +1,224 @@
+#include "eval/runner.h"
+
+#include <cctype>
+#include <fstream>
+#include <iterator>
+#include <memory>
+#include <optional>
+#include <stdexcept>
+
+#include "expert_recording.h"
+#include "policy/policy.h"
+#include "sim/episode_file.h"
+#include "sim/error.h"
+#include "sim/expert.h"
+#include "sim/scene.h"
+#include "sim/task.h"
+#include "sim/world.h"
+
+namespace tra::station::eval {
+
+namespace {
+
+namespace fs = std::filesystem;
+
+constexpr int kFrameSize = 128;  // as the live station records
+
+// unique within the run by its index, which comes first and is never cut
+std::string episode_id(const EvalPlan& plan, const PlannedEpisode& e) {
+  std::string id = plan.request.run_id + "-e" + std::to_string(e.index) + "-" +
+                   plan.arms[static_cast<std::size_t>(e.arm)].info.id + "-" + e.task.task;
+  for (char& c : id) {
+    const bool fine = std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-';
+    if (!fine) c = '_';
+  }
+  return id.substr(0, 64);
+}
+
+// one scene's worlds: the episodes', and the one goal states are reached in
+struct SceneWorlds {
+  sim::World world;
+  sim::World goal_world;
+  std::vector<sim::Task> tasks;
+  std::unique_ptr<sim::Renderer> renderer, goal_renderer;
+
+  explicit SceneWorlds(const std::string& name)
+      : world(sim::load_scene(name)), goal_world(sim::load_scene(name)) {
+    tasks = sim::load_tasks(world.scene());
+  }
+  const sim::Task& task(const std::string& id) const {
+    for (const sim::Task& t : tasks) {
+      if (t.id == id) return t;
+    }
+    throw sim::InputError("scene '" + world.scene().name + "' has no task '" + id + "'");
+  }
+};
+
+// a worker killed mid-write leaves its last row without its newline; cut it off before
+// appending, so that the next row starts a line of its own (that episode runs again)
+void drop_unfinished_row(const fs::path& results) {
+  if (!fs::exists(results)) return;
+  std::string text;
+  {
+    std::ifstream in(results, std::ios::binary);
+    text.assign(std::istreambuf_iterator<char>(in), {});
+  }
+  if (text.empty() || text.back() == '\n') return;
+  const auto last_newline = text.rfind('\n');
+  fs::resize_file(results, last_newline == std::string::npos ? 0 : last_newline + 1);
+}
+
+}  // namespace
+
+fs::path RunFolder::worker_results(int worker) const {
+  return results() / ("worker-" + std::to_string(worker) + ".jsonl");
+}
+fs::path RunFolder::worker_log(int worker) const {
+  return root / "logs" / ("worker-" + std::to_string(worker) + ".log");
+}
+
+nlohmann::json row_json(const EpisodeRow& row) {
+  return {{"index", row.index},        {"success", row.success}, {"partial", row.partial},
+          {"steps", row.steps},        {"episode_id", row.episode_id},
+          {"error", row.error},        {"goal_met", row.goal_met}, {"wall_s", row.wall_s}};
+}
+
+EpisodeRow row_from_json(const nlohmann::json& j) {
+  EpisodeRow row;
+  row.index = j.at("index").get<int>();
+  row.success = j.at("success").get<bool>();
+  row.partial = j.at("partial").get<double>();
+  row.steps = j.at("steps").get<int>();
+  row.episode_id = j.at("episode_id").get<std::string>();
+  row.error = j.at("error").get<std::string>();
+  row.goal_met = j.at("goal_met").get<bool>();
+  row.wall_s = j.at("wall_s").get<double>();
+  return row;
+}
+
+void run_worker(const EvalPlan& plan, const RunFolder& folder, int worker, int workers,
+                const std::map<int, EpisodeRow>& done, const WorkerOptions& options) {
+  if (workers < 1 || worker < 0 || worker >= workers) {
+    throw std::invalid_argument("worker " + std::to_string(worker) + " of " +
+                                std::to_string(workers) + " does not exist");
+  }
+  if (options.video != "policy" && options.video != "none") {
+    throw std::invalid_argument("--video: expected policy or none, got '" + options.video + "'");
+  }
+  const bool frames = options.video == "policy";
+  fs::create_directories(folder.episodes());
+  fs::create_directories(folder.results());
+  drop_unfinished_row(folder.worker_results(worker));
+  std::ofstream rows(folder.worker_results(worker), std::ios::app);
+  if (!rows) throw std::runtime_error("cannot write '" + folder.worker_results(worker).string() + "'");
+
+  std::map<std::string, std::unique_ptr<SceneWorlds>> scenes;
+  std::map<int, std::unique_ptr<policy::Policy>> policies;
+  // the goal of the group being run: computed once, for every checkpoint of it
+  int goal_group = -1;
+  bool goal_met = false;
+  std::optional<sim::Image> goal_image;
+
+  for (const PlannedEpisode& e : plan.episodes) {
+    if (e.group % workers != worker || done.count(e.index)) continue;
+    auto& worlds = scenes[e.task.scene];
+    if (!worlds) {
+      worlds = std::make_unique<SceneWorlds>(e.task.scene);
+      if (frames) {
+        worlds->renderer = std::make_unique<sim::Renderer>(worlds->world.model(), options.renderer);
+        worlds->goal_renderer =
+            std::make_unique<sim::Renderer>(worlds->goal_world.model(), options.renderer);
+      }
+    }
+    const sim::Task& task = worlds->task(e.task.task);
+    const EvalArm& arm = plan.arms[static_cast<std::size_t>(e.arm)];
+    auto& policy = policies[e.arm];
+    if (!policy) policy = policy::Policy::load(arm.checkpoint, arm.info.scene);
+
+    if (e.conditioning == "goal") {
+      if (goal_group != e.group) {
+        const sim::EpisodeResult reached =
+            sim::run_expert_episode(worlds->goal_world, task, e.seed, /*record=*/false);
+        goal_met = reached.progress.success;
+        goal_image.reset();
+        if (frames) {
+          goal_image = worlds->goal_renderer->render(worlds->goal_world.data(), "over_shoulder",
+                                                     kFrameSize, kFrameSize);
+        }
+        goal_group = e.group;
+      }
+      policy->condition_on_goal(worlds->goal_world);
+    } else {
+      policy->condition_on_instruction(e.instruction);
+    }
+
+    RecordingOptions recording;
+    if (!frames) recording.cameras.clear();
+    recording.frame_width = recording.frame_height = kFrameSize;
+    recording.kind = "eval";
+    recording.stop_on_success = true;
+    sim::EpisodeRecord record =
+        record_episode(worlds->world, worlds->renderer.get(), task, *policy, e.seed, recording);
+    sim::EpisodeSummary& s = record.summary;
+    s.id = episode_id(plan, e);
+    s.instruction = e.instruction;
+    s.checkpoint = arm.info.id;
+    s.conditioning = e.conditioning;
+    if (e.conditioning == "goal" && goal_image) {
+      record.goal_image = goal_image;
+      s.has_goal_image = true;
+    }
+    sim::write_episode_file(record, folder.episodes() / (s.id + ".h5"));
+
+    EpisodeRow row;
+    row.index = e.index;
+    row.success = s.progress.success;
+    row.partial = s.progress.partial;
+    row.steps = s.steps;
+    row.episode_id = s.id;
+    row.error = s.error.value_or("");
+    row.goal_met = e.conditioning != "goal" || goal_met;
+    row.wall_s = s.wall_s;
+    rows << row_json(row).dump() << "\n" << std::flush;
+    if (!rows) throw std::runtime_error("cannot write '" + folder.worker_results(worker).string() + "'");
+  }
+}
+
+std::map<int, EpisodeRow> read_rows(const RunFolder& folder) {
+  std::map<int, EpisodeRow> rows;
+  if (!fs::is_directory(folder.results())) return rows;
+  for (const auto& entry : fs::directory_iterator(folder.results())) {
+    if (entry.path().extension() != ".jsonl") continue;
+    std::ifstream in(entry.path());
+    std::string line;
+    for (int number = 1; std::getline(in, line); ++number) {
+      if (line.empty()) continue;
+      try {
+        const EpisodeRow row = row_from_json(nlohmann::json::parse(line));
+        rows[row.index] = row;
+      } catch (const nlohmann::json::exception& e) {
+        // a worker killed mid-write leaves its last line unfinished: that episode runs again
+        if (in.peek() == std::char_traits<char>::eof()) break;
+        throw std::invalid_argument("'" + entry.path().string() + "': line " +
+                                    std::to_string(number) + ": " + e.what());
+      }
+    }
+  }
+  return rows;
+}
+
+std::vector<EpisodeOutcome> outcomes_of(const EvalPlan& plan,
+                                        const std::map<int, EpisodeRow>& rows) {
+  std::vector<EpisodeOutcome> out;
+  for (const PlannedEpisode& e : plan.episodes) {
+    const auto it = rows.find(e.index);
+    if (it == rows.end()) continue;
+    const EvalArm& arm = plan.arms[static_cast<std::size_t>(e.arm)];
+    out.push_back({e.task.scene, e.task.task, e.task.set, arm.method, arm.info.id, e.conditioning,
+                   e.seed, it->second.success, it->second.partial, it->second.steps,
+                   it->second.episode_id});
+  }
+  return out;
+}
+
+}  // namespace tra::station::eval

@@ -1,0 +1,333 @@
+// `station eval`: a suite of tasks, several checkpoints and conditionings, run headless in
+// worker processes; every episode recorded, the table in the paper's shape written at the end.
+
+#include <fcntl.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstring>
+#include <ctime>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "args.h"
+#include "clock.h"
+#include "commands.h"
+#include "eval/plan.h"
+#include "eval/runner.h"
+#include "eval/table.h"
+#include "policy/policy.h"
+
+extern char** environ;
+
+namespace tra::station {
+
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+std::vector<std::string> split(const std::string& text, char separator) {
+  std::vector<std::string> parts;
+  std::string part;
+  std::istringstream in(text);
+  while (std::getline(in, part, separator)) {
+    if (!part.empty()) parts.push_back(part);
+  }
+  return parts;
+}
+
+// --seeds A-B and --episodes-per-task N: the first seed and how many
+std::pair<std::uint64_t, int> seed_range(const Args& args) {
+  std::uint64_t first = eval::kDefaultFirstSeed;
+  int count = eval::kDefaultSeeds;
+  if (args.has("seeds")) {
+    const std::string text = args.text("seeds");
+    const auto dash = text.find('-');
+    try {
+      if (dash == std::string::npos || dash == 0) throw std::invalid_argument(text);
+      std::size_t used_a = 0, used_b = 0;
+      const unsigned long long a = std::stoull(text.substr(0, dash), &used_a);
+      const unsigned long long b = std::stoull(text.substr(dash + 1), &used_b);
+      if (used_a != dash || used_b != text.size() - dash - 1 || b < a || b - a >= 100000) {
+        throw std::invalid_argument(text);
+      }
+      first = a;
+      count = static_cast<int>(b - a + 1);
+    } catch (const std::exception&) {
+      throw std::invalid_argument("--seeds: expected a range A-B with A <= B (at most 100000 "
+                                  "seeds), got '" + text + "'");
+    }
+  }
+  if (args.has("episodes-per-task")) {
+    const int n = static_cast<int>(args.integer("episodes-per-task", {}, 1, 100000));
+    if (args.has("seeds") && n != count) {
+      throw std::invalid_argument("--episodes-per-task " + std::to_string(n) + " and --seeds " +
+                                  args.text("seeds") + " (" + std::to_string(count) +
+                                  " seeds) disagree: give one of them");
+    }
+    count = n;
+  }
+  return {first, count};
+}
+
+std::string utc_run_id() {
+  const std::time_t now = std::chrono::system_clock::to_time_t(std::chrono::system_clock::now());
+  std::tm utc{};
+  gmtime_r(&now, &utc);
+  char text[32];
+  std::strftime(text, sizeof text, "eval%Y%m%dT%H%M%S", &utc);
+  return text;
+}
+
+// what the run folder keeps of each checkpoint, to notice one that changed before --resume
+json checkpoint_marks(const eval::EvalPlan& plan) {
+  json marks = json::array();
+  for (const eval::EvalArm& arm : plan.arms) {
+    marks.push_back({{"id", arm.info.id}, {"step", arm.info.step},
+                     {"created_at", arm.info.created_at}});
+  }
+  return marks;
+}
+
+pid_t spawn_worker(const fs::path& exe, const eval::RunFolder& folder, int worker, int workers,
+                   const std::string& video) {
+  fs::create_directories(folder.worker_log(worker).parent_path());
+  std::vector<std::string> arguments = {exe.string(), "eval", "--out", folder.root.string(),
+                                        "--worker", std::to_string(worker) + "/" + std::to_string(workers),
+                                        "--video", video};
+  std::vector<char*> argv;
+  for (std::string& a : arguments) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  posix_spawn_file_actions_t files;
+  posix_spawn_file_actions_init(&files);
+  const std::string log = folder.worker_log(worker).string();
+  posix_spawn_file_actions_addopen(&files, STDOUT_FILENO, log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
+  posix_spawn_file_actions_adddup2(&files, STDOUT_FILENO, STDERR_FILENO);
+  pid_t pid = 0;
+  const int error = posix_spawn(&pid, exe.c_str(), &files, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&files);
+  if (error != 0) {
+    throw std::runtime_error("cannot start an eval worker (" + exe.string() + "): " +
+                             std::strerror(error));
+  }
+  return pid;
+}
+
+std::string last_lines(const fs::path& path, int lines) {
+  std::ifstream in(path);
+  std::vector<std::string> all;
+  for (std::string line; std::getline(in, line);) all.push_back(line);
+  std::string out;
+  for (std::size_t i = all.size() > static_cast<std::size_t>(lines) ? all.size() - lines : 0;
+       i < all.size(); ++i) {
+    out += "    " + all[i] + "\n";
+  }
+  return out;
+}
+
+// "eval 37/160 · tra 18/20 · lcbc 3/17 · 1.21 episodes/s · ETA 1:42"
+std::string progress_line(const eval::EvalPlan& plan, const std::map<int, eval::EpisodeRow>& rows,
+                          int done_before, double elapsed_s) {
+  std::map<std::string, std::pair<int, int>> per_method;  // successes, episodes
+  std::vector<std::string> order;
+  int done = 0;
+  for (const eval::PlannedEpisode& e : plan.episodes) {
+    const std::string& method = plan.arms[static_cast<std::size_t>(e.arm)].method;
+    if (!per_method.count(method)) order.push_back(method);
+    auto& counts = per_method[method];
+    const auto it = rows.find(e.index);
+    if (it == rows.end()) continue;
+    ++done;
+    ++counts.second;
+    counts.first += it->second.success ? 1 : 0;
+  }
+  const int total = static_cast<int>(plan.episodes.size());
+  std::string text = "eval " + std::to_string(done) + "/" + std::to_string(total);
+  for (const std::string& m : order) {
+    text += " · " + m + " " + std::to_string(per_method[m].first) + "/" +
+            std::to_string(per_method[m].second);
+  }
+  const double rate = elapsed_s > 0 ? (done - done_before) / elapsed_s : 0.0;
+  char tail[96];
+  std::snprintf(tail, sizeof tail, " · %.2f episodes/s · ETA %s", rate,
+                rate > 0 ? format_duration((total - done) / rate).c_str() : "--");
+  return text + tail;
+}
+
+void write_tables(const eval::EvalPlan& plan, const std::map<int, eval::EpisodeRow>& rows,
+                  const eval::RunFolder& folder) {
+  const eval::EvalTable table = eval::summarise(eval::outcomes_of(plan, rows));
+  const eval::EvalRequest& r = plan.request;
+  std::ostringstream header;
+  header << "# station eval " << r.run_id << "\n\n"
+         << "- suite: " << [&] {
+              std::string s;
+              for (const std::string& n : r.suite) s += (s.empty() ? "" : ", ") + n;
+              return s;
+            }()
+         << "\n- seeds: " << r.first_seed << "-" << r.first_seed + r.seeds - 1 << "\n"
+         << "- instructions: " << r.instructions << "\n- checkpoints:\n";
+  for (const eval::EvalArm& arm : plan.arms) {
+    header << "  - " << arm.info.id << " (" << arm.method << ", scene " << arm.info.scene
+           << ", step " << arm.info.step << "): " << arm.checkpoint.string() << "\n";
+  }
+  int goals_missed = 0;
+  for (const auto& [index, row] : rows) goals_missed += row.goal_met ? 0 : 1;
+  if (goals_missed > 0) {
+    header << "- " << goals_missed << " goal-conditioned episodes had a goal state in which the "
+           << "scripted expert had not completed the task\n";
+  }
+  header << "\n";
+  const std::string markdown = header.str() + eval::to_markdown(table);
+  std::ofstream(folder.root / "table.md") << markdown;
+  json out = eval::to_json(table);
+  out["request"] = eval::request_json(r);
+  out["episodes"] = rows.size();
+  std::ofstream(folder.root / "table.json") << out.dump(1) << "\n";
+  std::ofstream(folder.root / "chart.svg") << eval::to_svg(table);
+  std::printf("%s", markdown.c_str());
+}
+
+int run_eval_worker(const Args& args, const eval::RunFolder& folder) {
+  const std::vector<std::string> parts = split(args.text("worker"), '/');
+  if (parts.size() != 2) throw std::invalid_argument("--worker: expected I/N");
+  const int worker = std::stoi(parts[0]), workers = std::stoi(parts[1]);
+  std::ifstream in(folder.request());
+  if (!in) throw std::invalid_argument("--out '" + folder.root.string() + "': no run.json");
+  const eval::EvalPlan plan = eval::make_plan(eval::request_from_json(json::parse(in).at("request")));
+  policy::set_torch_threads(1);
+  eval::WorkerOptions options;
+  options.video = args.text("video", "policy");
+  eval::run_worker(plan, folder, worker, workers, eval::read_rows(folder), options);
+  return 0;
+}
+
+}  // namespace
+
+int run_eval(int argc, char** argv) {
+  Args args(argc, argv, 2,
+            {"suite", "policy", "conditioning", "episodes-per-task", "seeds", "workers", "out",
+             "instructions", "mode", "video", "worker"},
+            {"resume"});
+  if (!args.has("out")) throw std::invalid_argument("--out DIR: where the run's episodes and tables go");
+  const eval::RunFolder folder{args.text("out")};
+  if (args.has("worker")) return run_eval_worker(args, folder);
+
+  const std::string video = args.text("video", "policy");
+  if (video != "policy" && video != "none") {
+    throw std::invalid_argument("--video: expected policy or none, got '" + video + "'");
+  }
+  const int workers = static_cast<int>(args.integer("workers", 2, 1, 64));
+  eval::EvalPlan plan;
+  if (args.on("resume")) {
+    for (const char* flag : {"suite", "policy", "conditioning", "episodes-per-task", "seeds",
+                             "instructions", "mode"}) {
+      if (args.has(flag)) {
+        throw std::invalid_argument(std::string("--resume goes on with the run's own request; drop --") + flag);
+      }
+    }
+    std::ifstream in(folder.request());
+    if (!in) {
+      throw std::invalid_argument("--resume: '" + folder.request().string() + "' does not exist");
+    }
+    const json stored = json::parse(in);
+    plan = eval::make_plan(eval::request_from_json(stored.at("request")));
+    if (checkpoint_marks(plan) != stored.at("checkpoints")) {
+      throw std::invalid_argument("--resume: a checkpoint changed since the run began (" +
+                                  stored.at("checkpoints").dump() + " then, " +
+                                  checkpoint_marks(plan).dump() + " now)");
+    }
+  } else {
+    if (fs::exists(folder.request())) {
+      throw std::invalid_argument("--out '" + folder.root.string() +
+                                  "' holds a run already: --resume goes on with it");
+    }
+    eval::EvalRequest request;
+    request.run_id = utc_run_id();
+    if (!args.has("suite")) throw std::invalid_argument("--suite: name a suite or tasks");
+    request.suite = split(args.text("suite"), ',');
+    for (const std::string& p : args.texts("policy")) request.checkpoints.emplace_back(p);
+    const std::string conditioning = args.text("conditioning", "both");
+    request.conditionings = conditioning == "both" ? std::vector<std::string>{"language", "goal"}
+                                                   : std::vector<std::string>{conditioning};
+    std::tie(request.first_seed, request.seeds) = seed_range(args);
+    request.instructions = args.text("instructions", "task");
+    request.mode = args.text("mode", "");
+    plan = eval::make_plan(request);
+    fs::create_directories(folder.root);
+    std::ofstream(folder.request()) << json{{"request", eval::request_json(plan.request)},
+                                            {"checkpoints", checkpoint_marks(plan)}}
+                                           .dump(1)
+                                    << "\n";
+  }
+
+  std::map<int, eval::EpisodeRow> rows = eval::read_rows(folder);
+  const int done_before = static_cast<int>(rows.size());
+  const int spawned = std::min(workers, plan.groups);
+  std::fprintf(stderr, "eval %s: %zu episodes (%d done), %zu checkpoints, %d workers, into %s\n",
+               plan.request.run_id.c_str(), plan.episodes.size(), done_before, plan.arms.size(),
+               spawned, folder.root.string().c_str());
+  const fs::path exe = fs::read_symlink("/proc/self/exe");
+  std::vector<pid_t> children;
+  if (done_before < static_cast<int>(plan.episodes.size())) {
+    for (int w = 0; w < spawned; ++w) children.push_back(spawn_worker(exe, folder, w, spawned, video));
+  }
+  const bool in_place = ::isatty(::fileno(stderr)) == 1;
+  const auto started = std::chrono::steady_clock::now();
+  std::vector<int> failed;
+  auto last_print = started;
+  for (std::size_t running = children.size(); running > 0;) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(250));
+    for (pid_t& pid : children) {
+      if (pid <= 0) continue;
+      int status = 0;
+      if (waitpid(pid, &status, WNOHANG) == pid) {
+        if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
+          failed.push_back(static_cast<int>(&pid - children.data()));
+        }
+        pid = 0;
+        --running;
+      }
+    }
+    const auto now = std::chrono::steady_clock::now();
+    if (in_place || now - last_print > std::chrono::seconds(10) || running == 0) {
+      rows = eval::read_rows(folder);
+      const std::string line = progress_line(
+          plan, rows, done_before, std::chrono::duration<double>(now - started).count());
+      if (in_place) {
+        std::fprintf(stderr, "\r%s\033[K", line.c_str());
+      } else {
+        std::fprintf(stderr, "%s\n", line.c_str());
+      }
+      last_print = now;
+    }
+  }
+  if (in_place) std::fprintf(stderr, "\n");
+  rows = eval::read_rows(folder);
+  if (!failed.empty()) {
+    std::string message = "eval: " + std::to_string(failed.size()) + " worker(s) failed; " +
+                          std::to_string(rows.size()) + " episodes are recorded, and --resume " +
+                          "goes on from them.";
+    for (const int w : failed) {
+      message += "\n  worker " + std::to_string(w) + " (" + folder.worker_log(w).string() +
+                 "):\n" + last_lines(folder.worker_log(w), 5);
+    }
+    throw std::runtime_error(message);
+  }
+  write_tables(plan, rows, folder);
+  return 0;
+}
+
+}  // namespace tra::station

@@ -1,0 +1,219 @@
+// `station eval` as a researcher runs it: a tiny checkpoint trained by the real binary, the suite
+// run in worker processes, every episode recorded, the table written; the same outcomes from
+// one worker as from two, from a resumed run as from an uninterrupted one; bad input refused.
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "eval/runner.h"
+#include "sim/episode_file.h"
+#include "station_process.h"
+
+namespace tra::station {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+class EvalTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new fs::path(fresh_dir("eval"));
+    const std::string station = STATION_BINARY;
+    const std::string demos = (*dir_ / "demos").string();
+    const auto [demos_status, demos_output] = run_command(
+        station + " demos --scene drawer --tasks training --episodes-per-task 2 --no-frames --out " +
+        demos);
+    ASSERT_EQ(demos_status, 0) << demos_output;
+    for (const char* method : {"tra", "lcbc"}) {
+      const auto [status, output] = run_command(
+          station + " train --method " + method + " --data " + demos +
+          " --steps 100 --batch 32 --warmup 0 --log-every 50 --threads 1 --out " +
+          (*dir_ / (std::string("tiny-") + method + ".pt")).string());
+      ASSERT_EQ(status, 0) << output;
+    }
+  }
+  static void TearDownTestSuite() {
+    fs::remove_all(*dir_);
+    delete dir_;
+  }
+
+  static std::string checkpoint(const char* name) { return (*dir_ / name).string(); }
+
+  // `station eval` with these flags into dir_/out; its exit status and output
+  static std::pair<int, std::string> eval(const std::string& out, const std::string& flags) {
+    return run_command(std::string(STATION_BINARY) + " eval --out " + (*dir_ / out).string() +
+                       " " + flags);
+  }
+
+  static json table(const std::string& out) {
+    std::ifstream in(*dir_ / out / "table.json");
+    return json::parse(in);
+  }
+
+  // by plan index: what each episode came to
+  static std::map<int, eval::EpisodeRow> rows(const std::string& out) {
+    return eval::read_rows(eval::RunFolder{*dir_ / out});
+  }
+
+  static fs::path* dir_;
+};
+fs::path* EvalTest::dir_ = nullptr;
+
+const std::string kTwoTasks = "--suite drawer:open_drawer,drawer:close_drawer --seeds 1000-1002";
+
+TEST_F(EvalTest, TwoWorkersGiveTheOutcomesOfOneAndRecordEveryEpisode) {
+  const std::string flags = kTwoTasks + " --policy " + checkpoint("tiny-tra.pt") + " --policy " +
+                            checkpoint("tiny-lcbc.pt") + " --video none";
+  const auto [one_status, one_output] = eval("one", flags + " --workers 1");
+  ASSERT_EQ(one_status, 0) << one_output;
+  const auto [two_status, two_output] = eval("two", flags + " --workers 2");
+  ASSERT_EQ(two_status, 0) << two_output;
+  // 2 tasks x 3 seeds: tra with language and goals, lcbc with language
+  const auto one = rows("one"), two = rows("two");
+  ASSERT_EQ(one.size(), 18u);
+  ASSERT_EQ(two.size(), 18u);
+  for (const auto& [index, row] : one) {
+    ASSERT_EQ(two.count(index), 1u) << index;
+    EXPECT_EQ(two.at(index).success, row.success) << index;
+    EXPECT_EQ(two.at(index).steps, row.steps) << index;
+    EXPECT_EQ(two.at(index).partial, row.partial) << index;
+  }
+  // both workers took part
+  EXPECT_TRUE(fs::exists(*dir_ / "two" / "results" / "worker-0.jsonl"));
+  EXPECT_TRUE(fs::exists(*dir_ / "two" / "results" / "worker-1.jsonl"));
+
+  // every episode is on disk as the station records policy episodes
+  int language = 0, goal = 0;
+  for (const auto& [index, row] : two) {
+    const sim::EpisodeSummary s =
+        sim::read_episode_summary(*dir_ / "two" / "episodes" / (row.episode_id + ".h5"));
+    EXPECT_EQ(s.kind, "eval");
+    EXPECT_TRUE(s.driver == "policy:tiny-tra" || s.driver == "policy:tiny-lcbc") << s.driver;
+    EXPECT_EQ(s.checkpoint, s.driver.substr(7));
+    EXPECT_EQ(s.steps, row.steps);
+    EXPECT_EQ(s.progress.success, row.success);
+    language += s.conditioning == "language" ? 1 : 0;
+    goal += s.conditioning == "goal" ? 1 : 0;
+    EXPECT_TRUE(s.cameras.empty()) << "--video none records no frames";
+  }
+  EXPECT_EQ(language, 12);
+  EXPECT_EQ(goal, 6);
+
+  // the table counts them: tra and lcbc on set A, tra tested against lcbc
+  const json t = table("two");
+  EXPECT_EQ(t["methods"], json({"tra", "lcbc"}));
+  ASSERT_EQ(t["tasks"].size(), 6u);  // 2 tasks x (tra, lcbc language; tra goal)
+  int counted = 0;
+  for (const json& cell : t["tasks"]) counted += cell["episodes"].get<int>();
+  EXPECT_EQ(counted, 18);
+  ASSERT_EQ(t["comparisons"].size(), 1u);
+  EXPECT_EQ(t["comparisons"][0]["baseline"], "lcbc");
+  EXPECT_EQ(t["comparisons"][0]["conditioning"], "language");
+  EXPECT_TRUE(fs::exists(*dir_ / "two" / "table.md"));
+  EXPECT_TRUE(fs::exists(*dir_ / "two" / "chart.svg"));
+  EXPECT_NE(two_output.find("| A one-step / open_drawer |"), std::string::npos) << two_output;
+}
+
+TEST_F(EvalTest, AResumedRunGivesTheTableOfAnUninterruptedOne) {
+  const std::string flags =
+      kTwoTasks + " --policy " + checkpoint("tiny-tra.pt") + " --video none --workers 2";
+  const auto [whole_status, whole_output] = eval("whole", flags);
+  ASSERT_EQ(whole_status, 0) << whole_output;
+  const auto [cut_status, cut_output] = eval("cut", flags);
+  ASSERT_EQ(cut_status, 0) << cut_output;
+  // interrupt it after the fact: keep worker 0's first two rows and half of its third line, as
+  // a worker killed mid-write leaves them, and drop worker 1's rows altogether
+  const fs::path results = *dir_ / "cut" / "results";
+  std::vector<std::string> lines;
+  {
+    std::ifstream in(results / "worker-0.jsonl");
+    for (std::string line; std::getline(in, line);) lines.push_back(line);
+  }
+  ASSERT_GE(lines.size(), 3u);
+  {
+    std::ofstream out(results / "worker-0.jsonl", std::ios::trunc);
+    out << lines[0] << "\n" << lines[1] << "\n" << lines[2].substr(0, lines[2].size() / 2);
+  }
+  fs::remove(results / "worker-1.jsonl");
+  fs::remove(*dir_ / "cut" / "table.json");
+  EXPECT_EQ(rows("cut").size(), 2u);
+
+  const auto [resume_status, resume_output] = eval("cut", "--resume --workers 2 --video none");
+  ASSERT_EQ(resume_status, 0) << resume_output;
+  EXPECT_NE(resume_output.find("(2 done)"), std::string::npos) << resume_output;
+  const json whole = table("whole"), resumed = table("cut");
+  EXPECT_EQ(resumed["tasks"], whole["tasks"]);
+  EXPECT_EQ(resumed["sets"], whole["sets"]);
+  EXPECT_EQ(resumed["episodes"], 12);
+
+  // a run is only resumed as it was asked for, and never overwritten
+  const auto [again_status, again_output] = eval("cut", flags);
+  EXPECT_NE(again_status, 0);
+  EXPECT_NE(again_output.find("holds a run already: --resume goes on with it"), std::string::npos)
+      << again_output;
+  const auto [changed_status, changed_output] = eval("cut", "--resume --seeds 1000-1009");
+  EXPECT_NE(changed_status, 0);
+  EXPECT_NE(changed_output.find("--resume goes on with the run's own request; drop --seeds"),
+            std::string::npos)
+      << changed_output;
+}
+
+TEST_F(EvalTest, AGoalEpisodeRecordsItsGoalImageAndBothCameras) {
+  const auto [status, output] = eval(
+      "video", "--suite drawer:close_drawer --seeds 1000-1000 --conditioning goal --workers 1 "
+               "--policy " + checkpoint("tiny-tra.pt"));
+  ASSERT_EQ(status, 0) << output;
+  const auto r = rows("video");
+  ASSERT_EQ(r.size(), 1u);
+  const sim::EpisodeSummary s =
+      sim::read_episode_summary(*dir_ / "video" / "episodes" / (r.begin()->second.episode_id + ".h5"));
+  EXPECT_EQ(s.conditioning, "goal");
+  EXPECT_TRUE(s.has_goal_image);
+  EXPECT_EQ(s.cameras, (std::vector<std::string>{"over_shoulder", "wrist"}));
+  EXPECT_EQ(s.frame_width, 128);
+  EXPECT_TRUE(r.begin()->second.goal_met) << "the expert closes the drawer from seed 1000";
+}
+
+TEST_F(EvalTest, BadInputIsRefusedWithWhatWasWrong) {
+  const std::string tra = " --policy " + checkpoint("tiny-tra.pt");
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"--suite everything" + tra, "--suite 'everything': no such suite or task"},
+      {"--suite drawer:fly" + tra, "unknown task 'fly'"},
+      {"--suite open_drawer" + tra, "several scenes have this task; name one (dependency:open_drawer, drawer:open_drawer)"},
+      {"--suite semantic_generalization:put_corn_in_bowl" + tra,
+       "trained on scene 'drawer', and no task of the suite is in it"},
+      {"--suite one-step --mode pixels" + tra, "a state checkpoint, and --mode is pixels"},
+      {"--suite one-step --conditioning goal --policy " + checkpoint("tiny-lcbc.pt"),
+       "(lcbc) does not take goal conditioning"},
+      {"--suite one-step --workers 0" + tra, "--workers"},
+      {"--suite one-step --instructions " + (*dir_ / "none.tsv").string() + tra, "none.tsv': cannot read it"},
+      {"--suite one-step --seeds 9-3" + tra, "--seeds: expected a range A-B"},
+      {"--suite one-step --seeds 1000-1004 --episodes-per-task 3" + tra, "disagree"},
+      {"--suite one-step --policy " + (*dir_ / "missing.pt").string(), "missing.pt"},
+      {"--suite one-step", "--policy: name at least one checkpoint"},
+      {"--suite one-step --video hq" + tra, "--video: expected policy or none, got 'hq'"},
+  };
+  for (const auto& [flags, expected] : cases) {
+    const auto [status, output] = eval("bad", flags);
+    EXPECT_NE(status, 0) << flags;
+    EXPECT_NE(output.find(expected), std::string::npos) << flags << "\n" << output;
+  }
+  // an instructions file that names a task the suite does not have
+  std::ofstream(*dir_ / "bad.tsv") << "open_drawer\tpull it open\nfly\tfly away\n";
+  const auto [status, output] =
+      eval("bad", "--suite one-step --instructions " + (*dir_ / "bad.tsv").string() + tra);
+  EXPECT_NE(status, 0);
+  EXPECT_NE(output.find("line 2: the suite has no task 'fly'"), std::string::npos) << output;
+  EXPECT_FALSE(fs::exists(*dir_ / "bad" / "run.json")) << "a refused run leaves nothing behind";
+}
+
+}  // namespace
+}  // namespace tra::station
