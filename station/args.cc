@@ -1,5 +1,7 @@
 #include "args.h"
 
+#include <sstream>
+
 #include <charconv>
 #include <cmath>
 #include <stdexcept>
@@ -56,6 +58,15 @@ std::string Args::text(const std::string& flag, const std::optional<std::string>
 std::vector<std::string> Args::texts(const std::string& flag) const {
   const auto it = all_values_.find(flag);
   return it == all_values_.end() ? std::vector<std::string>{} : it->second;
+}
+
+std::vector<std::string> split_list(const std::string& text, char separator) {
+  std::vector<std::string> items;
+  std::stringstream in(text);
+  for (std::string item; std::getline(in, item, separator);) {
+    if (!item.empty()) items.push_back(item);
+  }
+  return items;
 }
 
 double parse_real_flag(const std::string& flag, const std::string& text, double lo, double hi,

@@ -17,6 +17,9 @@ namespace tra::station {
 double parse_real_flag(const std::string& flag, const std::string& text, double lo, double hi,
                        const std::string& expected);
 
+/// The non-empty items of a `separator`-separated flag value ("a,,b" gives {"a", "b"}).
+std::vector<std::string> split_list(const std::string& text, char separator = ',');
+
 class Args final {
  public:
   /// Parses argv[first..argc). `flags` take a value, `switches` do not.

@@ -38,16 +38,6 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-std::vector<std::string> split(const std::string& text, char separator) {
-  std::vector<std::string> parts;
-  std::string part;
-  std::istringstream in(text);
-  while (std::getline(in, part, separator)) {
-    if (!part.empty()) parts.push_back(part);
-  }
-  return parts;
-}
-
 // --seeds A-B and --episodes-per-task N: the first seed and how many
 std::pair<std::uint64_t, int> seed_range(const Args& args) {
   std::uint64_t first = eval::kDefaultFirstSeed;
@@ -201,7 +191,7 @@ void write_tables(const eval::EvalPlan& plan, const std::map<int, eval::EpisodeR
 }
 
 int run_eval_worker(const Args& args, const eval::RunFolder& folder) {
-  const std::vector<std::string> parts = split(args.text("worker"), '/');
+  const std::vector<std::string> parts = split_list(args.text("worker"), '/');
   if (parts.size() != 2) throw std::invalid_argument("--worker: expected I/N");
   const int worker = std::stoi(parts[0]), workers = std::stoi(parts[1]);
   std::ifstream in(folder.request());
@@ -226,9 +216,7 @@ int run_eval(int argc, char** argv) {
   if (args.has("worker")) return run_eval_worker(args, folder);
 
   const std::string video = args.text("video", "policy");
-  if (video != "policy" && video != "none") {
-    throw std::invalid_argument("--video: expected policy or none, got '" + video + "'");
-  }
+  eval::check_worker_options({video, {}});
   const int workers = static_cast<int>(args.integer("workers", 2, 1, 64));
   eval::EvalPlan plan;
   if (args.on("resume")) {
@@ -257,7 +245,7 @@ int run_eval(int argc, char** argv) {
     eval::EvalRequest request;
     request.run_id = utc_run_id();
     if (!args.has("suite")) throw std::invalid_argument("--suite: name a suite or tasks");
-    request.suite = split(args.text("suite"), ',');
+    request.suite = split_list(args.text("suite"));
     for (const std::string& p : args.texts("policy")) request.checkpoints.emplace_back(p);
     const std::string conditioning = args.text("conditioning", "both");
     request.conditionings = conditioning == "both" ? std::vector<std::string>{"language", "goal"}

@@ -37,15 +37,6 @@ double real_flag(const Args& args, const std::string& flag, double fallback, dou
   return parse_real_flag(flag, args.text(flag), lo, hi, range.str());
 }
 
-std::vector<std::string> comma_list(const std::string& text) {
-  std::vector<std::string> items;
-  std::stringstream in(text);
-  for (std::string item; std::getline(in, item, ',');) {
-    if (!item.empty()) items.push_back(item);
-  }
-  return items;
-}
-
 }  // namespace
 
 int run_train(int argc, char** argv) {
@@ -84,10 +75,10 @@ int run_train(int argc, char** argv) {
 
   policy::DatasetFilter filter;
   filter.scene = args.text("scene", "");
-  if (args.has("tasks")) filter.tasks = comma_list(args.text("tasks"));
+  if (args.has("tasks")) filter.tasks = split_list(args.text("tasks"));
   filter.include_failed = args.on("include-failed");
   std::vector<fs::path> sources;  // --data a,b: several folders or dataset files as one set
-  for (const auto& source : comma_list(args.text("data", "recordings"))) sources.push_back(source);
+  for (const auto& source : split_list(args.text("data", "recordings"))) sources.push_back(source);
   const policy::Dataset all = policy::Dataset::load(sources, filter, {config.mode, config.image_size});
   const policy::DatasetReport& report = all.report();
   std::fprintf(stderr,
@@ -203,7 +194,7 @@ int run_policy_eval(int argc, char** argv) {
   const policy::CheckpointInfo& info = policy->info();
   const sim::Scene scene = sim::load_scene(info.scene);
   const std::vector<std::string> task_ids =
-      args.has("tasks") ? comma_list(args.text("tasks")) : info.tasks;
+      args.has("tasks") ? split_list(args.text("tasks")) : info.tasks;
   const long long seeds = args.integer("seeds", 50, 1, 100000);
   const long long first_seed = args.integer("seed-start", 1000);
   const std::string conditioning_flag = args.text(

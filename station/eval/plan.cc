@@ -6,9 +6,6 @@
 #include <stdexcept>
 
 #include "policy/config.h"
-#include "sim/error.h"
-#include "sim/scene.h"
-#include "sim/task.h"
 
 namespace tra::station::eval {
 
@@ -100,13 +97,10 @@ EvalPlan make_plan(const EvalRequest& request) {
   const bool from_file = request.instructions != "task" && request.instructions != "paraphrases";
   if (from_file) file_sentences = read_instruction_file(request.instructions, plan.tasks);
 
-  std::map<std::string, sim::Scene> scenes;
   for (const SuiteTask& suite_task : plan.tasks) {
-    if (!scenes.count(suite_task.scene)) scenes.emplace(suite_task.scene, sim::load_scene(suite_task.scene));
-    const sim::Task task = sim::find_task(scenes.at(suite_task.scene), suite_task.task);
-    std::vector<std::string> sentences = {task.instruction};
+    std::vector<std::string> sentences = {suite_task.instruction};
     if (request.instructions == "paraphrases") {
-      if (!task.paraphrases.empty()) sentences = task.paraphrases;
+      if (!suite_task.paraphrases.empty()) sentences = suite_task.paraphrases;
     } else if (from_file) {
       for (const std::string& key : {suite_task.task, suite_task.scene + ":" + suite_task.task}) {
         if (file_sentences.count(key)) sentences = file_sentences.at(key);
@@ -121,7 +115,7 @@ EvalPlan make_plan(const EvalRequest& request) {
           if (arm.info.scene != suite_task.scene || !takes(arm.info, conditioning)) continue;
           const std::string instruction =
               conditioning == "language" ? sentences[static_cast<std::size_t>(s) % sentences.size()]
-                                         : task.instruction;
+                                         : suite_task.instruction;
           plan.episodes.push_back({static_cast<int>(plan.episodes.size()), group, suite_task,
                                    static_cast<int>(a), conditioning, seed, instruction});
         }

@@ -77,6 +77,12 @@ fs::path RunFolder::worker_log(int worker) const {
   return root / "logs" / ("worker-" + std::to_string(worker) + ".log");
 }
 
+void check_worker_options(const WorkerOptions& options) {
+  if (options.video != "policy" && options.video != "none") {
+    throw std::invalid_argument("--video: expected policy or none, got '" + options.video + "'");
+  }
+}
+
 nlohmann::json row_json(const EpisodeRow& row) {
   return {{"index", row.index},        {"success", row.success}, {"partial", row.partial},
           {"steps", row.steps},        {"episode_id", row.episode_id},
@@ -102,9 +108,7 @@ void run_worker(const EvalPlan& plan, const RunFolder& folder, int worker, int w
     throw std::invalid_argument("worker " + std::to_string(worker) + " of " +
                                 std::to_string(workers) + " does not exist");
   }
-  if (options.video != "policy" && options.video != "none") {
-    throw std::invalid_argument("--video: expected policy or none, got '" + options.video + "'");
-  }
+  check_worker_options(options);
   const bool frames = options.video == "policy";
   fs::create_directories(folder.episodes());
   fs::create_directories(folder.results());

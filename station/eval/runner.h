@@ -33,6 +33,9 @@ struct WorkerOptions {
   sim::RendererOptions renderer;
 };
 
+/// Throws std::invalid_argument naming --video unless it is "policy" or "none".
+void check_worker_options(const WorkerOptions& options);
+
 /// A run's folder: run.json (the request), episodes/ (one file per episode), results/ (one
 /// JSON-lines file per worker) and the tables written at the end.
 struct RunFolder {

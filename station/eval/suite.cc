@@ -18,7 +18,7 @@ std::vector<SuiteTask> tasks_of(const std::string& scene_name) {
   const sim::Scene scene = sim::load_scene(scene_name);
   std::vector<SuiteTask> out;
   for (const sim::Task& t : sim::load_tasks(scene)) {
-    out.push_back({scene_name, t.id, t.set, t.compositional});
+    out.push_back({scene_name, t.id, t.set, t.compositional, t.instruction, t.paraphrases});
   }
   return out;
 }

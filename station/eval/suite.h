@@ -13,6 +13,8 @@ struct SuiteTask {
   /// generalisation", "D tasks with dependency"), or "training" for a single-step task.
   std::string set;
   bool compositional = false;
+  std::string instruction;
+  std::vector<std::string> paraphrases;
 };
 
 /// The tasks `names` stand for, in order and without repeats:
