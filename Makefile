@@ -54,6 +54,7 @@ bench: build
 	@$(BUILD_DIR)/tests/bench/sim_bench --benchmark_format=json --benchmark_out=$(BUILD_DIR)/sim_bench.json
 	@$(BUILD_DIR)/station/station bench
 	@$(BUILD_DIR)/station/station bench-stream
+	@$(BUILD_DIR)/station/station bench --eval
 
 clean:
 	@rm -rf $(BUILD_DIR)

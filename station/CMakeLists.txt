@@ -85,6 +85,11 @@ station_cli_test(bench_policy_flag_alone "--steps: only with --policy.*exit=2" "
 station_cli_test(bench_policy_prints_json "\"cpp\".*\"python\".*\"parameters_match\": true.*\"act_ms\".*\"problems\": \\[\\]"
   "${STATION} bench --policy --steps 1 --rounds 1 --batch 8 --threads 1 --inference-steps 2 2>/dev/null")
 set_tests_properties(cli_bench_policy_prints_json PROPERTIES LABELS "station;slow" TIMEOUT 600)
+station_cli_test(bench_eval_prints_json "\"kind\": \"rigid\".*\"mode\": \"state\".*\"episodes_per_hour\".*\"kind\": \"cloth\".*\"mode\": \"pixels\""
+  "${STATION} bench --eval --seeds 1 2>/dev/null")
+set_tests_properties(cli_bench_eval_prints_json PROPERTIES LABELS "station;slow" TIMEOUT 900)
+station_cli_test(bench_eval_flag_alone "--seeds: only with --eval.*exit=2" "${STATION} bench --seeds 3 2>&1; echo exit=$?")
+station_cli_test(serve_bad_video "--video: expected hq or policy, got '4k'" "${STATION} serve --video 4k --port 0 2>&1")
 station_cli_test(serve_bad_speed "--speed: expected a real-time factor" "${STATION} serve --speed fast 2>&1")
 station_cli_test(serve_bad_autorun "--autorun: expected 'expert'" "${STATION} serve --autorun chaos 2>&1")
 station_cli_test(serve_unknown_scene "scene 'atlantis'" "${STATION} serve --scene atlantis --port 0 --recordings ${CLI_OUT}/serve 2>&1")

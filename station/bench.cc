@@ -1,7 +1,8 @@
 // `station bench`: throughput of the simulation, the renderer and the expert, as JSON. Costs
 // that are compared are measured interleaved in one run, so machine noise hits both alike.
 // `station bench --policy`: the trainer against Debian's python3-torch and the policy's latency
-// per control step instead (bench_policy.h).
+// per control step instead (bench_policy.h); `station bench --eval`: evaluation episodes per
+// hour (bench_eval.h).
 
 #include <algorithm>
 #include <chrono>
@@ -16,6 +17,7 @@
 #include <nlohmann/json.hpp>
 
 #include "args.h"
+#include "bench_eval.h"
 #include "bench_policy.h"
 #include "commands.h"
 #include "sim/episode.h"
@@ -141,13 +143,23 @@ constexpr const char* kPolicyFlags[] = {"reference", "python",  "steps",        
 }  // namespace
 
 int run_bench(int argc, char** argv) {
-  std::set<std::string> flags = {"out"};
+  std::set<std::string> flags = {"out", "seeds", "workers"};
   flags.insert(std::begin(kPolicyFlags), std::end(kPolicyFlags));
-  Args args(argc, argv, 2, flags, {"quick", "policy"});
+  Args args(argc, argv, 2, flags, {"quick", "policy", "eval"});
   const bool quick = args.on("quick");
+  if (args.on("policy") && args.on("eval")) throw std::invalid_argument("--policy and --eval: one benchmark at a time");
+  for (const char* flag : {"seeds", "workers"}) {
+    if (args.has(flag) && !args.on("eval")) throw std::invalid_argument(std::string("--") + flag + ": only with --eval");
+  }
   nlohmann::ordered_json report;
   if (args.on("policy")) {
     report = policy_report(args, quick);
+  } else if (args.on("eval")) {
+    EvalBenchOptions o;
+    o.station = std::filesystem::read_symlink("/proc/self/exe");
+    o.seeds = static_cast<int>(args.integer("seeds", quick ? 2 : 10, 1, 10000));
+    o.workers = static_cast<int>(args.integer("workers", 2, 1, 64));
+    report = bench_eval(o);
   } else {
     for (const char* flag : kPolicyFlags) {
       if (args.has(flag))

@@ -27,6 +27,7 @@
 #include "eval/plan.h"
 #include "eval/runner.h"
 #include "eval/table.h"
+#include "index.h"
 #include "policy/policy.h"
 
 extern char** environ;
@@ -158,7 +159,8 @@ std::string progress_line(const eval::EvalPlan& plan, const std::map<int, eval::
 
 void write_tables(const eval::EvalPlan& plan, const std::map<int, eval::EpisodeRow>& rows,
                   const eval::RunFolder& folder) {
-  const eval::EvalTable table = eval::summarise(eval::outcomes_of(plan, rows));
+  const std::vector<eval::EpisodeOutcome> outcomes = eval::outcomes_of(plan, rows);
+  const eval::EvalTable table = eval::summarise(outcomes);
   const eval::EvalRequest& r = plan.request;
   std::ostringstream header;
   header << "# station eval " << r.run_id << "\n\n"
@@ -185,18 +187,42 @@ void write_tables(const eval::EvalPlan& plan, const std::map<int, eval::EpisodeR
   json out = eval::to_json(table);
   out["request"] = eval::request_json(r);
   out["episodes"] = rows.size();
+  const std::string svg = eval::to_svg(table);
   std::ofstream(folder.root / "table.json") << out.dump(1) << "\n";
-  std::ofstream(folder.root / "chart.svg") << eval::to_svg(table);
+  std::ofstream(folder.root / "chart.svg") << svg;
   std::printf("%s", markdown.c_str());
+
+  // the store keeps the table too, with every episode of it, for the Episodes page's suite view
+  out["checkpoints"] = json::array();
+  for (const eval::EvalArm& arm : plan.arms) {
+    out["checkpoints"].push_back({{"id", arm.info.id}, {"method", arm.method},
+                                  {"scene", arm.info.scene}, {"step", arm.info.step},
+                                  {"path", arm.checkpoint.string()}});
+  }
+  out["outcomes"] = json::array();
+  for (const eval::EpisodeOutcome& o : outcomes) out["outcomes"].push_back(eval::outcome_json(o));
+  out["markdown"] = markdown;
+  const fs::path kept = eval::suite_table_path(folder.episodes(), r.run_id);
+  fs::create_directories(kept.parent_path());
+  std::ofstream(kept) << out.dump() << "\n";
+  std::ofstream(fs::path(kept).replace_extension(".svg")) << svg;
 }
 
-int run_eval_worker(const Args& args, const eval::RunFolder& folder) {
+// where a run records its episodes, as its run.json says (runs from before it said: episodes/)
+eval::RunFolder with_recordings(eval::RunFolder folder, const json& stored) {
+  folder.recordings = stored.value("recordings", std::string());
+  return folder;
+}
+
+int run_eval_worker(const Args& args, eval::RunFolder folder) {
   const std::vector<std::string> parts = split_list(args.text("worker"), '/');
   if (parts.size() != 2) throw std::invalid_argument("--worker: expected I/N");
   const int worker = std::stoi(parts[0]), workers = std::stoi(parts[1]);
   std::ifstream in(folder.request());
   if (!in) throw std::invalid_argument("--out '" + folder.root.string() + "': no run.json");
-  const eval::EvalPlan plan = eval::make_plan(eval::request_from_json(json::parse(in).at("request")));
+  const json stored = json::parse(in);
+  folder = with_recordings(folder, stored);
+  const eval::EvalPlan plan = eval::make_plan(eval::request_from_json(stored.at("request")));
   policy::set_torch_threads(1);
   eval::WorkerOptions options;
   options.video = args.text("video", "policy");
@@ -209,10 +235,10 @@ int run_eval_worker(const Args& args, const eval::RunFolder& folder) {
 int run_eval(int argc, char** argv) {
   Args args(argc, argv, 2,
             {"suite", "policy", "conditioning", "episodes-per-task", "seeds", "workers", "out",
-             "instructions", "mode", "video", "worker"},
+             "instructions", "mode", "video", "worker", "recordings"},
             {"resume"});
   if (!args.has("out")) throw std::invalid_argument("--out DIR: where the run's episodes and tables go");
-  const eval::RunFolder folder{args.text("out")};
+  eval::RunFolder folder{args.text("out")};
   if (args.has("worker")) return run_eval_worker(args, folder);
 
   const std::string video = args.text("video", "policy");
@@ -221,7 +247,7 @@ int run_eval(int argc, char** argv) {
   eval::EvalPlan plan;
   if (args.on("resume")) {
     for (const char* flag : {"suite", "policy", "conditioning", "episodes-per-task", "seeds",
-                             "instructions", "mode"}) {
+                             "instructions", "mode", "recordings"}) {
       if (args.has(flag)) {
         throw std::invalid_argument(std::string("--resume goes on with the run's own request; drop --") + flag);
       }
@@ -231,6 +257,7 @@ int run_eval(int argc, char** argv) {
       throw std::invalid_argument("--resume: '" + folder.request().string() + "' does not exist");
     }
     const json stored = json::parse(in);
+    folder = with_recordings(folder, stored);
     plan = eval::make_plan(eval::request_from_json(stored.at("request")));
     if (checkpoint_marks(plan) != stored.at("checkpoints")) {
       throw std::invalid_argument("--resume: a checkpoint changed since the run began (" +
@@ -254,13 +281,18 @@ int run_eval(int argc, char** argv) {
     request.instructions = args.text("instructions", "task");
     request.mode = args.text("mode", "");
     plan = eval::make_plan(request);
+    if (args.has("recordings")) folder.recordings = fs::absolute(args.text("recordings"));
+  }
+  // opened before anything is written, so that a store it cannot use fails a new run cleanly
+  EpisodeIndex store(folder.episodes());
+  if (!args.on("resume")) {
     fs::create_directories(folder.root);
     std::ofstream(folder.request()) << json{{"request", eval::request_json(plan.request)},
-                                            {"checkpoints", checkpoint_marks(plan)}}
+                                            {"checkpoints", checkpoint_marks(plan)},
+                                            {"recordings", folder.recordings.string()}}
                                            .dump(1)
                                     << "\n";
   }
-
   std::map<int, eval::EpisodeRow> rows = eval::read_rows(folder);
   const int done_before = static_cast<int>(rows.size());
   const int spawned = std::min(workers, plan.groups);
@@ -315,6 +347,11 @@ int run_eval(int argc, char** argv) {
     throw std::runtime_error(message);
   }
   write_tables(plan, rows, folder);
+  const ReconcileReport indexed = store.reconcile();
+  std::fprintf(stderr,
+               "episodes %zu in %s (%d newly indexed): `station serve --recordings %s` replays "
+               "and scores them\n",
+               rows.size(), store.dir().c_str(), indexed.indexed, store.dir().c_str());
   return 0;
 }
 

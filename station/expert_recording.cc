@@ -110,6 +110,7 @@ sim::EpisodeRecord record_episode(sim::World& world, sim::Renderer* renderer,
   }
   sim::TaskMonitor monitor(task, world);
   capture(world, monitor.update(world));
+  if (options.review_video) options.review_video->capture(world);
 
   TimedDriver timed(driver);
   sim::EpisodeOptions episode_options;
@@ -121,6 +122,11 @@ sim::EpisodeRecord record_episode(sim::World& world, sim::Renderer* renderer,
     record.actions.push_back(action);
     capture(w, progress);
   };
+  if (options.review_video) {
+    episode_options.on_substep = [&](const sim::World& w, int substep) {
+      options.review_video->after_substep(w, substep);
+    };
+  }
   sim::EpisodeResult e = sim::run_episode(world, task, timed, seed, episode_options);
 
   record.summary = sim::summarise_episode(e, options.kind, started);

@@ -10,6 +10,7 @@
 #include "sim/renderer.h"
 #include "sim/task.h"
 #include "sim/world.h"
+#include "review_video.h"
 
 namespace tra::station {
 
@@ -32,6 +33,9 @@ struct RecordingOptions {
   /// Called for every state of the episode (the start, then after each step) once its frames
   /// are rendered, e.g. to write a larger video of it.
   std::function<void(const sim::World&, const sim::TaskProgress&)> on_state;
+  /// Renders the episode's review video as it runs (its start, then from the physics
+  /// substeps), when set; the caller takes the frames afterwards.
+  ReviewVideoCapture* review_video = nullptr;
 };
 
 /// What record_expert_episode records: RecordingOptions, and how it perturbs the expert.

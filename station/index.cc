@@ -26,7 +26,7 @@ namespace {
 namespace fs = std::filesystem;
 
 // bumped whenever the schema changes: an index of another version is rebuilt from the files
-constexpr int kSchemaVersion = 3;
+constexpr int kSchemaVersion = 4;
 // a temporary file touched more recently may be a write in progress in another process
 constexpr auto kTemporaryMinAge = std::chrono::seconds(60);
 constexpr std::size_t kMaxNoteBytes = 2000;
@@ -44,7 +44,7 @@ CREATE TABLE episodes (
   frame_width INTEGER NOT NULL, frame_height INTEGER NOT NULL, control_hz REAL NOT NULL,
   predicate_version INTEGER NOT NULL, recorded_score TEXT,
   file_inode INTEGER NOT NULL, file_mtime_ns INTEGER NOT NULL, file_bytes INTEGER NOT NULL,
-  scores_bytes INTEGER NOT NULL
+  scores_bytes INTEGER NOT NULL, suite_run TEXT NOT NULL
 );
 CREATE INDEX episodes_by_start ON episodes (started_at DESC, id DESC);
 CREATE TABLE human_scores (
@@ -59,7 +59,7 @@ constexpr const char* kSelectRows = R"sql(
 SELECT e.id, e.scene, e.task, e.instruction, e.driver, e.checkpoint, e.kind, e.seed,
        e.started_at, e.wall_s, e.steps, e.success, e.partial, e.sub_goals, e.error,
        e.has_goal_image, e.cameras, e.frame_width, e.frame_height, e.control_hz,
-       e.predicate_version, e.recorded_score, e.conditioning,
+       e.predicate_version, e.recorded_score, e.conditioning, e.suite_run,
        h.label, h.note, h.scorer, h.scored_at
 FROM episodes e
 LEFT JOIN human_scores h
@@ -221,6 +221,7 @@ sim::EpisodeSummary summary_from(const Statement& row) {
         recorded.at("predicate_version").get<int>(), recorded.at("progress").get<sim::TaskProgress>()};
   }
   s.conditioning = row.text(22);
+  s.suite_run = row.text(23);
   return s;
 }
 
@@ -228,8 +229,8 @@ sim::EpisodeSummary summary_from(const Statement& row) {
 EpisodeRow row_from(const Statement& row, const fs::path& dir) {
   EpisodeRow out;
   out.summary = summary_from(row);
-  if (!row.is_null(23)) {
-    out.human = HumanScore{out.summary.id, row.text(23), row.text(24), row.text(25), row.text(26)};
+  if (!row.is_null(24)) {
+    out.human = HumanScore{out.summary.id, row.text(24), row.text(25), row.text(26), row.text(27)};
   }
   out.file = dir / (out.summary.id + ".h5");
   return out;
@@ -332,7 +333,7 @@ struct EpisodeIndex::Impl {
     statement(
         "INSERT OR REPLACE INTO episodes VALUES "
         "(?1, ?2, ?3, ?4, ?5, ?6, ?26, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17, ?18, "
-        "?19, ?20, ?24, ?25, ?21, ?22, ?23, 0)")
+        "?19, ?20, ?24, ?25, ?21, ?22, ?23, 0, ?27)")
         .bind_text(1, s.id)
         .bind_text(2, s.scene)
         .bind_text(3, s.task)
@@ -359,6 +360,7 @@ struct EpisodeIndex::Impl {
         .bind_int(24, s.predicate_version)
         .bind_optional_text(25, recorded_score)
         .bind_text(26, s.conditioning)
+        .bind_text(27, s.suite_run)
         .run();
   }
 
@@ -567,12 +569,14 @@ WHERE (?1 IS NULL OR e.scene = ?1) AND (?2 IS NULL OR e.task = ?2)
   AND (?3 IS NULL OR e.driver = ?3 OR (?3 = 'policy' AND e.driver LIKE 'policy:%'))
   AND (?4 IS NULL OR e.kind = ?4) AND (?5 IS NULL OR e.success = ?5)
   AND (?8 IS NULL OR h.label = ?8 OR (?8 = 'none' AND h.label IS NULL))
+  AND (?9 IS NULL OR e.suite_run = ?9)
 ORDER BY e.started_at DESC, e.id DESC LIMIT ?6 OFFSET ?7)sql");
   rows.bind_optional_text(1, filter.scene)
       .bind_optional_text(2, filter.task)
       .bind_optional_text(3, filter.driver)
       .bind_optional_text(4, filter.kind)
-      .bind_optional_text(8, filter.human);
+      .bind_optional_text(8, filter.human)
+      .bind_optional_text(9, filter.suite_run);
   if (filter.success) {
     rows.bind_int(5, *filter.success);
   } else {
@@ -699,6 +703,12 @@ GROUP BY e.scene, e.task, e.driver ORDER BY e.scene, e.task, e.driver)sql");
                    static_cast<int>(rows.real(7))});
   }
   return out;
+}
+
+ReconcileReport EpisodeIndex::reconcile() {
+  Impl& x = *impl_;
+  const std::lock_guard lock(x.mutex);
+  return x.reconcile(false);
 }
 
 ReconcileReport EpisodeIndex::rebuild() {

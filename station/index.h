@@ -31,6 +31,8 @@ struct EpisodeFilter {
   /// The latest human label: "success", "partial" or "fail", or "none" for episodes nobody
   /// has scored yet.
   std::optional<std::string> human;
+  /// The `station eval` run the episode belongs to (EpisodeSummary::suite_run).
+  std::optional<std::string> suite_run;
   int limit = 1000;
   int offset = 0;
 };
@@ -113,6 +115,9 @@ class EpisodeIndex final {
   /// Automatic and human success per (scene, task, driver), sorted by those keys.
   std::vector<TaskDriverStats> stats() const;
 
+  /// Brings the index in line with the folder as the constructor does (episode files added,
+  /// changed or gone since, e.g. recorded by another process such as `station eval`).
+  ReconcileReport reconcile();
   /// Drops every row and indexes the folder's files again (episodes and human scores).
   ReconcileReport rebuild();
 

@@ -6,31 +6,11 @@
 #include <filesystem>
 #include <mutex>
 #include <thread>
-
-#include "sim/video.h"
+#include <utility>
 
 namespace tra::station {
 
 namespace fs = std::filesystem;
-
-namespace {
-
-// the control rate, at which episodes record their frames
-constexpr double kVideoFps = 5.0;
-
-void write_video(const sim::EpisodeRecord& record, const fs::path& final_path) {
-  const auto frames = record.frames.find("over_shoulder");
-  if (frames == record.frames.end() || frames->second.empty()) return;
-  // written under a hidden name, then renamed, so a crash never leaves a half video in view
-  const fs::path partial = final_path.parent_path() / ("." + record.summary.id + ".video.tmp");
-  const sim::Image& first = frames->second.front();
-  sim::VideoWriter writer(partial, kVideoFps, first.width, first.height);
-  for (const sim::Image& frame : frames->second) writer.write(frame);
-  writer.close();
-  fs::rename(writer.path(), fs::path(final_path).replace_extension(writer.path().extension()));
-}
-
-}  // namespace
 
 struct Recorder::Impl {
   EpisodeIndex& index;
@@ -38,7 +18,7 @@ struct Recorder::Impl {
   std::function<void(const std::string&)> on_failed;
   mutable std::mutex mutex;
   std::condition_variable wake;
-  std::deque<sim::EpisodeRecord> queue;
+  std::deque<std::pair<sim::EpisodeRecord, EpisodeVideo>> queue;
   int writing = 0;
   bool stopping = false;
   std::thread thread;
@@ -49,25 +29,25 @@ struct Recorder::Impl {
 
   void run() {
     for (;;) {
-      sim::EpisodeRecord record;
+      std::pair<sim::EpisodeRecord, EpisodeVideo> episode;
       {
         std::unique_lock lock(mutex);
         wake.wait(lock, [&] { return stopping || !queue.empty(); });
         if (queue.empty()) return;  // stopping with nothing left
-        record = std::move(queue.front());
+        episode = std::move(queue.front());
         queue.pop_front();
         ++writing;
       }
-      write(record);
+      write(episode.first, episode.second);
       std::lock_guard lock(mutex);
       --writing;
     }
   }
 
-  void write(const sim::EpisodeRecord& record) {
+  void write(const sim::EpisodeRecord& record, const EpisodeVideo& video) {
     try {
       const fs::path path = index.episode_path(record.summary.id);
-      write_video(record, index.video_path(record.summary.id));
+      write_episode_video(record, video, index.video_path(record.summary.id));
       sim::write_episode_file(record, path);
       index.add(record.summary);
       if (on_recorded) on_recorded(record.summary);
@@ -100,10 +80,10 @@ Recorder::~Recorder() {
   impl_->thread.join();
 }
 
-void Recorder::submit(sim::EpisodeRecord record) {
+void Recorder::submit(sim::EpisodeRecord record, EpisodeVideo video) {
   {
     std::lock_guard lock(impl_->mutex);
-    impl_->queue.push_back(std::move(record));
+    impl_->queue.emplace_back(std::move(record), std::move(video));
   }
   impl_->wake.notify_one();
 }

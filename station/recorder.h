@@ -5,12 +5,13 @@
 #include <string>
 
 #include "index.h"
+#include "review_video.h"
 #include "sim/episode_file.h"
 
 namespace tra::station {
 
-/// Writes finished episodes off the simulation's hot path: for each, a browser-playable video of
-/// the main camera's recorded frames, then the episode file (complete or absent, never partial),
+/// Writes finished episodes off the simulation's hot path: for each, a browser-playable video
+/// (write_episode_video: its review video, or the main camera's recorded frames), then the episode file (complete or absent, never partial),
 /// then the index row, in that order, so a crash at any moment loses at most the episodes still
 /// queued. `on_recorded` is called from the recorder's thread after an episode is indexed, and
 /// `on_failed` with a message naming the episode when it could not be written.
@@ -23,8 +24,9 @@ class Recorder final {
   Recorder(const Recorder&) = delete;
   Recorder& operator=(const Recorder&) = delete;
 
-  /// Queues an episode for writing; returns at once.
-  void submit(sim::EpisodeRecord record);
+  /// Queues an episode and its review video (none: the video is made of its recorded frames)
+  /// for writing; returns at once.
+  void submit(sim::EpisodeRecord record, EpisodeVideo video = {});
   /// Episodes queued or being written.
   int pending() const;
 

@@ -98,11 +98,15 @@ PolicyListing listing_of(const policy::Policy& loaded) {
 int run_serve(int argc, char** argv) {
   Args args(argc, argv, 2,
             {"scene", "host", "port", "token", "recordings", "policy", "stream-size", "fps",
-             "speed", "autorun", "egl", "seed"},
+             "speed", "autorun", "egl", "seed", "video"},
             {"stream-shadows"});
   const std::string autorun = args.text("autorun", "");
   if (!autorun.empty() && autorun != "expert") {
     throw std::invalid_argument("--autorun: expected 'expert', got '" + autorun + "'");
+  }
+  const std::string video = args.text("video", "hq");
+  if (video != "hq" && video != "policy") {
+    throw std::invalid_argument("--video: expected hq or policy, got '" + video + "'");
   }
   // checkpoints first: a bad one stops the station before it touches the recordings
   PolicyList policies = load_policies(args.texts("policy"), args.text("scene", "drawer"));
@@ -131,6 +135,7 @@ int run_serve(int argc, char** argv) {
   session_options.autorun = autorun;
   session_options.first_seed = static_cast<std::uint64_t>(args.integer("seed", 0));
   session_options.renderer = renderer;
+  session_options.video = video;
 
   ServerOptions server_options;
   server_options.host = args.text("host", "127.0.0.1");

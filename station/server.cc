@@ -18,6 +18,7 @@
 #include <boost/beast/websocket.hpp>
 
 #include "clock.h"
+#include "eval/runner.h"
 #include "jpeg.h"
 #include "live_view.h"
 #include "sim/error.h"
@@ -256,6 +257,7 @@ json summary_json(const sim::EpisodeSummary& s) {
           {"checkpoint", s.checkpoint},
           {"conditioning", conditioning_json(s)},
           {"kind", s.kind},
+          {"suite_run", s.suite_run.empty() ? json(nullptr) : json(s.suite_run)},
           {"seed", s.seed},
           {"started_at", s.started_at},
           {"wall_s", s.wall_s},
@@ -347,6 +349,7 @@ struct Server::Impl {
   // returns the response, or nullopt for a slow request that a worker must answer
   std::optional<Response> handle_http(const Request& request);
   Response handle_api(const Request& request, const Target& target);
+  Response suites_response(const Request& request, const std::vector<std::string>& segments);
   const json& scenes();
   const json& tasks_of(const std::string& scene);
   bool authorized(const Request& request) const {
@@ -687,6 +690,59 @@ void Server::Impl::handle_command(const std::shared_ptr<Viewer>& viewer, const s
   services.submit(SessionCommand{viewer->id(), std::move(message)});
 }
 
+// /api/suites: the store's `station eval` runs, newest first, from the tables eval keeps in it;
+// /api/suites/RUN: one run's table with every outcome; /api/suites/RUN/chart.svg: its chart
+Response Server::Impl::suites_response(const Request& request, const std::vector<std::string>& s) {
+  const fs::path store = services.index.dir();
+  if (s.size() == 2) {
+    services.index.reconcile();  // a run may have recorded into the store since it was opened
+    json runs = json::array();
+    std::error_code error;
+    for (const auto& entry : fs::directory_iterator(store / "suites", error)) {
+      if (entry.path().extension() != ".json") continue;
+      const std::string id = entry.path().stem().string();
+      const auto text = read_file(entry.path());
+      const json t = text ? json::parse(*text, nullptr, false) : json();
+      if (!t.is_object() || !t.contains("request") || !t["request"].is_object()) {
+        runs.push_back({{"run_id", id}, {"error", "'" + entry.path().string() + "' is not a table of station eval"}});
+        continue;
+      }
+      const json& r = t["request"];
+      runs.push_back({{"run_id", id},
+                      {"suite", r.value("suite", json::array())},
+                      {"first_seed", r.value("first_seed", 0)},
+                      {"seeds", r.value("seeds", 0)},
+                      {"instructions", r.value("instructions", "")},
+                      {"conditionings", t.value("conditionings", json::array())},
+                      {"methods", t.value("methods", json::array())},
+                      {"checkpoints", t.value("checkpoints", json::array())},
+                      {"episodes", t.value("episodes", 0)}});
+    }
+    std::sort(runs.begin(), runs.end(), [](const json& a, const json& b) {
+      return a["run_id"].get<std::string>() > b["run_id"].get<std::string>();
+    });
+    return json_response(request, http::status::ok, {{"runs", runs}});
+  }
+  const std::string& id = s[2];
+  if (!sim::is_valid_episode_id(id)) {
+    fail(http::status::bad_request, "invalid run id '" + id.substr(0, 80) +
+                                        "': ids are 1-64 characters of A-Z a-z 0-9 _ -");
+  }
+  const fs::path table = eval::suite_table_path(store, id);
+  if (s.size() == 4 && s[3] == "chart.svg") {
+    const auto svg = read_file(fs::path(table).replace_extension(".svg"));
+    if (!svg) fail(http::status::not_found, "no chart of run '" + id + "'");
+    return bytes_response(request, "image/svg+xml", *svg, false);
+  }
+  if (s.size() != 3) fail(http::status::not_found, "suites are /api/suites/RUN[/chart.svg]");
+  const auto text = read_file(table);
+  if (!text) fail(http::status::not_found, "no run '" + id + "' in the store '" + store.string() + "'");
+  json t = json::parse(*text, nullptr, false);
+  if (t.is_discarded()) fail(http::status::internal_server_error, "'" + table.string() + "' is not JSON");
+  t["run_id"] = id;
+  return json_response(request, http::status::ok, t);
+}
+
 const json& Server::Impl::scenes() {
   std::lock_guard lock(catalogue_mutex);
   if (!scenes_catalogue) {
@@ -733,7 +789,8 @@ std::optional<Response> Server::Impl::handle_http(const Request& request) {
     const bool slow = target.segments.size() >= 3 && request.method() == http::verb::get &&
                       (target.segments[1] == "episodes" || target.segments[1] == "goals" ||
                        target.segments[1] == "policies");
-    if (slow) return std::nullopt;
+    // suites re-index the store, which another process may have recorded into
+    if (slow || (target.segments.size() >= 2 && target.segments[1] == "suites")) return std::nullopt;
     return handle_api(request, target);
   }
   if (request.method() != http::verb::get && request.method() != http::verb::head) {
@@ -830,6 +887,10 @@ Response Server::Impl::handle_api(const Request& request, const Target& target) 
     return bytes_response(request, "image/jpeg",
                           encode_jpeg(services.goals.goal_image(scene, task, 256, 256), 90), true);
   }
+  if (s.size() >= 2 && s[1] == "suites") {
+    require_get();
+    return suites_response(request, s);
+  }
   if (s.size() == 2 && s[1] == "episodes") {
     require_get();
     EpisodeFilter filter;
@@ -844,6 +905,7 @@ Response Server::Impl::handle_api(const Request& request, const Target& target) 
       filter.success = *success == "true";
     }
     filter.human = query_value(target, "human");  // the index names a bad label
+    filter.suite_run = query_value(target, "suite_run");
     filter.limit = query_int(target, "limit", 200, 1, 1000);
     filter.offset = query_int(target, "offset", 0, 0, 1 << 30);
     json list = json::array();

@@ -16,6 +16,7 @@
 #include "clock.h"
 #include "goal_gallery.h"
 #include "policy_thread.h"
+#include "review_video.h"
 #include "policy/config.h"
 #include "sim/error.h"
 #include "sim/expert.h"
@@ -262,6 +263,7 @@ struct Session::Impl {
     int step_limit = 0;
     Clock::time_point started;
     sim::TaskProgress progress;
+    std::unique_ptr<ReviewVideoCapture> review;  // the hq video, rendered as it runs
     std::unique_ptr<PolicyDriver> policy;  // when a policy drives (then `driver` is null)
     std::uint64_t policy_ticket = 0;       // the number of the step it waits for
     bool driven() const { return driver || policy; }
@@ -288,6 +290,9 @@ struct Session::Impl {
         events(std::move(links.events)),
         viewer_count(std::move(links.viewer_count)),
         policies(std::move(loaded)) {
+    if (options.video != "hq" && options.video != "policy") {
+      throw sim::InputError("video '" + options.video + "': expected hq or policy");
+    }
     seed = options.first_seed;
     load_scene(options.scene);
     world->reset(seed, task().start);
@@ -435,6 +440,7 @@ struct Session::Impl {
     const double dt = world->model()->opt.timestep;
     try {
       world->step(action, [&](int substep) {
+        if (episode && episode->review) episode->review->after_substep(*world, substep);
         if (substep % kSubstepsPerSnapshot != 0) return;
         if (options.speed > 0) {
           std::this_thread::sleep_until(
@@ -479,12 +485,16 @@ struct Session::Impl {
     }
   }
 
-  sim::Image render_observation(const char* camera) {
+  sim::Renderer& renderer_for_observations() {
     if (!observation_renderer) {
       observation_renderer = std::make_unique<sim::Renderer>(world->model(), options.renderer);
     }
-    return observation_renderer->render(world->data(), camera, options.record_width,
-                                        options.record_height);
+    return *observation_renderer;
+  }
+
+  sim::Image render_observation(const char* camera) {
+    return renderer_for_observations().render(world->data(), camera, options.record_width,
+                                          options.record_height);
   }
 
   void publish_snapshot() {
@@ -580,6 +590,7 @@ struct Session::Impl {
     s.cameras.assign(kLiveCameras.begin(), kLiveCameras.end());
     s.frame_width = options.record_width;
     s.frame_height = options.record_height;
+    s.control_hz = world->options().control_hz;
     e.record.goal_image = std::move(goal);
     s.has_goal_image = e.record.goal_image.has_value();
     const bool has_goal_task = e.policy && !e.policy->goal_task().empty();
@@ -594,6 +605,11 @@ struct Session::Impl {
         {"conditioning", e.policy ? json(e.policy->conditioning()) : json(nullptr)},
         {"goal_task", has_goal_task ? json(e.policy->goal_task()) : json(nullptr)}};
     const std::string started_event = started_json.dump();
+    if (options.video == "hq") {
+      e.review = std::make_unique<ReviewVideoCapture>(ReviewVideoOptions{}, renderer_for_observations(),
+                                                      *world);
+      e.review->capture(*world);
+    }
     episode = std::move(e);
     teleop_active = false;
     observe(episode->record, episode->progress);
@@ -622,7 +638,7 @@ struct Session::Impl {
                    {"error", s.error ? json(*s.error) : json(nullptr)},
                    {"policy", e.policy ? e.policy->summary() : json(nullptr)}}
                   .dump());
-    if (saved) recorder.submit(std::move(e.record));
+    if (saved) recorder.submit(std::move(e.record), e.review ? e.review->take() : EpisodeVideo{});
     live_progress_stale = true;
   }
 

@@ -25,6 +25,10 @@ struct SessionOptions {
   double speed = 1.0;
   /// Size of the frames recorded with each episode (the policy's resolution), pixels.
   int record_width = 128, record_height = 128;
+  /// The video recorded with each episode: "hq", the one a person scores from (review_video.h:
+  /// over_shoulder at 320 x 240 and 15 fps, rendered from the physics substeps), or "policy",
+  /// the recorded over_shoulder frames at the control rate.
+  std::string video = "hq";
   /// "" (the operator drives) or "expert": run and record scripted-expert episodes over the
   /// scene's single-step tasks, one after another, for soak tests and benchmarks.
   std::string autorun;
@@ -62,7 +66,8 @@ using PolicyList = std::vector<std::unique_ptr<policy::Policy>>;
 /// Not copyable; the destructor stops the thread (a running episode is recorded as stopped).
 class Session final {
  public:
-  /// Loads the scene (throws sim::InputError naming it) and starts the thread, which from then
+  /// Loads the scene (throws sim::InputError naming it, or a video other than hq or policy)
+  /// and starts the thread, which from then
   /// on owns `policies` (ids must be unique).
   Session(SessionOptions options, LiveView& live_view, Recorder& recorder, GoalGallery& goals,
           EpisodeIndex& index, SessionLinks links, PolicyList policies = {});

@@ -38,7 +38,11 @@ EpisodeResult run_episode(World& world, const Task& task, Driver& driver, std::u
       result.proprio.push_back(world.proprio());
     }
     try {
-      world.step(action);
+      if (options.on_substep) {
+        world.step(action, [&](int substep) { options.on_substep(world, substep); });
+      } else {
+        world.step(action);
+      }
     } catch (const SimulationError& e) {
       result.error = e.what();
       if (options.record) {  // the action that diverged was never applied

@@ -315,6 +315,7 @@ void write_summary_attributes(const FileContext& ctx, hid_t demo, const EpisodeS
   write_text_attribute(ctx, demo, "checkpoint", s.checkpoint);
   write_text_attribute(ctx, demo, "conditioning", s.conditioning);
   write_text_attribute(ctx, demo, "kind", s.kind);
+  if (!s.suite_run.empty()) write_text_attribute(ctx, demo, "suite_run", s.suite_run);
   write_attribute(ctx, demo, "seed", s.seed);
   write_text_attribute(ctx, demo, "started_at", s.started_at);
   write_attribute(ctx, demo, "wall_s", s.wall_s);
@@ -578,6 +579,12 @@ EpisodeSummary read_summary(const FileContext& ctx, hid_t demo) {
     }
   }
   s.kind = read_text_attribute(ctx, demo, "kind");
+  if (H5Aexists(demo, "suite_run") > 0) {
+    s.suite_run = read_text_attribute(ctx, demo, "suite_run");
+    if (!is_valid_episode_id(s.suite_run)) {
+      ctx.fail("attribute 'suite_run' = '" + s.suite_run + "' is not a valid run id");
+    }
+  }
   s.seed = read_attribute<std::uint64_t>(ctx, demo, "seed");
   s.started_at = read_text_attribute(ctx, demo, "started_at");
   s.wall_s = read_attribute<double>(ctx, demo, "wall_s");
@@ -817,6 +824,9 @@ void validate_episode_record(const EpisodeRecord& record) {
   if (s.steps < 0) fail("steps = " + std::to_string(s.steps) + " is negative");
   if (!is_valid_conditioning(s.conditioning)) {
     fail("conditioning '" + s.conditioning + "' is not 'language', 'goal' or empty");
+  }
+  if (!s.suite_run.empty() && !is_valid_episode_id(s.suite_run)) {
+    fail("suite run '" + s.suite_run + "' is not 1 to 64 characters of [A-Za-z0-9_-]");
   }
   const auto steps = static_cast<std::size_t>(s.steps);
   auto expect_count = [&](const char* field, std::size_t count, std::size_t expected) {

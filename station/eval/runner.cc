@@ -8,6 +8,7 @@
 #include <stdexcept>
 
 #include "expert_recording.h"
+#include "review_video.h"
 #include "policy/policy.h"
 #include "sim/episode_file.h"
 #include "sim/error.h"
@@ -41,6 +42,7 @@ struct SceneWorlds {
   sim::World goal_world;
   std::vector<sim::Task> tasks;
   std::unique_ptr<sim::Renderer> renderer, goal_renderer;
+  std::unique_ptr<ReviewVideoCapture> review;
 
   explicit SceneWorlds(const std::string& name)
       : world(sim::load_scene(name)), goal_world(sim::load_scene(name)) {
@@ -78,9 +80,20 @@ fs::path RunFolder::worker_log(int worker) const {
 }
 
 void check_worker_options(const WorkerOptions& options) {
-  if (options.video != "policy" && options.video != "none") {
-    throw std::invalid_argument("--video: expected policy or none, got '" + options.video + "'");
+  if (options.video != "policy" && options.video != "hq" && options.video != "none") {
+    throw std::invalid_argument("--video: expected policy, hq or none, got '" + options.video + "'");
   }
+}
+
+fs::path suite_table_path(const fs::path& store, const std::string& run_id) {
+  return store / "suites" / (run_id + ".json");
+}
+
+nlohmann::json outcome_json(const EpisodeOutcome& o) {
+  return {{"scene", o.scene},   {"task", o.task},       {"set", o.set},
+          {"method", o.method}, {"checkpoint", o.checkpoint}, {"conditioning", o.conditioning},
+          {"seed", o.seed},     {"success", o.success}, {"partial", o.partial},
+          {"steps", o.steps},   {"episode_id", o.episode_id}};
 }
 
 nlohmann::json row_json(const EpisodeRow& row) {
@@ -109,7 +122,8 @@ void run_worker(const EvalPlan& plan, const RunFolder& folder, int worker, int w
                                 std::to_string(workers) + " does not exist");
   }
   check_worker_options(options);
-  const bool frames = options.video == "policy";
+  const bool frames = options.video != "none";
+  const bool review_video = options.video == "hq";
   fs::create_directories(folder.episodes());
   fs::create_directories(folder.results());
   drop_unfinished_row(folder.worker_results(worker));
@@ -132,6 +146,10 @@ void run_worker(const EvalPlan& plan, const RunFolder& folder, int worker, int w
         worlds->renderer = std::make_unique<sim::Renderer>(worlds->world.model(), options.renderer);
         worlds->goal_renderer =
             std::make_unique<sim::Renderer>(worlds->goal_world.model(), options.renderer);
+      }
+      if (review_video) {
+        worlds->review = std::make_unique<ReviewVideoCapture>(ReviewVideoOptions{},
+                                                              *worlds->renderer, worlds->world);
       }
     }
     const sim::Task& task = worlds->task(e.task.task);
@@ -161,6 +179,7 @@ void run_worker(const EvalPlan& plan, const RunFolder& folder, int worker, int w
     recording.frame_width = recording.frame_height = kFrameSize;
     recording.kind = "eval";
     recording.stop_on_success = true;
+    recording.review_video = worlds->review.get();
     sim::EpisodeRecord record =
         record_episode(worlds->world, worlds->renderer.get(), task, *policy, e.seed, recording);
     sim::EpisodeSummary& s = record.summary;
@@ -168,9 +187,15 @@ void run_worker(const EvalPlan& plan, const RunFolder& folder, int worker, int w
     s.instruction = e.instruction;
     s.checkpoint = arm.info.id;
     s.conditioning = e.conditioning;
+    s.suite_run = plan.request.run_id;
     if (e.conditioning == "goal" && goal_image) {
       record.goal_image = goal_image;
       s.has_goal_image = true;
+    }
+    // the video first, as the recorder does: a file in the store always has its video
+    if (frames) {
+      write_episode_video(record, worlds->review ? worlds->review->take() : EpisodeVideo{},
+                          folder.episodes() / (s.id + ".mp4"));
     }
     sim::write_episode_file(record, folder.episodes() / (s.id + ".h5"));
 

@@ -13,8 +13,11 @@
 #include <nlohmann/json.hpp>
 
 #include "eval/runner.h"
+#include "index.h"
 #include "sim/episode_file.h"
 #include "station_process.h"
+#include "test/decoded_video.h"
+#include "ws_client.h"
 
 namespace tra::station {
 namespace {
@@ -159,6 +162,9 @@ TEST_F(EvalTest, AResumedRunGivesTheTableOfAnUninterruptedOne) {
   EXPECT_NE(again_status, 0);
   EXPECT_NE(again_output.find("holds a run already: --resume goes on with it"), std::string::npos)
       << again_output;
+  const auto [store_status, store_output] = eval("cut", "--resume --recordings elsewhere");
+  EXPECT_NE(store_status, 0);
+  EXPECT_NE(store_output.find("drop --recordings"), std::string::npos) << store_output;
   const auto [changed_status, changed_output] = eval("cut", "--resume --seeds 1000-1009");
   EXPECT_NE(changed_status, 0);
   EXPECT_NE(changed_output.find("--resume goes on with the run's own request; drop --seeds"),
@@ -182,6 +188,68 @@ TEST_F(EvalTest, AGoalEpisodeRecordsItsGoalImageAndBothCameras) {
   EXPECT_TRUE(r.begin()->second.goal_met) << "the expert closes the drawer from seed 1000";
 }
 
+TEST_F(EvalTest, HqVideoIsRenderedFromTheSubstepsAndTheStoreServesTheRun) {
+  const auto [status, output] = eval(
+      "hq", "--suite drawer:close_drawer --seeds 1000-1000 --conditioning language --workers 1 "
+            "--video hq --policy " + checkpoint("tiny-tra.pt"));
+  ASSERT_EQ(status, 0) << output;
+  const auto r = rows("hq");
+  ASSERT_EQ(r.size(), 1u);
+  const eval::EpisodeRow& row = r.begin()->second;
+  const fs::path store = *dir_ / "hq" / "episodes";
+
+  // three frames a control step (15 fps at 5 Hz) and one of the start, 320 x 240
+  const DecodedVideo video = decode_video(store / (row.episode_id + ".mp4"));
+  EXPECT_EQ(video.width, 320);
+  EXPECT_EQ(video.height, 240);
+  EXPECT_TRUE(video.same_size);
+  EXPECT_EQ(video.frames, 1 + 3 * row.steps) << row.steps << " steps";
+  EXPECT_NEAR(video.fps, 15.0, 0.01);
+
+  std::ifstream run_json(*dir_ / "hq" / "run.json");
+  const std::string run_id = json::parse(run_json)["request"]["run_id"];
+  const sim::EpisodeSummary s = sim::read_episode_summary(store / (row.episode_id + ".h5"));
+  EXPECT_EQ(s.suite_run, run_id);
+  EXPECT_EQ(s.frame_width, 128) << "the policy's frames are recorded as with --video policy";
+  {
+    EpisodeIndex index(store);
+    EpisodeFilter by_run;
+    by_run.suite_run = run_id;
+    EXPECT_EQ(index.list(by_run).size(), 1u) << "eval indexes the store it recorded into";
+  }
+  std::ifstream kept(eval::suite_table_path(store, run_id));
+  ASSERT_TRUE(kept) << "the store keeps the run's table";
+  const json table = json::parse(kept);
+  ASSERT_EQ(table["outcomes"].size(), 1u);
+  EXPECT_EQ(table["outcomes"][0]["episode_id"], row.episode_id);
+
+  // the Episodes page's suite view reads the run from the store
+  StationProcess station(STATION_BINARY, {"--recordings", store.string()});
+  const auto get = [&](const std::string& target) {
+    return http_request("127.0.0.1", station.port(), target);
+  };
+  const HttpResult runs = get("/api/suites");
+  ASSERT_EQ(runs.status, 200) << runs.body;
+  const json listed = json::parse(runs.body)["runs"];
+  ASSERT_EQ(listed.size(), 1u) << runs.body;
+  EXPECT_EQ(listed[0]["run_id"], run_id);
+  EXPECT_EQ(listed[0]["episodes"], 1);
+  const HttpResult one = get("/api/suites/" + run_id);
+  ASSERT_EQ(one.status, 200) << one.body;
+  EXPECT_EQ(json::parse(one.body)["outcomes"][0]["episode_id"], row.episode_id);
+  const HttpResult chart = get("/api/suites/" + run_id + "/chart.svg");
+  EXPECT_EQ(chart.status, 200);
+  EXPECT_EQ(chart.content_type, "image/svg+xml");
+  EXPECT_EQ(chart.body.rfind("<svg", 0), 0u);
+  const HttpResult episodes = get("/api/episodes?suite_run=" + run_id);
+  EXPECT_EQ(json::parse(episodes.body)["count"], 1) << episodes.body;
+  EXPECT_EQ(json::parse(episodes.body)["episodes"][0]["suite_run"], run_id);
+  EXPECT_EQ(get("/api/suites/not..an..id").status, 400);
+  const HttpResult missing = get("/api/suites/eval19990101T000000");
+  EXPECT_EQ(missing.status, 404);
+  EXPECT_NE(missing.body.find("no run 'eval19990101T000000'"), std::string::npos) << missing.body;
+}
+
 TEST_F(EvalTest, BadInputIsRefusedWithWhatWasWrong) {
   const std::string tra = " --policy " + checkpoint("tiny-tra.pt");
   const std::vector<std::pair<std::string, std::string>> cases = {
@@ -199,7 +267,8 @@ TEST_F(EvalTest, BadInputIsRefusedWithWhatWasWrong) {
       {"--suite one-step --seeds 1000-1004 --episodes-per-task 3" + tra, "disagree"},
       {"--suite one-step --policy " + (*dir_ / "missing.pt").string(), "missing.pt"},
       {"--suite one-step", "--policy: name at least one checkpoint"},
-      {"--suite one-step --video hq" + tra, "--video: expected policy or none, got 'hq'"},
+      {"--suite one-step --video 4k" + tra, "--video: expected policy, hq or none, got '4k'"},
+      {"--suite one-step --recordings /proc/no-store" + tra, "episode store '/proc/no-store'"},
   };
   for (const auto& [flags, expected] : cases) {
     const auto [status, output] = eval("bad", flags);

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <functional>
 #include <optional>
 #include <string>
@@ -22,6 +23,7 @@
 #include "sim/task.h"
 #include "sim/world.h"
 #include "station_process.h"
+#include "test/decoded_video.h"
 #include "ws_client.h"
 
 namespace tra::station {
@@ -323,6 +325,17 @@ TEST_F(ServerTest, ExpertEpisodeIsRecordedScoredAndReplayable) {
   EXPECT_EQ(video.status, 200);
   EXPECT_EQ(video.headers.at("accept-ranges"), "bytes");
   ASSERT_GT(video.body.size(), 100u);
+  {
+    // the live station records the video a person scores from: 320 x 240, three frames a step
+    const std::filesystem::path copy = *recordings_ / "served-video.mp4";
+    std::ofstream(copy, std::ios::binary) << video.body;
+    const DecodedVideo decoded = decode_video(copy);
+    EXPECT_EQ(decoded.width, 320);
+    EXPECT_EQ(decoded.height, 240);
+    EXPECT_TRUE(decoded.same_size);
+    EXPECT_EQ(decoded.frames, 1 + 3 * detail["steps"].get<int>());
+    std::filesystem::remove(copy);
+  }
   // a <video> seeks by byte ranges: a span, an open end, a suffix, and one past the end
   const std::string size = std::to_string(video.body.size());
   auto ranged = [&](const std::string& range) {

@@ -24,6 +24,7 @@ class Driver {
 
 struct EpisodeOptions {
   using StepCallback = std::function<void(const World&, const Action&, const TaskProgress&)>;
+  using SubstepCallback = std::function<void(const World&, int substep)>;
 
   /// Control steps at most; 0 takes the task's own limit.
   int step_limit = 0;
@@ -37,6 +38,9 @@ struct EpisodeOptions {
   bool staged_start = false;
   /// Called after every step, e.g. to render frames.
   StepCallback on_step;
+  /// Called after every physics substep of every step (World::step's after_substep), e.g. to
+  /// render a video at more frames per second than the control rate.
+  SubstepCallback on_substep;
 };
 
 /// What an episode did: its length, automatic score and, when recorded, its trajectory.

@@ -34,6 +34,9 @@ struct EpisodeSummary {
   std::string conditioning;
   /// Why it was recorded: "demo" (teleop demonstration), "eval" (a policy or expert episode).
   std::string kind;
+  /// The `station eval` run that recorded it (its run id, a valid episode id); empty for any
+  /// other episode and for files recorded before the attribute existed.
+  std::string suite_run;
   std::uint64_t seed = 0;
   /// UTC start time, ISO 8601 with milliseconds: "2026-12-13T06:15:00.123Z".
   std::string started_at;
