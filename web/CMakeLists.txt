@@ -60,4 +60,4 @@ add_test(NAME web_e2e
   COMMAND ${TRA_NODE} ${TRA_WEB_SOURCE}/test/e2e.mjs
           --station $<TARGET_FILE:station>
           --artifacts ${CMAKE_BINARY_DIR}/web-e2e-artifacts)
-set_tests_properties(web_e2e PROPERTIES LABELS "web;browser" TIMEOUT 300)
+set_tests_properties(web_e2e PROPERTIES LABELS "web;browser" TIMEOUT 480)

@@ -5,14 +5,19 @@
 //   else ./e2e-artifacts. Exits 0 when every check passed, 1 with a message naming the failed one.
 //
 // It first makes a tiny TRA checkpoint (`station demos`, two per training task, and `station
-// train`, 150 small-batch steps), then starts `station serve --scene drawer --port 0
-// --recordings <fresh temp dir> --stream-size 320x240 --policy <checkpoint>`, drives Debian's
-// chromium through playwright-core and checks: frames arrive on both canvases; picking
-// open_drawer selects it on the station; a teleop demo starts; held keys move the end effector by
-// more than 1 cm; Enter saves the demo and it is recorded; a policy episode on "open the drawer"
-// shows its checkpoint, inference time and alignment chart, and ends; the episodes page lists the
-// demo; a human score is stored and survives a reload; the replay scrubber changes the frame
-// shown. The station is always killed.
+// train`, 150 small-batch steps), evaluates it into a fresh recordings folder (`station eval
+// --suite drawer:open_drawer,drawer:close_drawer --seeds 1000-1001 --recordings <it>`), then
+// starts `station serve --scene drawer --port 0 --recordings <that folder> --stream-size 320x240
+// --policy <checkpoint>`, drives Debian's chromium through playwright-core and checks: frames
+// arrive on both canvases; picking open_drawer selects it on the station; a teleop demo starts;
+// held keys move the end effector by more than 1 cm; Enter saves the demo and it is recorded; a
+// policy episode on "open the drawer" shows its checkpoint, inference time and alignment chart,
+// and ends; the episodes page lists the demo; a human score is stored and survives a reload; the
+// replay scrubber changes the frame shown; the suite view offers the eval run, its per-task
+// table shows both tasks with the k/n of the run's outcomes, its chart loads, a count narrows the
+// episodes table to exactly its episodes (and the chip clears it), the Run filter lists the run's
+// episodes, and the comparison of two checkpoints (the run's tra as A and B) shows each task's
+// counts with a difference of 0. The station is always killed.
 
 import { execFile, spawn } from "node:child_process";
 import fs from "node:fs";
@@ -24,6 +29,8 @@ const kChromium = "/usr/bin/chromium";
 const kStartTimeoutMs = 90_000;
 const kTask = "open_drawer";
 const kPolicy = "e2e-tra";
+const kSuiteTasks = ["open_drawer", "close_drawer"];
+const kSuiteSeeds = [1000, 1001];
 
 // --- arguments -----------------------------------------------------------------------------
 
@@ -110,8 +117,22 @@ async function makeCheckpoint() {
   return checkpoint;
 }
 
+/** `station eval` of the checkpoint on the suite into the recordings folder; its run id. */
+async function evalCheckpoint(checkpoint) {
+  const out = path.join(checkpointDir, "eval-run");
+  const stdout = await runStation([
+    "eval", "--suite", kSuiteTasks.map((t) => `drawer:${t}`).join(","),
+    "--seeds", `${kSuiteSeeds[0]}-${kSuiteSeeds[kSuiteSeeds.length - 1]}`, "--policy", checkpoint,
+    "--workers", "1", "--video", "policy", "--out", out, "--recordings", recordings]);
+  const match = stdout.match(/^# station eval (\S+)/m);
+  check(match, `station eval printed no '# station eval RUN' table header:\n${stdout}`);
+  const kept = path.join(recordings, "suites", `${match[1]}.json`);
+  check(fs.existsSync(kept), `station eval kept no table of run ${match[1]} in the store (${kept})`);
+  log(`evaluated run ${match[1]}:\n${stdout}`);
+  return match[1];
+}
+
 function startStation(checkpoint) {
-  recordings = fs.mkdtempSync(path.join(os.tmpdir(), "tra-e2e-recordings-"));
   const argv = ["serve", "--scene", "drawer", "--port", "0", "--recordings", recordings,
                 "--stream-size", "320x240", "--policy", checkpoint];
   log(`starting ${stationPath} ${argv.join(" ")}`);
@@ -227,6 +248,18 @@ async function screenshot(page, name) {
   log(`screenshot ${file}`);
 }
 
+/** GET a JSON resource of the station from node (beside the page's own requests). */
+async function apiJson(page, url) {
+  const response = await page.request.get(url);
+  check(response.ok(), `GET ${url} answers ${response.status()}: ${await response.text()}`);
+  return response.json();
+}
+
+/** The episode ids of the rows of the episodes table, sorted. */
+function tableIds(page) {
+  return page.$$eval("[data-testid=episode-row]", (rows) => rows.map((r) => r.dataset.id).sort());
+}
+
 async function expectNoErrorBanner(page) {
   const visible = await page.isVisible("#error-banner");
   const message = visible ? await page.textContent("#error-banner [data-message]") : "";
@@ -235,7 +268,7 @@ async function expectNoErrorBanner(page) {
 
 // --- the scenario --------------------------------------------------------------------------
 
-async function run(browser, base) {
+async function run(browser, base, runId) {
   const page = await browser.newPage({ viewport: { width: 1400, height: 900 } });
   const pageErrors = [];
   page.on("pageerror", (e) => pageErrors.push(e.message));
@@ -443,6 +476,128 @@ async function run(browser, base) {
   await expectNoErrorBanner(page);
   await screenshot(page, "09-replay");
   check(pageErrors.length === 0, `the pages logged errors: ${pageErrors.join(" | ")}`);
+
+  stage = "suite view";
+  const listing = await apiJson(page, `${base}/api/suites`);
+  check(listing.runs.some((r) => r.run_id === runId && !r.error),
+        `GET /api/suites does not list run ${runId}: ${JSON.stringify(listing)}`);
+  const table = await apiJson(page, `${base}/api/suites/${runId}`);
+  const method = table.reference;
+  check(table.methods.includes(method), `run ${runId} has no episodes of its reference ${method}`);
+  const planned = kSuiteTasks.length * kSuiteSeeds.length * table.conditionings.length * table.methods.length;
+  check(table.outcomes.length === planned && table.episodes === planned,
+        `run ${runId} has ${table.outcomes.length} outcomes (episodes ${table.episodes}), not ${planned}`);
+  check(table.outcomes.every((o) => o.episode_id), "an outcome of the run names no episode");
+  // what every count must say, from the outcomes themselves
+  const expected = new Map();
+  for (const o of table.outcomes) {
+    const key = `${o.task}|${o.method}|${o.conditioning}`;
+    const cell = expected.get(key) ?? { successes: 0, episodes: 0, ids: [] };
+    cell.successes += o.success ? 1 : 0;
+    cell.episodes++;
+    cell.ids.push(o.episode_id);
+    expected.set(key, cell);
+  }
+  await waitFor(`run ${runId} offered in the suite view`, () =>
+    page.$$eval("#suite-run option", (os, r) => os.some((o) => o.value === r), runId));
+  await page.selectOption("#suite-run", runId);
+  await waitFor("the per-task table to show both tasks", () =>
+    page.$$eval("[data-testid=suite-task-row]", (rows) => rows.map((r) => r.dataset.task)).then((tasks) =>
+      (kSuiteTasks.every((t) => tasks.includes(t)) ? tasks : { ok: false, tasks })));
+  check((await page.getAttribute("#suites", "data-run")) === runId, `the suite view does not show run ${runId}`);
+  const counts = await page.$$eval("#suite-tasks [data-testid=suite-cell]", (buttons) => buttons.map((b) => ({
+    key: `${b.dataset.task}|${b.dataset.method}|${b.dataset.conditioning}`,
+    count: b.querySelector("[data-testid=suite-cell-count]").textContent.trim(),
+  })));
+  check(counts.length === expected.size, `the per-task table has ${counts.length} counts, the run ${expected.size} cells`);
+  for (const [key, cell] of expected) {
+    const shown = counts.find((c) => c.key === key);
+    check(shown && shown.count === `${cell.successes}/${cell.episodes}`,
+          `the count of ${key} shows '${shown?.count}', the run's outcomes ${cell.successes}/${cell.episodes}`);
+  }
+  log(`per-task counts: ${counts.map((c) => `${c.key} ${c.count}`).join(", ")}`);
+  check((await page.$$("[data-testid=suite-set-row]")).length > 0, "the per-set table has no rows");
+  const chart = await waitFor("the run's chart to load", () =>
+    page.$eval("#suite-chart", (img) => (img.complete && img.naturalWidth > 0
+      ? { src: img.getAttribute("src"), width: img.naturalWidth } : null)));
+  check(chart.src.includes(runId), `the chart shown is ${chart.src}, not run ${runId}'s`);
+  await screenshot(page, "10-suite");
+
+  stage = "suite cell";
+  const conditioning = table.conditionings[0];
+  const cellKey = `${kTask}|${method}|${conditioning}`;
+  const cell = `#suite-tasks [data-testid=suite-cell][data-task="${kTask}"][data-method="${method}"]` +
+               `[data-conditioning="${conditioning}"]`;
+  const cellIds = [...expected.get(cellKey).ids].sort();
+  check(cellIds.length === kSuiteSeeds.length, `the cell ${cellKey} has ${cellIds.length} episodes, not one per seed`);
+  const allRows = (await tableIds(page)).length;
+  await page.click(cell);
+  await waitFor(`the episodes table narrowed to the ${cellIds.length} episodes of ${cellKey}`, () =>
+    tableIds(page).then((ids) => (JSON.stringify(ids) === JSON.stringify(cellIds) ? ids : { ok: false, ids, cellIds })));
+  check(await page.isVisible("[data-testid=cell-filter]"), "no chip names the cell the table is narrowed to");
+  const chip = await page.textContent("[data-testid=cell-filter]");
+  check(chip.includes(kTask) && chip.includes(method) && chip.includes(conditioning) &&
+        chip.includes(`${cellIds.length} episodes`), `the chip says '${chip.trim()}'`);
+  check((await page.getAttribute(cell, "aria-pressed")) === "true", "the clicked count is not shown pressed");
+  await screenshot(page, "11-suite-cell");
+  await page.click("[data-testid=cell-filter-clear]");
+  await waitFor("the whole list back after clearing the chip", async () =>
+    !(await page.isVisible("[data-testid=cell-filter]")) && (await tableIds(page)).length === allRows);
+  check((await page.getAttribute(cell, "aria-pressed")) === "false", "the count stays pressed after clearing");
+
+  stage = "run filter";
+  const runIds = table.outcomes.map((o) => o.episode_id).sort();
+  await waitFor(`run ${runId} offered in the Run filter`, () =>
+    page.$$eval("#f-suite-run option", (os, r) => os.some((o) => o.value === r), runId));
+  check(await page.isVisible("[data-testid=filter-suite-run]"), "the Run filter is hidden though the store has a run");
+  await page.selectOption("[data-testid=filter-suite-run]", runId);
+  await waitFor(`the table filtered to the ${runIds.length} episodes of run ${runId}`, () =>
+    tableIds(page).then((ids) => (JSON.stringify(ids) === JSON.stringify(runIds) ? true : { ok: false, ids })));
+  await page.selectOption("[data-testid=filter-suite-run]", "");
+  await waitFor("the whole list back with no Run filter", () =>
+    tableIds(page).then((ids) => ids.length === allRows));
+
+  stage = "compare";
+  const pick = `${runId}/${method}`;
+  await page.selectOption("#compare-a", pick);
+  await page.selectOption("#compare-b", pick);
+  await waitFor("the comparison of A and B to show both tasks", async () => {
+    const a = await page.getAttribute("#compare-table", "data-a");
+    const b = await page.getAttribute("#compare-table", "data-b");
+    const tasks = await page.$$eval("[data-testid=compare-row]", (rows) => rows.map((r) => r.dataset.task));
+    return a === pick && b === pick && kSuiteTasks.every((t) => tasks.includes(t)) ? tasks : { ok: false, a, b, tasks };
+  });
+  const compared = await page.$$eval("[data-testid=compare-row]", (rows) => rows.flatMap((row) =>
+    [...row.querySelectorAll("[data-testid=suite-cell]")].map((b) => ({
+      key: `${b.dataset.task}|${b.dataset.method}|${b.dataset.conditioning}`,
+      side: b.closest("td").dataset.side,
+      count: b.querySelector("[data-testid=suite-cell-count]").textContent.trim(),
+    }))));
+  for (const task of kSuiteTasks) {
+    for (const c of table.conditionings) {
+      const want = expected.get(`${task}|${method}|${c}`);
+      for (const side of ["a", "b"]) {
+        const shown = compared.find((x) => x.key === `${task}|${method}|${c}` && x.side === side);
+        check(shown && shown.count === `${want.successes}/${want.episodes}`,
+              `the comparison's ${side.toUpperCase()} of ${task}, ${c} shows '${shown?.count}', ` +
+              `the run's outcomes ${want.successes}/${want.episodes}`);
+      }
+    }
+  }
+  const diffs = await page.$$eval("[data-testid=compare-row] [data-testid=compare-diff]", (tds) => tds.map((t) => t.textContent.trim()));
+  check(diffs.length === kSuiteTasks.length * table.conditionings.length && diffs.every((d) => d === "0 pts"),
+        `a checkpoint against itself differs: ${JSON.stringify(diffs)}`);
+  const other = table.conditionings[table.conditionings.length - 1];
+  const otherIds = [...expected.get(`close_drawer|${method}|${other}`).ids].sort();
+  await page.click(`[data-testid=compare-row][data-task=close_drawer] td[data-side=b] ` +
+                   `[data-testid=suite-cell][data-conditioning="${other}"]`);
+  await waitFor(`the table narrowed to B's close_drawer, ${other} episodes`, () =>
+    tableIds(page).then((ids) => (JSON.stringify(ids) === JSON.stringify(otherIds) ? ids : { ok: false, ids, otherIds })));
+  await page.locator("#suites").scrollIntoViewIfNeeded();
+  await screenshot(page, "12-suite-compare");
+  await page.click("[data-testid=cell-filter-clear]");
+  await expectNoErrorBanner(page);
+  check(pageErrors.length === 0, `the suite view logged errors: ${pageErrors.join(" | ")}`);
 }
 
 async function main() {
@@ -453,6 +608,9 @@ async function main() {
     check(fs.existsSync(kChromium), `no browser at ${kChromium} (Debian's chromium package)`);
     stage = "checkpoint";
     const checkpoint = await makeCheckpoint();
+    stage = "eval";
+    recordings = fs.mkdtempSync(path.join(os.tmpdir(), "tra-e2e-recordings-"));
+    const runId = await evalCheckpoint(checkpoint);
     stage = "setup";
     const base = await startStation(checkpoint);
     log(`station at ${base}`);
@@ -461,7 +619,7 @@ async function main() {
       args: ["--no-sandbox", "--disable-gpu", "--disable-background-networking",
              "--disable-component-update", "--disable-sync", "--no-first-run", "--disable-quic"],
     });
-    await run(browser, base);
+    await run(browser, base, runId);
   } catch (e) {
     failed = e;
     if (browser) {

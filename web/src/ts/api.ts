@@ -120,6 +120,8 @@ export interface EpisodeSummary {
   /** How a policy episode was conditioned; null for teleop and expert episodes. */
   conditioning: Conditioning | null;
   kind: "demo" | "eval";
+  /** The `station eval` run the episode belongs to; null for episodes of no run. */
+  suite_run: string | null;
   seed: number;
   started_at: string;
   wall_s: number;
@@ -170,6 +172,128 @@ export interface Stat {
   mean_partial: number;
   human_scored: number;
   human_successes: number;
+}
+
+// --- evaluation runs (`station eval`, kept in the store) --------------------------------------
+
+/** A checkpoint an evaluation run drove: one arm of its comparison. */
+export interface SuiteCheckpoint {
+  id: string;
+  /** The arm's name in the table: "tra", "lcbc", ... */
+  method: string;
+  scene: string;
+  step: number;
+  path: string;
+}
+
+/** One entry of `GET /api/suites`: a run whose table the store keeps. */
+export interface SuiteRun {
+  run_id: string;
+  /** The suite names and SCENE:TASK items it was asked for. */
+  suite: string[];
+  first_seed: number;
+  seeds: number;
+  /** Which instructions the language-conditioned episodes read ("task", "paraphrases", ...). */
+  instructions: string;
+  conditionings: Conditioning[];
+  methods: string[];
+  checkpoints: SuiteCheckpoint[];
+  episodes: number;
+  error?: undefined;
+}
+
+/** An entry of `GET /api/suites` whose table could not be read. */
+export interface SuiteRunError {
+  run_id: string;
+  error: string;
+}
+
+/** `GET /api/suites`: newest first. */
+export interface SuiteList {
+  runs: (SuiteRun | SuiteRunError)[];
+}
+
+/**
+ * Success of one method with one conditioning on one task, or on a whole set when `task` is
+ * absent (or empty).
+ */
+export interface SuiteCell {
+  /** The paper's evaluation set: "A one-step", "B task concatenation", ... or "training". */
+  set: string;
+  task?: string;
+  method: string;
+  conditioning: Conditioning;
+  episodes: number;
+  successes: number;
+  /** successes / episodes, in [0, 1]. */
+  success_rate: number;
+  /** Wilson 95% interval of the success rate, [low, high] in [0, 1]. */
+  wilson95: [number, number];
+  /** Mean partial success in [0, 1]. */
+  mean_partial: number;
+}
+
+/** Fisher's exact test (two-sided) of the reference method against a baseline on one set. */
+export interface SuiteComparison {
+  set: string;
+  conditioning: Conditioning;
+  baseline: string;
+  reference: { successes: number; episodes: number };
+  baseline_result: { successes: number; episodes: number };
+  p_value: number;
+  /** p < 0.05. */
+  significant: boolean;
+}
+
+/** One evaluated episode of a run; `episode_id` is an episode of the same store. */
+export interface SuiteOutcome {
+  scene: string;
+  task: string;
+  set: string;
+  method: string;
+  checkpoint: string;
+  conditioning: Conditioning;
+  seed: number;
+  success: boolean;
+  partial: number;
+  steps: number;
+  episode_id: string;
+}
+
+/** What `station eval` was asked for. */
+export interface SuiteRequest {
+  run_id: string;
+  suite: string[];
+  /** Checkpoint paths, absolute. */
+  checkpoints: string[];
+  conditionings: Conditioning[];
+  first_seed: number;
+  seeds: number;
+  instructions: string;
+  mode: string;
+}
+
+/** `GET /api/suites/{run}`: the run's table in the paper's shape, with every outcome. */
+export interface SuiteTable {
+  run_id: string;
+  /** The method every other is tested against. */
+  reference: string;
+  /** In order of first appearance, the reference first. */
+  methods: string[];
+  /** Language before goal, those present only. */
+  conditionings: Conditioning[];
+  /** By set, task, conditioning, method. */
+  tasks: SuiteCell[];
+  /** By set, conditioning, method. */
+  sets: SuiteCell[];
+  /** By set, conditioning, baseline. */
+  comparisons: SuiteComparison[];
+  request: SuiteRequest;
+  episodes: number;
+  checkpoints: SuiteCheckpoint[];
+  outcomes: SuiteOutcome[];
+  /** The table as `station eval` printed it. */
+  markdown: string;
 }
 
 // --- WebSocket -----------------------------------------------------------------------------

@@ -1,5 +1,6 @@
 // The episodes page: the filtered table of recorded episodes, per-episode replay with the
-// recorded action, proprio and sub-goals of each step, human scoring, and success charts.
+// recorded action, proprio and sub-goals of each step, human scoring, success charts, and the
+// suite view of evaluation runs (suites.ts), whose counts filter the table to their episodes.
 
 import {
   type EpisodeDetail,
@@ -19,6 +20,7 @@ import {
 import { renderStats } from "./charts.js";
 import { EventLog, byId, el, fillSelect, fmt, fmtPercent, fmtTime } from "./dom.js";
 import { Replay } from "./replay.js";
+import { type CellEpisodes, SuiteView, listCellEpisodes } from "./suites.js";
 
 const log = new EventLog(byId("log"), byId("error-banner"));
 
@@ -31,6 +33,12 @@ const ui = {
   kind: byId<HTMLSelectElement>("f-kind"),
   success: byId<HTMLSelectElement>("f-success"),
   human: byId<HTMLSelectElement>("f-human"),
+  suiteRun: byId<HTMLSelectElement>("f-suite-run"),
+  cellFilter: byId("cell-filter"),
+  cellFilterLabel: byId("cell-filter-label"),
+  cellFilterCount: byId("cell-filter-count"),
+  cellFilterClear: byId<HTMLButtonElement>("cell-filter-clear"),
+  tablePanel: byId("table-panel"),
   body: byId<HTMLTableSectionElement>("episodes-body"),
   empty: byId("episodes-empty"),
   charts: byId("charts"),
@@ -68,10 +76,18 @@ const replay = new Replay({
 replay.onError = (message) => log.error(message);
 replay.onStep = (index) => renderStep(index);
 
+const suites = new SuiteView();
+suites.onError = (message) => log.error(message);
+suites.onWarn = (message) => log.add("warn", message);
+
 const state = {
   episodes: [] as EpisodeSummary[],
   selected: null as EpisodeDetail | null,
   loadingId: "",
+  /** A count of the suite view the table shows the episodes of, instead of the filters'. */
+  cell: null as CellEpisodes | null,
+  // a later list request wins over one still in flight
+  listSeq: 0,
 };
 
 // --- filters and table ---------------------------------------------------------------------
@@ -104,21 +120,65 @@ function filterQuery(): string {
     kind: ui.kind.value,
     success: ui.success.value,
     human: ui.human.value,
+    suite_run: ui.suiteRun.value,
   });
 }
 
+function plural(n: number, what: string): string {
+  return `${n} ${what}${n === 1 ? "" : "s"}`;
+}
+
 async function loadEpisodes(): Promise<void> {
+  const seq = ++state.listSeq;
   ui.listStatus.textContent = "loading";
   try {
+    const cell = state.cell;
+    if (cell) {
+      const episodes = await listCellEpisodes(cell);
+      if (seq !== state.listSeq) return;
+      state.episodes = episodes;
+      renderTable();
+      const missing = cell.ids.length - episodes.length;
+      ui.cellFilterCount.textContent = ` \u00B7 ${cell.run}, ${plural(episodes.length, "episode")}` +
+        (missing > 0 ? ` (${missing} of its ${cell.ids.length} not in the store)` : "");
+      ui.listStatus.textContent = `${plural(episodes.length, "episode")} of ${cell.label}`;
+      return;
+    }
     const list = await getJson<EpisodeList>(`/api/episodes${filterQuery()}`);
+    if (seq !== state.listSeq) return;
     state.episodes = list.episodes;
     renderTable();
-    ui.listStatus.textContent = `${list.count} episode${list.count === 1 ? "" : "s"}` +
+    ui.listStatus.textContent = plural(list.count, "episode") +
       (list.episodes.length < list.count ? `, ${list.episodes.length} shown` : "");
   } catch (e) {
+    if (seq !== state.listSeq) return;
     ui.listStatus.textContent = "episodes unavailable";
     log.error((e as Error).message);
   }
+}
+
+/** Narrows the table to a count's episodes (instead of the filters), or null: to the filters. */
+function setCell(cell: CellEpisodes | null): void {
+  state.cell = cell;
+  suites.setActive(cell?.key ?? null);
+  ui.cellFilter.hidden = !cell;
+  ui.cellFilter.dataset["key"] = cell?.key ?? "";
+  ui.cellFilterLabel.textContent = cell?.label ?? "";
+  ui.cellFilterCount.textContent = "";
+}
+
+/** setCell, then the list; a count's list is scrolled into view. */
+async function showCell(cell: CellEpisodes | null): Promise<void> {
+  setCell(cell);
+  await loadEpisodes();
+  if (cell && state.cell === cell) ui.tablePanel.scrollIntoView({ block: "nearest" });
+}
+
+async function loadSuites(): Promise<void> {
+  const runs = await suites.load();
+  fillSelect(ui.suiteRun, [{ value: "", label: "any" }, ...runs.map((r) => ({ value: r.run_id, label: r.run_id }))]);
+  const label = ui.suiteRun.closest("label");
+  if (label) label.hidden = runs.length === 0 && ui.suiteRun.value === "";
 }
 
 function humanText(human: HumanScore | null): string {
@@ -148,7 +208,7 @@ function renderTable(): void {
       el("td", {}, ep.scene),
       el("td", { title: ep.instruction }, ep.task),
       el("td", { title: ep.conditioning ? `conditioned on ${ep.conditioning}` : undefined }, ep.driver),
-      el("td", {}, ep.kind),
+      el("td", { title: ep.suite_run ? `evaluation run ${ep.suite_run}` : undefined }, ep.kind),
       el("td", { class: "num" }, String(ep.steps)),
       el("td", { class: ep.success ? "yes" : "no" }, ep.error ? "error" : ep.success ? "yes" : "no"),
       el("td", { class: "num" }, fmtPercent(ep.partial)),
@@ -200,7 +260,8 @@ function renderDetail(ep: EpisodeDetail): void {
   ui.task_.textContent = `${ep.scene} / ${ep.task}`;
   ui.instruction.textContent = `\u201C${ep.instruction}\u201D`;
   ui.meta.textContent =
-    `${ep.id} · ${ep.driver}${ep.conditioning ? ` (${ep.conditioning})` : ""} ${ep.kind} · seed ${ep.seed} · ` +
+    `${ep.id} · ${ep.driver}${ep.conditioning ? ` (${ep.conditioning})` : ""} ${ep.kind}` +
+    `${ep.suite_run ? ` of run ${ep.suite_run}` : ""} · seed ${ep.seed} · ` +
     `${fmtTime(ep.started_at)} · ${ep.steps} steps in ${fmt(ep.wall_s, 1)} s`;
   ui.error.hidden = !ep.error;
   ui.error.textContent = ep.error ? `error: ${ep.error}` : "";
@@ -317,15 +378,24 @@ async function saveScore(): Promise<void> {
 
 // --- wiring --------------------------------------------------------------------------------
 
+// Refresh keeps a count's filter; changing a filter goes back to the filters
 ui.filters.addEventListener("submit", (e) => {
   e.preventDefault();
   void loadEpisodes();
+  void loadSuites();
 });
-for (const select_ of [ui.task, ui.driver, ui.kind, ui.success, ui.human]) {
-  select_.addEventListener("change", () => void loadEpisodes());
+for (const select_ of [ui.task, ui.driver, ui.kind, ui.success, ui.human, ui.suiteRun]) {
+  select_.addEventListener("change", () => void showCell(null));
 }
 ui.scene.addEventListener("change", () => {
+  setCell(null);
   void loadTaskOptions().then(loadEpisodes);
+});
+suites.onCell = (cell) => void showCell(cell);
+ui.cellFilterClear.addEventListener("click", () => {
+  // the chip goes away: focus goes to the table it narrowed
+  byId("episodes-table").focus();
+  void showCell(null);
 });
 ui.scoreForm.addEventListener("submit", (e) => {
   e.preventDefault();
@@ -350,6 +420,7 @@ window.addEventListener("unhandledrejection", (e) => {
 });
 
 async function main(): Promise<void> {
+  void loadSuites();
   await loadFilterOptions();
   await loadEpisodes();
   void loadStats();
