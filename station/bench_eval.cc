@@ -104,9 +104,13 @@ nlohmann::ordered_json bench_eval(const EvalBenchOptions& o) {
     for (const SceneUnderTest& s : kScenes) {
       for (const std::string mode : {"state", "pixels"}) {
         const fs::path checkpoint = tiny_checkpoint(o.station, dir, s, mode);
-        report["runs"].push_back(
-            time_eval(o, dir, s, mode, checkpoint, mode == "state" ? "none" : "policy"));
-        if (mode == "state") report["runs"].push_back(time_eval(o, dir, s, mode, checkpoint, "hq"));
+        // a pixels policy renders its frames whatever the video; state runs show each video's cost
+        const std::vector<std::string> videos =
+            mode == "state" ? std::vector<std::string>{"none", "policy", "hq"}
+                            : std::vector<std::string>{"policy"};
+        for (const std::string& video : videos) {
+          report["runs"].push_back(time_eval(o, dir, s, mode, checkpoint, video));
+        }
       }
     }
   } catch (...) {

@@ -18,9 +18,9 @@ struct EvalBenchOptions {
 
 /// Makes a tiny checkpoint per scene and mode (two demos a task, a few training steps: a policy
 /// that rarely succeeds, so its episodes run to the step limit, the slowest case), then times
-/// `station eval` on each scene's tasks with language conditioning: state with --video none,
-/// pixels with --video policy (its frames are rendered anyway), and state with --video hq, the
-/// video a person scores from. Reports episodes per hour, control steps per second and the mean
+/// `station eval` on each scene's tasks with language conditioning: state with each --video
+/// (none, policy and hq, the video a person scores from) and pixels with --video policy (its
+/// frames are rendered anyway). Reports episodes per hour, control steps per second and the mean
 /// episode length of each, with the target of 1000 episodes an hour for a rigid scene in state
 /// mode. Throws std::runtime_error naming the command that failed, with its output.
 nlohmann::ordered_json bench_eval(const EvalBenchOptions& options);
