@@ -170,7 +170,9 @@ void write_tables(const eval::EvalPlan& plan, const std::map<int, eval::EpisodeR
               return s;
             }()
          << "\n- seeds: " << r.first_seed << "-" << r.first_seed + r.seeds - 1 << "\n"
-         << "- instructions: " << r.instructions << "\n- checkpoints:\n";
+         << "- instructions: " << r.instructions << "\n"
+         << "- goals: " << (r.goal_images.empty() ? "the scripted expert's end states" : r.goal_images)
+         << "\n- checkpoints:\n";
   for (const eval::EvalArm& arm : plan.arms) {
     header << "  - " << arm.info.id << " (" << arm.method << ", scene " << arm.info.scene
            << ", step " << arm.info.step << "): " << arm.checkpoint.string() << "\n";
@@ -235,7 +237,7 @@ int run_eval_worker(const Args& args, eval::RunFolder folder) {
 int run_eval(int argc, char** argv) {
   Args args(argc, argv, 2,
             {"suite", "policy", "conditioning", "episodes-per-task", "seeds", "workers", "out",
-             "instructions", "mode", "video", "worker", "recordings"},
+             "instructions", "mode", "video", "worker", "recordings", "goal-images"},
             {"resume"});
   if (!args.has("out")) throw std::invalid_argument("--out DIR: where the run's episodes and tables go");
   eval::RunFolder folder{args.text("out")};
@@ -247,7 +249,7 @@ int run_eval(int argc, char** argv) {
   eval::EvalPlan plan;
   if (args.on("resume")) {
     for (const char* flag : {"suite", "policy", "conditioning", "episodes-per-task", "seeds",
-                             "instructions", "mode", "recordings"}) {
+                             "instructions", "mode", "recordings", "goal-images"}) {
       if (args.has(flag)) {
         throw std::invalid_argument(std::string("--resume goes on with the run's own request; drop --") + flag);
       }
@@ -280,6 +282,7 @@ int run_eval(int argc, char** argv) {
     std::tie(request.first_seed, request.seeds) = seed_range(args);
     request.instructions = args.text("instructions", "task");
     request.mode = args.text("mode", "");
+    request.goal_images = args.text("goal-images", "");
     plan = eval::make_plan(request);
     if (args.has("recordings")) folder.recordings = fs::absolute(args.text("recordings"));
   }

@@ -12,7 +12,9 @@
 
 #include "demo_data.h"
 #include "models/model.h"
+#include "policy/observation.h"
 #include "policy/policy.h"
+#include "sim/renderer.h"
 #include "trainer/checkpoint_file.h"
 
 namespace tra::policy {
@@ -372,6 +374,27 @@ TEST_F(PixelsTest, ATrainedPixelsPolicyRendersWhatItSeesAndDrivesTheArm) {
   policy->condition_on_goal(goal);
   const sim::Action a = policy->act(world);
   world.step(a);
+
+  // the same goal given as its picture conditions the policy alike; a picture of another size
+  // or a state policy's goal image is refused
+  sim::Renderer renderer(goal.model());
+  const sim::Image picture = renderer.render(goal.data(), kPolicyCamera, 32, 32);
+  sim::World probe(scene);
+  probe.reset(100);
+  policy->condition_on_goal(goal);
+  const sim::Action from_world = policy->act(probe);
+  policy->condition_on_goal_image(picture, goal.proprio());
+  EXPECT_EQ(policy->act(probe), from_world);
+  EXPECT_EQ(policy->conditioning(), "goal");
+  policy->condition_on_goal_image(renderer.render(world.data(), kPolicyCamera, 32, 32), goal.proprio());
+  EXPECT_NE(policy->act(probe), from_world) << "another picture is another goal";
+  try {
+    policy->condition_on_goal_image(renderer.render(goal.data(), kPolicyCamera, 64, 64), goal.proprio());
+    ADD_FAILURE() << "a 64x64 goal image was taken by a policy of 32x32 frames";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("the goal image is 64x64, and it sees 32x32"), std::string::npos)
+        << e.what();
+  }
   // what the policy sees is rendered from the world it is given: two starts with the arm in the
   // same pose differ only in the picture, and so in phi
   sim::World other(scene);

@@ -6,6 +6,7 @@
 #include <stdexcept>
 
 #include "policy/config.h"
+#include "sim/image.h"
 
 namespace tra::station::eval {
 
@@ -13,29 +14,88 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// --instructions FILE: task -> sentences, the task named by its id or as SCENE:TASK
-std::map<std::string, std::vector<std::string>> read_instruction_file(
-    const fs::path& path, const std::vector<SuiteTask>& tasks) {
+// --instructions FILE and --goal-images FILE: task -> the values of its lines, in order; the task
+// named by its id or as SCENE:TASK
+std::map<std::string, std::vector<std::string>> read_task_file(const std::string& flag,
+                                                               const fs::path& path,
+                                                               const std::string& value,
+                                                               const std::vector<SuiteTask>& tasks) {
   std::ifstream in(path);
-  if (!in) throw std::invalid_argument("--instructions '" + path.string() + "': cannot read it");
-  std::map<std::string, std::vector<std::string>> sentences;
+  if (!in) throw std::invalid_argument(flag + " '" + path.string() + "': cannot read it");
+  std::map<std::string, std::vector<std::string>> values;
   std::string line;
   for (int number = 1; std::getline(in, line); ++number) {
     if (!line.empty() && line.back() == '\r') line.pop_back();
     if (line.empty() || line.front() == '#') continue;
     const auto tab = line.find('\t');
-    const std::string where = "--instructions '" + path.string() + "': line " + std::to_string(number);
+    const std::string where = flag + " '" + path.string() + "': line " + std::to_string(number);
     if (tab == std::string::npos || tab == 0 || tab + 1 == line.size()) {
-      throw std::invalid_argument(where + ": expected a task id, a tab and an instruction");
+      throw std::invalid_argument(where + ": expected a task id, a tab and " + value);
     }
     const std::string task = line.substr(0, tab);
     const bool known = std::any_of(tasks.begin(), tasks.end(), [&](const SuiteTask& t) {
       return t.task == task || t.scene + ":" + t.task == task;
     });
     if (!known) throw std::invalid_argument(where + ": the suite has no task '" + task + "'");
-    sentences[task].push_back(line.substr(tab + 1));
+    values[task].push_back(line.substr(tab + 1));
   }
-  return sentences;
+  return values;
+}
+
+// the values a task's lines gave it (by id or SCENE:TASK), or `fallback`
+std::vector<std::string> values_of(const std::map<std::string, std::vector<std::string>>& file,
+                                   const SuiteTask& task, std::vector<std::string> fallback) {
+  for (const std::string& key : {task.task, task.scene + ":" + task.task}) {
+    if (file.count(key)) fallback = file.at(key);
+  }
+  return fallback;
+}
+
+// --goal-images FILE: each image checked against the pixels checkpoints of its task's scene,
+// once, by reading it; paths relative to the file's folder
+std::map<std::string, std::vector<std::string>> read_goal_image_file(
+    const fs::path& path, const std::vector<SuiteTask>& tasks, const std::vector<EvalArm>& arms,
+    const std::vector<std::string>& conditionings) {
+  auto images = read_task_file("--goal-images", path, "a goal image", tasks);
+  const bool goals = std::find(conditionings.begin(), conditionings.end(), "goal") != conditionings.end();
+  for (auto& [task, files] : images) {
+    const std::string where = "--goal-images '" + path.string() + "': task '" + task + "'";
+    for (std::string& file : files) {
+      fs::path image_path = file;
+      if (image_path.is_relative()) image_path = path.parent_path() / image_path;
+      if (!fs::is_regular_file(image_path)) {
+        throw std::invalid_argument(where + ": goal image '" + image_path.string() + "' does not exist");
+      }
+      file = image_path.string();
+      sim::Image image;
+      try {
+        image = sim::read_png(file);
+      } catch (const std::exception& e) {
+        throw std::invalid_argument(where + ": " + e.what());
+      }
+      for (const SuiteTask& t : tasks) {
+        if (t.task != task && t.scene + ":" + t.task != task) continue;
+        for (const EvalArm& arm : arms) {
+          if (arm.info.scene != t.scene || !goals || !policy::takes_goals(arm.info.config.method)) continue;
+          if (arm.info.config.mode != policy::ObservationMode::kPixels) {
+            throw std::invalid_argument(where + ": checkpoint '" + arm.info.id +
+                                        "' sees the state; goal images condition pixels policies "
+                                        "only (evaluate it without --goal-images)");
+          }
+          if (image.width != arm.info.frame_size || image.height != arm.info.frame_size) {
+            throw std::invalid_argument(
+                where + ": goal image '" + file + "' is " + std::to_string(image.width) + "x" +
+                std::to_string(image.height) + ", and checkpoint '" + arm.info.id + "' sees " +
+                std::to_string(arm.info.frame_size) + "x" + std::to_string(arm.info.frame_size) +
+                " over_shoulder frames (`station render --camera over_shoulder --size " +
+                std::to_string(arm.info.frame_size) + "x" + std::to_string(arm.info.frame_size) +
+                "` makes one)");
+          }
+        }
+      }
+    }
+  }
+  return images;
 }
 
 std::string method_label(const policy::CheckpointInfo& info) {
@@ -93,19 +153,23 @@ EvalPlan make_plan(const EvalRequest& request) {
     plan.arms.push_back(std::move(arm));
   }
 
-  std::map<std::string, std::vector<std::string>> file_sentences;
+  std::map<std::string, std::vector<std::string>> file_sentences, goal_images;
   const bool from_file = request.instructions != "task" && request.instructions != "paraphrases";
-  if (from_file) file_sentences = read_instruction_file(request.instructions, plan.tasks);
+  if (from_file) {
+    file_sentences = read_task_file("--instructions", request.instructions, "an instruction", plan.tasks);
+  }
+  if (!request.goal_images.empty()) {
+    goal_images = read_goal_image_file(request.goal_images, plan.tasks, plan.arms, request.conditionings);
+  }
 
   for (const SuiteTask& suite_task : plan.tasks) {
     std::vector<std::string> sentences = {suite_task.instruction};
     if (request.instructions == "paraphrases") {
       if (!suite_task.paraphrases.empty()) sentences = suite_task.paraphrases;
     } else if (from_file) {
-      for (const std::string& key : {suite_task.task, suite_task.scene + ":" + suite_task.task}) {
-        if (file_sentences.count(key)) sentences = file_sentences.at(key);
-      }
+      sentences = values_of(file_sentences, suite_task, sentences);
     }
+    const std::vector<std::string> images = values_of(goal_images, suite_task, {});
     for (int s = 0; s < request.seeds; ++s) {
       const int group = plan.groups++;
       const std::uint64_t seed = request.first_seed + static_cast<std::uint64_t>(s);
@@ -116,8 +180,11 @@ EvalPlan make_plan(const EvalRequest& request) {
           const std::string instruction =
               conditioning == "language" ? sentences[static_cast<std::size_t>(s) % sentences.size()]
                                          : suite_task.instruction;
+          const fs::path goal_image = conditioning == "goal" && !images.empty()
+                                          ? fs::path(images[static_cast<std::size_t>(s) % images.size()])
+                                          : fs::path();
           plan.episodes.push_back({static_cast<int>(plan.episodes.size()), group, suite_task,
-                                   static_cast<int>(a), conditioning, seed, instruction});
+                                   static_cast<int>(a), conditioning, seed, instruction, goal_image});
         }
       }
     }
@@ -139,6 +206,8 @@ nlohmann::json request_json(const EvalRequest& request) {
           {"first_seed", request.first_seed},
           {"seeds", request.seeds},
           {"instructions", request.instructions},
+          {"goal_images", request.goal_images.empty() ? std::string()
+                                                      : fs::absolute(request.goal_images).string()},
           {"mode", request.mode}};
 }
 
@@ -155,6 +224,7 @@ EvalRequest request_from_json(const nlohmann::json& j) {
     r.seeds = j.at("seeds").get<int>();
     r.instructions = j.at("instructions").get<std::string>();
     r.mode = j.at("mode").get<std::string>();
+    r.goal_images = j.value("goal_images", std::string());  // absent in runs from before it
   } catch (const nlohmann::json::exception& e) {
     throw std::invalid_argument(std::string("the run's request: ") + e.what());
   }

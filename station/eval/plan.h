@@ -30,6 +30,13 @@ struct EvalRequest {
   /// seed) or the path of a TSV file of task id (or SCENE:TASK) and instruction, one per line;
   /// several lines for a task are used in turn, and a task the file does not name keeps its own.
   std::string instructions = "task";
+  /// "" (the default: a goal is the scripted expert's end state, rendered for a pixels
+  /// checkpoint) or the path of a TSV file of task id (or SCENE:TASK) and goal image, one per
+  /// line (paths relative to the file's folder; several lines for a task are used in turn,
+  /// seed by seed): a researcher's own over_shoulder pictures at the pixels checkpoints' frame
+  /// size, shown with the proprio of the expert's end state. A state checkpoint cannot take
+  /// them.
+  std::string goal_images;
   /// "state" or "pixels": every checkpoint must be of that observation mode; empty: any.
   std::string mode;
 };
@@ -55,6 +62,9 @@ struct PlannedEpisode {
   std::uint64_t seed = 0;
   /// What a language-conditioned policy is told; for goal conditioning it labels the episode.
   std::string instruction;
+  /// Goal conditioning from a researcher's image (EvalRequest::goal_images); empty: the
+  /// expert's end state.
+  std::filesystem::path goal_image;
 };
 
 /// Every episode of a request, in a fixed order: task by task (the suite's order), seed by
@@ -73,8 +83,10 @@ struct EvalPlan {
 /// std::invalid_argument naming what is wrong: an unknown suite or task, no checkpoint, one
 /// that does not load its metadata, one of a scene no task of the suite is in, of another mode
 /// than `mode`, or a conditioning asked for alone that its method does not take; seeds < 1; an
-/// instructions file that cannot be read, has a line without a tab, or names a task that the
-/// suite does not have; a plan without episodes.
+/// instructions or goal images file that cannot be read, has a line without a tab, or names a
+/// task that the suite does not have; a goal image that does not exist, cannot be decoded, is
+/// not of a pixels checkpoint's frame size or is meant for a state checkpoint; a plan without
+/// episodes.
 EvalPlan make_plan(const EvalRequest& request);
 
 /// The request as stored in a run's folder, and back (throws std::invalid_argument naming the

@@ -13,6 +13,7 @@
 #include "sim/episode_file.h"
 #include "sim/error.h"
 #include "sim/expert.h"
+#include "sim/image.h"
 #include "sim/scene.h"
 #include "sim/task.h"
 #include "sim/world.h"
@@ -157,6 +158,7 @@ void run_worker(const EvalPlan& plan, const RunFolder& folder, int worker, int w
     auto& policy = policies[e.arm];
     if (!policy) policy = policy::Policy::load(arm.checkpoint, arm.info.scene);
 
+    std::optional<sim::Image> researchers_goal;
     if (e.conditioning == "goal") {
       if (goal_group != e.group) {
         const sim::EpisodeResult reached =
@@ -169,7 +171,12 @@ void run_worker(const EvalPlan& plan, const RunFolder& folder, int worker, int w
         }
         goal_group = e.group;
       }
-      policy->condition_on_goal(worlds->goal_world);
+      if (e.goal_image.empty()) {
+        policy->condition_on_goal(worlds->goal_world);
+      } else {
+        researchers_goal = sim::read_png(e.goal_image.string());
+        policy->condition_on_goal_image(*researchers_goal, worlds->goal_world.proprio());
+      }
     } else {
       policy->condition_on_instruction(e.instruction);
     }
@@ -188,8 +195,8 @@ void run_worker(const EvalPlan& plan, const RunFolder& folder, int worker, int w
     s.checkpoint = arm.info.id;
     s.conditioning = e.conditioning;
     s.suite_run = plan.request.run_id;
-    if (e.conditioning == "goal" && goal_image) {
-      record.goal_image = goal_image;
+    if (e.conditioning == "goal" && (researchers_goal || goal_image)) {
+      record.goal_image = researchers_goal ? researchers_goal : goal_image;
       s.has_goal_image = true;
     }
     // the video first, as the recorder does: a file in the store always has its video

@@ -15,6 +15,7 @@
 #include "eval/runner.h"
 #include "index.h"
 #include "sim/episode_file.h"
+#include "sim/image.h"
 #include "station_process.h"
 #include "test/decoded_video.h"
 #include "ws_client.h"
@@ -46,6 +47,30 @@ class EvalTest : public ::testing::Test {
   static void TearDownTestSuite() {
     fs::remove_all(*dir_);
     delete dir_;
+  }
+
+  // a pixels checkpoint (its frames the recorded 128 x 128) and goal pictures of 128 and 64
+  // pixels, made by the tests that need them only
+  static std::string pixels_checkpoint() {
+    const fs::path checkpoint = *dir_ / "tiny-pixels.pt";
+    if (fs::exists(checkpoint)) return checkpoint.string();
+    const std::string station = STATION_BINARY;
+    const std::string frames = (*dir_ / "frames").string();
+    const auto [frames_status, frames_output] = run_command(
+        station + " demos --scene drawer --tasks training --episodes-per-task 1 --cameras over_shoulder --out " +
+        frames);
+    EXPECT_EQ(frames_status, 0) << frames_output;
+    const auto [pixels_status, pixels_output] = run_command(
+        station + " train --method tra --mode pixels --image-size 16 --data " + frames +
+        " --steps 10 --batch 8 --warmup 0 --log-every 10 --threads 1 --out " + checkpoint.string());
+    EXPECT_EQ(pixels_status, 0) << pixels_output;
+    for (const auto& [name, size] : {std::pair{"goal.png", "128x128"}, std::pair{"small.png", "64x64"}}) {
+      const auto [status, output] = run_command(
+          station + " render --scene drawer --camera over_shoulder --seed 7 --size " + size +
+          " --out " + (*dir_ / name).string());
+      EXPECT_EQ(status, 0) << output;
+    }
+    return checkpoint.string();
   }
 
   static std::string checkpoint(const char* name) { return (*dir_ / name).string(); }
@@ -250,9 +275,35 @@ TEST_F(EvalTest, HqVideoIsRenderedFromTheSubstepsAndTheStoreServesTheRun) {
   EXPECT_NE(missing.body.find("no run 'eval19990101T000000'"), std::string::npos) << missing.body;
 }
 
+TEST_F(EvalTest, AResearchersGoalImageConditionsAPixelsPolicyAndIsRecorded) {
+  std::ofstream(*dir_ / "goals.tsv") << "# task\tgoal image, relative to this file\nclose_drawer\tgoal.png\n";
+  const std::string flags = "--suite drawer:close_drawer --seeds 1000-1000 --conditioning goal "
+                            "--workers 1 --policy " + pixels_checkpoint();
+  const auto [status, output] =
+      eval("goal-image", flags + " --goal-images " + (*dir_ / "goals.tsv").string());
+  ASSERT_EQ(status, 0) << output;
+  EXPECT_NE(output.find("- goals: " + (*dir_ / "goals.tsv").string()), std::string::npos) << output;
+  const auto [expert_status, expert_output] = eval("expert-goal", flags);
+  ASSERT_EQ(expert_status, 0) << expert_output;
+
+  const auto record_of = [&](const std::string& out) {
+    const auto r = rows(out);
+    EXPECT_EQ(r.size(), 1u);
+    return sim::read_episode_file(*dir_ / out / "episodes" / (r.begin()->second.episode_id + ".h5"));
+  };
+  const sim::EpisodeRecord mine = record_of("goal-image");
+  const sim::EpisodeRecord expert = record_of("expert-goal");
+  const sim::Image picture = sim::read_png((*dir_ / "goal.png").string());
+  ASSERT_TRUE(mine.goal_image.has_value());
+  EXPECT_EQ(mine.goal_image->rgb, picture.rgb) << "the episode records the goal it was shown";
+  ASSERT_TRUE(expert.goal_image.has_value());
+  EXPECT_NE(expert.goal_image->rgb, picture.rgb);
+  EXPECT_NE(mine.actions.front(), expert.actions.front()) << "another goal, another first action";
+}
+
 TEST_F(EvalTest, BadInputIsRefusedWithWhatWasWrong) {
   const std::string tra = " --policy " + checkpoint("tiny-tra.pt");
-  const std::vector<std::pair<std::string, std::string>> cases = {
+  std::vector<std::pair<std::string, std::string>> cases = {
       {"--suite everything" + tra, "--suite 'everything': no such suite or task"},
       {"--suite drawer:fly" + tra, "unknown task 'fly'"},
       {"--suite open_drawer" + tra, "several scenes have this task; name one (dependency:open_drawer, drawer:open_drawer)"},
@@ -270,6 +321,19 @@ TEST_F(EvalTest, BadInputIsRefusedWithWhatWasWrong) {
       {"--suite one-step --video 4k" + tra, "--video: expected policy, hq or none, got '4k'"},
       {"--suite one-step --recordings /proc/no-store" + tra, "episode store '/proc/no-store'"},
   };
+  std::ofstream(*dir_ / "missing.tsv") << "close_drawer\tnowhere.png\n";
+  std::ofstream(*dir_ / "small.tsv") << "close_drawer\tsmall.png\n";
+  std::ofstream(*dir_ / "right.tsv") << "close_drawer\tgoal.png\n";
+  const std::string pixels = " --suite drawer:close_drawer --policy " + pixels_checkpoint();
+  cases.insert(cases.end(), {
+      {pixels + " --goal-images " + (*dir_ / "none.tsv").string(), "none.tsv': cannot read it"},
+      {pixels + " --goal-images " + (*dir_ / "missing.tsv").string(),
+       "goal image '" + (*dir_ / "nowhere.png").string() + "' does not exist"},
+      {pixels + " --goal-images " + (*dir_ / "small.tsv").string(),
+       "is 64x64, and checkpoint 'tiny-pixels' sees 128x128 over_shoulder frames"},
+      {" --suite drawer:close_drawer" + tra + " --goal-images " + (*dir_ / "right.tsv").string(),
+       "checkpoint 'tiny-tra' sees the state; goal images condition pixels policies only"},
+  });
   for (const auto& [flags, expected] : cases) {
     const auto [status, output] = eval("bad", flags);
     EXPECT_NE(status, 0) << flags;

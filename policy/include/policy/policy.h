@@ -43,6 +43,11 @@ class Policy final : public sim::Driver {
   /// Conditions on the world's current state as the goal: its state, or for a pixels policy its
   /// over_shoulder image and proprio.
   void condition_on_goal(const sim::World& goal);
+  /// Conditions a pixels policy on a goal image of its camera (over_shoulder) at the frame size
+  /// it was trained with (CheckpointInfo::frame_size, square), beside the arm's proprio in that
+  /// goal: e.g. a researcher's own goal picture. Throws std::invalid_argument for a method
+  /// without goals, a state policy, or an image of another size (naming both sizes).
+  void condition_on_goal_image(const sim::Image& image, const sim::Proprio& proprio);
   /// "language", "goal", or "" before any conditioning.
   const std::string& conditioning() const;
 

@@ -39,12 +39,17 @@ struct Policy::Impl {
     if (!pixels()) return observation(world.proprio(), sim::object_state(world));
     const CheckpointInfo& info = checkpoint.info;
     view->restore_state(world.save_state());
-    const sim::Image frame = renderer->render(view->data(), kPolicyCamera, info.frame_size, info.frame_size);
-    std::vector<std::uint8_t> image = downsample(frame, info.config.image_size);
-    const sim::Proprio proprio = world.proprio();
+    return observation(renderer->render(view->data(), kPolicyCamera, info.frame_size, info.frame_size),
+                       world.proprio());
+  }
+
+  // pixels mode: a frame of the policy's camera at the checkpoint's frame size, and the proprio
+  Observations observation(const sim::Image& frame, const sim::Proprio& proprio) {
+    const int size = checkpoint.info.config.image_size;
+    std::vector<std::uint8_t> image = downsample(frame, size);
     const std::vector<float> vector(proprio.begin(), proprio.end());
     return checkpoint.model->observe(torch::tensor(vector, torch::kFloat).unsqueeze(0),
-                                     image_tensor(image.data(), 1, info.config.image_size));
+                                     image_tensor(image.data(), 1, size));
   }
 };
 
@@ -121,6 +126,27 @@ void Policy::condition_on_goal(const sim::World& goal) {
   }
   torch::NoGradGuard no_grad;
   impl_->z = impl_->checkpoint.model->encode_goal(impl_->observation(goal));
+  impl_->conditioning = "goal";
+}
+
+void Policy::condition_on_goal_image(const sim::Image& image, const sim::Proprio& proprio) {
+  if (!takes_goals(info().config.method)) {
+    throw std::invalid_argument("policy '" + info().id + "' (" + to_string(info().config.method) +
+                                ") takes instructions, not goals");
+  }
+  if (!impl_->pixels()) {
+    throw std::invalid_argument("policy '" + info().id +
+                                "' sees the state, not pixels: give it a goal state, not an image");
+  }
+  const int size = info().frame_size;
+  if (image.width != size || image.height != size) {
+    throw std::invalid_argument("policy '" + info().id + "': the goal image is " +
+                                std::to_string(image.width) + "x" + std::to_string(image.height) +
+                                ", and it sees " + std::to_string(size) + "x" +
+                                std::to_string(size) + " " + kPolicyCamera + " frames");
+  }
+  torch::NoGradGuard no_grad;
+  impl_->z = impl_->checkpoint.model->encode_goal(impl_->observation(image, proprio));
   impl_->conditioning = "goal";
 }
 
