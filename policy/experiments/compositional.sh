@@ -1,0 +1,93 @@
+#!/bin/bash
+# The compositional experiment of policy/RESULTS.md: state-mode single-step demonstrations of the
+# four scenes of the paper's table, then every method trained on them. Safe to run again after an
+# interruption: a finished data folder carries `.done` (an unfinished one is recorded again), and
+# training goes on from its checkpoint with --resume.
+#
+#   STATION=build/station/station policy/experiments/compositional.sh data
+#   STATION=... policy/experiments/compositional.sh train "tra lcbc gcbc grif awr" "0"
+#   STATION=... policy/experiments/compositional.sh eval "tra lcbc gcbc grif awr" 20
+#
+# DATA (default /work/data) holds the demonstrations, RUNS (default /work/runs/compositional) the
+# checkpoints, their logs and the evaluation run; SCENES (default all four) narrows the scenes.
+set -euo pipefail
+
+STATION=${STATION:?set STATION to the station binary}
+DATA=${DATA:-/work/data}
+RUNS=${RUNS:-/work/runs/compositional}
+read -ra SCENES <<< "${SCENES:-drawer semantic_generalization dependency task_generalization}"
+STEPS=${STEPS:-20000}
+mkdir -p "$DATA" "$RUNS"
+
+# clean and DART-noised demonstrations per task: every task from seeds of its own (--seed-stride)
+# and staged starts where the scene draws them, so layouts do not repeat across tasks
+per_task() {
+  case "$1" in
+    task_generalization) echo "300 100" ;;  # 14 tasks
+    *) echo "600 200" ;;
+  esac
+}
+
+demos() {  # folder scene episodes-per-task seed-start [flags]
+  local out=$DATA/$1 scene=$2 n=$3 start=$4
+  shift 4
+  [ -f "$out/.done" ] && return 0
+  rm -rf "$out"
+  echo "demos $out ($scene, $n a task)"
+  "$STATION" demos --scene "$scene" --tasks training --episodes-per-task "$n" \
+    --seed-start "$start" --seed-stride 100000 --staged-starts --no-frames --workers 2 "$@" \
+    --out "$out" > "$out.log" 2>&1
+  touch "$out/.done"
+}
+
+data() {
+  for scene in "${SCENES[@]}"; do
+    read -r clean noised <<< "$(per_task "$scene")"
+    demos "$scene-state-clean" "$scene" "$clean" 2000000
+    demos "$scene-state-noised" "$scene" "$noised" 5000000 --noise 0.01
+  done
+}
+
+checkpoint() { echo "$RUNS/$1-$2-s$3.pt"; }  # method scene seed
+
+train_one() {  # method scene seed
+  local out
+  out=$(checkpoint "$1" "$2" "$3")
+  [ -f "$out.done" ] && return 0
+  local resume=()
+  [ -f "$out" ] && resume=(--resume)
+  echo "train $out"
+  "$STATION" train --method "$1" --data "$DATA/$2-state-clean,$DATA/$2-state-noised" \
+    --steps "$STEPS" --lr-schedule cosine --holdout 0.05 --head-features --seed "$3" \
+    --threads 2 --checkpoint-every 1000 "${resume[@]}" --out "$out" >> "$out.log" 2>&1
+  touch "$out.done"
+}
+
+train() {  # "methods" "seeds"
+  for seed in $2; do
+    for method in $1; do
+      for scene in "${SCENES[@]}"; do train_one "$method" "$scene" "$seed"; done
+    done
+  done
+}
+
+evaluate() {  # "methods" seeds-per-task
+  local policies=()
+  for method in $1; do
+    for scene in "${SCENES[@]}"; do policies+=(--policy "$(checkpoint "$method" "$scene" 0)"); done
+  done
+  local out=$RUNS/eval-compositional
+  if [ -f "$out/run.json" ]; then
+    "$STATION" eval --out "$out" --resume --workers 2 --video policy
+  else
+    "$STATION" eval --suite compositional "${policies[@]}" --conditioning both \
+      --seeds "1000-$((1000 + $2 - 1))" --workers 2 --video policy --out "$out"
+  fi
+}
+
+case "${1:-}" in
+  data) data ;;
+  train) train "${2:-tra lcbc gcbc grif awr}" "${3:-0}" ;;
+  eval) evaluate "${2:-tra lcbc gcbc grif awr}" "${3:-20}" ;;
+  *) echo "usage: $0 data | train \"METHODS\" \"SEEDS\" | eval \"METHODS\" SEEDS_PER_TASK" >&2; exit 2 ;;
+esac
