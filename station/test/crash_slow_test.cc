@@ -1,6 +1,7 @@
 // Crash safety: kill -9 the station while it records, many times, at random moments. Every
 // episode completed before a kill must be intact and indexed, the index must open, and no
-// partial file may ever be indexed.
+// partial file may ever be indexed. The station records with its default (hq) review video, whose
+// episodes take seconds on a loaded machine, so the rounds go on until enough episodes completed.
 
 #include <gtest/gtest.h>
 #include <sqlite3.h>
@@ -56,9 +57,12 @@ std::set<std::string> complete_files(const fs::path& dir) {
 TEST(CrashSafety, KillNineWhileRecordingLosesNothingCompleted) {
   const fs::path dir = fresh_dir("crash");
   std::mt19937 random(20261213);
-  std::uniform_int_distribution<int> wait_ms(300, 2500);
+  std::uniform_int_distribution<int> wait_ms(300, 6000);
+  constexpr int kMinRounds = 20, kMaxRounds = 60;
+  constexpr std::size_t kEnoughEpisodes = 10;
   std::set<std::string> survived;  // every episode seen complete after some kill
-  for (int round = 0; round < 20; ++round) {
+  int round = 0;
+  for (; round < kMaxRounds && (round < kMinRounds || survived.size() < kEnoughEpisodes); ++round) {
     {
       StationProcess station(STATION_BINARY, {"--scene", "drawer", "--recordings", dir.string(),
                                        "--autorun", "expert", "--speed", "0",
@@ -94,9 +98,9 @@ TEST(CrashSafety, KillNineWhileRecordingLosesNothingCompleted) {
   std::set<std::string> indexed;
   for (const EpisodeRow& row : index.list()) indexed.insert(row.summary.id);
   EXPECT_EQ(indexed, survived);
-  EXPECT_GE(survived.size(), 10u) << "too few episodes completed to test anything";
-  std::printf("crash safety: %zu episodes recorded over 20 kills, all intact and indexed\n",
-              survived.size());
+  EXPECT_GE(survived.size(), kEnoughEpisodes) << "too few episodes completed to test anything";
+  std::printf("crash safety: %zu episodes recorded over %d kills, all intact and indexed\n",
+              survived.size(), round);
   fs::remove_all(dir);
 }
 
