@@ -30,5 +30,8 @@ int run_bench_stream(int argc, char** argv);
 int run_train(int argc, char** argv);
 int run_policy_eval(int argc, char** argv);
 int run_eval(int argc, char** argv);
+/// `station eval-table --run DIR... --out DIR`: one table of several eval runs' episodes (each
+/// counted once: two runs holding the same checkpoint, task, conditioning and seed are refused).
+int run_eval_table(int argc, char** argv);
 
 }  // namespace tra::station

@@ -157,78 +157,108 @@ std::string progress_line(const eval::EvalPlan& plan, const std::map<int, eval::
   return text + tail;
 }
 
-void write_tables(const eval::EvalPlan& plan, const std::map<int, eval::EpisodeRow>& rows,
-                  const eval::RunFolder& folder) {
-  const std::vector<eval::EpisodeOutcome> outcomes = eval::outcomes_of(plan, rows);
-  const eval::EvalTable table = eval::summarise(outcomes);
+// The run's request and checkpoints as a Markdown bullet list, for the head of its table.
+std::string run_summary(const eval::EvalPlan& plan, const std::map<int, eval::EpisodeRow>& rows) {
   const eval::EvalRequest& r = plan.request;
-  std::ostringstream header;
-  header << "# station eval " << r.run_id << "\n\n"
-         << "- suite: " << [&] {
-              std::string s;
-              for (const std::string& n : r.suite) s += (s.empty() ? "" : ", ") + n;
-              return s;
-            }()
-         << "\n- seeds: " << r.first_seed << "-" << r.first_seed + r.seeds - 1 << "\n"
-         << "- instructions: " << r.instructions << "\n"
-         << "- goals: " << (r.goal_images.empty() ? "the scripted expert's end states" : r.goal_images)
-         << "\n- checkpoints:\n";
+  std::ostringstream out;
+  std::string suite;
+  for (const std::string& n : r.suite) suite += (suite.empty() ? "" : ", ") + n;
+  out << "- suite: " << suite << "\n"
+      << "- seeds: " << r.first_seed << "-" << r.first_seed + r.seeds - 1 << "\n"
+      << "- instructions: " << r.instructions << "\n"
+      << "- goals: " << (r.goal_images.empty() ? "the scripted expert's end states" : r.goal_images)
+      << "\n- checkpoints:\n";
   for (const eval::EvalArm& arm : plan.arms) {
-    header << "  - " << arm.info.id << " (" << arm.method << ", scene " << arm.info.scene
-           << ", step " << arm.info.step << "): " << arm.checkpoint.string() << "\n";
+    out << "  - " << arm.info.id << " (" << arm.method << ", scene " << arm.info.scene << ", step "
+        << arm.info.step << "): " << arm.checkpoint.string() << "\n";
   }
   int goals_missed = 0;
   for (const auto& [index, row] : rows) goals_missed += row.goal_met ? 0 : 1;
   if (goals_missed > 0) {
-    header << "- " << goals_missed << " goal-conditioned episodes had a goal state in which the "
-           << "scripted expert had not completed the task\n";
+    out << "- " << goals_missed << " goal-conditioned episodes had a goal state in which the "
+        << "scripted expert had not completed the task\n";
   }
-  header << "\n";
-  const std::string markdown = header.str() + eval::to_markdown(table);
-  std::ofstream(folder.root / "table.md") << markdown;
+  return out.str();
+}
+
+json checkpoints_json(const eval::EvalPlan& plan) {
+  json out = json::array();
+  for (const eval::EvalArm& arm : plan.arms) {
+    out.push_back({{"id", arm.info.id}, {"method", arm.method}, {"scene", arm.info.scene},
+                   {"step", arm.info.step}, {"path", arm.checkpoint.string()}});
+  }
+  return out;
+}
+
+// table.md, table.json (the table's numbers plus `extra`) and chart.svg into `dir`; the Markdown
+// on stdout. Returns the JSON and the SVG for the caller to keep elsewhere too.
+std::pair<json, std::string> write_table_files(const fs::path& dir, const std::string& header,
+                                               const eval::EvalTable& table, const json& extra) {
+  const std::string markdown = header + "\n" + eval::to_markdown(table);
   json out = eval::to_json(table);
-  out["request"] = eval::request_json(r);
-  out["episodes"] = rows.size();
+  out.update(extra);
   const std::string svg = eval::to_svg(table);
-  std::ofstream(folder.root / "table.json") << out.dump(1) << "\n";
-  std::ofstream(folder.root / "chart.svg") << svg;
+  std::ofstream(dir / "table.md") << markdown;
+  std::ofstream(dir / "table.json") << out.dump(1) << "\n";
+  std::ofstream(dir / "chart.svg") << svg;
   std::printf("%s", markdown.c_str());
+  out["markdown"] = markdown;
+  return {out, svg};
+}
+
+void write_tables(const eval::EvalPlan& plan, const std::map<int, eval::EpisodeRow>& rows,
+                  const eval::RunFolder& folder) {
+  const std::vector<eval::EpisodeOutcome> outcomes = eval::outcomes_of(plan, rows);
+  auto [out, svg] = write_table_files(
+      folder.root, "# station eval " + plan.request.run_id + "\n\n" + run_summary(plan, rows),
+      eval::summarise(outcomes),
+      {{"request", eval::request_json(plan.request)}, {"episodes", rows.size()}});
 
   // the store keeps the table too, with every episode of it, for the Episodes page's suite view
-  out["checkpoints"] = json::array();
-  for (const eval::EvalArm& arm : plan.arms) {
-    out["checkpoints"].push_back({{"id", arm.info.id}, {"method", arm.method},
-                                  {"scene", arm.info.scene}, {"step", arm.info.step},
-                                  {"path", arm.checkpoint.string()}});
-  }
+  out["checkpoints"] = checkpoints_json(plan);
   out["outcomes"] = json::array();
   for (const eval::EpisodeOutcome& o : outcomes) out["outcomes"].push_back(eval::outcome_json(o));
-  out["markdown"] = markdown;
-  const fs::path kept = eval::suite_table_path(folder.episodes(), r.run_id);
+  const fs::path kept = eval::suite_table_path(folder.episodes(), plan.request.run_id);
   fs::create_directories(kept.parent_path());
   std::ofstream(kept) << out.dump() << "\n";
   std::ofstream(fs::path(kept).replace_extension(".svg")) << svg;
 }
 
-// where a run records its episodes, as its run.json says (runs from before it said: episodes/)
-eval::RunFolder with_recordings(eval::RunFolder folder, const json& stored) {
+// A run as its folder's run.json describes it.
+struct StoredRun {
+  eval::RunFolder folder;
+  json stored;  ///< run.json
+  eval::EvalPlan plan;
+};
+
+// `what` names the flag the folder came from in errors
+StoredRun read_run(eval::RunFolder folder, const std::string& what) {
+  std::ifstream in(folder.request());
+  if (!in) throw std::invalid_argument(what + ": '" + folder.request().string() + "' does not exist");
+  json stored;
+  try {
+    stored = json::parse(in);
+  } catch (const json::exception& e) {
+    throw std::invalid_argument(what + ": '" + folder.request().string() + "': " + e.what());
+  }
+  if (!stored.is_object() || !stored.contains("request")) {
+    throw std::invalid_argument(what + ": '" + folder.request().string() + "' holds no request");
+  }
+  // where the run records its episodes (runs from before it said: episodes/)
   folder.recordings = stored.value("recordings", std::string());
-  return folder;
+  eval::EvalPlan plan = eval::make_plan(eval::request_from_json(stored.at("request")));
+  return {std::move(folder), std::move(stored), std::move(plan)};
 }
 
 int run_eval_worker(const Args& args, eval::RunFolder folder) {
   const std::vector<std::string> parts = split_list(args.text("worker"), '/');
   if (parts.size() != 2) throw std::invalid_argument("--worker: expected I/N");
   const int worker = std::stoi(parts[0]), workers = std::stoi(parts[1]);
-  std::ifstream in(folder.request());
-  if (!in) throw std::invalid_argument("--out '" + folder.root.string() + "': no run.json");
-  const json stored = json::parse(in);
-  folder = with_recordings(folder, stored);
-  const eval::EvalPlan plan = eval::make_plan(eval::request_from_json(stored.at("request")));
+  const StoredRun run = read_run(folder, "--out");
   policy::set_torch_threads(1);
   eval::WorkerOptions options;
   options.video = args.text("video", "policy");
-  eval::run_worker(plan, folder, worker, workers, eval::read_rows(folder), options);
+  eval::run_worker(run.plan, run.folder, worker, workers, eval::read_rows(run.folder), options);
   return 0;
 }
 
@@ -254,18 +284,14 @@ int run_eval(int argc, char** argv) {
         throw std::invalid_argument(std::string("--resume goes on with the run's own request; drop --") + flag);
       }
     }
-    std::ifstream in(folder.request());
-    if (!in) {
-      throw std::invalid_argument("--resume: '" + folder.request().string() + "' does not exist");
-    }
-    const json stored = json::parse(in);
-    folder = with_recordings(folder, stored);
-    plan = eval::make_plan(eval::request_from_json(stored.at("request")));
-    if (checkpoint_marks(plan) != stored.at("checkpoints")) {
+    StoredRun run = read_run(folder, "--resume");
+    const json then = run.stored.value("checkpoints", json());
+    if (checkpoint_marks(run.plan) != then) {
       throw std::invalid_argument("--resume: a checkpoint changed since the run began (" +
-                                  stored.at("checkpoints").dump() + " then, " +
-                                  checkpoint_marks(plan).dump() + " now)");
+                                  then.dump() + " then, " + checkpoint_marks(run.plan).dump() + " now)");
     }
+    folder = std::move(run.folder);
+    plan = std::move(run.plan);
   } else {
     if (fs::exists(folder.request())) {
       throw std::invalid_argument("--out '" + folder.root.string() +
@@ -355,6 +381,45 @@ int run_eval(int argc, char** argv) {
                "episodes %zu in %s (%d newly indexed): `station serve --recordings %s` replays "
                "and scores them\n",
                rows.size(), store.dir().c_str(), indexed.indexed, store.dir().c_str());
+  return 0;
+}
+
+int run_eval_table(int argc, char** argv) {
+  Args args(argc, argv, 2, {"run", "out"});
+  const std::vector<std::string> dirs = args.texts("run");
+  if (dirs.empty()) throw std::invalid_argument("--run DIR: name at least one eval run's folder");
+  if (!args.has("out")) throw std::invalid_argument("--out DIR: where the combined table goes");
+  std::vector<eval::EpisodeOutcome> outcomes;
+  // an episode is one checkpoint on one task, conditioning and seed: no run may repeat another's
+  std::map<std::string, std::string> first_run_of;
+  std::ostringstream header;
+  header << "# station eval-table\n\n";
+  json runs = json::array();
+  for (const std::string& dir : dirs) {
+    const StoredRun run = read_run(eval::RunFolder{dir}, "--run '" + dir + "'");
+    const std::map<int, eval::EpisodeRow> rows = eval::read_rows(run.folder);
+    for (const eval::EpisodeOutcome& o : eval::outcomes_of(run.plan, rows)) {
+      const std::string key = o.scene + ":" + o.task + " " + o.checkpoint + " " + o.conditioning +
+                              " seed " + std::to_string(o.seed);
+      const auto [it, added] = first_run_of.emplace(key, dir);
+      if (!added) {
+        throw std::invalid_argument("--run '" + dir + "': episode " + key + " is in --run '" +
+                                    it->second + "' too; a table counts each episode once");
+      }
+      outcomes.push_back(o);
+    }
+    header << "## run " << run.plan.request.run_id << " (" << dir << "): " << rows.size() << " of "
+           << run.plan.episodes.size() << " episodes\n\n"
+           << run_summary(run.plan, rows) << "\n";
+    runs.push_back({{"dir", fs::absolute(dir).string()}, {"request", eval::request_json(run.plan.request)},
+                    {"checkpoints", checkpoints_json(run.plan)}, {"episodes", rows.size()},
+                    {"planned", run.plan.episodes.size()}});
+  }
+  const fs::path out = args.text("out");
+  fs::create_directories(out);
+  json extra = {{"runs", runs}, {"episodes", outcomes.size()}, {"outcomes", json::array()}};
+  for (const eval::EpisodeOutcome& o : outcomes) extra["outcomes"].push_back(eval::outcome_json(o));
+  write_table_files(out, header.str(), eval::summarise(outcomes), extra);
   return 0;
 }
 

@@ -9,7 +9,8 @@
 #   STATION=... policy/experiments/compositional.sh eval "tra lcbc gcbc grif awr" 20
 #
 # DATA (default /work/data) holds the demonstrations, RUNS (default /work/runs/compositional) the
-# checkpoints, their logs and the evaluation run; SCENES (default all four) narrows the scenes.
+# checkpoints, their logs and the evaluation runs (one a scene, eval-SCENE, and their table in
+# eval-compositional); SCENES (default all four) narrows the scenes.
 set -euo pipefail
 
 STATION=${STATION:?set STATION to the station binary}
@@ -71,18 +72,20 @@ train() {  # "methods" "seeds"
   done
 }
 
-evaluate() {  # "methods" seeds-per-task
-  local policies=()
-  for method in $1; do
-    for scene in "${SCENES[@]}"; do policies+=(--policy "$(checkpoint "$method" "$scene" 0)"); done
+evaluate() {  # "methods" seeds-per-task: a run per scene (resumed if begun), then one table of all
+  local runs=()
+  for scene in "${SCENES[@]}"; do
+    local out=$RUNS/eval-$scene policies=()
+    for method in $1; do policies+=(--policy "$(checkpoint "$method" "$scene" 0)"); done
+    if [ -f "$out/run.json" ]; then
+      "$STATION" eval --out "$out" --resume --workers 2 --video policy
+    else
+      "$STATION" eval --suite compositional "${policies[@]}" --conditioning both \
+        --seeds "1000-$((1000 + $2 - 1))" --workers 2 --video policy --out "$out"
+    fi
+    runs+=(--run "$out")
   done
-  local out=$RUNS/eval-compositional
-  if [ -f "$out/run.json" ]; then
-    "$STATION" eval --out "$out" --resume --workers 2 --video policy
-  else
-    "$STATION" eval --suite compositional "${policies[@]}" --conditioning both \
-      --seeds "1000-$((1000 + $2 - 1))" --workers 2 --video policy --out "$out"
-  fi
+  "$STATION" eval-table "${runs[@]}" --out "$RUNS/eval-compositional"
 }
 
 case "${1:-}" in

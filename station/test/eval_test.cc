@@ -197,6 +197,43 @@ TEST_F(EvalTest, AResumedRunGivesTheTableOfAnUninterruptedOne) {
       << changed_output;
 }
 
+TEST_F(EvalTest, RunsOfOneCheckpointEachCombineIntoTheTableOfOneRunOfBoth) {
+  const std::string flags = kTwoTasks + " --video none --workers 2 --policy ";
+  for (const auto& [out, policies] :
+       {std::pair{"tra-only", checkpoint("tiny-tra.pt")}, std::pair{"lcbc-only", checkpoint("tiny-lcbc.pt")},
+        std::pair{"both", checkpoint("tiny-tra.pt") + " --policy " + checkpoint("tiny-lcbc.pt")}}) {
+    const auto [status, output] = eval(out, flags + policies);
+    ASSERT_EQ(status, 0) << output;
+  }
+  const std::string station = STATION_BINARY;
+  const auto combine = [&](const std::string& runs) {
+    return run_command(station + " eval-table " + runs + " --out " + (*dir_ / "combined").string());
+  };
+  const std::string tra_only = (*dir_ / "tra-only").string(), lcbc_only = (*dir_ / "lcbc-only").string();
+  const auto [status, output] = combine("--run " + tra_only + " --run " + lcbc_only);
+  ASSERT_EQ(status, 0) << output;
+  const json combined = table("combined"), both = table("both");
+  EXPECT_EQ(combined["methods"], both["methods"]);
+  EXPECT_EQ(combined["tasks"], both["tasks"]);
+  EXPECT_EQ(combined["sets"], both["sets"]);
+  EXPECT_EQ(combined["comparisons"], both["comparisons"]);
+  EXPECT_EQ(combined["episodes"], 18);
+  EXPECT_EQ(combined["runs"].size(), 2u);
+  EXPECT_TRUE(fs::exists(*dir_ / "combined" / "chart.svg"));
+  EXPECT_NE(output.find("12 of 12 episodes"), std::string::npos) << output;
+
+  // an episode counted twice, or a folder that holds no run, is refused naming it
+  const auto [twice_status, twice_output] = combine("--run " + tra_only + " --run " + tra_only);
+  EXPECT_NE(twice_status, 0);
+  EXPECT_NE(twice_output.find("counts each episode once"), std::string::npos) << twice_output;
+  const auto [none_status, none_output] = combine("--run " + (*dir_ / "nowhere").string());
+  EXPECT_NE(none_status, 0);
+  EXPECT_NE(none_output.find("nowhere/run.json' does not exist"), std::string::npos) << none_output;
+  const auto [bare_status, bare_output] = combine("");
+  EXPECT_NE(bare_status, 0);
+  EXPECT_NE(bare_output.find("--run DIR"), std::string::npos) << bare_output;
+}
+
 TEST_F(EvalTest, AGoalEpisodeRecordsItsGoalImageAndBothCameras) {
   const auto [status, output] = eval(
       "video", "--suite drawer:close_drawer --seeds 1000-1000 --conditioning goal --workers 1 "
