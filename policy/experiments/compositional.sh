@@ -6,10 +6,12 @@
 #
 #   STATION=build/station/station policy/experiments/compositional.sh data
 #   STATION=... policy/experiments/compositional.sh train "tra lcbc gcbc grif awr" "0"
-#   STATION=... policy/experiments/compositional.sh eval "tra lcbc gcbc grif awr" 20
+#   STATION=... policy/experiments/compositional.sh eval "tra" 20
+#   STATION=... policy/experiments/compositional.sh eval "lcbc gcbc grif awr" 20
+#   STATION=... policy/experiments/compositional.sh table
 #
 # DATA (default /work/data) holds the demonstrations, RUNS (default /work/runs/compositional) the
-# checkpoints, their logs and the evaluation runs (one a scene, eval-SCENE, and their table in
+# checkpoints, their logs and the evaluation runs (eval-SCENE-METHODS, and the table of them all in
 # eval-compositional); SCENES (default all four) narrows the scenes.
 set -euo pipefail
 
@@ -72,10 +74,12 @@ train() {  # "methods" "seeds"
   done
 }
 
-evaluate() {  # "methods" seeds-per-task: a run per scene (resumed if begun), then one table of all
-  local runs=()
+# A run per scene and group of methods, eval-SCENE-M1+M2 (resumed if begun): the methods of one
+# run share the scripted expert's goal states, computed once a task and seed
+evaluate() {  # "methods" seeds-per-task
+  local name=${1// /+}
   for scene in "${SCENES[@]}"; do
-    local out=$RUNS/eval-$scene policies=()
+    local out=$RUNS/eval-$scene-$name policies=()
     for method in $1; do policies+=(--policy "$(checkpoint "$method" "$scene" 0)"); done
     if [ -f "$out/run.json" ]; then
       "$STATION" eval --out "$out" --resume --workers 2 --video policy
@@ -83,7 +87,13 @@ evaluate() {  # "methods" seeds-per-task: a run per scene (resumed if begun), th
       "$STATION" eval --suite compositional "${policies[@]}" --conditioning both \
         --seeds "1000-$((1000 + $2 - 1))" --workers 2 --video policy --out "$out"
     fi
-    runs+=(--run "$out")
+  done
+}
+
+table() {  # every eval run of RUNS in one table, eval-compositional
+  local runs=()
+  for out in "$RUNS"/eval-*/; do
+    [ -f "$out/run.json" ] && runs+=(--run "${out%/}")
   done
   "$STATION" eval-table "${runs[@]}" --out "$RUNS/eval-compositional"
 }
@@ -92,5 +102,6 @@ case "${1:-}" in
   data) data ;;
   train) train "${2:-tra lcbc gcbc grif awr}" "${3:-0}" ;;
   eval) evaluate "${2:-tra lcbc gcbc grif awr}" "${3:-20}" ;;
-  *) echo "usage: $0 data | train \"METHODS\" \"SEEDS\" | eval \"METHODS\" SEEDS_PER_TASK" >&2; exit 2 ;;
+  table) table ;;
+  *) echo "usage: $0 data | train \"METHODS\" \"SEEDS\" | eval \"METHODS\" SEEDS_PER_TASK | table" >&2; exit 2 ;;
 esac

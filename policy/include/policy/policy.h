@@ -70,6 +70,8 @@ class Policy final : public sim::Driver {
  private:
   struct Impl;
   explicit Policy(std::unique_ptr<Impl> impl);
+  /// Throws std::invalid_argument unless the method takes goals (lcbc takes instructions only).
+  void require_goals() const;
   std::unique_ptr<Impl> impl_;
 };
 

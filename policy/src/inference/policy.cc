@@ -95,6 +95,13 @@ std::unique_ptr<Policy> Policy::load(const std::filesystem::path& path, const st
 const CheckpointInfo& Policy::info() const { return impl_->checkpoint.info; }
 const std::string& Policy::conditioning() const { return impl_->conditioning; }
 
+void Policy::require_goals() const {
+  if (!takes_goals(info().config.method)) {
+    throw std::invalid_argument("policy '" + info().id + "' (" + to_string(info().config.method) +
+                                ") takes instructions, not goals");
+  }
+}
+
 void Policy::condition_on_instruction(const std::string& instruction) {
   if (!takes_language(info().config.method)) {
     throw std::invalid_argument("policy '" + info().id + "' (" + to_string(info().config.method) +
@@ -106,10 +113,7 @@ void Policy::condition_on_instruction(const std::string& instruction) {
 }
 
 void Policy::condition_on_goal(const sim::Proprio& proprio, const std::vector<double>& objects) {
-  if (!takes_goals(info().config.method)) {
-    throw std::invalid_argument("policy '" + info().id + "' (" + to_string(info().config.method) +
-                                ") takes instructions, not goals");
-  }
+  require_goals();
   if (impl_->pixels()) {
     throw std::invalid_argument("policy '" + info().id +
                                 "' sees pixels: give it a goal world to render, not a goal state");
@@ -120,20 +124,14 @@ void Policy::condition_on_goal(const sim::Proprio& proprio, const std::vector<do
 }
 
 void Policy::condition_on_goal(const sim::World& goal) {
-  if (!takes_goals(info().config.method)) {
-    throw std::invalid_argument("policy '" + info().id + "' (" + to_string(info().config.method) +
-                                ") takes instructions, not goals");
-  }
+  require_goals();
   torch::NoGradGuard no_grad;
   impl_->z = impl_->checkpoint.model->encode_goal(impl_->observation(goal));
   impl_->conditioning = "goal";
 }
 
 void Policy::condition_on_goal_image(const sim::Image& image, const sim::Proprio& proprio) {
-  if (!takes_goals(info().config.method)) {
-    throw std::invalid_argument("policy '" + info().id + "' (" + to_string(info().config.method) +
-                                ") takes instructions, not goals");
-  }
+  require_goals();
   if (!impl_->pixels()) {
     throw std::invalid_argument("policy '" + info().id +
                                 "' sees the state, not pixels: give it a goal state, not an image");
