@@ -161,7 +161,7 @@ int run_render(int argc, char** argv) {
 int run_demos(int argc, char** argv) {
   Args args(argc, argv, 2,
             {"scene", "task", "tasks", "episodes", "episodes-per-task", "out", "seed-start", "size",
-             "egl", "workers", "noise", "cameras", "seed-stride"},
+             "egl", "workers", "noise", "cameras", "seed-stride", "arm-starts"},
             {"no-frames", "staged-starts"});
   if (args.has("episodes") && args.has("episodes-per-task")) {
     throw std::invalid_argument("--episodes and --episodes-per-task are one setting: give one");
@@ -175,6 +175,10 @@ int run_demos(int argc, char** argv) {
   plan.recording.kind = "demo";
   if (args.has("noise")) plan.recording.translation_noise_m = parse_noise_flag(args.text("noise"));
   plan.recording.staged_start = args.on("staged-starts");
+  if (args.has("arm-starts")) {
+    plan.recording.arm_start_probability =
+        parse_real_flag("arm-starts", args.text("arm-starts"), 0.0, 1.0, "a probability in [0, 1]");
+  }
   if (args.on("no-frames")) {
     for (const std::string flag : {"size", "egl", "cameras"}) {
       if (args.has(flag)) {

@@ -100,22 +100,17 @@ sim::EpisodeRecord record_episode(sim::World& world, sim::Renderer* renderer,
     record.object_states.push_back(sim::object_state(w));
     if (options.on_state) options.on_state(w, progress);
   };
+  sim::EpisodeOptions episode_options;
+  episode_options.stop_on_success = options.stop_on_success;
+  episode_options.staged_start = options.staged_start;
+  episode_options.arm_start_probability = options.arm_start_probability;
   // run_episode resets the world the same way; this captures the state it starts from
-  if (options.staged_start) {
-    world.reset(seed, sim::episode_start(world.scene(), task, sim::load_tasks(world.scene()), seed,
-                                         true)
-                          .conditions);
-  } else {
-    world.reset(seed, task.start);
-  }
+  world.reset(seed, sim::start_of_episode(world.scene(), task, seed, episode_options).conditions);
   sim::TaskMonitor monitor(task, world);
   capture(world, monitor.update(world));
   if (options.review_video) options.review_video->capture(world);
 
   TimedDriver timed(driver);
-  sim::EpisodeOptions episode_options;
-  episode_options.stop_on_success = options.stop_on_success;
-  episode_options.staged_start = options.staged_start;
   episode_options.on_step = [&](const sim::World& w, const sim::Action& action,
                                 const sim::TaskProgress& progress) {
     record.step_wall_s.push_back(timed.seconds_since_step_started());

@@ -27,6 +27,8 @@ struct RecordingOptions {
   /// Start from a staged start where the scene's manifest draws one for the seed (other
   /// objects already in or on their targets; sim/staged_start.h), or from an ordinary one.
   bool staged_start = false;
+  /// How often the arm starts away from home, over the table (sim::EpisodeOptions).
+  double arm_start_probability = 0.0;
   /// End at the first success (policies); otherwise run until the driver finishes (the expert,
   /// whose demonstration goes on to its release) or the step limit.
   bool stop_on_success = false;

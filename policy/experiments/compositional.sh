@@ -16,8 +16,13 @@
 set -euo pipefail
 
 STATION=${STATION:?set STATION to the station binary}
+# ARM_STARTS=P: demonstrations whose arm starts away from home with probability P (station demos
+# --arm-starts), in data folders and a RUNS of their own (tagged -armP)
+ARM_STARTS=${ARM_STARTS:-0}
+TAG=""
+[ "$ARM_STARTS" != 0 ] && TAG="-arm$ARM_STARTS"
 DATA=${DATA:-/work/data}
-RUNS=${RUNS:-/work/runs/compositional}
+RUNS=${RUNS:-/work/runs/compositional$TAG}
 read -ra SCENES <<< "${SCENES:-drawer semantic_generalization dependency task_generalization}"
 STEPS=${STEPS:-20000}
 mkdir -p "$DATA" "$RUNS"
@@ -46,8 +51,8 @@ demos() {  # folder scene episodes-per-task seed-start [flags]
 data() {
   for scene in "${SCENES[@]}"; do
     read -r clean noised <<< "$(per_task "$scene")"
-    demos "$scene-state-clean" "$scene" "$clean" 2000000
-    demos "$scene-state-noised" "$scene" "$noised" 5000000 --noise 0.01
+    demos "$scene-state$TAG-clean" "$scene" "$clean" 2000000 --arm-starts "$ARM_STARTS"
+    demos "$scene-state$TAG-noised" "$scene" "$noised" 5000000 --noise 0.01 --arm-starts "$ARM_STARTS"
   done
 }
 
@@ -60,7 +65,7 @@ train_one() {  # method scene seed
   local resume=()
   [ -f "$out" ] && resume=(--resume)
   echo "train $out"
-  "$STATION" train --method "$1" --data "$DATA/$2-state-clean,$DATA/$2-state-noised" \
+  "$STATION" train --method "$1" --data "$DATA/$2-state$TAG-clean,$DATA/$2-state$TAG-noised" \
     --steps "$STEPS" --lr-schedule cosine --holdout 0.05 --head-features --seed "$3" \
     --threads 2 --checkpoint-every 1000 "${resume[@]}" --out "$out" >> "$out.log" 2>&1
   touch "$out.done"

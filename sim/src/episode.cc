@@ -7,6 +7,18 @@
 
 namespace tra::sim {
 
+EpisodeStart start_of_episode(const Scene& scene, const Task& task, std::uint64_t seed,
+                              const EpisodeOptions& options) {
+  EpisodeStart start;
+  if (options.staged_start) {
+    start = episode_start(scene, task, load_tasks(scene), seed, /*staged=*/true);
+  } else {
+    start.conditions = task.start;
+  }
+  start.conditions.arm_position = draw_arm_start(seed, options.arm_start_probability);
+  return start;
+}
+
 EpisodeResult run_episode(World& world, const Task& task, Driver& driver, std::uint64_t seed,
                           const EpisodeOptions& options) {
   const auto start = std::chrono::steady_clock::now();
@@ -17,14 +29,10 @@ EpisodeResult run_episode(World& world, const Task& task, Driver& driver, std::u
   result.driver = driver.name();
   result.seed = seed;
 
-  if (options.staged_start) {
-    EpisodeStart staged =
-        episode_start(world.scene(), task, load_tasks(world.scene()), seed, /*staged=*/true);
-    result.staged_tasks = std::move(staged.staged_tasks);
-    world.reset(seed, staged.conditions);
-  } else {
-    world.reset(seed, task.start);
-  }
+  EpisodeStart start_conditions = start_of_episode(world.scene(), task, seed, options);
+  result.staged_tasks = std::move(start_conditions.staged_tasks);
+  world.reset(seed, start_conditions.conditions);
+  result.arm_started_away = world.arm_started_away();
   TaskMonitor monitor(task, world);
   result.progress = monitor.update(world);
   const int limit = options.step_limit > 0 ? options.step_limit : task.step_limit;

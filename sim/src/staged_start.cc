@@ -189,4 +189,18 @@ EpisodeStart episode_start(const Scene& scene, const Task& task,
   return start;
 }
 
+std::optional<Eigen::Vector3d> draw_arm_start(std::uint64_t seed, double probability,
+                                              const ArmStartRegion& region) {
+  if (!(probability >= 0.0 && probability <= 1.0)) {
+    throw InputError("arm start probability must be in [0, 1], got " + std::to_string(probability));
+  }
+  // a stream apart from the objects' and the staged start's draws, so that these stay as they are
+  std::mt19937_64 rng(seed ^ 0xa5a5'1e57'0a2d'3f11ULL);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  if (unit(rng) >= probability) return std::nullopt;
+  auto draw = [&](const Range& r) { return r.lo + (r.hi - r.lo) * unit(rng); };
+  const double x = draw(region.x), y = draw(region.y);
+  return Eigen::Vector3d(x, y, draw(region.z));
+}
+
 }  // namespace tra::sim

@@ -205,11 +205,12 @@ void World::reset(std::uint64_t seed, const StartConditions& start) {
   }
   place_objects(seed, start);
   mj_forward(m, d);
+  for (int i = 0; i < 6; ++i) arm_command_[i] = kArmHome[i];
+  arm_started_away_ = start.arm_position && place_arm(*start.arm_position);
 
   seed_ = seed;
   step_index_ = 0;
   diverged_ = false;
-  for (int i = 0; i < 6; ++i) arm_command_[i] = kArmHome[i];
   finger_command_ = kFingerOpenM;
   settle(start.staged.empty() ? options_.settle_s : options_.settle_s + kStagedSettleS);
   target_position_ = ee_position();
@@ -612,35 +613,48 @@ void World::validate(const Action& action) const {
   }
 }
 
-void World::step(const Action& action) { step(action, {}); }
-
-void World::step(const Action& action, const std::function<void(int substep)>& after_substep) {
-  if (diverged_) {
-    throw SimulationError("scene '" + scene_.name + "': the simulation diverged at step " +
-                          std::to_string(step_index_) + "; reset before stepping again");
+bool World::arm_touches_anything() const {
+  const mjModel* m = model_.get();
+  const mjData* d = data_.get();
+  const int shoulder = m->jnt_bodyid[ids_->arm_joint[0]];
+  auto on_arm = [&](int geom) {
+    for (int body = m->geom_bodyid[geom]; body > 0; body = m->body_parentid[body]) {
+      if (body == shoulder) return true;
+    }
+    return false;
+  };
+  for (int i = 0; i < d->ncon; ++i) {
+    const mjContact& c = d->contact[i];
+    if (c.dist < 1e-3 && on_arm(c.geom1) != on_arm(c.geom2)) return true;
   }
-  validate(action);
+  return false;
+}
+
+bool World::place_arm(const Eigen::Vector3d& position) {
   const mjModel* m = model_.get();
   mjData* d = data_.get();
+  Vector6d home;
+  for (int i = 0; i < 6; ++i) home[i] = kArmHome[i];
+  const Eigen::Matrix3d pointing = ee_rotation();  // as at home
+  const Vector6d q = solve_arm(home, position, pointing);
+  for (int i = 0; i < 6; ++i) d->qpos[ids_->arm_qpos[i]] = q[i];
+  mj_forward(m, d);
+  if ((ee_position() - position).norm() < 5e-3 && !arm_touches_anything()) {
+    arm_command_ = q;
+    return true;
+  }
+  for (int i = 0; i < 6; ++i) d->qpos[ids_->arm_qpos[i]] = home[i];
+  mj_forward(m, d);
+  return false;
+}
 
-  // re-anchor a target the arm could not follow (blocked, out of reach), so it cannot wind up
-  const Eigen::Vector3d position = ee_position();
-  if ((target_position_ - position).norm() > 0.03) target_position_ = position;
-  const Eigen::Quaterniond orientation(ee_rotation());
-  if (target_orientation_.angularDistance(orientation) > 0.2) target_orientation_ = orientation;
-
-  target_position_ = (target_position_ + Eigen::Vector3d(action[0], action[1], action[2]))
-                         .cwiseMax(options_.workspace.lo)
-                         .cwiseMin(options_.workspace.hi);
-  target_orientation_ =
-      Eigen::Quaterniond(rotation_from_rpy(action[3], action[4], action[5])) * target_orientation_;
-  target_orientation_.normalize();
-
-  // damped least squares from the last command, on a scratch copy of the state
+Vector6d World::solve_arm(const Vector6d& from, const Eigen::Vector3d& position,
+                                 const Eigen::Matrix3d& rotation) const {
+  // damped least squares from `from`, on a scratch copy of the state
+  const mjModel* m = model_.get();
   mjData* ik = ik_data_.get();
-  mju_copy(ik->qpos, d->qpos, m->nq);
-  Vector6d q = arm_command_;
-  const Eigen::Matrix3d target_rotation = target_orientation_.toRotationMatrix();
+  mju_copy(ik->qpos, data_->qpos, m->nq);
+  Vector6d q = from;
   constexpr int kMaxIterations = 30;
   constexpr double kDamping = 0.005;
   for (int iteration = 0; iteration < kMaxIterations; ++iteration) {
@@ -648,9 +662,8 @@ void World::step(const Action& action, const std::function<void(int substep)>& a
     mj_kinematics(m, ik);
     const Eigen::Vector3d site = vec3(ik->site_xpos + 3 * ids_->ee_site);
     Vector6d error;
-    error.head<3>() = target_position_ - site;
-    const Eigen::AngleAxisd rotation_error(target_rotation *
-                                           mat3(ik->site_xmat + 9 * ids_->ee_site).transpose());
+    error.head<3>() = position - site;
+    const Eigen::AngleAxisd rotation_error(rotation * mat3(ik->site_xmat + 9 * ids_->ee_site).transpose());
     error.tail<3>() = rotation_error.angle() * rotation_error.axis();
     if (error.head<3>().norm() < 3e-4 && error.tail<3>().norm() < 2e-3) break;
     // the arm is a chain of hinges: each column is its axis, and the axis crossed with the
@@ -670,6 +683,32 @@ void World::step(const Action& action, const std::function<void(int substep)>& a
     q += dq;
     for (int i = 0; i < 6; ++i) q[i] = std::clamp(q[i], ids_->arm_lo[i], ids_->arm_hi[i]);
   }
+  return q;
+}
+
+void World::step(const Action& action) { step(action, {}); }
+
+void World::step(const Action& action, const std::function<void(int substep)>& after_substep) {
+  if (diverged_) {
+    throw SimulationError("scene '" + scene_.name + "': the simulation diverged at step " +
+                          std::to_string(step_index_) + "; reset before stepping again");
+  }
+  validate(action);
+
+  // re-anchor a target the arm could not follow (blocked, out of reach), so it cannot wind up
+  const Eigen::Vector3d position = ee_position();
+  if ((target_position_ - position).norm() > 0.03) target_position_ = position;
+  const Eigen::Quaterniond orientation(ee_rotation());
+  if (target_orientation_.angularDistance(orientation) > 0.2) target_orientation_ = orientation;
+
+  target_position_ = (target_position_ + Eigen::Vector3d(action[0], action[1], action[2]))
+                         .cwiseMax(options_.workspace.lo)
+                         .cwiseMin(options_.workspace.hi);
+  target_orientation_ =
+      Eigen::Quaterniond(rotation_from_rpy(action[3], action[4], action[5])) * target_orientation_;
+  target_orientation_.normalize();
+
+  const Vector6d q = solve_arm(arm_command_, target_position_, target_orientation_.toRotationMatrix());
 
   const double finger_target =
       kFingerCommandClosedM + action[6] * (kFingerOpenM - kFingerCommandClosedM);

@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "sim/staged_start.h"
 #include "sim/task.h"
 #include "sim/world.h"
 
@@ -36,6 +37,9 @@ struct EpisodeOptions {
   /// where the scene's staged_starts draw comes up for the seed; otherwise, and by default, from
   /// the task's own start.
   bool staged_start = false;
+  /// How often the arm starts away from home, over the table (draw_arm_start), as the end of
+  /// another task's demonstration leaves it; 0 (the default) always starts it at home.
+  double arm_start_probability = 0.0;
   /// Called after every step, e.g. to render frames.
   StepCallback on_step;
   /// Called after every physics substep of every step (World::step's after_substep), e.g. to
@@ -50,6 +54,8 @@ struct EpisodeResult {
   std::uint64_t seed = 0;
   /// The tasks whose goals the start set up (EpisodeStart::staged_tasks); empty if none.
   std::vector<std::string> staged_tasks;
+  /// Whether the arm started away from home (EpisodeOptions::arm_start_probability).
+  bool arm_started_away = false;
   int steps = 0;
   TaskProgress progress;  ///< at the end of the episode
   std::optional<std::string> error;  ///< a SimulationError that ended the episode
@@ -58,6 +64,12 @@ struct EpisodeResult {
   std::vector<Proprio> proprio;
   std::vector<WorldState> states;
 };
+
+/// The start run_episode resets to for `task` and `seed` under `options`: the task's own, or a
+/// staged one (staged_start), with the arm drawn away from home (arm_start_probability).
+/// Throws InputError as episode_start and draw_arm_start do.
+EpisodeStart start_of_episode(const Scene& scene, const Task& task, std::uint64_t seed,
+                              const EpisodeOptions& options);
 
 /// Resets `world` with `seed` and the task's start (or a staged start, see EpisodeOptions), then
 /// lets `driver` act until the task succeeds (if stop_on_success), the driver finishes, or the

@@ -9,6 +9,7 @@
 // (EpisodeOptions::staged_start, or episode_start() before World::reset).
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -52,5 +53,17 @@ struct EpisodeStart {
 /// is not one of the scene's tasks.
 EpisodeStart episode_start(const Scene& scene, const Task& task,
                            const std::vector<Task>& scene_tasks, std::uint64_t seed, bool staged);
+
+/// Where an arm start may put the end-effector (world frame, m): over the middle of the table
+/// that the arm reaches pointing down, from 5 to 20 cm above the table top.
+struct ArmStartRegion {
+  Range x{0.15, 0.40}, y{-0.18, 0.24}, z{-0.03, 0.12};
+};
+
+/// An arm start, as the end of another task's demonstration leaves the arm (the expert retreats
+/// to above where it put something down): with probability `probability`, drawn for `seed` on
+/// a random stream of its own, a point drawn uniformly in `region`; otherwise none (home).
+std::optional<Eigen::Vector3d> draw_arm_start(std::uint64_t seed, double probability,
+                                              const ArmStartRegion& region = {});
 
 }  // namespace tra::sim

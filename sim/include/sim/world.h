@@ -62,6 +62,10 @@ struct StartConditions {
   /// Rigid objects that, once every object has been drawn, are moved in or on their target
   /// (a staged start); empty for an ordinary start, which it then leaves exactly as it was.
   std::vector<StagedObject> staged;
+  /// Where the end-effector starts (world frame, pointing down as at home) instead of home, once
+  /// the objects are placed; where the arm cannot reach it or would touch something there, it
+  /// starts at home after all (World::arm_started_away).
+  std::optional<Eigen::Vector3d> arm_position;
 };
 
 struct WorldOptions {
@@ -126,6 +130,8 @@ class World final {
   /// object, ranges in which the objects cannot be placed, or a staged object that is not a
   /// rigid one, has others resting on it or has a target that cannot hold it.
   void reset(std::uint64_t seed, const StartConditions& start = {});
+  /// Whether the last reset started the arm at its start's arm_position rather than at home.
+  bool arm_started_away() const { return arm_started_away_; }
 
   /// Advances one control period (1 / control_hz s). Throws InputError for a NaN or out-of-range
   /// action (naming the component) and SimulationError if the physics diverges (naming the scene
@@ -225,6 +231,16 @@ class World final {
                                  const std::vector<Eigen::Vector3d>& points);
   int site_id(const std::string& site) const;
   void settle(double seconds);
+  // Arm joint positions that put the end-effector at `position` with `rotation` (damped least
+  // squares from `from`, on ik_data_; the closest it gets within its iterations and joint limits).
+  Eigen::Matrix<double, 6, 1> solve_arm(const Eigen::Matrix<double, 6, 1>& from,
+                                        const Eigen::Vector3d& position,
+                                        const Eigen::Matrix3d& rotation) const;
+  // Moves the arm from home so that the end-effector is at `position` (see StartConditions);
+  // false, leaving it at home, where it does not get there or would touch something
+  bool place_arm(const Eigen::Vector3d& position);
+  // whether any arm or gripper geom touches something that is not the arm
+  bool arm_touches_anything() const;
   void refresh_derived();
   void physics_substep(const Eigen::Matrix<double, 6, 1>& arm_target, double finger_target);
   void check_finite(const char* where) const;
@@ -240,6 +256,7 @@ class World final {
   int step_index_ = 0;
   std::uint64_t seed_ = 0;
   bool diverged_ = false;
+  bool arm_started_away_ = false;
   Eigen::Vector3d target_position_ = Eigen::Vector3d::Zero();
   Eigen::Quaterniond target_orientation_ = Eigen::Quaterniond::Identity();
   Eigen::Matrix<double, 6, 1> arm_command_ = Eigen::Matrix<double, 6, 1>::Zero();
