@@ -25,6 +25,8 @@ DATA=${DATA:-/work/data}
 RUNS=${RUNS:-/work/runs/compositional$TAG}
 read -ra SCENES <<< "${SCENES:-drawer semantic_generalization dependency task_generalization}"
 STEPS=${STEPS:-20000}
+# TRAIN_FLAGS: more `station train` flags for an ablation (e.g. "--alpha 20"), with a RUNS of its own
+read -ra TRAIN_FLAGS <<< "${TRAIN_FLAGS:-}"
 mkdir -p "$DATA" "$RUNS"
 
 # clean and DART-noised demonstrations per task: every task from seeds of its own (--seed-stride)
@@ -67,7 +69,7 @@ train_one() {  # method scene seed
   echo "train $out"
   "$STATION" train --method "$1" --data "$DATA/$2-state$TAG-clean,$DATA/$2-state$TAG-noised" \
     --steps "$STEPS" --lr-schedule cosine --holdout 0.05 --head-features --seed "$3" \
-    --threads 2 --checkpoint-every 1000 "${resume[@]}" --out "$out" >> "$out.log" 2>&1
+    --threads 2 --checkpoint-every 1000 "${TRAIN_FLAGS[@]}" "${resume[@]}" --out "$out" >> "$out.log" 2>&1
   touch "$out.done"
 }
 

@@ -399,7 +399,9 @@ TEST_F(ServerTest, TeleopDemoReplaysStateForState) {
   const json detail = get_json("/api/episodes/" + id);
   EXPECT_EQ(detail["kind"], "demo");
   EXPECT_EQ(detail["instruction"], "wiggle the arm");
-  EXPECT_GE(detail["steps"].get<int>(), 8);
+  // a control step takes the latest command: on loaded cores (the hq review video renders every
+  // substep) several commands fall into one step, so fewer steps than the 12 commands are recorded
+  EXPECT_GE(detail["steps"].get<int>(), 3);
 
   const auto [status, output] = run_command(std::string(STATION_BINARY) + " replay " + id +
                                             " --recordings " + recordings_->string());
