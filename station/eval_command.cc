@@ -6,6 +6,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstring>
 #include <ctime>
@@ -415,6 +416,9 @@ int run_eval_table(int argc, char** argv) {
                     {"checkpoints", checkpoints_json(run.plan)}, {"episodes", rows.size()},
                     {"planned", run.plan.episodes.size()}});
   }
+  // runs come in any order; their sets go in the paper's (A one-step, B, C, D), tasks as met
+  std::stable_sort(outcomes.begin(), outcomes.end(),
+                   [](const eval::EpisodeOutcome& a, const eval::EpisodeOutcome& b) { return a.set < b.set; });
   const fs::path out = args.text("out");
   fs::create_directories(out);
   json extra = {{"runs", runs}, {"episodes", outcomes.size()}, {"outcomes", json::array()}};
