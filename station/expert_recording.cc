@@ -8,7 +8,6 @@
 
 #include "sim/expert.h"
 #include "sim/object_state.h"
-#include "sim/staged_start.h"
 
 namespace tra::station {
 namespace {
@@ -104,12 +103,10 @@ sim::EpisodeRecord record_episode(sim::World& world, sim::Renderer* renderer,
   episode_options.stop_on_success = options.stop_on_success;
   episode_options.staged_start = options.staged_start;
   episode_options.arm_start_probability = options.arm_start_probability;
-  // run_episode resets the world the same way; this captures the state it starts from
-  world.reset(seed, sim::start_of_episode(world.scene(), task, seed, episode_options).conditions);
-  sim::TaskMonitor monitor(task, world);
-  capture(world, monitor.update(world));
-  if (options.review_video) options.review_video->capture(world);
-
+  episode_options.on_start = [&](const sim::World& w, const sim::TaskProgress& progress) {
+    capture(w, progress);
+    if (options.review_video) options.review_video->capture(w);
+  };
   TimedDriver timed(driver);
   episode_options.on_step = [&](const sim::World& w, const sim::Action& action,
                                 const sim::TaskProgress& progress) {

@@ -37,6 +37,7 @@ EpisodeResult run_episode(World& world, const Task& task, Driver& driver, std::u
   result.progress = monitor.update(world);
   const int limit = options.step_limit > 0 ? options.step_limit : task.step_limit;
   if (options.record) result.states.push_back(world.save_state());
+  if (options.on_start) options.on_start(world, result.progress);
 
   while (world.step_index() < limit && !driver.finished()) {
     const Action action = driver.act(world);

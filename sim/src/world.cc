@@ -633,9 +633,8 @@ bool World::arm_touches_anything() const {
 bool World::place_arm(const Eigen::Vector3d& position) {
   const mjModel* m = model_.get();
   mjData* d = data_.get();
-  Vector6d home;
-  for (int i = 0; i < 6; ++i) home[i] = kArmHome[i];
-  const Eigen::Matrix3d pointing = ee_rotation();  // as at home
+  const Vector6d home = arm_command_;  // reset has just put the arm there
+  const Eigen::Matrix3d pointing = ee_rotation();
   const Vector6d q = solve_arm(home, position, pointing);
   for (int i = 0; i < 6; ++i) d->qpos[ids_->arm_qpos[i]] = q[i];
   mj_forward(m, d);

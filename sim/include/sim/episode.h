@@ -40,6 +40,9 @@ struct EpisodeOptions {
   /// How often the arm starts away from home, over the table (draw_arm_start), as the end of
   /// another task's demonstration leaves it; 0 (the default) always starts it at home.
   double arm_start_probability = 0.0;
+  /// Called once the world is reset, before the first step, with the start's progress, e.g. to
+  /// render the first frame.
+  std::function<void(const World&, const TaskProgress&)> on_start;
   /// Called after every step, e.g. to render frames.
   StepCallback on_step;
   /// Called after every physics substep of every step (World::step's after_substep), e.g. to
