@@ -188,7 +188,8 @@ void write_trace_step(std::ofstream& out, const sim::World& world, const sim::Ac
 int run_policy_eval(int argc, char** argv) {
   Args args(argc, argv, 2,
             {"policy", "tasks", "seeds", "seed-start", "conditioning", "json", "video", "threads",
-             "trace"});
+             "trace", "expert-stages"},
+            {"staged-starts"});
   const fs::path checkpoint = args.text("policy");
   auto policy = policy::Policy::load(checkpoint);
   const policy::CheckpointInfo& info = policy->info();
@@ -219,6 +220,11 @@ int run_policy_eval(int argc, char** argv) {
     if (!trace) throw std::invalid_argument("--trace '" + args.text("trace") + "': cannot write it");
   }
 
+  const auto expert_stages = static_cast<std::size_t>(args.integer("expert-stages", 0, 0, 16));
+  // --staged-starts: start where the scene's staged starts draw (other tasks' goals already set
+  // up), as the demonstrations of `station demos --staged-starts` do; the goal comes from the same
+  const bool staged_starts = args.on("staged-starts");
+
   sim::World world(scene);
   std::unique_ptr<sim::Renderer> renderer;
   nlohmann::json table = nlohmann::json::array();
@@ -230,22 +236,28 @@ int run_policy_eval(int argc, char** argv) {
       int successes = 0, never_lifted = 0, lifted = 0, stalled = 0;
       double partial = 0, steps = 0;
       std::vector<long long> failed;
+      nlohmann::json episodes = nlohmann::json::array();
       std::map<std::string, int> failure_reasons;
-      // what a pick and place task moves, to tell a failed grasp from a failed carry
-      const std::string moved = !task.expert.empty() &&
-                                        task.expert.front().kind == sim::ExpertStep::Kind::kPickPlace
-                                    ? task.expert.front().object
-                                    : std::string();
+      // what the policy's first pick and place moves, to tell a failed grasp from a failed carry
+      const std::string moved =
+          expert_stages < task.expert.size() &&
+                  task.expert[expert_stages].kind == sim::ExpertStep::Kind::kPickPlace
+              ? task.expert[expert_stages].object
+              : std::string();
       for (long long i = 0; i < seeds; ++i) {
         const auto seed = static_cast<std::uint64_t>(first_seed + i);
+        sim::EpisodeOptions options;
+        options.record = false;
+        options.staged_start = staged_starts;
         if (conditioning == "goal") {
-          sim::run_expert_episode(world, task, seed, /*record=*/false);
+          sim::ScriptedExpert expert(task.expert);
+          sim::EpisodeOptions goal_options = options;
+          goal_options.stop_on_success = false;
+          sim::run_episode(world, task, expert, seed, goal_options);
           policy->condition_on_goal(world);
         } else {
           policy->condition_on_instruction(task.instruction);
         }
-        sim::EpisodeOptions options;
-        options.record = false;
         // the first seed of each task, on video and as a contact sheet, to watch
         const bool filmed = video_dir && i == 0;
         std::vector<sim::Image> frames;
@@ -260,7 +272,8 @@ int run_policy_eval(int argc, char** argv) {
           captions.push_back("step " + std::to_string(w.step_index()) +
                              (p.success ? "  success" : ""));
         };
-        const sim::EpisodeResult e = sim::run_episode(world, task, *policy, seed, options);
+        sim::HandoverDriver driver(task, expert_stages, *policy);
+        const sim::EpisodeResult e = sim::run_episode(world, task, driver, seed, options);
         if (filmed && !frames.empty()) {
           const std::string stem =
               info.id + "-" + id + "-" + conditioning + "-s" + std::to_string(seed);
@@ -270,6 +283,9 @@ int run_policy_eval(int argc, char** argv) {
           video.close();
           sim::write_png(sim::episode_sheet(frames, captions), (*video_dir / (stem + "-sheet.png")).string());
         }
+        episodes.push_back({{"seed", seed}, {"success", e.progress.success},
+                            {"partial", e.progress.partial}, {"steps", e.steps},
+                            {"staged_tasks", e.staged_tasks}});
         successes += e.progress.success ? 1 : 0;
         if (!e.progress.success) {
           failed.push_back(first_seed + i);
@@ -293,7 +309,7 @@ int run_policy_eval(int argc, char** argv) {
                        {"first_seed", first_seed}, {"success_rate", rate},
                        {"mean_partial", partial / seeds}, {"mean_steps", steps / seeds},
                        {"failed_seeds", failed}, {"failed_stalled", stalled},
-                       {"failure_reasons", failure_reasons}});
+                       {"failure_reasons", failure_reasons}, {"episodes", episodes}});
       if (!moved.empty()) {
         table.back()["failed_never_lifted"] = never_lifted;
         table.back()["failed_lifted"] = lifted;

@@ -25,6 +25,9 @@ DATA=${DATA:-/work/data}
 RUNS=${RUNS:-/work/runs/compositional$TAG}
 read -ra SCENES <<< "${SCENES:-drawer semantic_generalization dependency task_generalization}"
 STEPS=${STEPS:-20000}
+# DATA_SETS: the data folders a scene trains on, each named DATA/SCENE-SET (e.g. add
+# "state-arm0.5-clean state-arm0.5-noised" for a data-size ablation, with a RUNS of its own)
+read -ra DATA_SETS <<< "${DATA_SETS:-state$TAG-clean state$TAG-noised}"
 # TRAIN_FLAGS: more `station train` flags for an ablation (e.g. "--alpha 20"), with a RUNS of its own
 read -ra TRAIN_FLAGS <<< "${TRAIN_FLAGS:-}"
 mkdir -p "$DATA" "$RUNS"
@@ -66,8 +69,10 @@ train_one() {  # method scene seed
   [ -f "$out.done" ] && return 0
   local resume=()
   [ -f "$out" ] && resume=(--resume)
+  local folders=()
+  for set in "${DATA_SETS[@]}"; do folders+=("$DATA/$2-$set"); done
   echo "train $out"
-  "$STATION" train --method "$1" --data "$DATA/$2-state$TAG-clean,$DATA/$2-state$TAG-noised" \
+  "$STATION" train --method "$1" --data "$(IFS=,; echo "${folders[*]}")" \
     --steps "$STEPS" --lr-schedule cosine --holdout 0.05 --head-features --seed "$3" \
     --threads 2 --checkpoint-every 1000 "${TRAIN_FLAGS[@]}" "${resume[@]}" --out "$out" >> "$out.log" 2>&1
   touch "$out.done"

@@ -199,6 +199,27 @@ EpisodeResult run_expert_episode(World& world, const Task& task, std::uint64_t s
   return run_episode(world, task, expert, seed, options);
 }
 
+HandoverDriver::HandoverDriver(const Task& task, std::size_t expert_stages, Driver& driver)
+    : driver_(driver) {
+  if (expert_stages > 0 && expert_stages >= task.expert.size()) {
+    throw InputError("handing over after " + std::to_string(expert_stages) + " expert stages: task '" +
+                     task.id + "' has " + std::to_string(task.expert.size()) +
+                     ", so none would be left to " + driver.name());
+  }
+  if (expert_stages > 0) {
+    expert_.emplace(std::vector<ExpertStep>(
+        task.expert.begin(), task.expert.begin() + static_cast<std::ptrdiff_t>(expert_stages)));
+  }
+}
+
+Action HandoverDriver::act(const World& world) {
+  if (!handed_over()) {
+    const Action action = expert_->act(world);
+    if (!expert_->finished()) return action;
+  }
+  return driver_.act(world);
+}
+
 ScriptedExpert::ScriptedExpert(std::vector<ExpertStep> plan) : plan_(std::move(plan)) {
   if (plan_.empty()) throw InputError("scripted expert: the plan is empty");
 }

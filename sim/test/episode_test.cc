@@ -64,5 +64,57 @@ TEST_F(EpisodeTest, ADivergingSimulationEndsTheEpisodeWithItsErrorAndKeepsWhatWa
   EXPECT_TRUE(next.progress.success);
 }
 
+// The expert does food_on_plate's first stage (the sushi onto the plate) and only then does the
+// other driver act, from a state where that stage is done, until the episode ends.
+TEST(HandoverTest, TheDriverTakesOverOnceTheExpertsStagesAreDone) {
+  const Scene scene = load_scene("semantic_generalization");
+  const Task task = find_task(scene, "food_on_plate");
+  const Task first_stage = find_task(scene, "put_sushi_on_plate");
+  World world(scene);
+  class Still final : public Driver {
+   public:
+    explicit Still(const Task& stage) : stage_(stage) {}
+    Action act(const World& w) override {
+      if (!first_step_) {
+        first_step_ = w.step_index();
+        TaskMonitor monitor(stage_, w);
+        stage_done_ = monitor.update(w).partial == 1.0;
+      }
+      ++steps_;
+      return {0, 0, 0, 0, 0, 0, 1};
+    }
+    std::string name() const override { return "still"; }
+    const Task& stage_;
+    std::optional<int> first_step_;
+    bool stage_done_ = false;
+    int steps_ = 0;
+  } still(first_stage);
+  HandoverDriver handover(task, 1, still);
+  EXPECT_EQ(handover.name(), "still");
+  EpisodeOptions options;
+  options.step_limit = 80;
+  const EpisodeResult e = run_episode(world, task, handover, 4, options);
+  ASSERT_FALSE(e.error) << *e.error;
+  EXPECT_TRUE(handover.handed_over());
+  ASSERT_TRUE(still.first_step_) << "the driver never acted";
+  EXPECT_GT(*still.first_step_, 10) << "the expert's pick and place takes more steps than that";
+  EXPECT_TRUE(still.stage_done_) << "the sushi is not on the plate when the driver takes over";
+  EXPECT_EQ(still.steps_, 80 - *still.first_step_) << "the driver acts on every step after";
+  EXPECT_EQ(e.driver, "still");
+  EXPECT_EQ(e.progress.partial, 0.5) << "the corn is the driver's, and it stood still";
+
+  // no stage left to the driver, and the expert alone with no stages, are refused
+  try {
+    HandoverDriver none_left(task, 2, still);
+    FAIL() << "2 of food_on_plate's 2 stages were accepted";
+  } catch (const InputError& error) {
+    EXPECT_NE(std::string(error.what()).find("task 'food_on_plate' has 2, so none would be left to still"),
+              std::string::npos)
+        << error.what();
+  }
+  HandoverDriver at_once(task, 0, still);
+  EXPECT_TRUE(at_once.handed_over());
+}
+
 }  // namespace
 }  // namespace tra::sim

@@ -278,7 +278,7 @@ TEST_F(ServePolicyTest, PolicyEvalSortsItsFailuresAndTracesEveryStep) {
   const auto [status, output] =
       run_command(station + " policy-eval --policy " + (*dir_ / "tiny-tra.pt").string() +
           " --tasks open_drawer,put_mushroom_in_drawer --seeds 2 --conditioning language" +
-          " --threads 1 --json " + table + " --trace " + trace);
+          " --staged-starts --threads 1 --json " + table + " --trace " + trace);
   ASSERT_EQ(status, 0) << output;
   EXPECT_NE(output.find("never lifted / lifted"), std::string::npos) << output;
   std::ifstream table_file(table);
@@ -295,6 +295,13 @@ TEST_F(ServePolicyTest, PolicyEvalSortsItsFailuresAndTracesEveryStep) {
       explained += count.get<int>();
     }
     EXPECT_EQ(explained, failed) << "every failure has its reason: " << r.dump();
+    ASSERT_EQ(r["episodes"].size(), 2u) << r.dump();
+    int episodes_failed = 0;
+    for (const json& e : r["episodes"]) {
+      episodes_failed += e["success"].get<bool>() ? 0 : 1;
+      EXPECT_TRUE(e["staged_tasks"].is_array()) << e.dump();
+    }
+    EXPECT_EQ(episodes_failed, failed) << r.dump();
     if (r["task"] == "put_mushroom_in_drawer") {
       EXPECT_EQ(r["failed_never_lifted"].get<int>() + r["failed_lifted"].get<int>(), failed)
           << r.dump();
@@ -327,6 +334,13 @@ TEST_F(ServePolicyTest, PolicyEvalSortsItsFailuresAndTracesEveryStep) {
   EXPECT_NE(bad_output.find("--trace '/nonexistent/dir/trace.jsonl': cannot write it"),
             std::string::npos)
       << bad_output;
+  const auto [one_stage_status, one_stage_output] =
+      run_command(station + " policy-eval --policy " + (*dir_ / "tiny-tra.pt").string() +
+          " --tasks open_drawer --seeds 1 --expert-stages 1");
+  EXPECT_NE(one_stage_status, 0);
+  EXPECT_NE(one_stage_output.find("task 'open_drawer' has 1, so none would be left to"),
+            std::string::npos)
+      << one_stage_output;
 }
 
 TEST_F(ServePolicyTest, LanguageAndGoalConditionedEpisodesAreRecorded) {

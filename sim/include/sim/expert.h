@@ -1,5 +1,6 @@
 #pragma once
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -44,6 +45,25 @@ class ScriptedExpert final : public Driver {
   int held_ = 0;
   bool planned_ = false;
   bool finished_ = false;
+};
+
+/// Drives the first `expert_stages` stages of `task`'s plan with the scripted expert, then hands
+/// the arm to `driver` for the rest: to tell a policy that cannot start a later stage from one
+/// that never reaches the states where it starts. The expert's part ends when its plan does,
+/// once the scene has settled. Records and logs under `driver`'s name. Throws InputError unless
+/// the plan has more than `expert_stages` stages (none are left to the driver otherwise).
+class HandoverDriver final : public Driver {
+ public:
+  HandoverDriver(const Task& task, std::size_t expert_stages, Driver& driver);
+  Action act(const World& world) override;
+  bool finished() const override { return driver_.finished(); }
+  std::string name() const override { return driver_.name(); }
+  /// Whether the expert has handed over.
+  bool handed_over() const { return !expert_ || expert_->finished(); }
+
+ private:
+  std::optional<ScriptedExpert> expert_;  // none with no stages to drive
+  Driver& driver_;
 };
 
 /// Runs `task`'s scripted expert from `seed` over its whole plan (not stopping at the first
