@@ -68,6 +68,13 @@ int main(int argc, char** argv) {
     usage(stderr);
     return 2;
   }
+  for (int i = 2; i < argc; ++i) {
+    const std::string arg = argv[i];
+    if (arg == "--help" || arg == "-h") {
+      std::printf("usage: station %s: %s\n", argv[1], it->second.summary);
+      return 0;
+    }
+  }
   try {
     return it->second.run(argc, argv);
   } catch (const std::invalid_argument& e) {

@@ -103,7 +103,6 @@ class StationProcess final {
   std::uint16_t port_ = 0;
 };
 
-/// A fresh empty folder under the system's temporary directory.
 /// Runs a shell command to its end; returns its exit status (-1 if it did not exit) and what it
 /// printed on stdout and stderr.
 inline std::pair<int, std::string> run_command(const std::string& command) {
@@ -117,6 +116,7 @@ inline std::pair<int, std::string> run_command(const std::string& command) {
   return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, output};
 }
 
+/// A fresh empty folder under the system's temporary directory.
 inline std::filesystem::path fresh_dir(const std::string& name) {
   const auto dir = std::filesystem::temp_directory_path() /
                    ("tra-" + name + "-" + std::to_string(getpid()));

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "args.h"
+#include "station_process.h"
 
 namespace tra::station {
 namespace {
@@ -62,6 +63,18 @@ TEST(ArgsTest, ProblemsNameTheFlag) {
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("unknown flag --policies"), std::string::npos) << e.what();
   }
+}
+
+// `station COMMAND --help` prints what the command takes instead of refusing --help as a flag
+TEST(CommandLine, HelpAfterACommandPrintsItsFlags) {
+  const std::string station = STATION_BINARY;
+  const auto [status, output] = run_command(station + " policy-eval --policy x.pt --help");
+  EXPECT_EQ(status, 0) << output;
+  EXPECT_NE(output.find("usage: station policy-eval: "), std::string::npos) << output;
+  EXPECT_NE(output.find("--expert-stages K"), std::string::npos) << output;
+  const auto [unknown_status, unknown_output] = run_command(station + " fly --help");
+  EXPECT_EQ(unknown_status, 2);
+  EXPECT_NE(unknown_output.find("unknown command 'fly'"), std::string::npos) << unknown_output;
 }
 
 }  // namespace
