@@ -102,6 +102,7 @@ sim::EpisodeRecord record_episode(sim::World& world, sim::Renderer* renderer,
   sim::EpisodeOptions episode_options;
   episode_options.stop_on_success = options.stop_on_success;
   episode_options.staged_start = options.staged_start;
+  episode_options.staged_by_expert = options.staged_by_expert;
   episode_options.arm_start_probability = options.arm_start_probability;
   episode_options.on_start = [&](const sim::World& w, const sim::TaskProgress& progress) {
     capture(w, progress);

@@ -189,7 +189,7 @@ int run_policy_eval(int argc, char** argv) {
   Args args(argc, argv, 2,
             {"policy", "tasks", "seeds", "seed-start", "conditioning", "json", "video", "threads",
              "trace", "expert-stages"},
-            {"staged-starts"});
+            {"staged-starts", "staged-by-expert"});
   const fs::path checkpoint = args.text("policy");
   auto policy = policy::Policy::load(checkpoint);
   const policy::CheckpointInfo& info = policy->info();
@@ -223,7 +223,8 @@ int run_policy_eval(int argc, char** argv) {
   const auto expert_stages = static_cast<std::size_t>(args.integer("expert-stages", 0, 0, 16));
   // --staged-starts: start where the scene's staged starts draw (other tasks' goals already set
   // up), as the demonstrations of `station demos --staged-starts` do; the goal comes from the same
-  const bool staged_starts = args.on("staged-starts");
+  // (--staged-by-expert: set up by the expert doing those tasks, as `station demos` does with it)
+  const bool staged_starts = args.on("staged-starts") || args.on("staged-by-expert");
 
   sim::World world(scene);
   std::unique_ptr<sim::Renderer> renderer;
@@ -249,6 +250,7 @@ int run_policy_eval(int argc, char** argv) {
         sim::EpisodeOptions options;
         options.record = false;
         options.staged_start = staged_starts;
+        options.staged_by_expert = args.on("staged-by-expert");
         if (conditioning == "goal") {
           sim::ScriptedExpert expert(task.expert);
           sim::EpisodeOptions goal_options = options;

@@ -19,8 +19,16 @@ STATION=${STATION:?set STATION to the station binary}
 # ARM_STARTS=P: demonstrations whose arm starts away from home with probability P (station demos
 # --arm-starts), in data folders and a RUNS of their own (tagged -armP)
 ARM_STARTS=${ARM_STARTS:-0}
+# STAGING=expert: staged starts set up by the expert doing the staged tasks (station demos
+# --staged-by-expert) rather than by placing their objects, in folders and a RUNS tagged -sbe
+STAGING=${STAGING:-placed}
 TAG=""
 [ "$ARM_STARTS" != 0 ] && TAG="-arm$ARM_STARTS"
+STAGING_FLAGS=()
+if [ "$STAGING" = expert ]; then
+  TAG="$TAG-sbe"
+  STAGING_FLAGS=(--staged-by-expert)
+fi
 DATA=${DATA:-/work/data}
 RUNS=${RUNS:-/work/runs/compositional$TAG}
 read -ra SCENES <<< "${SCENES:-drawer semantic_generalization dependency task_generalization}"
@@ -48,7 +56,7 @@ demos() {  # folder scene episodes-per-task seed-start [flags]
   rm -rf "$out"
   echo "demos $out ($scene, $n a task)"
   "$STATION" demos --scene "$scene" --tasks training --episodes-per-task "$n" \
-    --seed-start "$start" --seed-stride 100000 --staged-starts --no-frames --workers 2 "$@" \
+    --seed-start "$start" --seed-stride 100000 --staged-starts "${STAGING_FLAGS[@]}" --no-frames --workers 2 "$@" \
     --out "$out" > "$out.log" 2>&1
   touch "$out/.done"
 }

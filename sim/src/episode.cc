@@ -3,15 +3,45 @@
 #include <chrono>
 
 #include "sim/error.h"
+#include "sim/expert.h"
 #include "sim/staged_start.h"
 
 namespace tra::sim {
+namespace {
+
+// EpisodeOptions::staged_by_expert: the expert does each staged task in turn; returns those whose
+// goal holds once it has finished them all. Throws SimulationError as World::step does.
+std::vector<std::string> stage_by_expert(World& world, const std::vector<std::string>& staged) {
+  std::vector<TaskMonitor> monitors;
+  for (const auto& id : staged) monitors.emplace_back(find_task(world.scene(), id), world);
+  for (const auto& monitor : monitors) {
+    ScriptedExpert expert(monitor.task().expert);
+    for (int step = 0; step < 4 * monitor.task().step_limit; ++step) {
+      const Action action = expert.act(world);
+      if (expert.finished()) break;
+      world.step(action);
+    }
+  }
+  std::vector<std::string> reached;
+  for (auto& monitor : monitors) {
+    if (monitor.update(world).partial == 1.0) reached.push_back(monitor.task().id);
+  }
+  world.restart_step_count();
+  return reached;
+}
+
+}  // namespace
 
 EpisodeStart start_of_episode(const Scene& scene, const Task& task, std::uint64_t seed,
                               const EpisodeOptions& options) {
   EpisodeStart start;
   if (options.staged_start) {
     start = episode_start(scene, task, load_tasks(scene), seed, /*staged=*/true);
+    // the expert sets the goals up from the task's own start, and leaves the arm where it does
+    if (options.staged_by_expert && !start.staged_tasks.empty()) {
+      start.conditions = task.start;
+      return start;
+    }
   } else {
     start.conditions = task.start;
   }
@@ -32,6 +62,15 @@ EpisodeResult run_episode(World& world, const Task& task, Driver& driver, std::u
   EpisodeStart start_conditions = start_of_episode(world.scene(), task, seed, options);
   result.staged_tasks = std::move(start_conditions.staged_tasks);
   world.reset(seed, start_conditions.conditions);
+  if (options.staged_by_expert && !result.staged_tasks.empty()) {
+    try {
+      result.staged_tasks = stage_by_expert(world, result.staged_tasks);
+    } catch (const SimulationError& e) {
+      result.error = "setting up the staged start: " + std::string(e.what());
+      result.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      return result;
+    }
+  }
   result.arm_started_away = world.arm_started_away();
   TaskMonitor monitor(task, world);
   result.progress = monitor.update(world);

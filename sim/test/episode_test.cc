@@ -4,6 +4,7 @@
 
 #include "sim/error.h"
 #include "sim/expert.h"
+#include "sim/staged_start.h"
 
 namespace tra::sim {
 namespace {
@@ -114,6 +115,49 @@ TEST(HandoverTest, TheDriverTakesOverOnceTheExpertsStagesAreDone) {
   }
   HandoverDriver at_once(task, 0, still);
   EXPECT_TRUE(at_once.handed_over());
+}
+
+// A staged start set up by the expert: put_corn_on_plate begins where a demonstration of
+// put_sushi_on_plate ends, the sushi where the expert puts it and the arm over it, with the
+// steps counted from 0 and the recorded start enough to replay the episode.
+TEST(StagedByExpertTest, TheEpisodeStartsWhereTheStagedTasksDemonstrationEnds) {
+  const Scene scene = load_scene("semantic_generalization");
+  const Task task = find_task(scene, "put_corn_on_plate");
+  const std::vector<Task> tasks = load_tasks(scene);
+  std::uint64_t seed = 0;
+  while (true) {
+    const auto staged = episode_start(scene, task, tasks, seed, true).staged_tasks;
+    if (staged == std::vector<std::string>{"put_sushi_on_plate"}) break;
+    ASSERT_LT(++seed, 200u) << "no start in 200 seeds stages the sushi alone";
+  }
+  class Still final : public Driver {
+   public:
+    Action act(const World&) override { return {0, 0, 0, 0, 0, 0, 1}; }
+    std::string name() const override { return "still"; }
+  } still;
+  World world(scene);
+  EpisodeOptions options;
+  options.staged_start = true;
+  options.staged_by_expert = true;
+  options.arm_start_probability = 1.0;  // does not apply: the expert leaves the arm
+  options.step_limit = 5;
+  const EpisodeResult e = run_episode(world, task, still, seed, options);
+  ASSERT_FALSE(e.error) << *e.error;
+  EXPECT_EQ(e.staged_tasks, std::vector<std::string>{"put_sushi_on_plate"});
+  EXPECT_EQ(e.steps, 5) << "the expert's steps are not the episode's";
+  EXPECT_FALSE(e.arm_started_away);
+
+  world.reset(seed);
+  world.restore_state(e.states.front());
+  const Eigen::Vector3d sushi = world.object_pose("sushi").position_m;
+  const Eigen::Vector3d plate = world.object_pose("plate").position_m;
+  EXPECT_LT((sushi - plate).head<2>().norm(), 0.01) << "the expert puts the first item in the middle";
+  EXPECT_LT((world.ee_position() - sushi).head<2>().norm(), 0.03) << "the arm retreats over it";
+  EXPECT_GT(world.ee_position().z() - sushi.z(), 0.05);
+  for (std::size_t i = 0; i < e.actions.size(); ++i) {
+    world.step(e.actions[i]);
+    ASSERT_EQ(world.save_state(), e.states[i + 1]) << "step " << i;
+  }
 }
 
 }  // namespace

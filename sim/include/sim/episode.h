@@ -37,6 +37,13 @@ struct EpisodeOptions {
   /// where the scene's staged_starts draw comes up for the seed; otherwise, and by default, from
   /// the task's own start.
   bool staged_start = false;
+  /// With staged_start: the drawn goals are set up by the scripted expert doing their tasks, in
+  /// the drawn order, from the task's own start (unrecorded, steps counted from 0 again after),
+  /// rather than by placing their objects. The episode then starts where demonstrations of those
+  /// tasks end: objects where the expert puts them, the arm where it retreats to (so
+  /// arm_start_probability does not apply). A staged task whose goal the expert does not reach
+  /// is left out of EpisodeResult::staged_tasks.
+  bool staged_by_expert = false;
   /// How often the arm starts away from home, over the table (draw_arm_start), as the end of
   /// another task's demonstration leaves it; 0 (the default) always starts it at home.
   double arm_start_probability = 0.0;

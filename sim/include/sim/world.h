@@ -145,6 +145,9 @@ class World final {
 
   /// Control steps taken since the last reset.
   int step_index() const { return step_index_; }
+  /// Counts control steps from 0 again, from the state the world is in (a start that was set
+  /// up by driving it, e.g. EpisodeOptions::staged_by_expert).
+  void restart_step_count() { step_index_ = 0; }
   std::uint64_t seed() const { return seed_; }
   double time_s() const;
 
