@@ -174,7 +174,7 @@ int run_demos(int argc, char** argv) {
   plan.workers = static_cast<int>(args.integer("workers", 1, 1, 256));
   plan.recording.kind = "demo";
   if (args.has("noise")) plan.recording.translation_noise_m = parse_noise_flag(args.text("noise"));
-  plan.recording.staged_start = args.on("staged-starts") || args.on("staged-by-expert");
+  plan.recording.staged_start = args.on("staged-starts");
   plan.recording.staged_by_expert = args.on("staged-by-expert");
   if (args.has("arm-starts")) {
     plan.recording.arm_start_probability =

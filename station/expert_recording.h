@@ -27,7 +27,7 @@ struct RecordingOptions {
   /// Start from a staged start where the scene's manifest draws one for the seed (other
   /// objects already in or on their targets; sim/staged_start.h), or from an ordinary one.
   bool staged_start = false;
-  /// With staged_start: the expert sets the staged goals up by doing their tasks, unrecorded
+  /// A staged start whose goals the expert sets up by doing their tasks, unrecorded
   /// (sim::EpisodeOptions::staged_by_expert).
   bool staged_by_expert = false;
   /// How often the arm starts away from home, over the table (sim::EpisodeOptions).

@@ -222,9 +222,11 @@ int run_policy_eval(int argc, char** argv) {
 
   const auto expert_stages = static_cast<std::size_t>(args.integer("expert-stages", 0, 0, 16));
   // --staged-starts: start where the scene's staged starts draw (other tasks' goals already set
-  // up), as the demonstrations of `station demos --staged-starts` do; the goal comes from the same
-  // (--staged-by-expert: set up by the expert doing those tasks, as `station demos` does with it)
-  const bool staged_starts = args.on("staged-starts") || args.on("staged-by-expert");
+  // up), as the demonstrations of `station demos --staged-starts` do, and take the goal from the
+  // same start; --staged-by-expert: the expert sets those goals up, as `station demos` does with it
+  sim::EpisodeOptions start;
+  start.staged_start = args.on("staged-starts");
+  start.staged_by_expert = args.on("staged-by-expert");
 
   sim::World world(scene);
   std::unique_ptr<sim::Renderer> renderer;
@@ -247,19 +249,14 @@ int run_policy_eval(int argc, char** argv) {
               : std::string();
       for (long long i = 0; i < seeds; ++i) {
         const auto seed = static_cast<std::uint64_t>(first_seed + i);
-        sim::EpisodeOptions options;
-        options.record = false;
-        options.staged_start = staged_starts;
-        options.staged_by_expert = args.on("staged-by-expert");
         if (conditioning == "goal") {
-          sim::ScriptedExpert expert(task.expert);
-          sim::EpisodeOptions goal_options = options;
-          goal_options.stop_on_success = false;
-          sim::run_episode(world, task, expert, seed, goal_options);
+          sim::run_expert_episode(world, task, seed, /*record=*/false, start);
           policy->condition_on_goal(world);
         } else {
           policy->condition_on_instruction(task.instruction);
         }
+        sim::EpisodeOptions options = start;
+        options.record = false;
         // the first seed of each task, on video and as a contact sheet, to watch
         const bool filmed = video_dir && i == 0;
         std::vector<sim::Image> frames;

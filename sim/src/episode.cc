@@ -35,7 +35,7 @@ std::vector<std::string> stage_by_expert(World& world, const std::vector<std::st
 EpisodeStart start_of_episode(const Scene& scene, const Task& task, std::uint64_t seed,
                               const EpisodeOptions& options) {
   EpisodeStart start;
-  if (options.staged_start) {
+  if (options.staged_start || options.staged_by_expert) {
     start = episode_start(scene, task, load_tasks(scene), seed, /*staged=*/true);
     // the expert sets the goals up from the task's own start, and leaves the arm where it does
     if (options.staged_by_expert && !start.staged_tasks.empty()) {

@@ -191,9 +191,13 @@ ClothPinch plan_cloth_pinch(const World& world, const std::string& cloth, int ro
 
 }  // namespace
 
-EpisodeResult run_expert_episode(World& world, const Task& task, std::uint64_t seed, bool record) {
+EpisodeResult run_expert_episode(World& world, const Task& task, std::uint64_t seed, bool record,
+                                 const EpisodeOptions& start) {
   ScriptedExpert expert(task.expert);
   EpisodeOptions options;
+  options.staged_start = start.staged_start;
+  options.staged_by_expert = start.staged_by_expert;
+  options.arm_start_probability = start.arm_start_probability;
   options.stop_on_success = false;
   options.record = record;
   return run_episode(world, task, expert, seed, options);

@@ -37,8 +37,8 @@ struct EpisodeOptions {
   /// where the scene's staged_starts draw comes up for the seed; otherwise, and by default, from
   /// the task's own start.
   bool staged_start = false;
-  /// With staged_start: the drawn goals are set up by the scripted expert doing their tasks, in
-  /// the drawn order, from the task's own start (unrecorded, steps counted from 0 again after),
+  /// A staged start (as staged_start, which it implies) whose drawn goals are set up by the
+  /// scripted expert doing their tasks, in the drawn order, from the task's own start (unrecorded, steps counted from 0 again after),
   /// rather than by placing their objects. The episode then starts where demonstrations of those
   /// tasks end: objects where the expert puts them, the arm where it retreats to (so
   /// arm_start_probability does not apply). A staged task whose goal the expert does not reach

@@ -68,8 +68,10 @@ class HandoverDriver final : public Driver {
 
 /// Runs `task`'s scripted expert from `seed` over its whole plan (not stopping at the first
 /// success: the plan ends once the scene has settled), keeping the trajectory when `record`.
-/// Leaves `world` in the episode's final state, e.g. a task's goal state.
+/// Leaves `world` in the episode's final state, e.g. a task's goal state. The episode starts as
+/// `start` says (its staged_start, staged_by_expert and arm_start_probability; nothing else of it
+/// is used), so that the goal of a staged start comes from that same start.
 EpisodeResult run_expert_episode(World& world, const Task& task, std::uint64_t seed,
-                                 bool record = true);
+                                 bool record = true, const EpisodeOptions& start = {});
 
 }  // namespace tra::sim
