@@ -36,11 +36,12 @@ EpisodeStart start_of_episode(const Scene& scene, const Task& task, std::uint64_
                               const EpisodeOptions& options) {
   EpisodeStart start;
   if (options.staged_start || options.staged_by_expert) {
-    start = episode_start(scene, task, load_tasks(scene), seed, /*staged=*/true);
+    const std::vector<Task> scene_tasks = load_tasks(scene);
+    start = episode_start(scene, task, scene_tasks, seed, /*staged=*/true);
     // the expert sets the goals up from the task's own start, and leaves the arm where it does
     if (options.staged_by_expert && !start.staged_tasks.empty()) {
-      start.conditions = task.start;
-      return start;
+      start = expert_staging_start(scene, task, scene_tasks, start);
+      if (!start.staged_tasks.empty()) return start;
     }
   } else {
     start.conditions = task.start;

@@ -189,6 +189,34 @@ EpisodeStart episode_start(const Scene& scene, const Task& task,
   return start;
 }
 
+EpisodeStart expert_staging_start(const Scene& scene, const Task& task,
+                                  const std::vector<Task>& scene_tasks, const EpisodeStart& drawn) {
+  check_scene(scene, task);
+  const std::set<std::string> named = named_by(task, scene);
+  auto drawer_of = [&](const std::string& joint) -> std::string {
+    for (const auto& o : scene.objects) {
+      if (o.kind == ObjectKind::kDrawer && o.drawer_joint == joint) return o.name;
+    }
+    return joint;
+  };
+  EpisodeStart start{task.start, {}};
+  for (const auto& id : drawn.staged_tasks) {
+    const auto staged = std::find_if(scene_tasks.begin(), scene_tasks.end(),
+                                     [&](const Task& t) { return t.id == id; });
+    if (staged == scene_tasks.end()) {
+      throw InputError("staged task '" + id + "' is not a task of scene '" + scene.name + "'");
+    }
+    const auto& joints = staged->start.joints;
+    if (std::any_of(joints.begin(), joints.end(),
+                    [&](const auto& joint) { return named.count(drawer_of(joint.first)) > 0; })) {
+      continue;
+    }
+    for (const auto& [joint, value] : joints) start.conditions.joints.emplace(joint, value);
+    start.staged_tasks.push_back(id);
+  }
+  return start;
+}
+
 std::optional<Eigen::Vector3d> draw_arm_start(std::uint64_t seed, double probability,
                                               const ArmStartRegion& region) {
   if (!(probability >= 0.0 && probability <= 1.0)) {

@@ -160,5 +160,41 @@ TEST(StagedByExpertTest, TheEpisodeStartsWhereTheStagedTasksDemonstrationEnds) {
   }
 }
 
+// In the dependency scene the expert takes the mushroom out of a drawer that the staged task's
+// own start opens; a goal whose start opens the drawer the task itself opens is not staged.
+TEST(StagedByExpertTest, AStagedTasksOpenDrawerIsOpenedForItAndNotForTheDrawersOwnTask) {
+  const Scene scene = load_scene("dependency");
+  const std::vector<Task> tasks = load_tasks(scene);
+  const Task corn = find_task(scene, "put_corn_on_plate");
+  std::uint64_t seed = 0;
+  while (episode_start(scene, corn, tasks, seed, true).staged_tasks !=
+         std::vector<std::string>{"take_mushroom_out_of_drawer"}) {
+    ASSERT_LT(++seed, 400u) << "no start in 400 seeds stages the mushroom alone";
+  }
+  const EpisodeStart drawn = episode_start(scene, corn, tasks, seed, true);
+  const EpisodeStart start = expert_staging_start(scene, corn, tasks, drawn);
+  EXPECT_EQ(start.staged_tasks, drawn.staged_tasks);
+  EXPECT_TRUE(start.conditions.staged.empty()) << "the expert moves the mushroom, not the start";
+  EXPECT_EQ(start.conditions.joints.at("drawer_slide"), 0.1);
+
+  EpisodeOptions options;
+  options.staged_by_expert = true;
+  options.step_limit = 1;
+  ScriptedExpert expert(corn.expert);
+  World world(scene);
+  const EpisodeResult e = run_episode(world, corn, expert, seed, options);
+  ASSERT_FALSE(e.error) << *e.error;
+  EXPECT_EQ(e.staged_tasks, drawn.staged_tasks) << "the expert took the mushroom out";
+
+  // the drawer's own task: take_mushroom_out_of_drawer's start opens the drawer open_drawer opens
+  const Task open = find_task(scene, "open_drawer");
+  EpisodeStart mushroom_out{open.start, {"take_mushroom_out_of_drawer"}};
+  const EpisodeStart dropped = expert_staging_start(scene, open, tasks, mushroom_out);
+  EXPECT_TRUE(dropped.staged_tasks.empty());
+  EXPECT_TRUE(dropped.conditions.joints.empty());
+  EpisodeStart unknown{open.start, {"fly_to_the_moon"}};
+  EXPECT_THROW(expert_staging_start(scene, open, tasks, unknown), InputError);
+}
+
 }  // namespace
 }  // namespace tra::sim

@@ -398,7 +398,7 @@ TEST(WorldStaging, AnObjectPutInTheBowlRestsInItAndTheOthersStayWhereTheyWere) {
 }
 
 TEST(WorldStaging, InTheDependencySceneADrawerOpensAndObjectsGoToTheirCornersAndThePot) {
-  // the scene does not ask for staged starts; ask for them always, two goals at a time
+  // ask for staged starts always, two goals at a time
   Scene scene = load_scene("dependency");
   scene.staged_starts = {1.0, 2};
   const std::vector<Task> tasks = load_tasks(scene);

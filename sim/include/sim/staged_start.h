@@ -54,6 +54,16 @@ struct EpisodeStart {
 EpisodeStart episode_start(const Scene& scene, const Task& task,
                            const std::vector<Task>& scene_tasks, std::uint64_t seed, bool staged);
 
+/// The start from which the scripted expert sets up `drawn`'s staged goals by doing their tasks
+/// (EpisodeOptions::staged_by_expert), rather than by placing their objects: task.start, with
+/// the joints that the staged tasks' own starts set (the open drawer that the mushroom is taken
+/// out of), and those staged tasks. A staged task whose start sets a joint of a drawer that `task`
+/// names is dropped: the expert could not set it up without opening that drawer, which `task`
+/// itself is to open or close. With none left it is an ordinary start, task.start exactly.
+/// Throws InputError if `task` is not one of the scene's tasks.
+EpisodeStart expert_staging_start(const Scene& scene, const Task& task,
+                                  const std::vector<Task>& scene_tasks, const EpisodeStart& drawn);
+
 /// Where an arm start may put the end-effector (world frame, m): over the middle of the table
 /// that the arm reaches pointing down, from 5 to 20 cm above the table top.
 struct ArmStartRegion {
