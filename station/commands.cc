@@ -162,7 +162,7 @@ int run_demos(int argc, char** argv) {
   Args args(argc, argv, 2,
             {"scene", "task", "tasks", "episodes", "episodes-per-task", "out", "seed-start", "size",
              "egl", "workers", "noise", "cameras", "seed-stride", "arm-starts"},
-            {"no-frames", "staged-starts", "staged-by-expert"});
+            {"no-frames", "staged-starts", "staged-by-expert", "random-placement"});
   if (args.has("episodes") && args.has("episodes-per-task")) {
     throw std::invalid_argument("--episodes and --episodes-per-task are one setting: give one");
   }
@@ -176,6 +176,7 @@ int run_demos(int argc, char** argv) {
   if (args.has("noise")) plan.recording.translation_noise_m = parse_noise_flag(args.text("noise"));
   plan.recording.staged_start = args.on("staged-starts");
   plan.recording.staged_by_expert = args.on("staged-by-expert");
+  plan.recording.random_placement = args.on("random-placement");
   if (args.has("arm-starts")) {
     plan.recording.arm_start_probability =
         parse_real_flag("arm-starts", args.text("arm-starts"), 0.0, 1.0, "a probability in [0, 1]");

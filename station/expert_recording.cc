@@ -45,8 +45,8 @@ class TimedDriver final : public sim::Driver {
 class NoisyExpert final : public sim::Driver {
  public:
   NoisyExpert(std::vector<sim::ExpertStep> plan, double noise_m, double max_translation_m,
-              std::uint64_t seed)
-      : expert_(std::move(plan)),
+              std::uint64_t seed, bool random_placement)
+      : expert_(std::move(plan), random_placement ? std::optional(seed) : std::nullopt),
         noise_m_(noise_m),
         max_translation_m_(max_translation_m),
         rng_(noise_generator(seed)) {}
@@ -103,6 +103,7 @@ sim::EpisodeRecord record_episode(sim::World& world, sim::Renderer* renderer,
   episode_options.stop_on_success = options.stop_on_success;
   episode_options.staged_start = options.staged_start;
   episode_options.staged_by_expert = options.staged_by_expert;
+  episode_options.random_placement = options.random_placement;
   episode_options.arm_start_probability = options.arm_start_probability;
   episode_options.on_start = [&](const sim::World& w, const sim::TaskProgress& progress) {
     capture(w, progress);
@@ -124,6 +125,7 @@ sim::EpisodeRecord record_episode(sim::World& world, sim::Renderer* renderer,
 
   record.summary = sim::summarise_episode(e, options.kind, started);
   sim::EpisodeSummary& s = record.summary;
+  s.start.random_placement = options.random_placement;
   s.cameras = options.cameras;
   if (!options.cameras.empty()) {
     s.frame_width = options.frame_width;
@@ -142,7 +144,8 @@ sim::EpisodeRecord record_expert_episode(sim::World& world, sim::Renderer* rende
                                 std::to_string(options.translation_noise_m));
   }
   NoisyExpert expert(task.expert, options.translation_noise_m,
-                     world.options().action_limits.max_translation_m, seed);
+                     world.options().action_limits.max_translation_m, seed,
+                     options.random_placement);
   RecordingOptions recording = options;
   recording.stop_on_success = false;
   sim::EpisodeRecord record = record_episode(world, renderer, task, expert, seed, recording);
@@ -151,6 +154,7 @@ sim::EpisodeRecord record_expert_episode(sim::World& world, sim::Renderer* rende
   std::vector<sim::Action> clean = expert.take_clean_actions();
   clean.resize(record.actions.size());
   record.actions = std::move(clean);
+  record.summary.start.action_noise_m = options.translation_noise_m;
   return record;
 }
 

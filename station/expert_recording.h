@@ -30,6 +30,9 @@ struct RecordingOptions {
   /// A staged start whose goals the expert sets up by doing their tasks, unrecorded
   /// (sim::EpisodeOptions::staged_by_expert).
   bool staged_by_expert = false;
+  /// The expert that sets staged goals up puts things at spots drawn from the seed
+  /// (sim::EpisodeOptions::random_placement); record_expert_episode's own expert does too.
+  bool random_placement = false;
   /// How often the arm starts away from home, over the table (sim::EpisodeOptions).
   double arm_start_probability = 0.0;
   /// End at the first success (policies); otherwise run until the driver finishes (the expert,

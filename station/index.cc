@@ -18,6 +18,7 @@
 
 #include "rescore.h"
 #include "sim/error.h"
+#include "sim/episode_start_json.h"
 #include "sim/progress_json.h"
 
 namespace tra::station {
@@ -26,7 +27,7 @@ namespace {
 namespace fs = std::filesystem;
 
 // bumped whenever the schema changes: an index of another version is rebuilt from the files
-constexpr int kSchemaVersion = 4;
+constexpr int kSchemaVersion = 5;
 // a temporary file touched more recently may be a write in progress in another process
 constexpr auto kTemporaryMinAge = std::chrono::seconds(60);
 constexpr std::size_t kMaxNoteBytes = 2000;
@@ -44,7 +45,7 @@ CREATE TABLE episodes (
   frame_width INTEGER NOT NULL, frame_height INTEGER NOT NULL, control_hz REAL NOT NULL,
   predicate_version INTEGER NOT NULL, recorded_score TEXT,
   file_inode INTEGER NOT NULL, file_mtime_ns INTEGER NOT NULL, file_bytes INTEGER NOT NULL,
-  scores_bytes INTEGER NOT NULL, suite_run TEXT NOT NULL
+  scores_bytes INTEGER NOT NULL, suite_run TEXT NOT NULL, start TEXT NOT NULL
 );
 CREATE INDEX episodes_by_start ON episodes (started_at DESC, id DESC);
 CREATE TABLE human_scores (
@@ -59,7 +60,7 @@ constexpr const char* kSelectRows = R"sql(
 SELECT e.id, e.scene, e.task, e.instruction, e.driver, e.checkpoint, e.kind, e.seed,
        e.started_at, e.wall_s, e.steps, e.success, e.partial, e.sub_goals, e.error,
        e.has_goal_image, e.cameras, e.frame_width, e.frame_height, e.control_hz,
-       e.predicate_version, e.recorded_score, e.conditioning, e.suite_run,
+       e.predicate_version, e.recorded_score, e.conditioning, e.suite_run, e.start,
        h.label, h.note, h.scorer, h.scored_at
 FROM episodes e
 LEFT JOIN human_scores h
@@ -222,6 +223,7 @@ sim::EpisodeSummary summary_from(const Statement& row) {
   }
   s.conditioning = row.text(22);
   s.suite_run = row.text(23);
+  s.start = nlohmann::json::parse(row.text(24)).get<sim::EpisodeSummary::Start>();
   return s;
 }
 
@@ -229,8 +231,8 @@ sim::EpisodeSummary summary_from(const Statement& row) {
 EpisodeRow row_from(const Statement& row, const fs::path& dir) {
   EpisodeRow out;
   out.summary = summary_from(row);
-  if (!row.is_null(24)) {
-    out.human = HumanScore{out.summary.id, row.text(24), row.text(25), row.text(26), row.text(27)};
+  if (!row.is_null(25)) {
+    out.human = HumanScore{out.summary.id, row.text(25), row.text(26), row.text(27), row.text(28)};
   }
   out.file = dir / (out.summary.id + ".h5");
   return out;
@@ -333,7 +335,7 @@ struct EpisodeIndex::Impl {
     statement(
         "INSERT OR REPLACE INTO episodes VALUES "
         "(?1, ?2, ?3, ?4, ?5, ?6, ?26, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17, ?18, "
-        "?19, ?20, ?24, ?25, ?21, ?22, ?23, 0, ?27)")
+        "?19, ?20, ?24, ?25, ?21, ?22, ?23, 0, ?27, ?28)")
         .bind_text(1, s.id)
         .bind_text(2, s.scene)
         .bind_text(3, s.task)
@@ -361,6 +363,7 @@ struct EpisodeIndex::Impl {
         .bind_optional_text(25, recorded_score)
         .bind_text(26, s.conditioning)
         .bind_text(27, s.suite_run)
+        .bind_text(28, nlohmann::json(s.start).dump())
         .run();
   }
 

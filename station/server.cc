@@ -22,6 +22,7 @@
 #include "jpeg.h"
 #include "live_view.h"
 #include "sim/error.h"
+#include "sim/episode_start_json.h"
 #include "sim/progress_json.h"
 #include "sim/scene.h"
 #include "sim/task.h"
@@ -275,7 +276,8 @@ json summary_json(const sim::EpisodeSummary& s) {
           {"has_goal_image", s.has_goal_image},
           {"cameras", s.cameras},
           {"frame_width", s.frame_width},
-          {"frame_height", s.frame_height}};
+          {"frame_height", s.frame_height},
+          {"start", s.start}};
 }
 
 json human_json(const HumanScore& h) {

@@ -29,6 +29,13 @@ if [ "$STAGING" = expert ]; then
   TAG="$TAG-sbe"
   STAGING_FLAGS=(--staged-by-expert)
 fi
+# PLACEMENT=random: the expert puts things down at spots drawn from the seed (station demos
+# --random-placement) rather than at the clearest, in folders and a RUNS tagged -rp
+PLACEMENT=${PLACEMENT:-clearest}
+if [ "$PLACEMENT" = random ]; then
+  TAG="$TAG-rp"
+  STAGING_FLAGS+=(--random-placement)
+fi
 DATA=${DATA:-/work/data}
 RUNS=${RUNS:-/work/runs/compositional$TAG}
 read -ra SCENES <<< "${SCENES:-drawer semantic_generalization dependency task_generalization}"

@@ -11,11 +11,15 @@ namespace {
 
 // EpisodeOptions::staged_by_expert: the expert does each staged task in turn; returns those whose
 // goal holds once it has finished them all. Throws SimulationError as World::step does.
-std::vector<std::string> stage_by_expert(World& world, const std::vector<std::string>& staged) {
+std::vector<std::string> stage_by_expert(World& world, const std::vector<std::string>& staged,
+                                         std::optional<std::uint64_t> placement_seed) {
   std::vector<TaskMonitor> monitors;
   for (const auto& id : staged) monitors.emplace_back(find_task(world.scene(), id), world);
-  for (const auto& monitor : monitors) {
-    ScriptedExpert expert(monitor.task().expert);
+  for (std::size_t i = 0; i < monitors.size(); ++i) {
+    const TaskMonitor& monitor = monitors[i];
+    ScriptedExpert expert(monitor.task().expert,
+                          placement_seed ? std::optional<std::uint64_t>(*placement_seed + 1 + i)
+                                         : std::nullopt);
     for (int step = 0; step < 4 * monitor.task().step_limit; ++step) {
       const Action action = expert.act(world);
       if (expert.finished()) break;
@@ -65,7 +69,10 @@ EpisodeResult run_episode(World& world, const Task& task, Driver& driver, std::u
   world.reset(seed, start_conditions.conditions);
   if (options.staged_by_expert && !result.staged_tasks.empty()) {
     try {
-      result.staged_tasks = stage_by_expert(world, result.staged_tasks);
+      result.staged_tasks =
+          stage_by_expert(world, result.staged_tasks,
+                          options.random_placement ? std::optional<std::uint64_t>(seed) : std::nullopt);
+      result.staged_by_expert = true;
     } catch (const SimulationError& e) {
       result.error = "setting up the staged start: " + std::string(e.what());
       result.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

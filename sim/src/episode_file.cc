@@ -20,6 +20,7 @@
 #include <nlohmann/json.hpp>
 
 #include "sim/error.h"
+#include "sim/episode_start_json.h"
 #include "sim/progress_json.h"
 
 namespace tra::sim {
@@ -328,6 +329,7 @@ void write_summary_attributes(const FileContext& ctx, hid_t demo, const EpisodeS
   write_attribute(ctx, demo, "frame_width", static_cast<std::int64_t>(s.frame_width));
   write_attribute(ctx, demo, "frame_height", static_cast<std::int64_t>(s.frame_height));
   write_attribute(ctx, demo, "control_hz", s.control_hz);
+  write_text_attribute(ctx, demo, "start", nlohmann::json(s.start).dump());
 }
 
 void write_demo(const FileContext& ctx, hid_t data, const std::string& name,
@@ -535,6 +537,14 @@ TaskProgress parse_progress(const FileContext& ctx, const std::string& text) {
   }
 }
 
+EpisodeSummary::Start parse_start(const FileContext& ctx, const std::string& text) {
+  try {
+    return nlohmann::json::parse(text).get<EpisodeSummary::Start>();
+  } catch (const nlohmann::json::exception& e) {
+    ctx.fail(std::string("attribute 'start': ") + e.what());
+  }
+}
+
 std::vector<std::string> parse_cameras(const FileContext& ctx, const std::string& text) {
   try {
     return nlohmann::json::parse(text).get<std::vector<std::string>>();
@@ -604,6 +614,8 @@ EpisodeSummary read_summary(const FileContext& ctx, hid_t demo) {
   s.frame_width = read_int_attribute(ctx, demo, "frame_width", 0, kMaxInt);
   s.frame_height = read_int_attribute(ctx, demo, "frame_height", 0, kMaxInt);
   s.control_hz = read_attribute<double>(ctx, demo, "control_hz");
+  // files written before episodes recorded their start have no such attribute
+  if (H5Aexists(demo, "start") > 0) s.start = parse_start(ctx, read_text_attribute(ctx, demo, "start"));
   return s;
 }
 
@@ -811,6 +823,9 @@ EpisodeSummary summarise_episode(const EpisodeResult& e, std::string kind,
   s.steps = e.steps;
   s.progress = e.progress;
   s.error = e.error;
+  s.start.staged_tasks = e.staged_tasks;
+  s.start.staged_by_expert = e.staged_by_expert;
+  s.start.arm_started_away = e.arm_started_away;
   return s;
 }
 

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <numbers>
+#include <random>
 
 #include "sim/error.h"
 
@@ -94,28 +95,37 @@ std::vector<Eigen::Vector2d> obstacles(const World& world, const std::string& mo
   return points;
 }
 
-// Of the candidate spots for `moving`'s grasp point, the one where its footprint, carried there
-// at its current yaw, keeps farthest from the obstacles: the first (the middle) unless another
-// is clearly freer.
+// a random spot keeps at least this far from what is already there
+constexpr double kRandomSpotClearanceM = 0.015;
+
+// Of the candidate spots for `moving`'s grasp point, where to put it down. Without `rng`, the one
+// where its footprint, carried there at its current yaw, keeps farthest from the obstacles: the
+// first (the middle) unless another is clearly freer. With `rng`, one drawn uniformly from those
+// that keep kRandomSpotClearanceM clear, or that clearest one when none does.
 Eigen::Vector3d clearest_spot(const World& world, const std::string& moving,
                               const std::vector<Eigen::Vector3d>& candidates,
-                              const std::vector<Eigen::Vector2d>& obstacles) {
+                              const std::vector<Eigen::Vector2d>& obstacles,
+                              std::mt19937_64* rng) {
   const Eigen::Vector2d grasp = world.site_position(moving + "_grasp").head<2>();
   const std::vector<Eigen::Vector2d> shape = footprint(world, moving);
   Eigen::Vector3d best = candidates.front();
   double best_clearance = -1.0;
+  std::vector<Eigen::Vector3d> clear;
   for (const auto& c : candidates) {
     double clearance = 1e9;
     for (const auto& p : shape) {
       const Eigen::Vector2d at = p - grasp + c.head<2>();
       for (const auto& q : obstacles) clearance = std::min(clearance, (q - at).norm());
     }
+    if (clearance >= kRandomSpotClearanceM) clear.push_back(c);
     if (clearance > best_clearance + 0.015) {
       best_clearance = clearance;
       best = c;
     }
   }
-  return best;
+  if (rng == nullptr || clear.empty()) return best;
+  const double u = static_cast<double>((*rng)() >> 11) * 0x1.0p-53;  // as World draws
+  return clear[std::min(clear.size() - 1, static_cast<std::size_t>(u * static_cast<double>(clear.size())))];
 }
 
 // a grid of spots around a centre, `steps` each way, `half_x` by `half_y` at most, the centre first
@@ -131,11 +141,12 @@ std::vector<Eigen::Vector3d> spots(const Eigen::Vector3d& centre, const Eigen::M
   return result;
 }
 
-// where in a region to put `moving` down: the candidate spot farthest from what is in it. In a
-// drawer only its front part, which is out of the cabinet when the drawer is open, counts.
+// where in a region to put `moving` down: the candidate spot farthest from what is in it, or a
+// clear one drawn with `rng`. In a drawer only its front part, which is out of the cabinet when
+// the drawer is open, counts.
 Eigen::Vector3d free_spot(const World& world, const World::SiteVolume& region,
                           const std::string& moving, const std::string& target,
-                          bool front_only) {
+                          bool front_only, std::mt19937_64* rng) {
   // in a container, spots stay within 0.6 of its radius, clear of the walls; on a surface they
   // reach farther out, for room beside what is already there
   const ObjectKind kind = world.scene().object(target).kind;
@@ -151,18 +162,20 @@ Eigen::Vector3d free_spot(const World& world, const World::SiteVolume& region,
     candidates = spots(region.center, region.rotation, region.half_size.x() * spread,
                        region.half_size.y() * spread, 2);
   }
-  return clearest_spot(world, moving, candidates, obstacles(world, moving, target, &region));
+  return clearest_spot(world, moving, candidates, obstacles(world, moving, target, &region), rng);
 }
 
-// where in a table area to put `moving` down: its middle, or a spot of it clearer of others
-Eigen::Vector3d free_spot(const World& world, const Area& area, const std::string& moving) {
+// where in a table area to put `moving` down: its middle, or a spot of it clearer of others, or
+// a clear one drawn with `rng`
+Eigen::Vector3d free_spot(const World& world, const Area& area, const std::string& moving,
+                          std::mt19937_64* rng) {
   constexpr double kMarginM = 0.015;
   const Eigen::Vector3d centre(0.5 * (area.x_m.lo + area.x_m.hi), 0.5 * (area.y_m.lo + area.y_m.hi),
                                0.0);
   const double hx = std::max(0.0, 0.5 * (area.x_m.hi - area.x_m.lo) - kMarginM);
   const double hy = std::max(0.0, 0.5 * (area.y_m.hi - area.y_m.lo) - kMarginM);
   return clearest_spot(world, moving, spots(centre, Eigen::Matrix3d::Identity(), hx, hy, 1),
-                       obstacles(world, moving, ""));
+                       obstacles(world, moving, ""), rng);
 }
 
 // How to pinch a cloth's corner element: centred on it, fingers closing along the grid's
@@ -197,6 +210,7 @@ EpisodeResult run_expert_episode(World& world, const Task& task, std::uint64_t s
   EpisodeOptions options;
   options.staged_start = start.staged_start;
   options.staged_by_expert = start.staged_by_expert;
+  options.random_placement = start.random_placement;
   options.arm_start_probability = start.arm_start_probability;
   options.stop_on_success = false;
   options.record = record;
@@ -224,8 +238,11 @@ Action HandoverDriver::act(const World& world) {
   return driver_.act(world);
 }
 
-ScriptedExpert::ScriptedExpert(std::vector<ExpertStep> plan) : plan_(std::move(plan)) {
+ScriptedExpert::ScriptedExpert(std::vector<ExpertStep> plan,
+                               std::optional<std::uint64_t> placement_seed)
+    : plan_(std::move(plan)) {
   if (plan_.empty()) throw InputError("scripted expert: the plan is empty");
+  if (placement_seed) placement_rng_.emplace(*placement_seed ^ 0x506c'6163'6553'706fULL);
 }
 
 std::string ScriptedExpert::phase() const {
@@ -239,7 +256,8 @@ std::string ScriptedExpert::phase() const {
 }
 
 std::vector<ScriptedExpert::Waypoint> ScriptedExpert::plan_primitive(const ExpertStep& s,
-                                                                     const World& world) const {
+                                                                     const World& world) {
+  std::mt19937_64* rng = placement_rng_ ? &*placement_rng_ : nullptr;
   std::vector<Waypoint> w;
   auto add = [&](Eigen::Vector3d p, double yaw, double gripper, std::string label,
                  double tolerance = 0.01, int hold = 0, int max_steps = 15) {
@@ -258,14 +276,14 @@ std::vector<ScriptedExpert::Waypoint> ScriptedExpert::plan_primitive(const Exper
       Eigen::Vector3d place;
       double support_z = kTableZ;
       if (s.area) {
-        place = free_spot(world, *s.area, s.object);
+        place = free_spot(world, *s.area, s.object, rng);
       } else if (world.scene().object(s.target).kind == ObjectKind::kCloth) {
         place = world.object_pose(s.target).position_m;
         for (const auto& p : world.cloth_points(s.target)) support_z = std::max(support_z, p.z());
       } else {
         const World::SiteVolume region = world.site_volume(s.target + "_region");
         place = free_spot(world, region, s.object, s.target,
-                          world.scene().object(s.target).kind == ObjectKind::kDrawer);
+                          world.scene().object(s.target).kind == ObjectKind::kDrawer, rng);
         support_z = region.center.z() - region.half_size.z();
       }
       const double place_z = support_z + height_above_support + 0.015;
@@ -421,7 +439,7 @@ std::vector<ScriptedExpert::Waypoint> ScriptedExpert::plan_primitive(const Exper
   return w;
 }
 
-std::vector<ScriptedExpert::Waypoint> ScriptedExpert::plan_next(const World& world) const {
+std::vector<ScriptedExpert::Waypoint> ScriptedExpert::plan_next(const World& world) {
   std::vector<Waypoint> w = plan_primitive(plan_[primitive_], world);
   if (primitive_ + 1 == plan_.size()) {
     // success needs the scene settled for a few steps: stay clear and still until it can be

@@ -44,6 +44,7 @@ EpisodeRecord make_record(const std::string& id, int steps, int width = 16, int 
   s.frame_width = width;
   s.frame_height = height;
   s.control_hz = 5.0;
+  s.start = {{"close_drawer", "put_mushroom_in_drawer"}, true, true, true, 0.01};
   for (int t = 0; t <= steps; ++t) {
     // values whose bits a decimal or float32 round trip would change
     r.states.push_back({{-0.0, std::bit_cast<double>(0x7ff8dead0000beefULL),
@@ -183,6 +184,7 @@ TEST_F(EpisodeFileTest, RoundTripKeepsEveryValueBitForBit) {
   EXPECT_EQ(s.frame_width, 16);
   EXPECT_EQ(s.frame_height, 12);
   EXPECT_EQ(s.control_hz, 5.0);
+  EXPECT_EQ(s.start, r.summary.start);
 
   const EpisodeSummary summary = read_episode_summary(dir_ / "ep-1.h5");
   EXPECT_EQ(summary.instruction, r.summary.instruction);
@@ -771,6 +773,30 @@ TEST_F(EpisodeFileTest, AnUnknownConditioningInAFileIsRejectedNamingTheFileAndTh
                                "or empty";
   EXPECT_EQ(input_error_of([&] { read_episode_summary(path); }), expected);
   EXPECT_EQ(input_error_of([&] { read_episode_file(path); }), expected);
+}
+
+TEST_F(EpisodeFileTest, AFileRecordedBeforeItsStartWasStoredReadsBackAsAnOrdinaryStart) {
+  const fs::path path = dir_ / "older.h5";
+  write_episode_file(make_record("older", 2), path);
+  edit_hdf5(path, [](hid_t file) {
+    EXPECT_GE(H5Adelete_by_name(file, "data/demo_0", "start", H5P_DEFAULT), 0);
+  });
+  EXPECT_EQ(read_episode_summary(path).start, EpisodeSummary::Start{});
+  EXPECT_EQ(read_episode_file(path).summary.start, EpisodeSummary::Start{});
+}
+
+TEST_F(EpisodeFileTest, AMalformedStartInAFileIsRejectedNamingTheFileAndTheAttribute) {
+  const fs::path path = dir_ / "start.h5";
+  write_episode_file(make_record("start", 2), path);
+  const std::string prefix = "episode file '" + path.string() + "': attribute 'start': ";
+  for (const std::string bad :
+       {"{", R"({"staged_tasks": [], "staged_by_expert": false, "random_placement": false, "arm_started_away": false})",
+        R"({"staged_tasks": "corn", "staged_by_expert": false, "random_placement": false, "arm_started_away": false, "action_noise_m": 0})",
+        R"({"staged_tasks": [], "staged_by_expert": false, "random_placement": false, "arm_started_away": false, "action_noise_m": -1})"}) {
+    set_demo_text_attribute(path, "start", bad);
+    const std::string error = input_error_of([&] { read_episode_summary(path); });
+    EXPECT_TRUE(error.starts_with(prefix)) << bad << ": " << error;
+  }
 }
 
 TEST(EpisodeId, NamesTheUtcMillisecondSceneTaskAndSeed) {

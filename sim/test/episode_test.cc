@@ -9,6 +9,13 @@
 namespace tra::sim {
 namespace {
 
+// holds the arm where it is, gripper open
+class StillDriver final : public Driver {
+ public:
+  Action act(const World&) override { return {0, 0, 0, 0, 0, 0, 1}; }
+  std::string name() const override { return "still"; }
+};
+
 class EpisodeTest : public ::testing::Test {
  protected:
   Scene scene_ = load_scene("drawer");
@@ -130,11 +137,7 @@ TEST(StagedByExpertTest, TheEpisodeStartsWhereTheStagedTasksDemonstrationEnds) {
     if (staged == std::vector<std::string>{"put_sushi_on_plate"}) break;
     ASSERT_LT(++seed, 200u) << "no start in 200 seeds stages the sushi alone";
   }
-  class Still final : public Driver {
-   public:
-    Action act(const World&) override { return {0, 0, 0, 0, 0, 0, 1}; }
-    std::string name() const override { return "still"; }
-  } still;
+  StillDriver still;
   World world(scene);
   EpisodeOptions options;
   options.staged_start = true;
@@ -158,6 +161,71 @@ TEST(StagedByExpertTest, TheEpisodeStartsWhereTheStagedTasksDemonstrationEnds) {
     world.step(e.actions[i]);
     ASSERT_EQ(world.save_state(), e.states[i + 1]) << "step " << i;
   }
+}
+
+// A placement seed draws where the expert puts the corn on the plate: spots that differ from seed
+// to seed, each a success, the same spot again for the same seed; without one it is the middle.
+TEST(ExpertPlacementSeed, DrawsAClearSpotPerSeedAndWithoutOnePutsItInTheMiddle) {
+  const Scene scene = load_scene("semantic_generalization");
+  const Task task = find_task(scene, "put_corn_on_plate");
+  World world(scene);
+  auto corn_from_plate = [&](std::optional<std::uint64_t> placement) {
+    ScriptedExpert expert(task.expert, placement);
+    EpisodeOptions options;
+    options.stop_on_success = false;
+    const EpisodeResult e = run_episode(world, task, expert, /*seed=*/7, options);
+    EXPECT_TRUE(e.progress.success) << (placement ? *placement : 0);
+    return Eigen::Vector2d(
+        (world.object_pose("corn").position_m - world.object_pose("plate").position_m).head<2>());
+  };
+  EXPECT_LT(corn_from_plate(std::nullopt).norm(), 0.01);
+  std::vector<Eigen::Vector2d> drawn;
+  for (std::uint64_t placement = 0; placement < 6; ++placement) {
+    drawn.push_back(corn_from_plate(placement));
+  }
+  EXPECT_LT((corn_from_plate(3) - drawn[3]).norm(), 1e-9) << "the same seed, the same spot";
+  int away_from_middle = 0, distinct = 0;
+  for (std::size_t i = 0; i < drawn.size(); ++i) {
+    away_from_middle += drawn[i].norm() > 0.02 ? 1 : 0;
+    bool seen = false;
+    for (std::size_t j = 0; j < i; ++j) seen = seen || (drawn[i] - drawn[j]).norm() < 0.01;
+    distinct += seen ? 0 : 1;
+  }
+  EXPECT_GE(away_from_middle, 3);
+  EXPECT_GE(distinct, 3);
+}
+
+// With random placement the expert that stages the sushi puts it where the seed says, and the
+// episode records nothing of it but its start
+TEST(StagedByExpertTest, RandomPlacementMovesWhereTheStagedObjectLies) {
+  const Scene scene = load_scene("semantic_generalization");
+  const Task task = find_task(scene, "put_corn_on_plate");
+  const std::vector<Task> tasks = load_tasks(scene);
+  StillDriver still;
+  World world(scene);
+  int moved = 0, staged = 0;
+  for (std::uint64_t seed = 0; seed < 300 && staged < 4; ++seed) {
+    if (episode_start(scene, task, tasks, seed, true).staged_tasks !=
+        std::vector<std::string>{"put_sushi_on_plate"}) {
+      continue;
+    }
+    ++staged;
+    EpisodeOptions options;
+    options.staged_by_expert = true;
+    options.step_limit = 1;
+    auto sushi_from_plate = [&](bool random) {
+      options.random_placement = random;
+      const EpisodeResult e = run_episode(world, task, still, seed, options);
+      EXPECT_EQ(e.staged_tasks, std::vector<std::string>{"put_sushi_on_plate"}) << seed;
+      world.restore_state(e.states.front());
+      return Eigen::Vector2d(
+          (world.object_pose("sushi").position_m - world.object_pose("plate").position_m).head<2>());
+    };
+    EXPECT_LT(sushi_from_plate(false).norm(), 0.01) << "seed " << seed;
+    moved += sushi_from_plate(true).norm() > 0.02 ? 1 : 0;
+  }
+  ASSERT_EQ(staged, 4) << "too few starts stage the sushi alone";
+  EXPECT_GE(moved, 2);
 }
 
 // In the dependency scene the expert takes the mushroom out of a drawer that the staged task's

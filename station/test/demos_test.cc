@@ -144,6 +144,8 @@ TEST(ExpertRecording, NoiseMovesTheStatesButRecordsTheExpertsOwnActions) {
   EXPECT_TRUE(s.cameras.empty());
   EXPECT_EQ(s.frame_width, 0);
   EXPECT_TRUE(noisy.frames.empty());
+  EXPECT_EQ(s.start.action_noise_m, 0.01) << "the record says how its states were perturbed";
+  EXPECT_EQ(clean.summary.start, sim::EpisodeSummary::Start{});
   ASSERT_EQ(noisy.actions.size(), static_cast<std::size_t>(s.steps));
   ASSERT_EQ(noisy.states.size(), noisy.actions.size() + 1);
   EXPECT_NO_THROW(sim::validate_episode_record(noisy));
@@ -189,6 +191,10 @@ TEST(ExpertRecording, AStagedStartBeginsWithAnotherTasksGoalMetAndIsStillSolved)
   EXPECT_EQ(world.save_state(), staged.states.front());
   EXPECT_TRUE(staged.summary.progress.success);
   EXPECT_NO_THROW(sim::validate_episode_record(staged));
+  EXPECT_EQ(staged.summary.start.staged_tasks,
+            sim::episode_start(scene, task, tasks, seed, true).staged_tasks);
+  EXPECT_FALSE(staged.summary.start.staged_by_expert);
+  EXPECT_TRUE(ordinary.summary.start.staged_tasks.empty());
 }
 
 TEST(ExpertRecording, RefusesBadNoiseAndFramesWithoutARenderer) {

@@ -36,6 +36,7 @@ sim::EpisodeSummary write_episode(const fs::path& dir, const std::string& id,
   s.started_at = started_at;
   s.steps = 2;
   s.progress = {success, success ? 1.0 : 0.5, {{"a", true, ""}, {"b", success, ""}}};
+  if (task == "close_drawer") s.start = {{"put_mushroom_in_drawer"}, true, false, false, 0.005};
   r.states.assign(3, sim::WorldState{{1.0, 2.0}});
   r.actions.assign(2, sim::Action{});
   r.proprio.assign(3, sim::Proprio{});
@@ -101,6 +102,8 @@ TEST_F(IndexTest, AddsListsFiltersAndFindsEpisodesNewestFirst) {
   ASSERT_EQ(row->summary.progress.sub_goals.size(), 2u);
   EXPECT_EQ(row->summary.progress.sub_goals[1].description, "b");
   EXPECT_FALSE(row->summary.progress.sub_goals[1].met);
+  EXPECT_EQ(row->summary.start, (sim::EpisodeSummary::Start{{"put_mushroom_in_drawer"}, true, false, false, 0.005}));
+  EXPECT_EQ(index.find("a")->summary.start, sim::EpisodeSummary::Start{});
   EXPECT_EQ(row->file, dir_ / "b.h5");
   EXPECT_FALSE(row->human.has_value());
   EXPECT_FALSE(index.find("zzz").has_value());

@@ -44,6 +44,9 @@ struct EpisodeOptions {
   /// arm_start_probability does not apply). A staged task whose goal the expert does not reach
   /// is left out of EpisodeResult::staged_tasks.
   bool staged_by_expert = false;
+  /// Whether the expert that sets staged goals up puts things down at spots drawn from the seed
+  /// (ScriptedExpert's placement seed) rather than at the clearest spot.
+  bool random_placement = false;
   /// How often the arm starts away from home, over the table (draw_arm_start), as the end of
   /// another task's demonstration leaves it; 0 (the default) always starts it at home.
   double arm_start_probability = 0.0;
@@ -64,6 +67,8 @@ struct EpisodeResult {
   std::uint64_t seed = 0;
   /// The tasks whose goals the start set up (EpisodeStart::staged_tasks); empty if none.
   std::vector<std::string> staged_tasks;
+  /// Whether the expert set the staged goals up (EpisodeOptions::staged_by_expert).
+  bool staged_by_expert = false;
   /// Whether the arm started away from home (EpisodeOptions::arm_start_probability).
   bool arm_started_away = false;
   int steps = 0;

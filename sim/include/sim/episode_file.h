@@ -65,6 +65,25 @@ struct EpisodeSummary {
   int frame_width = 0, frame_height = 0;
   /// Control steps per second of the world that ran the episode (stored in env_args).
   double control_hz = 5.0;
+  /// How the episode's start was drawn and its actions executed. Files recorded before the
+  /// attribute existed read back as an ordinary start without noise.
+  struct Start {
+    /// The tasks whose goals a staged start set up (sim/staged_start.h); empty if none.
+    std::vector<std::string> staged_tasks;
+    /// Whether the scripted expert set them up by doing those tasks
+    /// (EpisodeOptions::staged_by_expert) rather than by placing their objects.
+    bool staged_by_expert = false;
+    /// Whether the scripted expert, staging or demonstrating, put things down at spots drawn
+    /// from the seed (station demos --random-placement) rather than at the clearest spot.
+    bool random_placement = false;
+    /// Whether the arm started away from home (EpisodeOptions::arm_start_probability).
+    bool arm_started_away = false;
+    /// The DART noise the world executed the recorded actions with (station demos --noise),
+    /// metres of standard deviation per axis; 0 when the actions ran as recorded.
+    double action_noise_m = 0.0;
+    bool operator==(const Start&) const = default;
+  };
+  Start start;
 };
 
 /// A recorded episode: the summary plus its trajectory. With T = summary.steps:

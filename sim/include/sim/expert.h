@@ -1,6 +1,8 @@
 #pragma once
 
+#include <cstdint>
 #include <optional>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -14,7 +16,13 @@ namespace tra::sim {
 /// starts. Produces only in-range actions.
 class ScriptedExpert final : public Driver {
  public:
-  explicit ScriptedExpert(std::vector<ExpertStep> plan);
+  /// With a placement seed, where a pick and place puts its object down (in a container, on a
+  /// surface, in a table area) is drawn from a generator seeded with it, uniformly among the
+  /// candidate spots that keep 1.5 cm clear of what is there already; without one it is the
+  /// clearest spot, the middle unless another is clearly freer. The drawn spot makes the place a
+  /// demonstration ends at a function of its goal alone, not of the order things were put there.
+  explicit ScriptedExpert(std::vector<ExpertStep> plan,
+                          std::optional<std::uint64_t> placement_seed = std::nullopt);
   Action act(const World& world) override;
   bool finished() const override { return finished_; }
   std::string name() const override { return "expert"; }
@@ -33,11 +41,13 @@ class ScriptedExpert final : public Driver {
     double max_move_m = 1.0;  ///< per step, below the action limit
     bool stay = false;        ///< hold still wherever the arm is, for hold_steps
   };
-  std::vector<Waypoint> plan_primitive(const ExpertStep& step, const World& world) const;
+  // planned when the primitive starts; drawing a placement advances placement_rng_
+  std::vector<Waypoint> plan_primitive(const ExpertStep& step, const World& world);
   // the current primitive's waypoints; after the last one, a wait for the scene to settle
-  std::vector<Waypoint> plan_next(const World& world) const;
+  std::vector<Waypoint> plan_next(const World& world);
 
   std::vector<ExpertStep> plan_;
+  std::optional<std::mt19937_64> placement_rng_;
   std::size_t primitive_ = 0;
   std::vector<Waypoint> waypoints_;
   std::size_t waypoint_ = 0;
@@ -69,8 +79,9 @@ class HandoverDriver final : public Driver {
 /// Runs `task`'s scripted expert from `seed` over its whole plan (not stopping at the first
 /// success: the plan ends once the scene has settled), keeping the trajectory when `record`.
 /// Leaves `world` in the episode's final state, e.g. a task's goal state. The episode starts as
-/// `start` says (its staged_start, staged_by_expert and arm_start_probability; nothing else of it
-/// is used), so that the goal of a staged start comes from that same start.
+/// `start` says (its staged_start, staged_by_expert, random_placement and arm_start_probability;
+/// nothing else of it is used), so that the goal of a staged start comes from that same start.
+/// The expert of `task` itself puts things at the clearest spot.
 EpisodeResult run_expert_episode(World& world, const Task& task, std::uint64_t seed,
                                  bool record = true, const EpisodeOptions& start = {});
 
