@@ -109,6 +109,19 @@ export interface HumanScore {
   scored_at: string;
 }
 
+/** How an episode started: a staged start's tasks, an arm start, DART noise. */
+export interface EpisodeStart {
+  /** Tasks whose goals the start set up; empty for an ordinary start. */
+  staged_tasks: string[];
+  /** The scripted expert set them up by doing those tasks, rather than by placing objects. */
+  staged_by_expert: boolean;
+  /** The expert put things down at spots drawn from the seed. */
+  random_placement: boolean;
+  arm_started_away: boolean;
+  /** Metres of DART noise the recorded actions were executed with; 0 for none. */
+  action_noise_m: number;
+}
+
 /** An episode as `GET /api/episodes` lists it. */
 export interface EpisodeSummary {
   id: string;
@@ -138,6 +151,8 @@ export interface EpisodeSummary {
   cameras: string[];
   frame_width: number;
   frame_height: number;
+  /** How the episode started and its actions ran (episode file attribute `start`). */
+  start: EpisodeStart;
   human: HumanScore | null;
 }
 

@@ -5,6 +5,7 @@
 import {
   type EpisodeDetail,
   type EpisodeList,
+  type EpisodeStart,
   type EpisodeSummary,
   type HumanScore,
   type Scene,
@@ -253,6 +254,18 @@ async function select(id: string): Promise<void> {
   }
 }
 
+// " · staged: put_sushi_on_plate (by the expert) · arm started away · noise 0.01 m", or ""
+function startText(start: EpisodeStart): string {
+  const parts: string[] = [];
+  if (start.staged_tasks.length > 0) {
+    parts.push(`staged: ${start.staged_tasks.join(", ")}${start.staged_by_expert ? " (by the expert)" : ""}`);
+  }
+  if (start.random_placement) parts.push("random placement");
+  if (start.arm_started_away) parts.push("arm started away");
+  if (start.action_noise_m > 0) parts.push(`noise ${start.action_noise_m} m`);
+  return parts.map((p) => ` · ${p}`).join("");
+}
+
 function renderDetail(ep: EpisodeDetail): void {
   ui.detailEmpty.hidden = true;
   ui.detailBody.hidden = false;
@@ -262,7 +275,8 @@ function renderDetail(ep: EpisodeDetail): void {
   ui.meta.textContent =
     `${ep.id} · ${ep.driver}${ep.conditioning ? ` (${ep.conditioning})` : ""} ${ep.kind}` +
     `${ep.suite_run ? ` of run ${ep.suite_run}` : ""} · seed ${ep.seed} · ` +
-    `${fmtTime(ep.started_at)} · ${ep.steps} steps in ${fmt(ep.wall_s, 1)} s`;
+    `${fmtTime(ep.started_at)} · ${ep.steps} steps in ${fmt(ep.wall_s, 1)} s` +
+    startText(ep.start);
   ui.error.hidden = !ep.error;
   ui.error.textContent = ep.error ? `error: ${ep.error}` : "";
   const base = `/api/episodes/${encodeURIComponent(ep.id)}`;
