@@ -36,7 +36,7 @@ const std::map<std::string, Command>& commands() {
       {"rescore", {run_rescore, "score recorded episodes again with today's predicates, beside the recorded score: [--recordings DIR] [--scene S] [--task T]"}},
       {"bench-stream", {run_bench_stream, "frames per second to 1 and 8 viewers, key-to-motion latency, as JSON"}},
       {"train", {run_train, "train a policy on recorded demos: --method tra|grif|gcbc|lcbc|awr [--mode state|pixels] --data DIR --steps N --out CKPT [--resume] [--holdout F]"}},
-      {"policy-eval", {run_policy_eval, "a policy's success on single-step tasks from unseen seeds: --policy CKPT [--conditioning language|goal|both] [--seeds N] [--video DIR] [--staged-starts [--staged-by-expert]] [--expert-stages K]"}},
+      {"policy-eval", {run_policy_eval, "a policy's success on single-step tasks from unseen seeds: --policy CKPT [--conditioning language|goal|both] [--seeds N] [--video DIR] [--staged-starts [--staged-by-expert [--random-placement]]] [--expert-stages K]"}},
       {"eval", {run_eval, "an evaluation suite in worker processes, every episode recorded, the paper's table with Wilson intervals and Fisher tests: --suite compositional|one-step|training|SCENE:TASK,... --policy CKPT... --out DIR [--conditioning language|goal|both] [--seeds A-B | --episodes-per-task N] [--workers W] [--instructions task|paraphrases|FILE] [--goal-images FILE] [--video policy|hq|none] [--recordings STORE] [--resume]"}},
       {"eval-table", {run_eval_table, "one table of several eval runs, each episode counted once: --run DIR [--run DIR ...] --out DIR"}},
       {"serve", {run_serve, "the live station: [--scene S] [--port P] [--token T] [--recordings DIR] [--policy CKPT]..."}},

@@ -189,7 +189,7 @@ int run_policy_eval(int argc, char** argv) {
   Args args(argc, argv, 2,
             {"policy", "tasks", "seeds", "seed-start", "conditioning", "json", "video", "threads",
              "trace", "expert-stages"},
-            {"staged-starts", "staged-by-expert"});
+            {"staged-starts", "staged-by-expert", "random-placement"});
   const fs::path checkpoint = args.text("policy");
   auto policy = policy::Policy::load(checkpoint);
   const policy::CheckpointInfo& info = policy->info();
@@ -227,14 +227,21 @@ int run_policy_eval(int argc, char** argv) {
   sim::EpisodeOptions start;
   start.staged_start = args.on("staged-starts");
   start.staged_by_expert = args.on("staged-by-expert");
+  start.random_placement = args.on("random-placement");
+  // every task found, and --expert-stages checked against each, before any episode runs
+  std::vector<sim::Task> tasks;
+  for (const auto& id : task_ids) {
+    tasks.push_back(sim::find_task(scene, id));
+    sim::HandoverDriver(tasks.back(), expert_stages, *policy);
+  }
 
   sim::World world(scene);
   std::unique_ptr<sim::Renderer> renderer;
   nlohmann::json table = nlohmann::json::array();
   std::printf("%-28s %-9s %8s %8s %7s  %s\n", "task", "cond", "success", "partial", "steps",
               "failures (pick and place: never lifted / lifted; stalled at the end)");
-  for (const auto& id : task_ids) {
-    const sim::Task task = sim::find_task(scene, id);
+  for (const sim::Task& task : tasks) {
+    const std::string& id = task.id;
     for (const auto& conditioning : conditionings) {
       int successes = 0, never_lifted = 0, lifted = 0, stalled = 0;
       double partial = 0, steps = 0;

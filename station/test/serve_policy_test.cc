@@ -341,6 +341,8 @@ TEST_F(ServePolicyTest, PolicyEvalSortsItsFailuresAndTracesEveryStep) {
   EXPECT_NE(one_stage_output.find("task 'open_drawer' has 1, so none would be left to"),
             std::string::npos)
       << one_stage_output;
+  EXPECT_EQ(one_stage_output.find("failures (pick and place"), std::string::npos)
+      << "refused before any episode ran: " << one_stage_output;
 }
 
 TEST_F(ServePolicyTest, LanguageAndGoalConditionedEpisodesAreRecorded) {
