@@ -162,7 +162,7 @@ int run_demos(int argc, char** argv) {
   Args args(argc, argv, 2,
             {"scene", "task", "tasks", "episodes", "episodes-per-task", "out", "seed-start", "size",
              "egl", "workers", "noise", "cameras", "seed-stride", "arm-starts"},
-            {"no-frames", "staged-starts", "staged-by-expert", "random-placement"});
+            {"no-frames", "staged-starts", "staged-by-expert", "random-placement", "resume"});
   if (args.has("episodes") && args.has("episodes-per-task")) {
     throw std::invalid_argument("--episodes and --episodes-per-task are one setting: give one");
   }
@@ -177,6 +177,7 @@ int run_demos(int argc, char** argv) {
   plan.recording.staged_start = args.on("staged-starts");
   plan.recording.staged_by_expert = args.on("staged-by-expert");
   plan.recording.random_placement = args.on("random-placement");
+  plan.resume = args.on("resume");
   if (args.has("arm-starts")) {
     plan.recording.arm_start_probability =
         parse_real_flag("arm-starts", args.text("arm-starts"), 0.0, 1.0, "a probability in [0, 1]");
@@ -216,7 +217,7 @@ int run_demos(int argc, char** argv) {
                     e.progress.success, e.progress.partial,
                     e.error ? ("  error: " + *e.error).c_str() : "");
         std::fflush(stdout);
-        progress.update(so_far.episodes, so_far.successes);
+        progress.update(so_far.episodes, so_far.successes, so_far.resumed);
       });
   progress.finish();
   if (counts.tasks.size() > 1) {

@@ -10,6 +10,7 @@
 #include <limits>
 #include <memory>
 #include <mutex>
+#include <map>
 #include <set>
 #include <stdexcept>
 #include <thread>
@@ -180,6 +181,21 @@ DemoCounts record_demos(const sim::Scene& scene, const DemoPlan& plan, EpisodeIn
                                 " seeds of each task; give 0 or at least " +
                                 std::to_string(plan.episodes_per_task));
   }
+  // --resume: what the folder holds already, by task and seed
+  std::map<std::pair<std::string, std::uint64_t>, bool> recorded;
+  if (plan.resume) {
+    EpisodeFilter filter;
+    filter.scene = scene.name;
+    filter.driver = "expert";
+    filter.kind = "demo";
+    for (filter.offset = 0;; filter.offset += filter.limit) {
+      const std::vector<EpisodeRow> rows = index.list(filter);
+      for (const auto& row : rows) {
+        recorded[{row.summary.task, row.summary.seed}] = row.summary.progress.success;
+      }
+      if (static_cast<int>(rows.size()) < filter.limit) break;
+    }
+  }
   for (std::size_t t = 0; t < plan.tasks.size(); ++t) {
     if (plan.tasks[t].scene != scene.name) {
       throw std::invalid_argument("record_demos: task '" + plan.tasks[t].id +
@@ -188,9 +204,20 @@ DemoCounts record_demos(const sim::Scene& scene, const DemoPlan& plan, EpisodeIn
     }
     counts.tasks.push_back({plan.tasks[t].id, 0, 0});
     for (int i = 0; i < plan.episodes_per_task; ++i) {
-      items.push_back({t, plan.first_seed + t * plan.seed_stride + static_cast<std::uint64_t>(i)});
+      const std::uint64_t seed = plan.first_seed + t * plan.seed_stride + static_cast<std::uint64_t>(i);
+      const auto done = recorded.find({plan.tasks[t].id, seed});
+      if (done == recorded.end()) {
+        items.push_back({t, seed});
+        continue;
+      }
+      ++counts.tasks[t].episodes;
+      ++counts.episodes;
+      ++counts.resumed;
+      counts.tasks[t].successes += done->second ? 1 : 0;
+      counts.successes += done->second ? 1 : 0;
     }
   }
+  if (items.empty()) return counts;
 
   // every worker's World and Renderer are made here, one after another: loading a model is not
   // promised to be thread-safe, and a Renderer may be used from a thread other than its maker's
@@ -251,7 +278,7 @@ DemoCounts record_demos(const sim::Scene& scene, const DemoPlan& plan, EpisodeIn
 DemoProgress::DemoProgress(std::FILE* out, int total, bool in_place)
     : out_(out), total_(total), in_place_(in_place), started_s_(steady_seconds()) {}
 
-std::string DemoProgress::line(int done, int total, int successes, double elapsed_s) {
+std::string DemoProgress::line(int done, int total, int successes, double elapsed_s, int resumed) {
   constexpr int kBarWidth = 20;
   const int filled = total > 0 ? kBarWidth * done / total : kBarWidth;
   const std::string bar = std::string(static_cast<std::size_t>(filled), '#') +
@@ -261,7 +288,7 @@ std::string DemoProgress::line(int done, int total, int successes, double elapse
     std::snprintf(text, sizeof text, "demos %d/%d [%s] --%% successful, -- episodes/s, ETA --",
                   done, total, bar.c_str());
   } else {
-    const double rate = elapsed_s > 0.0 ? done / elapsed_s : 0.0;
+    const double rate = elapsed_s > 0.0 ? (done - resumed) / elapsed_s : 0.0;
     const std::string eta = rate > 0.0 ? format_duration((total - done) / rate) : "--";
     std::snprintf(text, sizeof text, "demos %d/%d [%s] %.0f%% successful, %.2f episodes/s, ETA %s",
                   done, total, bar.c_str(), 100.0 * successes / done, rate, eta.c_str());
@@ -269,10 +296,10 @@ std::string DemoProgress::line(int done, int total, int successes, double elapse
   return text;
 }
 
-void DemoProgress::update(int done, int successes) {
+void DemoProgress::update(int done, int successes, int resumed) {
   done_ = done;
   successes_ = successes;
-  const std::string text = line(done, total_, successes, steady_seconds() - started_s_);
+  const std::string text = line(done, total_, successes, steady_seconds() - started_s_, resumed);
   if (in_place_) {
     std::fprintf(out_, "\r%s\033[K", text.c_str());
     drawn_ = true;

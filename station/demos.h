@@ -47,6 +47,10 @@ struct DemoPlan {
   /// How each episode is recorded; empty cameras record no frames and create no renderer.
   ExpertRecordingOptions recording;
   sim::RendererOptions renderer;
+  /// Go on with an interrupted run: skip the (task, seed) items of which the index already holds
+  /// an expert demo of the scene, and count those in the returned totals. It takes the recording
+  /// options to be the ones the folder was begun with.
+  bool resume = false;
 };
 
 /// Episodes and successes so far, in total and per task (in the plan's task order).
@@ -59,6 +63,8 @@ struct DemoCounts {
   std::vector<Task> tasks;
   int episodes = 0;
   int successes = 0;
+  /// Of `episodes`, those a resumed run found recorded already.
+  int resumed = 0;
 };
 
 /// Called in record_demos' thread after an episode's file is written and indexed.
@@ -73,7 +79,8 @@ using DemoWritten =
 /// episodes finish, with `on_written` called after each. Failed expert episodes are recorded
 /// too. Throws std::invalid_argument for an empty plan, a task of another scene or fewer than
 /// one episode or worker; an error in a worker (or in writing) stops the run and is rethrown
-/// here once every worker has stopped, leaving the episodes written so far in place.
+/// here once every worker has stopped, leaving the episodes written so far in place, for a run
+/// with `resume` to go on from.
 DemoCounts record_demos(const sim::Scene& scene, const DemoPlan& plan, EpisodeIndex& index,
                         const DemoWritten& on_written = {});
 
@@ -83,15 +90,16 @@ DemoCounts record_demos(const sim::Scene& scene, const DemoPlan& plan, EpisodeIn
 class DemoProgress final {
  public:
   DemoProgress(std::FILE* out, int total, bool in_place);
-  /// Notes the counts after another finished episode and draws as described above.
-  void update(int done, int successes);
+  /// Notes the counts after another finished episode and draws as described above. `resumed`
+  /// of `done` were recorded before this run began; the rate and time left leave them out.
+  void update(int done, int successes, int resumed = 0);
   /// Wipes an in-place bar so that other output can be written to the terminal; the next
   /// update() draws it again. Does nothing otherwise.
   void clear();
   /// Ends the bar: a last line with the totals and the elapsed time.
   void finish();
   /// The text of one bar (no '\r' or newline).
-  static std::string line(int done, int total, int successes, double elapsed_s);
+  static std::string line(int done, int total, int successes, double elapsed_s, int resumed = 0);
 
  private:
   std::FILE* out_;

@@ -1,8 +1,8 @@
 #!/bin/bash
 # The compositional experiment of policy/RESULTS.md: state-mode single-step demonstrations of the
 # four scenes of the paper's table, then every method trained on them. Safe to run again after an
-# interruption: a finished data folder carries `.done` (an unfinished one is recorded again), and
-# training goes on from its checkpoint with --resume.
+# interruption: a finished data folder carries `.done` (an unfinished one goes on with `station
+# demos --resume`), and training goes on from its checkpoint with --resume.
 #
 #   STATION=build/station/station policy/experiments/compositional.sh data
 #   STATION=... policy/experiments/compositional.sh train "tra lcbc gcbc grif awr" "0"
@@ -60,11 +60,10 @@ demos() {  # folder scene episodes-per-task seed-start [flags]
   local out=$DATA/$1 scene=$2 n=$3 start=$4
   shift 4
   [ -f "$out/.done" ] && return 0
-  rm -rf "$out"
   echo "demos $out ($scene, $n a task)"
   "$STATION" demos --scene "$scene" --tasks training --episodes-per-task "$n" \
     --seed-start "$start" --seed-stride 100000 --staged-starts "${STAGING_FLAGS[@]}" --no-frames --workers 2 "$@" \
-    --out "$out" > "$out.log" 2>&1
+    --resume --out "$out" >> "$out.log" 2>&1
   touch "$out/.done"
 }
 

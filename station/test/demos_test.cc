@@ -105,6 +105,9 @@ TEST(DemoProgress, ReportsDoneSuccessRateSpeedAndTimeLeft) {
   EXPECT_EQ(DemoProgress::line(0, 10, 0, 0.0),
             "demos 0/10 [....................] --% successful, -- episodes/s, ETA --");
   EXPECT_NE(DemoProgress::line(1, 7201, 1, 1.0).find("ETA 2:00:00"), std::string::npos);
+  // a resumed run: 4 of the 5 done were there before it began, so 1 episode in 2 s
+  EXPECT_EQ(DemoProgress::line(5, 10, 4, 2.0, 4),
+            "demos 5/10 [##########..........] 80% successful, 0.50 episodes/s, ETA 0:10");
 }
 
 TEST(DemoProgress, PrintsALinePerTwentiethWhenNotOnATerminal) {
@@ -229,6 +232,18 @@ class RecordDemosTest : public ::testing::Test {
     return out;
   }
 
+  // state-only demos of the drawer's open and close tasks, seeds 100 apart per task
+  static DemoPlan open_and_close(const sim::Scene& drawer, int episodes_per_task,
+                                 std::uint64_t first_seed) {
+    DemoPlan plan;
+    plan.tasks = select_demo_tasks(drawer, std::nullopt, "open_drawer,close_drawer");
+    plan.episodes_per_task = episodes_per_task;
+    plan.first_seed = first_seed;
+    plan.seed_stride = 100;
+    plan.recording = state_only(0.0);
+    return plan;
+  }
+
   fs::path dir_ = fs::temp_directory_path() / ("tra_demos_test_" + std::to_string(::getpid()));
 };
 
@@ -268,12 +283,7 @@ TEST_F(RecordDemosTest, TheSameEpisodesWhateverTheNumberOfWorkers) {
 
 TEST_F(RecordDemosTest, ASeedStrideGivesEachTaskSeedsOfItsOwn) {
   const sim::Scene scene = sim::load_scene("drawer");
-  DemoPlan plan;
-  plan.tasks = select_demo_tasks(scene, std::nullopt, "open_drawer,close_drawer");
-  plan.episodes_per_task = 2;
-  plan.first_seed = 7;
-  plan.seed_stride = 100;
-  plan.recording = state_only(0.0);
+  DemoPlan plan = open_and_close(scene, 2, 7);
   EpisodeIndex index(dir_);
   record_demos(scene, plan, index, {});
   std::set<std::pair<std::string, std::uint64_t>> seeds;
@@ -290,6 +300,42 @@ TEST_F(RecordDemosTest, ASeedStrideGivesEachTaskSeedsOfItsOwn) {
               std::string::npos)
         << e.what();
   }
+}
+
+TEST_F(RecordDemosTest, AResumedRunRecordsOnlyTheSeedsNotInTheFolderYet) {
+  const sim::Scene scene = sim::load_scene("drawer");
+  DemoPlan plan = open_and_close(scene, 1, 11);
+  EpisodeIndex index(dir_);
+  record_demos(scene, plan, index, {});
+  const Trajectories first = read_folder(dir_);
+  ASSERT_EQ(first.size(), 2u);
+
+  plan.episodes_per_task = 3;
+  plan.resume = true;
+  std::vector<std::pair<std::string, std::uint64_t>> written;
+  const DemoCounts counts =
+      record_demos(scene, plan, index, [&](const sim::EpisodeSummary& e, const fs::path&, const DemoCounts& so) {
+        written.emplace_back(e.task, e.seed);
+        EXPECT_EQ(so.resumed, 2);
+        EXPECT_EQ(so.episodes, 2 + static_cast<int>(written.size()));
+      });
+  std::sort(written.begin(), written.end());
+  EXPECT_EQ(written, (std::vector<std::pair<std::string, std::uint64_t>>{
+                         {"close_drawer", 112}, {"close_drawer", 113}, {"open_drawer", 12}, {"open_drawer", 13}}));
+  EXPECT_EQ(counts.episodes, 6);
+  EXPECT_EQ(counts.resumed, 2);
+  for (const auto& t : counts.tasks) EXPECT_EQ(t.episodes, 3) << t.id;
+  EXPECT_EQ(index.list().size(), 6u) << "the first run's episodes are not recorded again";
+  const Trajectories all = read_folder(dir_);
+  for (const auto& [key, trajectory] : first) EXPECT_TRUE(all.at(key) == trajectory) << key.first;
+
+  // resuming a finished run records nothing
+  written.clear();
+  EXPECT_EQ(record_demos(scene, plan, index, [&](const sim::EpisodeSummary& e, const fs::path&,
+                                                 const DemoCounts&) { written.emplace_back(e.task, e.seed); })
+                .episodes,
+            6);
+  EXPECT_TRUE(written.empty());
 }
 
 TEST_F(RecordDemosTest, RefusesATaskOfAnotherScene) {
