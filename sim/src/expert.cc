@@ -6,6 +6,7 @@
 #include <random>
 
 #include "sim/error.h"
+#include "unit_draw.h"
 
 namespace tra::sim {
 namespace {
@@ -124,7 +125,7 @@ Eigen::Vector3d clearest_spot(const World& world, const std::string& moving,
     }
   }
   if (rng == nullptr || clear.empty()) return best;
-  const double u = static_cast<double>((*rng)() >> 11) * 0x1.0p-53;  // as World draws
+  const double u = unit_draw(*rng);
   return clear[std::min(clear.size() - 1, static_cast<std::size_t>(u * static_cast<double>(clear.size())))];
 }
 

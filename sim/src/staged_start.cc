@@ -7,6 +7,7 @@
 #include <set>
 
 #include "sim/error.h"
+#include "unit_draw.h"
 
 namespace tra::sim {
 namespace {
@@ -82,9 +83,6 @@ std::set<std::string> named_by(const Task& task, const Scene& scene) {
   return names;
 }
 
-// uniform in [0, 1) from the top 53 bits, as World draws: the same on every platform
-double unit(std::mt19937_64& rng) { return static_cast<double>(rng() >> 11) * 0x1.0p-53; }
-
 // the staged-start stream of a seed, apart from the World's draws from the seed itself
 constexpr std::uint64_t kStagedStream = 0x5374616765645374ULL;  // "StagedSt"
 
@@ -128,15 +126,15 @@ EpisodeStart episode_start(const Scene& scene, const Task& task,
   EpisodeStart start{task.start, {}};
   if (!staged || scene.staged_starts.probability <= 0.0) return start;
   std::mt19937_64 rng(seed ^ kStagedStream);
-  if (unit(rng) >= scene.staged_starts.probability) return start;
+  if (unit_draw(rng) >= scene.staged_starts.probability) return start;
   std::vector<const Task*> goals = stageable_goals(scene, task, scene_tasks);
   if (goals.empty()) return start;
 
   // how many, then which: the goals in a drawn order, each taken unless it moves something
   // one taken before it moves (an object has one place; a drawer one opening)
-  const int wanted = 1 + static_cast<int>(unit(rng) * scene.staged_starts.max_goals);
+  const int wanted = 1 + static_cast<int>(unit_draw(rng) * scene.staged_starts.max_goals);
   for (std::size_t i = goals.size() - 1; i > 0; --i) {
-    std::swap(goals[i], goals[static_cast<std::size_t>(unit(rng) * static_cast<double>(i + 1))]);
+    std::swap(goals[i], goals[static_cast<std::size_t>(unit_draw(rng) * static_cast<double>(i + 1))]);
   }
   std::set<std::string> moved;
   // what is to lie on each surface or cloth (in footprint radii, m): things on a surface must

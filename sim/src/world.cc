@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "sim/error.h"
+#include "unit_draw.h"
 
 namespace tra::sim {
 namespace {
@@ -21,10 +22,9 @@ constexpr double kStateVersion = 1.0;
 using Vector6d = Eigen::Matrix<double, 6, 1>;
 using Matrix6d = Eigen::Matrix<double, 6, 6>;
 
-// uniform in [lo, hi] from the top 53 bits: identical on every platform, unlike <random>'s
+// uniform in [lo, hi], identical on every platform
 double uniform(std::mt19937_64& rng, const Range& range) {
-  const double unit = static_cast<double>(rng() >> 11) * 0x1.0p-53;
-  return range.lo + (range.hi - range.lo) * unit;
+  return range.lo + (range.hi - range.lo) * unit_draw(rng);
 }
 
 Eigen::Vector3d vec3(const mjtNum* p) { return {p[0], p[1], p[2]}; }
