@@ -45,7 +45,7 @@ int run_train(int argc, char** argv) {
              "lr", "lr-schedule", "warmup", "alpha", "alpha-task", "gamma", "latent", "hidden", "seed",
              "threads", "per-episode", "checkpoint-every", "log-every", "holdout", "image-size",
              "weight-decay", "state-noise"},
-            {"resume", "include-failed", "head-features", "film"});
+            {"resume", "include-failed", "head-features", "film", "head-remaining"});
   policy::TrainConfig config;
   config.method = policy::parse_method(args.text("method", "tra"));
   config.mode = policy::parse_observation_mode(args.text("mode", "state"));
@@ -64,6 +64,7 @@ int run_train(int argc, char** argv) {
   config.state_noise = real_flag(args, "state-noise", config.state_noise, 0.0, 10.0);
   config.head_features = args.on("head-features");
   config.film = args.on("film");
+  config.head_remaining = args.on("head-remaining");
   config.seed = static_cast<std::uint64_t>(args.integer("seed", 0));
   config.threads = static_cast<int>(args.integer("threads", config.threads, 1, 256));
   config.per_episode = static_cast<int>(args.integer("per-episode", config.per_episode, 1, 1 << 16));

@@ -74,12 +74,20 @@ TEST_F(TrainerTest, LoadsEveryDemoWithObservationsOfTheScenesLayout) {
   EXPECT_THROW(Dataset::load({dir_ / "nowhere"}), std::invalid_argument);
 }
 
-// The head as the paper has it, and with FiLM conditioning and the observation's features.
+// The head as the paper has it; with FiLM conditioning and the observation's features; and
+// reading what is left of z.
 std::vector<TrainConfig> head_variants(TrainConfig plain) {
   TrainConfig conditioned = plain;
   conditioned.film = true;
   conditioned.head_features = true;
-  return {plain, conditioned};
+  TrainConfig remaining = plain;
+  remaining.head_remaining = true;
+  return {plain, conditioned, remaining};
+}
+
+std::string head_name(const TrainConfig& config) {
+  if (config.head_remaining) return "head reading z - psi(s)";
+  return config.film ? "film + head features" : "plain head";
 }
 
 TEST_F(TrainerTest, OverfitsATinyDatasetTenfold) {
@@ -88,7 +96,7 @@ TEST_F(TrainerTest, OverfitsATinyDatasetTenfold) {
   const Dataset all = Dataset::load({dir_ / "demos"}, filter);
   const Dataset tiny = all.split(0.5, 1).second;  // three episodes
   for (const TrainConfig& config : head_variants(small(Method::kTra, 1000))) {
-    SCOPED_TRACE(config.film ? "film + head features" : "plain head");
+    SCOPED_TRACE(head_name(config));
     std::vector<double> bc;
     TrainOptions options;
     options.checkpoint = dir_ / "overfit.pt";
@@ -102,7 +110,7 @@ TEST_F(TrainerTest, OverfitsATinyDatasetTenfold) {
 
 TEST_F(TrainerTest, ASavedModelLoadsWithIdenticalOutputs) {
   for (const TrainConfig& config : head_variants(small(Method::kTra, 0))) {
-    SCOPED_TRACE(config.film ? "film + head features" : "plain head");
+    SCOPED_TRACE(head_name(config));
     PolicyModel model(config, 9, 12);
     model->set_normalisation(std::vector<float>(9, 0.5f), std::vector<float>(9, 2.0f),
                              std::vector<float>(6, 0.1f), std::vector<float>(6, 3.0f));
@@ -129,6 +137,7 @@ TEST_F(TrainerTest, ASavedModelLoadsWithIdenticalOutputs) {
     EXPECT_TRUE(torch::equal(outputs(model), outputs(loaded.model)));
     EXPECT_EQ(loaded.info.config.film, config.film);
     EXPECT_EQ(loaded.info.config.head_features, config.head_features);
+    EXPECT_EQ(loaded.info.config.head_remaining, config.head_remaining);
     EXPECT_EQ(loaded.info.vocabulary, info.vocabulary);
     EXPECT_EQ(loaded.info.id, "round");
   }
@@ -234,6 +243,11 @@ TEST_F(TrainerTest, ABadConfigIsRefusedNamingTheField) {
               c.mode = ObservationMode::kPixels;
               c.image_size = 24;
             }).find("image_size 24 must be a positive multiple of 16"),
+            std::string::npos);
+  EXPECT_NE(error_of([](TrainConfig& c) {
+              c.method = Method::kGcbc;
+              c.head_remaining = true;
+            }).find("head_remaining needs a method with a goal encoder psi (tra, grif or awr), not gcbc"),
             std::string::npos);
   EXPECT_FALSE(fs::exists(options.checkpoint));
 }

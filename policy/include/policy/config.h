@@ -44,6 +44,10 @@ struct TrainConfig {
   /// z also scales and shifts every hidden layer of the head (FiLM), so the conditioning
   /// selects what the head does instead of being one input among many.
   bool film = false;
+  /// tra, grif, awr: the head also reads z - psi(s), the conditioning less the goal encoder's
+  /// code of the current state, so that what is left to do of a goal is an input of its own
+  /// rather than something the head must work out from z and phi(s).
+  bool head_remaining = false;
   double alpha = 1.0;         ///< weight of the temporal NCE
   double alpha_task = 1.0;    ///< weight of the task NCE
   double gamma = 0.95;        ///< future offset k ~ Geom(1 - gamma)

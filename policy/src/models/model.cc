@@ -126,6 +126,7 @@ PolicyModelImpl::PolicyModelImpl(const TrainConfig& config, int observation_size
     features += state_images_->output_size();
   }
   int state_code = d, z = d, head_layers = config.head_layers;
+  const int remaining = config.head_remaining ? d : 0;
   if (aligned(config.method)) {
     phi_ = register_module("phi", Mlp(features, config.hidden, config.encoder_layers, d));
     psi_ = register_module("psi", Mlp(features, config.hidden, config.encoder_layers, d));
@@ -142,9 +143,9 @@ PolicyModelImpl::PolicyModelImpl(const TrainConfig& config, int observation_size
   }
   if (config.film) {
     film_head_ =
-        register_module("head", FilmMlp(state_code + z, z, config.hidden, head_layers, 7));
+        register_module("head", FilmMlp(state_code + z + remaining, z, config.hidden, head_layers, 7));
   } else {
-    head_ = register_module("head", Mlp(state_code + z, config.hidden, head_layers, 7));
+    head_ = register_module("head", Mlp(state_code + z + remaining, config.hidden, head_layers, 7));
   }
   const double initial = std::log(1.0 / config.temperature);
   log_temporal_scale_ = register_parameter("log_temporal_scale", torch::full({1}, initial));
@@ -191,9 +192,13 @@ torch::Tensor features_of(const Observations& o, ImageEncoder& images) {
 
 EncodedState PolicyModelImpl::encode_state(const Observations& observation) {
   const torch::Tensor f = features_of(observation, state_images_);
-  if (!phi_) return {f, f};
+  if (!phi_) return {f, f, {}};
   const torch::Tensor code = phi_->forward(f);
-  return {code, config_.head_features ? torch::cat({code, f}, 1) : code};
+  EncodedState encoded{code, config_.head_features ? torch::cat({code, f}, 1) : code, {}};
+  if (config_.head_remaining) {
+    encoded.goal_code = psi_->forward(goal_images_ ? features_of(observation, goal_images_) : f);
+  }
+  return encoded;
 }
 
 torch::Tensor PolicyModelImpl::encode_goal(const Observations& observation) {
@@ -207,7 +212,9 @@ torch::Tensor PolicyModelImpl::encode_instruction(const torch::Tensor& tokens) {
 }
 
 torch::Tensor PolicyModelImpl::act(const EncodedState& state, const torch::Tensor& z) {
-  const torch::Tensor input = torch::cat({state.head_input, z}, 1);
+  const torch::Tensor input = state.goal_code.defined()
+                                  ? torch::cat({state.head_input, z, z - state.goal_code}, 1)
+                                  : torch::cat({state.head_input, z}, 1);
   return film_head_ ? film_head_->forward(input, z) : head_->forward(input);
 }
 

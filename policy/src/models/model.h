@@ -59,10 +59,12 @@ struct Observations {
 
 /// An encoded observation: the state code the temporal NCE aligns (phi(s); the features for
 /// gcbc and lcbc) and what the head reads of the state (the code, or with `head_features` the
-/// code beside the observation's features).
+/// code beside the observation's features); with `head_remaining`, also psi of the observation,
+/// which the head subtracts from z.
 struct EncodedState {
   torch::Tensor code;
   torch::Tensor head_input;
+  torch::Tensor goal_code;  ///< psi(s); undefined without `head_remaining`
 };
 
 /// xi: word vectors averaged over the instruction's words, then an MLP.
@@ -79,7 +81,8 @@ class InstructionEncoderImpl : public torch::nn::Module {
 TORCH_MODULE(InstructionEncoder);
 
 /// The policy and its encoders. The head reads [state code, z] (with `film`, z also modulates
-/// its hidden layers; with `head_features`, the observation's features come beside the code)
+/// its hidden layers; with `head_features`, the observation's features come beside the code;
+/// with `head_remaining`, z - psi(s) comes after z)
 /// and returns a normalised action
 /// (six z-scored motion components and the gripper as -1 closed / +1 open):
 ///   tra, grif, awr: state code phi(s), z = psi(goal) or xi(l), all in R^latent;

@@ -31,7 +31,7 @@ void to_json(nlohmann::json& j, const TrainConfig& c) {
        {"latent", c.latent}, {"hidden", c.hidden},
        {"encoder_layers", c.encoder_layers}, {"head_layers", c.head_layers},
        {"word_embedding", c.word_embedding}, {"head_features", c.head_features},
-       {"film", c.film}, {"alpha", c.alpha},
+       {"film", c.film}, {"head_remaining", c.head_remaining}, {"alpha", c.alpha},
        {"alpha_task", c.alpha_task}, {"gamma", c.gamma},
        {"temperature", c.temperature}, {"awr_beta", c.awr_beta},
        {"awr_max_weight", c.awr_max_weight}, {"weight_decay", c.weight_decay},
@@ -65,6 +65,7 @@ void from_json(const nlohmann::json& j, TrainConfig& c) {
   read("word_embedding", c.word_embedding);
   read("head_features", c.head_features);
   read("film", c.film);
+  read("head_remaining", c.head_remaining);
   read("alpha", c.alpha);
   read("alpha_task", c.alpha_task);
   read("gamma", c.gamma);

@@ -58,6 +58,10 @@ void validate(const TrainConfig& c) {
   require(c.weight_decay >= 0 && c.state_noise >= 0, "weight_decay and state_noise must not be negative");
   require(c.lr_schedule == "constant" || c.lr_schedule == "cosine",
           "lr_schedule '" + c.lr_schedule + "': expected 'constant' or 'cosine'");
+  require(!c.head_remaining || c.method == Method::kTra || c.method == Method::kGrif ||
+              c.method == Method::kAwr,
+          "head_remaining needs a method with a goal encoder psi (tra, grif or awr), not " +
+              to_string(c.method));
   require(c.checkpoint_every >= 1 && c.log_every >= 1, "checkpoint_every and log_every must be at least 1");
 }
 
