@@ -4,9 +4,11 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <random>
 #include <set>
 #include <stdexcept>
 
+#include <boost/asio/ip/address.hpp>
 #include <nlohmann/json.hpp>
 
 #include "args.h"
@@ -17,6 +19,7 @@
 #include "policy/config.h"
 #include "policy/policy.h"
 #include "recorder.h"
+#include "request_guard.h"
 #include "server.h"
 #include "session.h"
 
@@ -65,6 +68,24 @@ PolicyList load_policies(const std::vector<std::string>& paths, const std::strin
   return policies;
 }
 
+bool is_loopback(const std::string& host) {
+  boost::system::error_code error;
+  const auto address = boost::asio::ip::make_address(host, error);
+  return !error && address.is_loopback();
+}
+
+// 128 random bits as hex: a token for a station that listens off loopback without one
+std::string random_token() {
+  std::random_device device;
+  std::string token;
+  for (int i = 0; i < 4; ++i) {
+    char word[9];
+    std::snprintf(word, sizeof word, "%08x", static_cast<unsigned>(device()));
+    token += word;
+  }
+  return token;
+}
+
 // What /api/policies says of a loaded checkpoint.
 PolicyListing listing_of(const policy::Policy& loaded) {
   const policy::CheckpointInfo& info = loaded.info();
@@ -98,8 +119,8 @@ PolicyListing listing_of(const policy::Policy& loaded) {
 int run_serve(int argc, char** argv) {
   Args args(argc, argv, 2,
             {"scene", "host", "port", "token", "recordings", "policy", "stream-size", "fps",
-             "speed", "autorun", "egl", "seed", "video"},
-            {"stream-shadows"});
+             "speed", "autorun", "egl", "seed", "video", "allow-host"},
+            {"stream-shadows", "no-token"});
   const std::string autorun = args.text("autorun", "");
   if (!autorun.empty() && autorun != "expert") {
     throw std::invalid_argument("--autorun: expected 'expert', got '" + autorun + "'");
@@ -141,6 +162,20 @@ int run_serve(int argc, char** argv) {
   server_options.host = args.text("host", "127.0.0.1");
   server_options.port = static_cast<std::uint16_t>(args.integer("port", 8080, 0, 65535));
   server_options.token = args.text("token", "");
+  server_options.allowed_hosts = args.texts("allow-host");
+  for (const std::string& name : server_options.allowed_hosts) {
+    if (!host_name_of(name) || name.find(':') != std::string::npos) {
+      throw std::invalid_argument("--allow-host: '" + name + "' is not a host name");
+    }
+  }
+  if (args.on("no-token") && !server_options.token.empty()) {
+    throw std::invalid_argument("--no-token and --token: give one of them");
+  }
+  const bool off_loopback = !is_loopback(server_options.host);
+  // off loopback, control needs a token unless the operator opts out in so many words
+  const bool generated_token = off_loopback && server_options.token.empty() && !args.on("no-token");
+  if (generated_token) server_options.token = random_token();
+  server_options.open_off_loopback = off_loopback && server_options.token.empty();
   server_options.web_dir = web_dir();
 
   Session* session = nullptr;
@@ -203,6 +238,20 @@ int run_serve(int argc, char** argv) {
   }
   std::printf("station: listening on http://%s:%u\n", server_options.host.c_str(),
               static_cast<unsigned>(server.port()));
+  if (generated_token) {
+    const std::string name = server_options.host == "0.0.0.0" || server_options.host == "::"
+                                 ? machine_host_name()
+                                 : server_options.host;
+    std::printf("station: control needs a token; open this URL to have it:\n"
+                "station:   http://%s:%u/?token=%s\n",
+                name.c_str(), static_cast<unsigned>(server.port()), server_options.token.c_str());
+  }
+  if (server_options.open_off_loopback) {
+    std::fprintf(stderr,
+                 "station: warning: listening on %s without a token (--no-token): anyone who can "
+                 "reach port %u may control the arm\n",
+                 server_options.host.c_str(), static_cast<unsigned>(server.port()));
+  }
   std::fflush(stdout);
   server.run();
   std::printf("station: stopping\n");

@@ -21,6 +21,7 @@
 #include "eval/runner.h"
 #include "jpeg.h"
 #include "live_view.h"
+#include "request_guard.h"
 #include "sim/error.h"
 #include "sim/episode_start_json.h"
 #include "sim/progress_json.h"
@@ -327,6 +328,7 @@ constexpr std::size_t kHardLimitFactor = 16;
 struct Server::Impl {
   ServerOptions options;
   ServerServices services;
+  HostAllowList hosts;
   asio::io_context io{1};
   // slow requests (HDF5 reads, goal rendering) run here so the network thread never waits
   asio::thread_pool workers{1};
@@ -339,7 +341,26 @@ struct Server::Impl {
   std::optional<json> scenes_catalogue;
   std::map<std::string, json> tasks_catalogue;
 
-  Impl(ServerOptions o, ServerServices s) : options(std::move(o)), services(std::move(s)) {}
+  Impl(ServerOptions o, ServerServices s)
+      : options(std::move(o)),
+        services(std::move(s)),
+        hosts(options.host, options.allowed_hosts, machine_host_name()) {}
+
+  // why a request is refused before it is handled (403): a Host the station does not answer to,
+  // a cross-site write, a WebSocket from a foreign page; nullopt when it may go on
+  std::optional<std::string> refusal(const Request& request) const {
+    const std::string_view host = request[http::field::host];
+    if (!hosts.allows(host)) {
+      return "Host '" + std::string(host) +
+             "' is not a name of this station (start it with --allow-host NAME to answer to one)";
+    }
+    if (websocket::is_upgrade(request)) {
+      return websocket_origin_refusal(request[http::field::origin], host, scheme());
+    }
+    return cross_site_refusal(request.method_string(), request[http::field::content_type],
+                              request[http::field::origin], host, scheme());
+  }
+  static std::string_view scheme() { return "http"; }
 
   void accept();
   void on_viewer_joined(const std::shared_ptr<Viewer>& viewer);
@@ -502,6 +523,9 @@ class HttpConnection final : public std::enable_shared_from_this<HttpConnection>
     }
     if (error) return shutdown();
     Request request = parser_->release();
+    if (const auto why = server_.refusal(request)) {
+      return reply(json_response(request, http::status::forbidden, {{"error", *why}}), true);
+    }
     if (websocket::is_upgrade(request)) return upgrade(std::move(request));
     std::optional<Response> response;
     try {
@@ -543,13 +567,6 @@ class HttpConnection final : public std::enable_shared_from_this<HttpConnection>
       return reply(json_response(request, http::status::not_found,
                                  {{"error", "the WebSocket is at /ws, not " +
                                                 std::string(request.target())}}),
-                   true);
-    }
-    const auto origin = request[http::field::origin];
-    if (!origin.empty() && origin != "http://" + std::string(request[http::field::host])) {
-      return reply(json_response(request, http::status::forbidden,
-                                 {{"error", "WebSocket origin '" + std::string(origin) +
-                                                "' is not this station's"}}),
                    true);
     }
     stream_.expires_never();
@@ -831,6 +848,12 @@ Response Server::Impl::handle_api(const Request& request, const Target& target) 
     health["ok"] = true;
     health["viewers"] = viewers.load();
     health["token_required"] = !options.token.empty();
+    health["warnings"] = json::array();
+    if (options.open_off_loopback) {
+      health["warnings"].push_back("listening on " + options.host +
+                                   " without a token (--no-token): anyone who can reach the port "
+                                   "may control the arm");
+    }
     health["recordings"] = services.index.dir().string();
     return json_response(request, http::status::ok, health);
   }

@@ -21,6 +21,12 @@ struct ServerOptions {
   std::uint16_t port = 8080;
   /// When not empty, only a client that presents it may control or change anything.
   std::string token;
+  /// Host names answered beside the loopback names, IP literals, the machine's name and `host`
+  /// (HostAllowList); a request for any other gets 403.
+  std::vector<std::string> allowed_hosts;
+  /// Said in /api/health's `warnings`: the station listens off loopback without a token, as
+  /// `--no-token` asked.
+  bool open_off_loopback = false;
   /// The built web UI to serve at `/`.
   std::filesystem::path web_dir;
   /// Largest request body and WebSocket message accepted from a client, bytes.

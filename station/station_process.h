@@ -12,6 +12,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <optional>
 #include <regex>
 #include <stdexcept>
 #include <string>
@@ -67,6 +68,23 @@ class StationProcess final {
   StationProcess& operator=(const StationProcess&) = delete;
 
   std::uint16_t port() const { return port_; }
+  /// What it printed on stdout so far (up to the listening line, and what wait_for_line read).
+  const std::string& output() const { return output_; }
+  /// Reads its stdout past the listening line until a line matches `pattern` and returns the
+  /// match's groups (0: the whole match); nullopt when it stops printing first. Blocks while it
+  /// prints nothing, so it is for lines a station prints as it starts.
+  std::optional<std::vector<std::string>> wait_for_line(const std::regex& pattern) {
+    char line[4096];
+    while (std::fgets(line, sizeof line, stdout_)) {
+      output_ += line;
+      const std::string text = line;
+      std::smatch match;
+      if (std::regex_search(text, match, pattern)) {
+        return std::vector<std::string>(match.begin(), match.end());
+      }
+    }
+    return std::nullopt;
+  }
   pid_t pid() const { return pid_; }
   bool alive() const { return pid_ > 0 && ::kill(pid_, 0) == 0 && !reaped(); }
 

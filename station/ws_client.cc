@@ -152,7 +152,9 @@ HttpResult http_request(const std::string& host, std::uint16_t port, const std::
   http::request<http::string_body> request{http::string_to_verb(method), target, 11};
   request.set(http::field::host, host + ":" + std::to_string(port));
   for (const auto& [name, value] : headers) request.set(name, value);
-  if (!body.empty()) request.set(http::field::content_type, "application/json");
+  if (!body.empty() && !headers.count("Content-Type")) {
+    request.set(http::field::content_type, "application/json");
+  }
   request.body() = body;
   request.prepare_payload();
   bool done = false;

@@ -276,6 +276,15 @@ async function run(browser, base, runId) {
     if (m.type() === "error") pageErrors.push(`console: ${m.text()}`);
   });
 
+  stage = "token from the URL";
+  // the URL an off-loopback station prints carries its token: the page keeps it and drops it
+  // from the address bar
+  await page.goto(`${base}/?token=e2e-token`);
+  const adopted = await page.evaluate(() => ({ token: localStorage.getItem("tra.token"), url: location.href }));
+  check(adopted.token === "e2e-token", `the page did not keep the URL's token: ${JSON.stringify(adopted)}`);
+  check(!adopted.url.includes("token"), `the token stayed in the address bar: ${adopted.url}`);
+  await page.evaluate(() => localStorage.removeItem("tra.token"));
+
   stage = "live page";
   await page.goto(`${base}/`);
   await waitFor("the WebSocket to connect", () =>

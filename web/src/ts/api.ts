@@ -510,6 +510,19 @@ export const identity = {
   },
 };
 
+/**
+ * Takes the `?token=` of the URL the station printed into the stored identity, once, and drops
+ * it from the address bar so that it is not bookmarked or passed on with a link.
+ */
+export function adoptTokenFromUrl(): void {
+  const url = new URL(window.location.href);
+  const token = url.searchParams.get("token");
+  if (token === null) return;
+  identity.token = token;
+  url.searchParams.delete("token");
+  window.history.replaceState(null, "", url.toString());
+}
+
 async function request<T>(method: string, path: string, body?: unknown): Promise<T> {
   const headers: Record<string, string> = {};
   if (body !== undefined) headers["Content-Type"] = "application/json";

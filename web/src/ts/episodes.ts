@@ -14,6 +14,7 @@ import {
   type StoredScore,
   type Task,
   getJson,
+  adoptTokenFromUrl,
   identity,
   postJson,
   query,
@@ -22,6 +23,8 @@ import { renderStats } from "./charts.js";
 import { EventLog, byId, el, fillSelect, fmt, fmtPercent, fmtTime } from "./dom.js";
 import { Replay } from "./replay.js";
 import { type CellEpisodes, SuiteView, listCellEpisodes } from "./suites.js";
+
+adoptTokenFromUrl();
 
 const log = new EventLog(byId("log"), byId("error-banner"));
 

@@ -21,6 +21,7 @@ import {
   type Task,
   type WelcomeEvent,
   getJson,
+  adoptTokenFromUrl,
   identity,
   query,
 } from "./api.js";
@@ -28,6 +29,8 @@ import { lineChart } from "./charts.js";
 import { EventLog, byId, el, fillSelect, fmt, fmtPercent, isTextEntry } from "./dom.js";
 import { CameraView, parseFrame } from "./frames.js";
 import { Teleop } from "./teleop.js";
+
+adoptTokenFromUrl();
 
 const kCameras = ["over_shoulder", "wrist"] as const;
 const kPingPeriodMs = 2000;
