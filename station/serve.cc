@@ -119,7 +119,8 @@ PolicyListing listing_of(const policy::Policy& loaded) {
 int run_serve(int argc, char** argv) {
   Args args(argc, argv, 2,
             {"scene", "host", "port", "token", "recordings", "policy", "stream-size", "fps",
-             "speed", "autorun", "egl", "seed", "video", "allow-host"},
+             "speed", "autorun", "egl", "seed", "video", "allow-host", "header-timeout",
+             "body-timeout", "idle-timeout", "ws-timeout", "max-connections"},
             {"stream-shadows", "no-token"});
   const std::string autorun = args.text("autorun", "");
   if (!autorun.empty() && autorun != "expert") {
@@ -168,6 +169,17 @@ int run_serve(int argc, char** argv) {
       throw std::invalid_argument("--allow-host: '" + name + "' is not a host name");
     }
   }
+  const auto seconds_flag = [&](const std::string& flag, std::chrono::milliseconds fallback) {
+    if (!args.has(flag)) return fallback;
+    const double s = parse_real_flag(flag, args.text(flag), 0.05, 86400.0, "seconds in [0.05, 86400]");
+    return std::chrono::milliseconds(static_cast<long long>(s * 1000.0));
+  };
+  server_options.header_timeout = seconds_flag("header-timeout", server_options.header_timeout);
+  server_options.body_timeout = seconds_flag("body-timeout", server_options.body_timeout);
+  server_options.idle_timeout = seconds_flag("idle-timeout", server_options.idle_timeout);
+  server_options.websocket_timeout = seconds_flag("ws-timeout", server_options.websocket_timeout);
+  server_options.max_connections = static_cast<int>(
+      args.integer("max-connections", server_options.max_connections, 1, 1 << 20));
   if (args.on("no-token") && !server_options.token.empty()) {
     throw std::invalid_argument("--no-token and --token: give one of them");
   }

@@ -12,6 +12,7 @@
 #include <optional>
 #include <set>
 #include <sstream>
+#include <utility>
 
 #include <boost/asio.hpp>
 #include <boost/beast.hpp>
@@ -320,6 +321,21 @@ bool is_scene_name(std::string_view name) {
 
 class Viewer;
 
+// One open connection counted against ServerOptions::max_connections, from its acceptance to
+// its close; moves from the HTTP connection to the viewer it upgrades to.
+class ConnectionSlot {
+ public:
+  explicit ConnectionSlot(std::atomic<int>& open) : open_(&open) { ++*open_; }
+  ConnectionSlot(ConnectionSlot&& other) noexcept : open_(std::exchange(other.open_, nullptr)) {}
+  ConnectionSlot& operator=(ConnectionSlot&&) = delete;
+  ~ConnectionSlot() {
+    if (open_) --*open_;
+  }
+
+ private:
+  std::atomic<int>* open_;
+};
+
 // a client message this many times the limit closes its connection (status 1009)
 constexpr std::size_t kHardLimitFactor = 16;
 
@@ -334,6 +350,7 @@ struct Server::Impl {
   asio::thread_pool workers{1};
   tcp::acceptor acceptor{io};
   std::atomic<int> viewers{0};
+  std::atomic<int> connections{0};  // open HTTP and WebSocket connections
   std::map<int, std::weak_ptr<Viewer>> live;  // network thread only
   int next_viewer = 1;
   int control_holder = 0;  // 0: nobody
@@ -387,8 +404,8 @@ namespace {
 // one WebSocket client
 class Viewer final : public std::enable_shared_from_this<Viewer> {
  public:
-  Viewer(tcp::socket socket, Server::Impl& server, int id)
-      : ws_(std::move(socket)), server_(server), id_(id) {}
+  Viewer(tcp::socket socket, Server::Impl& server, int id, ConnectionSlot slot)
+      : ws_(std::move(socket)), server_(server), id_(id), slot_(std::move(slot)) {}
 
   int id() const { return id_; }
   bool authorized = false;
@@ -398,7 +415,11 @@ class Viewer final : public std::enable_shared_from_this<Viewer> {
     upgrade_request_ = std::move(request);
     // messages over the limit get an error event; only absurd ones close the connection
     ws_.read_message_max(kHardLimitFactor * server_.options.max_message_bytes);
-    ws_.set_option(websocket::stream_base::timeout::suggested(beast::role_type::server));
+    // Beast pings a peer that has been silent for half the idle time and drops it at the whole
+    auto timeout = websocket::stream_base::timeout::suggested(beast::role_type::server);
+    timeout.idle_timeout = server_.options.websocket_timeout;
+    timeout.keep_alive_pings = true;
+    ws_.set_option(timeout);
     ws_.async_accept(upgrade_request_, [self = shared_from_this()](beast::error_code error) {
       if (error) return;
       self->server_.on_viewer_joined(self);
@@ -486,6 +507,7 @@ class Viewer final : public std::enable_shared_from_this<Viewer> {
   Request upgrade_request_;
   Server::Impl& server_;
   int id_;
+  ConnectionSlot slot_;
   beast::flat_buffer buffer_;
   std::deque<std::shared_ptr<const std::string>> texts_;
   std::array<std::shared_ptr<const std::string>, kLiveCameras.size()> frames_;
@@ -497,17 +519,38 @@ class Viewer final : public std::enable_shared_from_this<Viewer> {
 class HttpConnection final : public std::enable_shared_from_this<HttpConnection> {
  public:
   HttpConnection(tcp::socket socket, Server::Impl& server)
-      : stream_(std::move(socket)), server_(server) {}
+      : stream_(std::move(socket)), server_(server), slot_(server.connections) {}
 
-  void read() {
+  // the first request of a connection: its headers are due within the header time-out
+  void start() { read_header(); }
+
+ private:
+  // a kept-alive connection: the next request may be idle for a while, then its headers are due
+  void read_next() {
+    if (buffer_.size() > 0) return read_header();  // pipelined: it has begun already
+    stream_.expires_after(server_.options.idle_timeout);
+    stream_.async_read_some(buffer_.prepare(4096), [self = shared_from_this()](
+                                                       beast::error_code error, std::size_t n) {
+      if (error) return self->shutdown();
+      self->buffer_.commit(n);
+      self->read_header();
+    });
+  }
+
+  void read_header() {
     parser_.emplace();
     parser_->body_limit(server_.options.max_message_bytes);
     parser_->header_limit(16 * 1024);
-    stream_.expires_after(std::chrono::seconds(60));
-    http::async_read(stream_, buffer_, *parser_,
-                     [self = shared_from_this()](beast::error_code error, std::size_t) {
-                       self->on_read(error);
-                     });
+    stream_.expires_after(server_.options.header_timeout);
+    http::async_read_header(stream_, buffer_, *parser_,
+                            [self = shared_from_this()](beast::error_code error, std::size_t) {
+                              if (error) return self->on_read(error);
+                              self->stream_.expires_after(self->server_.options.body_timeout);
+                              http::async_read(self->stream_, self->buffer_, *self->parser_,
+                                               [self](beast::error_code e, std::size_t) {
+                                                 self->on_read(e);
+                                               });
+                            });
   }
 
  private:
@@ -570,7 +613,8 @@ class HttpConnection final : public std::enable_shared_from_this<HttpConnection>
                    true);
     }
     stream_.expires_never();
-    auto viewer = std::make_shared<Viewer>(stream_.release_socket(), server_, server_.next_viewer++);
+    auto viewer = std::make_shared<Viewer>(stream_.release_socket(), server_, server_.next_viewer++,
+                                           std::move(slot_));
     viewer->start(std::move(request));
   }
 
@@ -579,7 +623,7 @@ class HttpConnection final : public std::enable_shared_from_this<HttpConnection>
     http::async_write(stream_, *shared,
                       [self = shared_from_this(), shared, close](beast::error_code error, std::size_t) {
                         if (error || close) return self->shutdown();
-                        self->read();
+                        self->read_next();
                       });
   }
 
@@ -590,15 +634,57 @@ class HttpConnection final : public std::enable_shared_from_this<HttpConnection>
 
   beast::tcp_stream stream_;
   Server::Impl& server_;
+  ConnectionSlot slot_;
   beast::flat_buffer buffer_;
   std::optional<http::request_parser<http::string_body>> parser_;
+};
+
+// a connection past the limit: 503, then a short drain of what the client sent (so that closing
+// does not reset the connection before the client has read the answer), then close
+class BusyConnection final : public std::enable_shared_from_this<BusyConnection> {
+ public:
+  BusyConnection(tcp::socket socket, int limit) : stream_(std::move(socket)) {
+    const std::string body = json{{"error", "the station is at its limit of " + std::to_string(limit) +
+                                                " open connections; try again later"}}
+                                 .dump();
+    answer_ = "HTTP/1.1 503 Service Unavailable\r\nContent-Type: application/json\r\n"
+              "Cache-Control: no-store\r\nRetry-After: 5\r\nConnection: close\r\n"
+              "Content-Length: " + std::to_string(body.size()) + "\r\n\r\n" + body;
+  }
+  void start() {
+    stream_.expires_after(std::chrono::seconds(2));
+    asio::async_write(stream_, asio::buffer(answer_),
+                      [self = shared_from_this()](beast::error_code error, std::size_t) {
+                        if (error) return;
+                        beast::error_code ignored;
+                        self->stream_.socket().shutdown(tcp::socket::shutdown_send, ignored);
+                        self->drain();
+                      });
+  }
+
+ private:
+  void drain() {
+    stream_.async_read_some(asio::buffer(scratch_), [self = shared_from_this()](
+                                                         beast::error_code error, std::size_t) {
+      if (!error) self->drain();
+    });
+  }
+  beast::tcp_stream stream_;
+  std::string answer_;
+  std::array<char, 1024> scratch_{};
 };
 
 }  // namespace
 
 void Server::Impl::accept() {
   acceptor.async_accept(asio::make_strand(io), [this](beast::error_code error, tcp::socket socket) {
-    if (!error) std::make_shared<HttpConnection>(std::move(socket), *this)->read();
+    if (!error) {
+      if (connections.load() >= options.max_connections) {
+        std::make_shared<BusyConnection>(std::move(socket), options.max_connections)->start();
+      } else {
+        std::make_shared<HttpConnection>(std::move(socket), *this)->start();
+      }
+    }
     if (acceptor.is_open()) accept();
   });
 }
@@ -847,6 +933,7 @@ Response Server::Impl::handle_api(const Request& request, const Target& target) 
     json health = services.describe();
     health["ok"] = true;
     health["viewers"] = viewers.load();
+    health["connections"] = connections.load();
     health["token_required"] = !options.token.empty();
     health["warnings"] = json::array();
     if (options.open_off_loopback) {

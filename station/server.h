@@ -1,5 +1,6 @@
 #pragma once
 
+#include <chrono>
 #include <cstdint>
 #include <filesystem>
 #include <functional>
@@ -31,6 +32,17 @@ struct ServerOptions {
   std::filesystem::path web_dir;
   /// Largest request body and WebSocket message accepted from a client, bytes.
   std::size_t max_message_bytes = 64 * 1024;
+  /// A request's headers must arrive within this of its first byte (or of the connection's
+  /// opening), its body within `body_timeout` of its headers; a kept-alive connection may wait
+  /// `idle_timeout` for its next request. Past any of them the connection is closed.
+  std::chrono::milliseconds header_timeout{10'000};
+  std::chrono::milliseconds body_timeout{30'000};
+  std::chrono::milliseconds idle_timeout{60'000};
+  /// A WebSocket peer that sends nothing, not even the pong to the ping sent halfway, for this
+  /// long is dropped.
+  std::chrono::milliseconds websocket_timeout{30'000};
+  /// Open connections (HTTP and WebSocket together); one more gets 503 and is closed.
+  int max_connections = 256;
 };
 
 /// A checkpoint the station loaded, as `GET /api/policies` lists it.
