@@ -5,6 +5,7 @@
 #include <deque>
 #include <filesystem>
 #include <mutex>
+#include <optional>
 #include <thread>
 #include <utility>
 
@@ -16,6 +17,7 @@ struct Recorder::Impl {
   EpisodeIndex& index;
   std::function<void(const sim::EpisodeSummary&)> on_recorded;
   std::function<void(const std::string&)> on_failed;
+  StoreHealth* store;
   mutable std::mutex mutex;
   std::condition_variable wake;
   std::deque<std::pair<sim::EpisodeRecord, EpisodeVideo>> queue;
@@ -24,8 +26,8 @@ struct Recorder::Impl {
   std::thread thread;
 
   Impl(EpisodeIndex& i, std::function<void(const sim::EpisodeSummary&)> recorded,
-       std::function<void(const std::string&)> failed)
-      : index(i), on_recorded(std::move(recorded)), on_failed(std::move(failed)) {}
+       std::function<void(const std::string&)> failed, StoreHealth* s)
+      : index(i), on_recorded(std::move(recorded)), on_failed(std::move(failed)), store(s) {}
 
   void run() {
     for (;;) {
@@ -44,24 +46,47 @@ struct Recorder::Impl {
     }
   }
 
+  void fail(const std::string& message) {
+    std::fprintf(stderr, "station: %s\n", message.c_str());
+    if (store) store->record_failure(message);
+    if (on_failed) on_failed(message);
+  }
+
   void write(const sim::EpisodeRecord& record, const EpisodeVideo& video) {
+    const std::string& id = record.summary.id;
+    std::optional<fs::path> video_file;
+    std::string video_problem;
     try {
-      const fs::path path = index.episode_path(record.summary.id);
-      write_episode_video(record, video, index.video_path(record.summary.id));
-      sim::write_episode_file(record, path);
-      index.add(record.summary);
-      if (on_recorded) on_recorded(record.summary);
+      video_file = write_episode_video(record, video, index.video_path(id));
     } catch (const std::exception& e) {
-      const std::string message = "episode '" + record.summary.id + "' was not recorded: " + e.what();
-      std::fprintf(stderr, "station: %s\n", message.c_str());
-      if (on_failed) on_failed(message);
+      video_problem = e.what();
     }
+    try {
+      sim::write_episode_file(record, index.episode_path(id));
+    } catch (const std::exception& e) {
+      std::error_code ignored;
+      if (video_file) fs::remove(*video_file, ignored);  // no video without its episode
+      return fail("episode '" + id + "' was not recorded: " + e.what());
+    }
+    try {
+      index.add(record.summary);
+    } catch (const std::exception& e) {
+      // the file is complete: the index takes it in when the store is next opened
+      return fail("episode '" + id + "' was written but not indexed (" + e.what() +
+                  "); it is indexed when the station next opens the recordings");
+    }
+    if (video_problem.empty()) {
+      if (store) store->record_success();
+    } else {
+      fail("episode '" + id + "' was recorded without its video: " + video_problem);
+    }
+    if (on_recorded) on_recorded(record.summary);
   }
 };
 
 Recorder::Recorder(EpisodeIndex& index, std::function<void(const sim::EpisodeSummary&)> on_recorded,
-                   std::function<void(const std::string&)> on_failed)
-    : impl_(std::make_unique<Impl>(index, std::move(on_recorded), std::move(on_failed))) {
+                   std::function<void(const std::string&)> on_failed, StoreHealth* store)
+    : impl_(std::make_unique<Impl>(index, std::move(on_recorded), std::move(on_failed), store)) {
   // videos of episodes a crash interrupted
   std::error_code ignored;
   for (const auto& entry : fs::directory_iterator(index.dir(), ignored)) {

@@ -46,22 +46,32 @@ EpisodeVideo ReviewVideoCapture::take() {
   return video;
 }
 
-void write_episode_video(const sim::EpisodeRecord& record, const EpisodeVideo& video,
-                         const fs::path& final_path) {
+std::optional<fs::path> write_episode_video(const sim::EpisodeRecord& record,
+                                            const EpisodeVideo& video, const fs::path& final_path) {
   const std::vector<sim::Image>* frames = &video.frames;
   double fps = video.fps;
   if (frames->empty()) {
     const auto recorded = record.frames.find("over_shoulder");
-    if (recorded == record.frames.end() || recorded->second.empty()) return;
+    if (recorded == record.frames.end() || recorded->second.empty()) return std::nullopt;
     frames = &recorded->second;
     fps = record.summary.control_hz;
   }
   const fs::path partial = final_path.parent_path() / ("." + record.summary.id + ".video.tmp");
-  const sim::Image& first = frames->front();
-  sim::VideoWriter writer(partial, fps, first.width, first.height);
-  for (const sim::Image& frame : *frames) writer.write(frame);
-  writer.close();
-  fs::rename(writer.path(), fs::path(final_path).replace_extension(writer.path().extension()));
+  std::optional<fs::path> written;  // the partial file, once the writer has named it
+  try {
+    const sim::Image& first = frames->front();
+    sim::VideoWriter writer(partial, fps, first.width, first.height);
+    written = writer.path();
+    for (const sim::Image& frame : *frames) writer.write(frame);
+    writer.close();
+    const fs::path target = fs::path(final_path).replace_extension(writer.path().extension());
+    fs::rename(writer.path(), target);
+    return target;
+  } catch (...) {
+    std::error_code ignored;
+    if (written) fs::remove(*written, ignored);
+    throw;
+  }
 }
 
 }  // namespace tra::station

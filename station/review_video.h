@@ -1,6 +1,7 @@
 #pragma once
 
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -63,8 +64,10 @@ class ReviewVideoCapture final {
 /// container's, sim::VideoWriter): `video`'s frames at its rate when it has any, else the
 /// record's over_shoulder frames at the control rate; nothing when neither has frames. Written
 /// under a hidden name (`.<id>.video.tmp`) and renamed, so a crash never leaves half a video in
-/// view. Throws what sim::VideoWriter or the file system throws.
-void write_episode_video(const sim::EpisodeRecord& record, const EpisodeVideo& video,
-                         const std::filesystem::path& final_path);
+/// view; returns the file written (nullopt: no frames). Throws what sim::VideoWriter or the file
+/// system throws (an incomplete video included), and leaves no file behind then.
+std::optional<std::filesystem::path> write_episode_video(const sim::EpisodeRecord& record,
+                                                         const EpisodeVideo& video,
+                                                         const std::filesystem::path& final_path);
 
 }  // namespace tra::station

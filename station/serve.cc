@@ -21,7 +21,9 @@
 #include "recorder.h"
 #include "request_guard.h"
 #include "server.h"
+#include "store_health.h"
 #include "session.h"
+#include "sim/video.h"
 
 namespace tra::station {
 
@@ -120,7 +122,7 @@ int run_serve(int argc, char** argv) {
   Args args(argc, argv, 2,
             {"scene", "host", "port", "token", "recordings", "policy", "stream-size", "fps",
              "speed", "autorun", "egl", "seed", "video", "allow-host", "header-timeout",
-             "body-timeout", "idle-timeout", "ws-timeout", "max-connections"},
+             "body-timeout", "idle-timeout", "ws-timeout", "max-connections", "min-free-mb"},
             {"stream-shadows", "no-token"});
   const std::string autorun = args.text("autorun", "");
   if (!autorun.empty() && autorun != "expert") {
@@ -142,6 +144,13 @@ int run_serve(int argc, char** argv) {
   if (args.has("egl")) renderer.egl_platform = sim::parse_egl_platform(args.text("egl"));
 
   EpisodeIndex index(args.text("recordings", "recordings"));
+  const double min_free_mb = args.has("min-free-mb")
+                                 ? parse_real_flag("min-free-mb", args.text("min-free-mb"), 0.0, 1e7,
+                                                   "megabytes in [0, 10000000]")
+                                 : 64.0;
+  StoreHealth store(index.dir(), static_cast<std::uintmax_t>(min_free_mb * 1e6));
+  // probed once, before any episode: an OpenCV without a working codec records without videos
+  const std::string& video_codec = sim::working_video_codec();
   GoalGallery goals(index.dir() / "goals", renderer);
 
   LiveViewOptions view_options;
@@ -202,7 +211,9 @@ int run_serve(int argc, char** argv) {
         {"limits", {{"max_translation_m", 0.05}, {"max_rotation_rad", 0.25}}},
         {"egl", live_view ? live_view->egl_description() : ""},
         {"policy", policy_ids.empty() ? nlohmann::json(nullptr) : policy_ids.front()},
-        {"policies", policy_ids}};
+        {"policies", policy_ids},
+        {"storage", store.check()},
+        {"video_codec", video_codec.empty() ? nlohmann::json(nullptr) : nlohmann::json(video_codec)}};
   };
   Server server(server_options,
                 ServerServices{index, goals,
@@ -231,11 +242,16 @@ int run_serve(int argc, char** argv) {
         server.send_event(0, nlohmann::json{{"type", "error"}, {"message", message},
                                             {"command", nullptr}}
                                  .dump());
-      });
+      },
+      &store);
   Session live_session(
       session_options, view, recorder, goals, index,
       SessionLinks{[&](int viewer, const std::string& event) { server.send_event(viewer, event); },
-                   [&] { return server.viewer_count(); }},
+                   [&] { return server.viewer_count(); },
+                   [&] {
+                     const StoreHealth::Status status = store.check();
+                     return status.ok ? std::string() : status.problem;
+                   }},
       std::move(policies));
   session = &live_session;
 
@@ -243,6 +259,12 @@ int run_serve(int argc, char** argv) {
   std::printf("station: recordings in %s (%zu episodes; %d added, %d temporaries removed)\n",
               index.dir().c_str(), index.list().size(), opened.indexed,
               opened.temporaries_deleted);
+  if (video_codec.empty()) {
+    std::fprintf(stderr, "station: warning: OpenCV here writes neither H.264 nor VP8: episodes are "
+                         "recorded without videos\n");
+  } else {
+    std::printf("station: episode videos in %s\n", video_codec.c_str());
+  }
   std::printf("station: scene %s, stream %dx%d at up to %.0f fps\n", session_options.scene.c_str(),
               view_options.width, view_options.height, view_options.max_fps);
   for (const auto& id : policy_ids) {

@@ -222,6 +222,7 @@ struct Session::Impl {
   EpisodeIndex& index;
   EventSink events;
   std::function<int()> viewer_count;
+  std::function<std::string()> recording_problem;
   PolicyList policies;  // called on the policy thread only (their info() on any)
 
   // the command queue, shared with the network thread
@@ -289,6 +290,7 @@ struct Session::Impl {
         index(i),
         events(std::move(links.events)),
         viewer_count(std::move(links.viewer_count)),
+        recording_problem(std::move(links.recording_problem)),
         policies(std::move(loaded)) {
     if (options.video != "hq" && options.video != "policy") {
       throw sim::InputError("video '" + options.video + "': expected hq or policy");
@@ -363,7 +365,8 @@ struct Session::Impl {
   }
 
   void advance() {
-    if (!episode && options.autorun == "expert") start_autorun_episode();
+    // autorun waits while its episodes could not be saved, and goes on once they can
+    if (!episode && options.autorun == "expert" && why_not_saved().empty()) start_autorun_episode();
     if (episode && episode->policy) {
       advance_policy_episode();
     } else if (episode && episode->driver) {
@@ -537,6 +540,8 @@ struct Session::Impl {
         {"viewers", viewer_count ? viewer_count() : 0},
         {"episode", nullptr},
         {"progress", episode ? episode->progress : live_progress}};
+    const std::string not_saved = why_not_saved();
+    status["recording_problem"] = not_saved.empty() ? json(nullptr) : json(not_saved);
     if (episode) {
       const sim::EpisodeSummary& s = episode->record.summary;
       status["episode"] = {
@@ -554,11 +559,16 @@ struct Session::Impl {
 
   // --- episodes ---------------------------------------------------------------------------
 
+  std::string why_not_saved() const { return recording_problem ? recording_problem() : ""; }
+
   // `policy` drives a policy episode (start_policy_episode prepares it)
   void start_episode(const std::string& driver_kind, const std::string& instruction,
                      std::optional<sim::Image> goal,
                      std::unique_ptr<PolicyDriver> policy = nullptr) {
     if (episode) throw sim::InputError("an episode is already running; stop it first");
+    if (const std::string why = why_not_saved(); !why.empty()) {
+      throw sim::InputError("not started, since it could not be saved: " + why);
+    }
     Episode e;
     e.driver_kind = driver_kind;
     if (driver_kind == "expert") {

@@ -49,6 +49,9 @@ using EventSink = std::function<void(int viewer, const std::string& json)>;
 struct SessionLinks {
   EventSink events;
   std::function<int()> viewer_count;
+  /// Why an episode started now could not be saved (the recordings folder is full, say), or
+  /// empty when it could; none given: always saved. No episode starts while it says why.
+  std::function<std::string()> recording_problem;
 };
 
 /// Trained policies a session may start episodes with, each named by its checkpoint id.

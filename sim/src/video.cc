@@ -1,6 +1,9 @@
 #include "sim/video.h"
 
+#include <unistd.h>
+
 #include <algorithm>
+#include <filesystem>
 
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
@@ -26,27 +29,78 @@ struct VideoWriter::Impl {
   int width = 0, height = 0, frames = 0;
 };
 
+namespace {
+
+struct Codec {
+  const char* name;
+  const char* fourcc;
+  const char* extension;
+};
+constexpr Codec kCodecs[] = {{"h264", "avc1", ".mp4"}, {"vp8", "VP80", ".webm"}};
+
+int fourcc_of(const Codec& c) {
+  return cv::VideoWriter::fourcc(c.fourcc[0], c.fourcc[1], c.fourcc[2], c.fourcc[3]);
+}
+
+int frames_in(const std::filesystem::path& path) {
+  cv::VideoCapture capture(path.string(), cv::CAP_FFMPEG);
+  if (!capture.isOpened()) return -1;
+  int frames = 0;
+  cv::Mat frame;
+  while (capture.read(frame)) ++frames;
+  return frames;
+}
+
+// a codec works when a short video in it reads back with all its frames
+bool writes_and_reads_back(const Codec& c) {
+  std::error_code error;
+  const std::filesystem::path path = std::filesystem::temp_directory_path(error) /
+                                     ("tra-video-probe-" + std::to_string(::getpid()) + c.extension);
+  if (error) return false;
+  constexpr int kFrames = 3;
+  {
+    cv::VideoWriter writer(path.string(), cv::CAP_FFMPEG, fourcc_of(c), 10, cv::Size(32, 32));
+    if (!writer.isOpened()) return false;
+    for (int i = 0; i < kFrames; ++i) writer.write(cv::Mat(32, 32, CV_8UC3, cv::Scalar(40 * i, 90, 160)));
+  }
+  const bool works = frames_in(path) == kFrames;
+  std::filesystem::remove(path, error);
+  return works;
+}
+
+const Codec* working_codec() {
+  static const Codec* const chosen = [] {
+    for (const Codec& c : kCodecs) {
+      if (writes_and_reads_back(c)) return &c;
+    }
+    return static_cast<const Codec*>(nullptr);
+  }();
+  return chosen;
+}
+
+}  // namespace
+
+const std::string& working_video_codec() {
+  static const std::string name = working_codec() ? working_codec()->name : "";
+  return name;
+}
+
 VideoWriter::VideoWriter(std::filesystem::path path, double fps, int width, int height)
     : impl_(std::make_unique<Impl>()) {
-  struct Choice {
-    const char* fourcc;
-    const char* extension;
-    const char* codec;
-  };
   impl_->width = width;
   impl_->height = height;
-  for (const Choice c : {Choice{"avc1", ".mp4", "h264"}, Choice{"VP80", ".webm", "vp8"}}) {
-    path.replace_extension(c.extension);
-    impl_->writer.open(path.string(), cv::CAP_FFMPEG,
-                       cv::VideoWriter::fourcc(c.fourcc[0], c.fourcc[1], c.fourcc[2], c.fourcc[3]),
-                       fps, cv::Size(width, height));
-    if (impl_->writer.isOpened()) {
-      impl_->path = path;
-      impl_->codec = c.codec;
-      return;
-    }
+  const Codec* codec = working_codec();
+  if (!codec) {
+    throw RenderError("video '" + path.string() +
+                      "': this OpenCV writes neither H.264 (MP4) nor VP8 (WebM)");
   }
-  throw RenderError("video '" + path.string() + "': no H.264 or VP8 encoder could open it");
+  path.replace_extension(codec->extension);
+  impl_->writer.open(path.string(), cv::CAP_FFMPEG, fourcc_of(*codec), fps, cv::Size(width, height));
+  if (!impl_->writer.isOpened()) {
+    throw RenderError("video '" + path.string() + "': the " + codec->name + " encoder could not open it");
+  }
+  impl_->path = path;
+  impl_->codec = codec->name;
 }
 
 VideoWriter::VideoWriter(VideoWriter&&) noexcept = default;
@@ -65,7 +119,17 @@ void VideoWriter::write(const Image& frame) {
   ++impl_->frames;
 }
 
-void VideoWriter::close() { impl_->writer.release(); }
+void VideoWriter::close() {
+  if (!impl_->writer.isOpened()) return;
+  impl_->writer.release();
+  const int read_back = frames_in(impl_->path);
+  if (read_back != impl_->frames) {
+    throw RenderError("video '" + impl_->path.string() + "' is incomplete: " +
+                      std::to_string(impl_->frames) + " frames written, " +
+                      (read_back < 0 ? std::string("none readable") : std::to_string(read_back) + " read back") +
+                      " (is the disk full?)");
+  }
+}
 const std::filesystem::path& VideoWriter::path() const { return impl_->path; }
 const std::string& VideoWriter::codec() const { return impl_->codec; }
 int VideoWriter::frames() const { return impl_->frames; }

@@ -9,12 +9,17 @@
 
 namespace tra::sim {
 
-/// Writes RGB frames to a browser-playable video: H.264 in MP4 where the platform's encoder
-/// has it, else VP8 in WebM. The extension of the path is replaced by the container's.
-/// Movable, not copyable; closes the file on destruction.
+/// The browser-playable codec this platform's OpenCV can write: "h264" (MP4) or "vp8" (WebM),
+/// the first that writes and reads back a short test video in the system's temporary folder;
+/// probed once per process. Empty when neither works.
+const std::string& working_video_codec();
+
+/// Writes RGB frames to a browser-playable video in working_video_codec(). The extension of the
+/// path is replaced by the container's. Movable, not copyable; closes the file on destruction.
 class VideoWriter final {
  public:
-  /// Opens `path` for frames of width x height at `fps`; throws RenderError naming the path.
+  /// Opens `path` for frames of width x height at `fps`; throws RenderError naming the path
+  /// (also when no codec works here).
   VideoWriter(std::filesystem::path path, double fps, int width, int height);
   VideoWriter(VideoWriter&&) noexcept;
   VideoWriter& operator=(VideoWriter&&) noexcept;
@@ -22,7 +27,8 @@ class VideoWriter final {
 
   /// Appends a frame; throws RenderError if its size differs from the video's.
   void write(const Image& frame);
-  /// Finishes the file. Further writes throw.
+  /// Finishes the file and checks it: it must read back with every frame written (a full disk
+  /// leaves it short or empty); throws RenderError naming it otherwise. Further writes throw.
   void close();
   /// The file actually written (with the container's extension).
   const std::filesystem::path& path() const;

@@ -15,6 +15,10 @@ export interface Health {
   /** Ids of every loaded checkpoint, in --policy order. */
   policies: string[];
   recordings: string;
+  /** Whether the recordings folder can take another episode (API.md). */
+  storage?: { ok: boolean; free_bytes: number; problem: string | null; last_failure: string | null };
+  connections?: number;
+  warnings?: string[];
 }
 
 export type Conditioning = "language" | "goal";
@@ -387,6 +391,8 @@ export interface StatusEvent {
   viewers?: number;
   episode: LiveEpisode | null;
   progress: { success: boolean; partial: number; sub_goals: SubGoal[] } | null;
+  /** Why an episode started now could not be saved (a full recordings folder); null when it could. */
+  recording_problem?: string | null;
 }
 
 export interface EpisodeStartedEvent {

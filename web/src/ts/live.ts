@@ -84,6 +84,7 @@ const ui = {
   gripper: byId("gripper"),
   viewers: byId("viewers"),
   announcer: byId("announcer"),
+  storageBanner: byId("storage-banner"),
   progressSummary: byId("progress-summary"),
   checklist: byId("checklist"),
   controlHolder: byId("control-holder"),
@@ -315,6 +316,20 @@ function showTokenField(required: boolean): void {
 
 // --- status --------------------------------------------------------------------------------
 
+// stays up for as long as the station cannot save episodes, and goes when it can again
+function showRecordingProblem(problem: string | null): void {
+  const shown = !ui.storageBanner.hidden;
+  if (problem === null) {
+    if (shown) log.add("info", "recording works again");
+    ui.storageBanner.hidden = true;
+    return;
+  }
+  ui.storageBanner.querySelector("[data-message]")!.textContent =
+    `Episodes cannot be saved: ${problem}. Nothing can be recorded until there is room.`;
+  if (!shown) log.add("error", `recording stopped: ${problem}`);
+  ui.storageBanner.hidden = false;
+}
+
 function onStatus(status: StatusEvent): void {
   const previous = state.status;
   state.status = status;
@@ -327,6 +342,7 @@ function onStatus(status: StatusEvent): void {
   ui.stepProgress.max = status.episode?.step_limit ?? 1;
   ui.stepProgress.value = status.episode?.step ?? 0;
   ui.simTime.textContent = `${fmt(status.time_s, 1)} s`;
+  showRecordingProblem(status.recording_problem ?? null);
   ui.ee.textContent = status.ee.map((v) => fmt(v, 3)).join("  ");
   ui.ee.dataset["ee"] = JSON.stringify(status.ee);
   ui.gripper.textContent = fmt(status.gripper, 2);
@@ -458,6 +474,7 @@ async function loadHealth(): Promise<void> {
     if (Number.isFinite(health.viewers)) parts.push(`${health.viewers} viewer${health.viewers === 1 ? "" : "s"}`);
     if (Number.isFinite(health.uptime_s)) parts.push(`up ${formatUptime(health.uptime_s)}`);
     ui.health.textContent = parts.join(" \u00b7 ");
+    if (health.storage) showRecordingProblem(health.storage.ok ? null : health.storage.problem);
     ui.health.title = `EGL: ${health.egl || "unknown"}\nrecordings: ${health.recordings}`;
     const ids = health.policies ?? (health.policy ? [health.policy] : []);
     if (ids.join("\n") !== state.policies.map((p) => p.id).join("\n")) void loadPolicies();
