@@ -26,6 +26,8 @@ find_package(Threads REQUIRED)
 find_package(HDF5 REQUIRED COMPONENTS C)
 find_package(SQLite3 REQUIRED)
 find_package(Boost 1.74 REQUIRED)
+# HTTPS and WSS for `station serve --tls-cert/--tls-key` (Boost.Asio SSL)
+find_package(OpenSSL REQUIRED)
 
 # the scenes folder every binary finds by default; overridable at run time with TRA_SCENES
 set(TRA_SCENES_DIR "${CMAKE_CURRENT_SOURCE_DIR}/scenes")

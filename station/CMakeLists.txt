@@ -14,7 +14,7 @@ target_compile_definitions(tra_station PRIVATE TRA_WEB_DIR="${CMAKE_BINARY_DIR}/
 target_include_directories(tra_station SYSTEM PRIVATE ${Boost_INCLUDE_DIRS} ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(tra_station
   PUBLIC tra_sim tra_policy nlohmann_json::nlohmann_json Threads::Threads
-  PRIVATE SQLite::SQLite3 ${OpenCV_LIBS})
+  PRIVATE SQLite::SQLite3 OpenSSL::SSL OpenSSL::Crypto ${OpenCV_LIBS})
 
 add_executable(station main.cc)
 target_compile_options(station PRIVATE ${TRA_WARNINGS})
@@ -31,7 +31,7 @@ foreach(test_source ${TRA_STATION_TESTS})
                                                   TRA_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/test/data"
                                                   BOOST_BEAST_USE_STD_STRING_VIEW)
   target_link_libraries(${test_name} PRIVATE tra_station GTest::gtest_main SQLite::SQLite3
-                                             ${OpenCV_LIBS})
+                                             OpenSSL::SSL OpenSSL::Crypto ${OpenCV_LIBS})
   add_dependencies(${test_name} station)
   if(test_name MATCHES "_slow_test$")
     set(test_labels "slow;station")

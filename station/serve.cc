@@ -122,7 +122,7 @@ int run_serve(int argc, char** argv) {
   Args args(argc, argv, 2,
             {"scene", "host", "port", "token", "recordings", "policy", "stream-size", "fps",
              "speed", "autorun", "egl", "seed", "video", "allow-host", "header-timeout",
-             "body-timeout", "idle-timeout", "ws-timeout", "max-connections", "min-free-mb"},
+             "body-timeout", "idle-timeout", "ws-timeout", "max-connections", "min-free-mb", "tls-cert", "tls-key"},
             {"stream-shadows", "no-token"});
   const std::string autorun = args.text("autorun", "");
   if (!autorun.empty() && autorun != "expert") {
@@ -173,6 +173,8 @@ int run_serve(int argc, char** argv) {
   server_options.port = static_cast<std::uint16_t>(args.integer("port", 8080, 0, 65535));
   server_options.token = args.text("token", "");
   server_options.allowed_hosts = args.texts("allow-host");
+  server_options.tls_cert = args.text("tls-cert", "");
+  server_options.tls_key = args.text("tls-key", "");
   for (const std::string& name : server_options.allowed_hosts) {
     if (!host_name_of(name) || name.find(':') != std::string::npos) {
       throw std::invalid_argument("--allow-host: '" + name + "' is not a host name");
@@ -270,15 +272,15 @@ int run_serve(int argc, char** argv) {
   for (const auto& id : policy_ids) {
     std::printf("station: policy %s loaded\n", id.get<std::string>().c_str());
   }
-  std::printf("station: listening on http://%s:%u\n", server_options.host.c_str(),
-              static_cast<unsigned>(server.port()));
+  std::printf("station: listening on %s://%s:%u\n", server.scheme().c_str(),
+              server_options.host.c_str(), static_cast<unsigned>(server.port()));
   if (generated_token) {
     const std::string name = server_options.host == "0.0.0.0" || server_options.host == "::"
                                  ? machine_host_name()
                                  : server_options.host;
     std::printf("station: control needs a token; open this URL to have it:\n"
-                "station:   http://%s:%u/?token=%s\n",
-                name.c_str(), static_cast<unsigned>(server.port()), server_options.token.c_str());
+                "station:   %s://%s:%u/?token=%s\n",
+                server.scheme().c_str(), name.c_str(), static_cast<unsigned>(server.port()), server_options.token.c_str());
   }
   if (server_options.open_off_loopback) {
     std::fprintf(stderr,

@@ -12,11 +12,15 @@
 #include <optional>
 #include <set>
 #include <sstream>
+#include <type_traits>
 #include <utility>
 
 #include <boost/asio.hpp>
+#include <boost/asio/ssl.hpp>
 #include <boost/beast.hpp>
+#include <boost/beast/ssl.hpp>
 #include <boost/beast/websocket.hpp>
+#include <boost/beast/websocket/ssl.hpp>
 
 #include "clock.h"
 #include "eval/runner.h"
@@ -38,6 +42,7 @@ namespace websocket = beast::websocket;
 namespace fs = std::filesystem;
 using tcp = asio::ip::tcp;
 using nlohmann::json;
+using TlsStream = beast::ssl_stream<beast::tcp_stream>;
 
 namespace {
 
@@ -319,7 +324,23 @@ bool is_scene_name(std::string_view name) {
   });
 }
 
-class Viewer;
+// one WebSocket client, over TCP or TLS (WsViewer)
+class Viewer {
+ public:
+  explicit Viewer(int id) : id_(id) {}
+  virtual ~Viewer() = default;
+  int id() const { return id_; }
+  bool authorized = false;
+  std::string name;
+
+  virtual void queue_text(std::shared_ptr<const std::string> text) = 0;
+  /// Queues a frame in its camera's slot, replacing an unsent one.
+  virtual void queue_frame(std::size_t slot, std::shared_ptr<const std::string> frame) = 0;
+  virtual void close() = 0;
+
+ private:
+  int id_;
+};
 
 // One open connection counted against ServerOptions::max_connections, from its acceptance to
 // its close; moves from the HTTP connection to the viewer it upgrades to.
@@ -345,6 +366,7 @@ struct Server::Impl {
   ServerOptions options;
   ServerServices services;
   HostAllowList hosts;
+  std::optional<asio::ssl::context> tls;  // with --tls-cert and --tls-key
   asio::io_context io{1};
   // slow requests (HDF5 reads, goal rendering) run here so the network thread never waits
   asio::thread_pool workers{1};
@@ -377,7 +399,7 @@ struct Server::Impl {
     return cross_site_refusal(request.method_string(), request[http::field::content_type],
                               request[http::field::origin], host, scheme());
   }
-  static std::string_view scheme() { return "http"; }
+  std::string_view scheme() const { return tls ? "https" : "http"; }
 
   void accept();
   void on_viewer_joined(const std::shared_ptr<Viewer>& viewer);
@@ -401,15 +423,11 @@ struct Server::Impl {
 
 namespace {
 
-// one WebSocket client
-class Viewer final : public std::enable_shared_from_this<Viewer> {
+template <class NextLayer>
+class WsViewer final : public Viewer, public std::enable_shared_from_this<WsViewer<NextLayer>> {
  public:
-  Viewer(tcp::socket socket, Server::Impl& server, int id, ConnectionSlot slot)
-      : ws_(std::move(socket)), server_(server), id_(id), slot_(std::move(slot)) {}
-
-  int id() const { return id_; }
-  bool authorized = false;
-  std::string name;
+  WsViewer(NextLayer next, Server::Impl& server, int id, ConnectionSlot slot)
+      : Viewer(id), ws_(std::move(next)), server_(server), slot_(std::move(slot)) {}
 
   void start(Request request) {
     upgrade_request_ = std::move(request);
@@ -420,35 +438,35 @@ class Viewer final : public std::enable_shared_from_this<Viewer> {
     timeout.idle_timeout = server_.options.websocket_timeout;
     timeout.keep_alive_pings = true;
     ws_.set_option(timeout);
-    ws_.async_accept(upgrade_request_, [self = shared_from_this()](beast::error_code error) {
+    ws_.async_accept(upgrade_request_, [self = this->shared_from_this()](beast::error_code error) {
       if (error) return;
       self->server_.on_viewer_joined(self);
       self->read();
     });
   }
 
-  void queue_text(std::shared_ptr<const std::string> text) {
+  void queue_text(std::shared_ptr<const std::string> text) override {
     // events are small; a client that lets hundreds pile up loses the oldest
     if (texts_.size() >= 256) texts_.pop_front();
     texts_.push_back(std::move(text));
     write();
   }
 
-  void queue_frame(std::size_t slot, std::shared_ptr<const std::string> frame) {
+  void queue_frame(std::size_t slot, std::shared_ptr<const std::string> frame) override {
     frames_.at(slot) = std::move(frame);  // the newest replaces an unsent one
     write();
   }
 
-  void close() {
+  void close() override {
     beast::error_code ignored;
     beast::get_lowest_layer(ws_).socket().close(ignored);
   }
 
  private:
   void read() {
-    ws_.async_read(buffer_, [self = shared_from_this()](beast::error_code error, std::size_t) {
+    ws_.async_read(buffer_, [self = this->shared_from_this()](beast::error_code error, std::size_t) {
       if (error) {  // closed, or a message so large that Beast closed with 1009
-        self->server_.on_viewer_left(self->id_);
+        self->server_.on_viewer_left(self->id());
         return;
       }
       const std::size_t size = self->buffer_.size();
@@ -495,18 +513,17 @@ class Viewer final : public std::enable_shared_from_this<Viewer> {
     if (!next) return;
     writing_ = true;
     ws_.binary(binary);
-    ws_.async_write(asio::buffer(*next), [self = shared_from_this(), next](beast::error_code error,
-                                                                             std::size_t) {
+    ws_.async_write(asio::buffer(*next), [self = this->shared_from_this(), next](
+                                             beast::error_code error, std::size_t) {
       self->writing_ = false;
       if (error) return;  // the read side notices the closed connection
       self->write();
     });
   }
 
-  websocket::stream<beast::tcp_stream> ws_;
+  websocket::stream<NextLayer> ws_;
   Request upgrade_request_;
   Server::Impl& server_;
-  int id_;
   ConnectionSlot slot_;
   beast::flat_buffer buffer_;
   std::deque<std::shared_ptr<const std::string>> texts_;
@@ -515,21 +532,38 @@ class Viewer final : public std::enable_shared_from_this<Viewer> {
   bool writing_ = false;
 };
 
-// one HTTP connection: requests in, responses out, until it upgrades to a WebSocket or closes
-class HttpConnection final : public std::enable_shared_from_this<HttpConnection> {
- public:
-  HttpConnection(tcp::socket socket, Server::Impl& server)
-      : stream_(std::move(socket)), server_(server), slot_(server.connections) {}
+template <class Stream>
+constexpr bool kIsTls = std::is_same_v<Stream, TlsStream>;
 
-  // the first request of a connection: its headers are due within the header time-out
-  void start() { read_header(); }
+// one HTTP connection, over TCP or TLS: requests in, responses out, until it upgrades to a
+// WebSocket or closes
+template <class Stream>
+class HttpConnection final : public std::enable_shared_from_this<HttpConnection<Stream>> {
+ public:
+  HttpConnection(Stream stream, Server::Impl& server)
+      : stream_(std::move(stream)), server_(server), slot_(server.connections) {}
+
+  // the first request of a connection (after the TLS handshake): its headers are due within
+  // the header time-out of the connection's opening
+  void start() {
+    if constexpr (kIsTls<Stream>) {
+      beast::get_lowest_layer(stream_).expires_after(server_.options.header_timeout);
+      stream_.async_handshake(asio::ssl::stream_base::server,
+                              [self = this->shared_from_this()](beast::error_code error) {
+                                if (error) return self->close();
+                                self->read_header();
+                              });
+    } else {
+      read_header();
+    }
+  }
 
  private:
   // a kept-alive connection: the next request may be idle for a while, then its headers are due
   void read_next() {
     if (buffer_.size() > 0) return read_header();  // pipelined: it has begun already
-    stream_.expires_after(server_.options.idle_timeout);
-    stream_.async_read_some(buffer_.prepare(4096), [self = shared_from_this()](
+    beast::get_lowest_layer(stream_).expires_after(server_.options.idle_timeout);
+    stream_.async_read_some(buffer_.prepare(4096), [self = this->shared_from_this()](
                                                        beast::error_code error, std::size_t n) {
       if (error) return self->shutdown();
       self->buffer_.commit(n);
@@ -541,11 +575,12 @@ class HttpConnection final : public std::enable_shared_from_this<HttpConnection>
     parser_.emplace();
     parser_->body_limit(server_.options.max_message_bytes);
     parser_->header_limit(16 * 1024);
-    stream_.expires_after(server_.options.header_timeout);
+    beast::get_lowest_layer(stream_).expires_after(server_.options.header_timeout);
     http::async_read_header(stream_, buffer_, *parser_,
-                            [self = shared_from_this()](beast::error_code error, std::size_t) {
+                            [self = this->shared_from_this()](beast::error_code error, std::size_t) {
                               if (error) return self->on_read(error);
-                              self->stream_.expires_after(self->server_.options.body_timeout);
+                              beast::get_lowest_layer(self->stream_)
+                                  .expires_after(self->server_.options.body_timeout);
                               http::async_read(self->stream_, self->buffer_, *self->parser_,
                                                [self](beast::error_code e, std::size_t) {
                                                  self->on_read(e);
@@ -586,7 +621,7 @@ class HttpConnection final : public std::enable_shared_from_this<HttpConnection>
 
   // slow requests: computed on a worker, answered back on the network thread
   void defer(Request request) {
-    asio::post(server_.workers, [self = shared_from_this(), request = std::move(request)]() {
+    asio::post(server_.workers, [self = this->shared_from_this(), request = std::move(request)]() {
       Response response;
       try {
         const Target target = parse_target(request.target());
@@ -612,27 +647,37 @@ class HttpConnection final : public std::enable_shared_from_this<HttpConnection>
                                                 std::string(request.target())}}),
                    true);
     }
-    stream_.expires_never();
-    auto viewer = std::make_shared<Viewer>(stream_.release_socket(), server_, server_.next_viewer++,
-                                           std::move(slot_));
+    beast::get_lowest_layer(stream_).expires_never();
+    auto viewer = std::make_shared<WsViewer<Stream>>(std::move(stream_), server_,
+                                                     server_.next_viewer++, std::move(slot_));
     viewer->start(std::move(request));
   }
 
   void reply(Response response, bool close) {
     auto shared = std::make_shared<Response>(std::move(response));
     http::async_write(stream_, *shared,
-                      [self = shared_from_this(), shared, close](beast::error_code error, std::size_t) {
+                      [self = this->shared_from_this(), shared, close](beast::error_code error, std::size_t) {
                         if (error || close) return self->shutdown();
                         self->read_next();
                       });
   }
 
   void shutdown() {
-    beast::error_code ignored;
-    stream_.socket().shutdown(tcp::socket::shutdown_send, ignored);
+    if constexpr (kIsTls<Stream>) {
+      beast::get_lowest_layer(stream_).expires_after(std::chrono::seconds(2));
+      stream_.async_shutdown([self = this->shared_from_this()](beast::error_code) { self->close(); });
+    } else {
+      beast::error_code ignored;
+      stream_.socket().shutdown(tcp::socket::shutdown_send, ignored);
+    }
   }
 
-  beast::tcp_stream stream_;
+  void close() {
+    beast::error_code ignored;
+    beast::get_lowest_layer(stream_).socket().close(ignored);
+  }
+
+  Stream stream_;
   Server::Impl& server_;
   ConnectionSlot slot_;
   beast::flat_buffer buffer_;
@@ -641,9 +686,10 @@ class HttpConnection final : public std::enable_shared_from_this<HttpConnection>
 
 // a connection past the limit: 503, then a short drain of what the client sent (so that closing
 // does not reset the connection before the client has read the answer), then close
-class BusyConnection final : public std::enable_shared_from_this<BusyConnection> {
+template <class Stream>
+class BusyConnection final : public std::enable_shared_from_this<BusyConnection<Stream>> {
  public:
-  BusyConnection(tcp::socket socket, int limit) : stream_(std::move(socket)) {
+  BusyConnection(Stream stream, int limit) : stream_(std::move(stream)) {
     const std::string body = json{{"error", "the station is at its limit of " + std::to_string(limit) +
                                                 " open connections; try again later"}}
                                  .dump();
@@ -652,24 +698,38 @@ class BusyConnection final : public std::enable_shared_from_this<BusyConnection>
               "Content-Length: " + std::to_string(body.size()) + "\r\n\r\n" + body;
   }
   void start() {
-    stream_.expires_after(std::chrono::seconds(2));
+    beast::get_lowest_layer(stream_).expires_after(std::chrono::seconds(2));
+    if constexpr (kIsTls<Stream>) {
+      stream_.async_handshake(asio::ssl::stream_base::server,
+                              [self = this->shared_from_this()](beast::error_code error) {
+                                if (!error) self->answer();
+                              });
+    } else {
+      answer();
+    }
+  }
+
+ private:
+  void answer() {
     asio::async_write(stream_, asio::buffer(answer_),
-                      [self = shared_from_this()](beast::error_code error, std::size_t) {
+                      [self = this->shared_from_this()](beast::error_code error, std::size_t) {
                         if (error) return;
                         beast::error_code ignored;
-                        self->stream_.socket().shutdown(tcp::socket::shutdown_send, ignored);
+                        beast::get_lowest_layer(self->stream_)
+                            .socket()
+                            .shutdown(tcp::socket::shutdown_send, ignored);
                         self->drain();
                       });
   }
 
- private:
+
   void drain() {
-    stream_.async_read_some(asio::buffer(scratch_), [self = shared_from_this()](
+    stream_.async_read_some(asio::buffer(scratch_), [self = this->shared_from_this()](
                                                          beast::error_code error, std::size_t) {
       if (!error) self->drain();
     });
   }
-  beast::tcp_stream stream_;
+  Stream stream_;
   std::string answer_;
   std::array<char, 1024> scratch_{};
 };
@@ -679,10 +739,20 @@ class BusyConnection final : public std::enable_shared_from_this<BusyConnection>
 void Server::Impl::accept() {
   acceptor.async_accept(asio::make_strand(io), [this](beast::error_code error, tcp::socket socket) {
     if (!error) {
-      if (connections.load() >= options.max_connections) {
-        std::make_shared<BusyConnection>(std::move(socket), options.max_connections)->start();
+      const bool busy = connections.load() >= options.max_connections;
+      if (tls && busy) {
+        std::make_shared<BusyConnection<TlsStream>>(TlsStream(std::move(socket), *tls),
+                                                    options.max_connections)
+            ->start();
+      } else if (busy) {
+        std::make_shared<BusyConnection<beast::tcp_stream>>(beast::tcp_stream(std::move(socket)),
+                                                            options.max_connections)
+            ->start();
+      } else if (tls) {
+        std::make_shared<HttpConnection<TlsStream>>(TlsStream(std::move(socket), *tls), *this)->start();
       } else {
-        std::make_shared<HttpConnection>(std::move(socket), *this)->start();
+        std::make_shared<HttpConnection<beast::tcp_stream>>(beast::tcp_stream(std::move(socket)), *this)
+            ->start();
       }
     }
     if (acceptor.is_open()) accept();
@@ -1159,6 +1229,30 @@ Response Server::Impl::handle_api(const Request& request, const Target& target) 
 
 Server::Server(ServerOptions options, ServerServices services)
     : impl_(std::make_unique<Impl>(std::move(options), std::move(services))) {
+  const ServerOptions& o = impl_->options;
+  if (o.tls_cert.empty() != o.tls_key.empty()) {
+    throw std::invalid_argument("--tls-cert and --tls-key: give both or neither");
+  }
+  if (!o.tls_cert.empty()) {
+    impl_->tls.emplace(asio::ssl::context::tls_server);
+    impl_->tls->set_options(asio::ssl::context::default_workarounds | asio::ssl::context::no_sslv2 |
+                            asio::ssl::context::no_sslv3 | asio::ssl::context::no_tlsv1 |
+                            asio::ssl::context::no_tlsv1_1);
+    auto load = [](const fs::path& file, const char* what, auto&& use) {
+      beast::error_code e;
+      use(e);
+      if (e) {
+        throw std::invalid_argument(std::string(what) + " '" + file.string() +
+                                    "': " + e.message() + " (expected a PEM file)");
+      }
+    };
+    load(o.tls_cert, "--tls-cert", [&](beast::error_code& e) {
+      impl_->tls->use_certificate_chain_file(o.tls_cert.string(), e);
+    });
+    load(o.tls_key, "--tls-key", [&](beast::error_code& e) {
+      impl_->tls->use_private_key_file(o.tls_key.string(), asio::ssl::context::pem, e);
+    });
+  }
   beast::error_code error;
   const auto address = asio::ip::make_address(impl_->options.host, error);
   if (error) throw std::runtime_error("--host: invalid address '" + impl_->options.host + "'");
@@ -1178,6 +1272,8 @@ Server::~Server() {
 }
 
 std::uint16_t Server::port() const { return impl_->acceptor.local_endpoint().port(); }
+
+std::string Server::scheme() const { return std::string(impl_->scheme()); }
 
 void Server::run(bool handle_signals) {
   std::optional<asio::signal_set> signals;

@@ -43,6 +43,8 @@ struct ServerOptions {
   std::chrono::milliseconds websocket_timeout{30'000};
   /// Open connections (HTTP and WebSocket together); one more gets 503 and is closed.
   int max_connections = 256;
+  /// With both: HTTPS and WSS on the port, from this PEM certificate chain and private key.
+  std::filesystem::path tls_cert, tls_key;
 };
 
 /// A checkpoint the station loaded, as `GET /api/policies` lists it.
@@ -73,7 +75,8 @@ struct ServerServices {
 /// Not copyable. broadcast_frame, send_event, viewer_count and stop are thread-safe.
 class Server final {
  public:
-  /// Binds and listens; throws std::runtime_error naming host:port when it cannot.
+  /// Binds and listens; throws std::runtime_error naming host:port when it cannot, and
+  /// std::invalid_argument naming a TLS file that does not load.
   Server(ServerOptions options, ServerServices services);
   ~Server();
   Server(const Server&) = delete;
@@ -81,6 +84,8 @@ class Server final {
 
   /// The port listened on (the chosen one when options.port was 0).
   std::uint16_t port() const;
+  /// "https" with TLS, else "http".
+  std::string scheme() const;
   /// Serves on the calling thread until stop() (or SIGINT / SIGTERM when `handle_signals`).
   void run(bool handle_signals = true);
   void stop();

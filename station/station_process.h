@@ -46,7 +46,7 @@ class StationProcess final {
     }
     close(out[1]);
     stdout_ = fdopen(out[0], "r");
-    const std::regex listening(R"(listening on http://([0-9.]+):([0-9]+))");
+    const std::regex listening(R"(listening on https?://([0-9.]+):([0-9]+))");
     char line[4096];
     const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
     while (std::chrono::steady_clock::now() < deadline && std::fgets(line, sizeof line, stdout_)) {
