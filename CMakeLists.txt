@@ -42,3 +42,8 @@ add_subdirectory(policy)
 add_subdirectory(station)
 add_subdirectory(web ${CMAKE_BINARY_DIR}/web-cmake)  # web/ builds the site into ${CMAKE_BINARY_DIR}/web
 add_subdirectory(tests)
+
+# the fuzz targets, built with clang in a tree of their own (fuzz/run.sh), 30 s each
+add_test(NAME fuzz_bounded COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run.sh 30)
+set_tests_properties(fuzz_bounded PROPERTIES LABELS "fuzz;slow" TIMEOUT 900
+                     ENVIRONMENT "BUILD=${CMAKE_BINARY_DIR}/fuzz")

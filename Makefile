@@ -7,7 +7,7 @@ CTEST_ARGS ?=
 # the other thread (84 against 1,963 training samples/s measured by `station bench --policy`)
 export OMP_WAIT_POLICY ?= passive
 
-.PHONY: deps configure build run test check bench clean default-policy
+.PHONY: deps configure build run test check bench fuzz clean default-policy
 
 deps:
 	@bash .ci/install-deps
@@ -49,6 +49,11 @@ default-policy: build
 	@rm -f policy/checkpoints/tra-drawer.pt.optimizer
 	@$(BUILD_DIR)/station/station policy-eval --policy policy/checkpoints/tra-drawer.pt \
 	  --conditioning both --seeds 50 --json policy/checkpoints/tra-drawer.eval.json
+
+# the libFuzzer targets (fuzz/), built with clang, FUZZ_SECONDS each (`make test` runs them 30 s each)
+FUZZ_SECONDS ?= 600
+fuzz: deps
+	@BUILD=$(CURDIR)/build-fuzz fuzz/run.sh $(FUZZ_SECONDS)
 
 bench: build
 	@$(BUILD_DIR)/tests/bench/sim_bench --benchmark_format=json --benchmark_out=$(BUILD_DIR)/sim_bench.json

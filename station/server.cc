@@ -26,7 +26,9 @@
 #include "eval/runner.h"
 #include "jpeg.h"
 #include "live_view.h"
+#include "http_target.h"
 #include "request_guard.h"
+#include "ws_command.h"
 #include "sim/error.h"
 #include "sim/episode_start_json.h"
 #include "sim/progress_json.h"
@@ -49,16 +51,6 @@ namespace {
 using Request = http::request<http::string_body>;
 using Response = http::response<http::string_body>;
 
-// an error the handler turns into `{"error": ...}` with its status
-struct HttpError {
-  http::status status;
-  std::string message;
-};
-
-[[noreturn]] void fail(http::status status, std::string message) {
-  throw HttpError{status, std::move(message)};
-}
-
 Response json_response(const Request& request, http::status status, const json& body) {
   Response response{status, request.version()};
   response.set(http::field::content_type, "application/json");
@@ -67,45 +59,6 @@ Response json_response(const Request& request, http::status status, const json& 
   response.body() = body.dump();
   response.prepare_payload();
   return response;
-}
-
-// What a Range header asks of a body of `size` bytes: the whole body (no header, another unit,
-// several ranges or a malformed one, all of which RFC 9110 lets a server ignore), the inclusive
-// byte span [first, last], or nothing it holds (416).
-struct RangeRequest {
-  enum class Kind { kWhole, kSpan, kUnsatisfiable } kind = Kind::kWhole;
-  std::size_t first = 0, last = 0;
-};
-
-RangeRequest parse_range(std::string_view header, std::size_t size) {
-  constexpr std::string_view kUnit = "bytes=";
-  if (!header.starts_with(kUnit) || header.find(',') != std::string_view::npos) return {};
-  const std::string_view spec = header.substr(kUnit.size());
-  const std::size_t dash = spec.find('-');
-  if (dash == std::string_view::npos) return {};
-  auto number = [](std::string_view text) -> std::optional<std::size_t> {
-    std::size_t value = 0;
-    const auto [end, error] = std::from_chars(text.data(), text.data() + text.size(), value);
-    if (text.empty() || error != std::errc() || end != text.data() + text.size()) return std::nullopt;
-    return value;
-  };
-  const std::string_view from = spec.substr(0, dash), to = spec.substr(dash + 1);
-  RangeRequest range{RangeRequest::Kind::kSpan};
-  if (from.empty()) {  // the last N bytes
-    const auto suffix = number(to);
-    if (!suffix) return {};
-    if (*suffix == 0 || size == 0) return {RangeRequest::Kind::kUnsatisfiable};
-    range.first = size - std::min(*suffix, size);
-    range.last = size - 1;
-    return range;
-  }
-  const auto first = number(from);
-  const auto last = to.empty() ? first : number(to);  // an open end runs to the end
-  if (!first || !last || *last < *first) return {};
-  if (*first >= size) return {RangeRequest::Kind::kUnsatisfiable};
-  range.first = *first;
-  range.last = to.empty() ? size - 1 : std::min(*last, size - 1);
-  return range;
 }
 
 // A 200 with the body, or for a GET with a Range header the 206 of the span it asks for (how a
@@ -159,92 +112,6 @@ std::optional<std::string> read_file(const fs::path& path) {
   std::ostringstream bytes;
   bytes << in.rdbuf();
   return bytes.str();
-}
-
-std::string percent_decode(std::string_view text) {
-  std::string out;
-  for (std::size_t i = 0; i < text.size(); ++i) {
-    if (text[i] == '+') {
-      out.push_back(' ');
-    } else if (text[i] == '%' && i + 2 < text.size()) {
-      int value = 0;
-      const auto [end, error] = std::from_chars(text.data() + i + 1, text.data() + i + 3, value, 16);
-      if (error != std::errc() || end != text.data() + i + 3) fail(http::status::bad_request, "bad percent escape in the URL");
-      out.push_back(static_cast<char>(value));
-      i += 2;
-    } else {
-      out.push_back(text[i]);
-    }
-  }
-  return out;
-}
-
-// a path segment with everything but RFC 3986's unreserved characters escaped
-std::string percent_encode(std::string_view text) {
-  std::string out;
-  for (const char c : text) {
-    const bool unreserved = std::isalnum(static_cast<unsigned char>(c)) || c == '-' ||
-                            c == '_' || c == '.' || c == '~';
-    if (unreserved) {
-      out.push_back(c);
-    } else {
-      char escaped[4];
-      std::snprintf(escaped, sizeof escaped, "%%%02X", static_cast<unsigned char>(c));
-      out += escaped;
-    }
-  }
-  return out;
-}
-
-struct Target {
-  std::vector<std::string> segments;          // the path split at '/', decoded
-  std::map<std::string, std::string> query;
-};
-
-Target parse_target(std::string_view target) {
-  Target t;
-  const std::size_t question = target.find('?');
-  const std::string_view path = target.substr(0, question);
-  std::size_t start = 1;
-  while (start <= path.size()) {
-    const std::size_t slash = path.find('/', start);
-    const std::string_view part = path.substr(start, slash == std::string_view::npos ? std::string_view::npos : slash - start);
-    if (!part.empty()) t.segments.push_back(percent_decode(part));
-    if (slash == std::string_view::npos) break;
-    start = slash + 1;
-  }
-  if (question != std::string_view::npos) {
-    std::string_view rest = target.substr(question + 1);
-    while (!rest.empty()) {
-      const std::size_t amp = rest.find('&');
-      const std::string_view pair = rest.substr(0, amp);
-      const std::size_t eq = pair.find('=');
-      t.query[percent_decode(pair.substr(0, eq))] =
-          eq == std::string_view::npos ? "" : percent_decode(pair.substr(eq + 1));
-      if (amp == std::string_view::npos) break;
-      rest = rest.substr(amp + 1);
-    }
-  }
-  return t;
-}
-
-std::optional<std::string> query_value(const Target& t, const std::string& key) {
-  const auto it = t.query.find(key);
-  if (it == t.query.end() || it->second.empty()) return std::nullopt;
-  return it->second;
-}
-
-int query_int(const Target& t, const std::string& key, int fallback, int lo, int hi) {
-  const auto text = query_value(t, key);
-  if (!text) return fallback;
-  int value = 0;
-  const auto [end, error] = std::from_chars(text->data(), text->data() + text->size(), value);
-  if (error != std::errc() || end != text->data() + text->size() || value < lo || value > hi) {
-    fail(http::status::bad_request, "query '" + key + "': expected a whole number in [" +
-                                        std::to_string(lo) + ", " + std::to_string(hi) +
-                                        "], got '" + *text + "'");
-  }
-  return value;
 }
 
 // What a policy episode was conditioned on: as recorded, or for a file recorded before episodes
@@ -385,19 +252,9 @@ struct Server::Impl {
         services(std::move(s)),
         hosts(options.host, options.allowed_hosts, machine_host_name()) {}
 
-  // why a request is refused before it is handled (403): a Host the station does not answer to,
-  // a cross-site write, a WebSocket from a foreign page; nullopt when it may go on
+  // why a request is refused before it is handled (403); nullopt when it may go on
   std::optional<std::string> refusal(const Request& request) const {
-    const std::string_view host = request[http::field::host];
-    if (!hosts.allows(host)) {
-      return "Host '" + std::string(host) +
-             "' is not a name of this station (start it with --allow-host NAME to answer to one)";
-    }
-    if (websocket::is_upgrade(request)) {
-      return websocket_origin_refusal(request[http::field::origin], host, scheme());
-    }
-    return cross_site_refusal(request.method_string(), request[http::field::content_type],
-                              request[http::field::origin], host, scheme());
+    return request_refusal(request, hosts, scheme());
   }
   std::string_view scheme() const { return tls ? "https" : "http"; }
 
@@ -814,19 +671,18 @@ void Server::Impl::handle_command(const std::shared_ptr<Viewer>& viewer, const s
     viewer->queue_text(std::make_shared<const std::string>(
         json{{"type", "error"}, {"message", message}, {"command", command}}.dump()));
   };
-  json message = json::parse(text, nullptr, false);
-  if (message.is_discarded()) return error("malformed JSON: " + text.substr(0, 80), nullptr);
-  if (!message.is_object() || !message.contains("type") || !message["type"].is_string()) {
-    return error("a command is a JSON object with a string 'type'", nullptr);
-  }
-  const std::string type = message["type"];
-  if (type == "ping") {
+  CommandCheck check = check_command(text);
+  if (check.kind == CommandCheck::Kind::kInvalid) return error(check.error, nullptr);
+  if (check.kind == CommandCheck::Kind::kUnknown) return error(check.error, check.type);
+  json& message = check.message;
+  const std::string& type = check.type;
+  if (check.kind == CommandCheck::Kind::kPing) {
     viewer->queue_text(std::make_shared<const std::string>(
         json{{"type", "pong"}, {"t", message.value("t", json(nullptr))}, {"server_ms", wall_clock_ms()}}
             .dump()));
     return;
   }
-  if (type == "hello") {
+  if (check.kind == CommandCheck::Kind::kHello) {
     if (message.contains("name") && message["name"].is_string()) {
       viewer->name = message["name"].get<std::string>().substr(0, 64);
     }
@@ -838,10 +694,6 @@ void Server::Impl::handle_command(const std::shared_ptr<Viewer>& viewer, const s
     }
     return;
   }
-  static const std::set<std::string> control_commands = {
-      "take_control", "release_control", "reset", "teleop", "start", "stop",
-      "save_demo", "discard_demo", "rerecord_demo"};
-  if (!control_commands.count(type)) return error("unknown command '" + type + "'", type);
   if (type == "release_control") {
     if (control_holder == viewer->id()) {
       control_holder = 0;
@@ -973,15 +825,7 @@ std::optional<Response> Server::Impl::handle_http(const Request& request) {
   if (request.method() != http::verb::get && request.method() != http::verb::head) {
     fail(http::status::method_not_allowed, "only GET is served outside /api");
   }
-  fs::path relative;
-  for (const std::string& s : target.segments) {
-    if (s == ".." || s == "." || s.find('\\') != std::string::npos || s.find('\0') != std::string::npos) {
-      fail(http::status::bad_request, "invalid path '" + std::string(request.target()) + "'");
-    }
-    relative /= s;
-  }
-  if (relative.empty()) relative = "index.html";
-  const fs::path file = options.web_dir / relative;
+  const fs::path file = options.web_dir / static_file_path(target, request.target());
   const auto body = read_file(file);
   if (!body || fs::is_directory(file)) {
     fail(http::status::not_found, "no such page '" + std::string(request.target()) + "'" +

@@ -17,6 +17,7 @@
 #include "goal_gallery.h"
 #include "policy_thread.h"
 #include "review_video.h"
+#include "ws_command.h"
 #include "policy/config.h"
 #include "sim/error.h"
 #include "sim/expert.h"
@@ -52,20 +53,6 @@ std::vector<std::uint8_t> sub_goal_flags(const sim::TaskProgress& progress) {
   std::vector<std::uint8_t> flags;
   for (const sim::SubGoal& g : progress.sub_goals) flags.push_back(g.met ? 1 : 0);
   return flags;
-}
-
-double number_or(const json& message, const char* key, double fallback) {
-  const auto it = message.find(key);
-  if (it == message.end() || it->is_null()) return fallback;
-  if (!it->is_number()) throw sim::InputError(std::string("'") + key + "' must be a number");
-  return it->get<double>();
-}
-
-std::string string_or(const json& message, const char* key, const std::string& fallback) {
-  const auto it = message.find(key);
-  if (it == message.end() || it->is_null()) return fallback;
-  if (!it->is_string()) throw sim::InputError(std::string("'") + key + "' must be a string");
-  return it->get<std::string>();
 }
 
 struct ModelDeleter {
@@ -692,10 +679,7 @@ struct Session::Impl {
   void reset(const json& m) {
     const std::string scene = string_or(m, "scene", world->scene().name);
     const std::string task_id = string_or(m, "task", scene == world->scene().name ? task().id : "");
-    const double seed_value = number_or(m, "seed", static_cast<double>(seed + 1));
-    if (seed_value < 0 || seed_value != std::floor(seed_value) || seed_value > 9.0e15) {
-      throw sim::InputError("'seed' must be a whole number >= 0");
-    }
+    const std::uint64_t next_seed = whole_number_or(m, "seed", seed + 1);
     // validate everything before anything changes
     std::optional<std::size_t> next_task;
     if (scene == world->scene().name && !task_id.empty()) next_task = find_task_index(task_id);
@@ -705,7 +689,7 @@ struct Session::Impl {
       if (!task_id.empty()) next_task = find_task_index(task_id);
     }
     if (next_task) task_index = *next_task;
-    seed = static_cast<std::uint64_t>(seed_value);
+    seed = next_seed;
     teleop_active = false;
     world->reset(seed, task().start);
     reset_live_monitor();
@@ -728,22 +712,11 @@ struct Session::Impl {
       throw sim::InputError("the " + episode->driver_kind +
                             " is driving; stop its episode before teleoperating");
     }
-    const auto action = m.find("action");
-    if (action == m.end() || !action->is_array() || action->size() != 7) {
-      throw sim::InputError("'action' must be an array of 7 numbers");
-    }
-    sim::Action a;
-    for (std::size_t i = 0; i < 7; ++i) {
-      if (!(*action)[i].is_number()) {
-        throw sim::InputError("action[" + std::to_string(i) + "] must be a number");
-      }
-      a[i] = (*action)[i].get<double>();
-    }
     const sim::ActionLimits& limits = world->options().action_limits;
-    for (int i = 0; i < 3; ++i) a[i] = std::clamp(a[i], -limits.max_translation_m, limits.max_translation_m);
-    for (int i = 3; i < 6; ++i) a[i] = std::clamp(a[i], -limits.max_rotation_rad, limits.max_rotation_rad);
-    if (!(a[6] >= 0.0 && a[6] <= 1.0)) throw sim::InputError("action[6] (gripper) must be in [0, 1]");
-    teleop_seq = static_cast<std::int64_t>(number_or(m, "seq", static_cast<double>(teleop_seq + 1)));
+    const TeleopCommand command =
+        parse_teleop(m, limits.max_translation_m, limits.max_rotation_rad, teleop_seq + 1);
+    const sim::Action& a = command.action;
+    teleop_seq = command.seq;
     const bool still = std::all_of(a.begin(), a.begin() + 6, [](double v) { return v == 0.0; });
     teleop_action = a;
     // a zero delta with the gripper where it is means "stop now", not "hold for a while"

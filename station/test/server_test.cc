@@ -143,6 +143,12 @@ TEST_F(ServerTest, BadRequestsGetClearErrorsAndTheServerStaysUp) {
   EXPECT_NE(label.body.find("human label 'great'"), std::string::npos) << label.body;
   EXPECT_EQ(get("/api/episodes?human=none").status, 200);
   EXPECT_EQ(get("/api/episodes?limit=-3").status, 400);
+  // a decoded '/' must not make the path absolute: /%2Fetc%2Fhostname is not /etc/hostname
+  for (const char* escape : {"/%2Fetc%2Fhostname", "/%2e%2e/%2e%2e/etc/hostname", "/a%5C..%5C..%5Cetc"}) {
+    const HttpResult traversal = get(escape);
+    EXPECT_EQ(traversal.status, 400) << escape << ": " << traversal.body.substr(0, 200);
+  }
+  EXPECT_EQ(get("/%-1").status, 400) << "a signed escape is not two hex digits";
   const HttpResult post = http_request(kHost, station_->port(), "/api/health", "POST", "{}");
   EXPECT_EQ(post.status, 405);
   const HttpResult huge = http_request(kHost, station_->port(), "/api/episodes/x/scores", "POST",
@@ -227,6 +233,12 @@ TEST_F(ServerTest, MalformedAndUnknownCommandsGetErrorsAndTheConnectionStays) {
   error = ws->wait_event("error", seconds(5));
   ASSERT_TRUE(error);
   EXPECT_NE((*error)["message"].get<std::string>().find("action[2]"), std::string::npos);
+  for (const json& seq : {json(1e300), json(-3), json(2.5)}) {
+    ws->send_json({{"type", "teleop"}, {"seq", seq}, {"action", {0.01, 0, 0, 0, 0, 0, 1}}});
+    error = ws->wait_event("error", seconds(5));
+    ASSERT_TRUE(error) << "seq " << seq.dump() << " was taken";
+    EXPECT_NE((*error)["message"].get<std::string>().find("'seq' must be a whole number"), std::string::npos);
+  }
   ws->send_json({{"type", "reset"}, {"task", "juggle"}});
   error = ws->wait_event("error", seconds(5));
   ASSERT_TRUE(error);
