@@ -48,7 +48,7 @@ using TlsStream = beast::ssl_stream<beast::tcp_stream>;
 
 namespace {
 
-using Request = http::request<http::string_body>;
+using Request = HttpRequest;
 using Response = http::response<http::string_body>;
 
 Response json_response(const Request& request, http::status status, const json& body) {
@@ -579,7 +579,6 @@ class BusyConnection final : public std::enable_shared_from_this<BusyConnection<
                       });
   }
 
-
   void drain() {
     stream_.async_read_some(asio::buffer(scratch_), [self = this->shared_from_this()](
                                                          beast::error_code error, std::size_t) {
@@ -591,26 +590,24 @@ class BusyConnection final : public std::enable_shared_from_this<BusyConnection<
   std::array<char, 1024> scratch_{};
 };
 
+// a new connection's handler: requests, or past the connection limit the 503
+template <class Stream>
+void open_connection(Stream stream, Server::Impl& server) {
+  if (server.connections.load() >= server.options.max_connections) {
+    std::make_shared<BusyConnection<Stream>>(std::move(stream), server.options.max_connections)->start();
+  } else {
+    std::make_shared<HttpConnection<Stream>>(std::move(stream), server)->start();
+  }
+}
+
 }  // namespace
 
 void Server::Impl::accept() {
   acceptor.async_accept(asio::make_strand(io), [this](beast::error_code error, tcp::socket socket) {
-    if (!error) {
-      const bool busy = connections.load() >= options.max_connections;
-      if (tls && busy) {
-        std::make_shared<BusyConnection<TlsStream>>(TlsStream(std::move(socket), *tls),
-                                                    options.max_connections)
-            ->start();
-      } else if (busy) {
-        std::make_shared<BusyConnection<beast::tcp_stream>>(beast::tcp_stream(std::move(socket)),
-                                                            options.max_connections)
-            ->start();
-      } else if (tls) {
-        std::make_shared<HttpConnection<TlsStream>>(TlsStream(std::move(socket), *tls), *this)->start();
-      } else {
-        std::make_shared<HttpConnection<beast::tcp_stream>>(beast::tcp_stream(std::move(socket)), *this)
-            ->start();
-      }
+    if (!error && tls) {
+      open_connection(TlsStream(std::move(socket), *tls), *this);
+    } else if (!error) {
+      open_connection(beast::tcp_stream(std::move(socket)), *this);
     }
     if (acceptor.is_open()) accept();
   });

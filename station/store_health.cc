@@ -34,6 +34,14 @@ std::string test_write(const fs::path& dir) {
   return error;
 }
 
+// the bytes an unprivileged writer may still use on the filesystem of `dir`; nullopt when
+// statvfs fails
+std::optional<std::uintmax_t> free_bytes_of(const fs::path& dir) {
+  struct statvfs fs_stats {};
+  if (::statvfs(dir.c_str(), &fs_stats) != 0) return std::nullopt;
+  return static_cast<std::uintmax_t>(fs_stats.f_bavail) * fs_stats.f_frsize;
+}
+
 }  // namespace
 
 std::string format_megabytes(std::uintmax_t bytes) {
@@ -58,13 +66,13 @@ StoreHealth::Status StoreHealth::check() {
 StoreHealth::Status StoreHealth::probe() {
   Status s;
   s.last_failure = last_failure_;
-  struct statvfs fs_stats {};
-  if (::statvfs(dir_.c_str(), &fs_stats) != 0) {
+  const auto available = free_bytes_of(dir_);
+  if (!available) {
     s.ok = false;
     s.problem = "cannot read the free space of " + dir_.string() + ": " + std::strerror(errno);
     return s;
   }
-  s.free_bytes = static_cast<std::uintmax_t>(fs_stats.f_bavail) * fs_stats.f_frsize;
+  s.free_bytes = *available;
   if (s.free_bytes < min_free_bytes_) {
     s.ok = false;
     s.problem = "the recordings folder " + dir_.string() + " has " + format_megabytes(s.free_bytes) +
@@ -88,10 +96,7 @@ StoreHealth::Status StoreHealth::probe() {
 void StoreHealth::record_failure(const std::string& message) {
   std::lock_guard lock(mutex_);
   last_failure_ = message;
-  struct statvfs fs_stats {};
-  free_at_failure_ = ::statvfs(dir_.c_str(), &fs_stats) == 0
-                         ? static_cast<std::uintmax_t>(fs_stats.f_bavail) * fs_stats.f_frsize
-                         : 0;
+  free_at_failure_ = free_bytes_of(dir_).value_or(0);
   cached_.reset();
 }
 
