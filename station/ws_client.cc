@@ -18,15 +18,20 @@ using tcp = asio::ip::tcp;
 
 namespace {
 
-// runs the io_context until `done` or the timeout; on a timeout cancels what is pending
-bool run_until(asio::io_context& io, const bool& done, std::chrono::milliseconds timeout,
-               tcp::socket& socket) {
+// runs the io_context until `done` or the timeout, leaving what is pending as it is
+bool run_for(asio::io_context& io, const bool& done, std::chrono::milliseconds timeout) {
   io.restart();
   const auto deadline = std::chrono::steady_clock::now() + timeout;
   while (!done && std::chrono::steady_clock::now() < deadline) {
     io.run_one_until(deadline);
   }
-  if (done) return true;
+  return done;
+}
+
+// runs the io_context until `done` or the timeout; on a timeout cancels what is pending
+bool run_until(asio::io_context& io, const bool& done, std::chrono::milliseconds timeout,
+               tcp::socket& socket) {
+  if (run_for(io, done, timeout)) return true;
   beast::error_code ignored;
   socket.cancel(ignored);
   io.restart();
@@ -41,6 +46,11 @@ struct WsClient::Impl {
   websocket::stream<tcp::socket> ws{io};
   beast::flat_buffer buffer;
   bool closed = false;
+  // A read outlives a read() call that timed out: cancelling a WebSocket read would leave the
+  // stream unusable, so the next call waits on the same one.
+  bool reading = false;
+  bool read_done = false;
+  beast::error_code read_error;
 };
 
 WsClient::WsClient(const std::string& host, std::uint16_t port, const std::string& path,
@@ -71,24 +81,41 @@ WsClient::~WsClient() {
 }
 
 void WsClient::send_text(const std::string& text) {
-  impl_->ws.text(true);
-  impl_->ws.write(asio::buffer(text));
-}
-
-std::optional<WsClient::Message> WsClient::read(std::chrono::milliseconds timeout) {
-  if (impl_->closed) return std::nullopt;
+  // written asynchronously, beside a read that may be pending (and answering a ping)
   bool done = false;
   beast::error_code error;
-  impl_->buffer.clear();
-  impl_->ws.async_read(impl_->buffer, [&](beast::error_code e, std::size_t) {
+  impl_->ws.text(true);
+  impl_->ws.async_write(asio::buffer(text), [&](beast::error_code e, std::size_t) {
     error = e;
     done = true;
   });
-  if (!run_until(impl_->io, done, timeout, impl_->ws.next_layer()) || error) {
+  if (!run_until(impl_->io, done, std::chrono::seconds(30), impl_->ws.next_layer())) {
     impl_->closed = true;
+    throw std::runtime_error("WebSocket write of " + std::to_string(text.size()) +
+                             " bytes did not finish in 30 s");
+  }
+  if (error) throw beast::system_error(error);
+}
+
+std::optional<WsClient::Message> WsClient::read(std::chrono::milliseconds timeout) {
+  Impl& c = *impl_;
+  if (c.closed) return std::nullopt;
+  if (!c.reading) {
+    c.reading = true;
+    c.read_done = false;
+    c.buffer.clear();
+    c.ws.async_read(c.buffer, [&c](beast::error_code e, std::size_t) {
+      c.read_error = e;
+      c.read_done = true;
+    });
+  }
+  if (!run_for(c.io, c.read_done, timeout)) return std::nullopt;  // still open, still reading
+  c.reading = false;
+  if (c.read_error) {
+    c.closed = true;
     return std::nullopt;
   }
-  return Message{impl_->ws.got_binary(), beast::buffers_to_string(impl_->buffer.data())};
+  return Message{c.ws.got_binary(), beast::buffers_to_string(c.buffer.data())};
 }
 
 std::optional<nlohmann::json> WsClient::wait_event(const std::string& type,

@@ -29,10 +29,13 @@ class WsClient final {
   WsClient(const WsClient&) = delete;
   WsClient& operator=(const WsClient&) = delete;
 
+  /// Throws std::runtime_error when the message is not written within 30 s or the connection
+  /// fails.
   void send_text(const std::string& text);
   void send_json(const nlohmann::json& message) { send_text(message.dump()); }
-  /// The next message, or nullopt if none came within `timeout` or the connection closed (after
-  /// which the client is unusable; see closed()).
+  /// The next message, or nullopt if none came within `timeout` (the connection stays open, and
+  /// the next call goes on waiting for the same message) or the connection closed (closed()
+  /// then holds, and every later call returns nullopt).
   std::optional<Message> read(std::chrono::milliseconds timeout);
   /// The next JSON text event of `type` (skipping frames and other events), or nullopt.
   std::optional<nlohmann::json> wait_event(const std::string& type, std::chrono::milliseconds timeout);

@@ -18,6 +18,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <map>
 #include <set>
 #include <string>
 #include <vector>
@@ -106,10 +107,12 @@ TEST(StoreFullTest, AFullDiskLosesNothingStartsNothingSaysSoAndRecordingResumesW
   fs::create_directories(recordings);
   StationProcess station(STATION_BINARY, {"--scene", "drawer", "--recordings", recordings.string(),
                                           "--stream-size", "160x120", "--fps", "5", "--autorun",
-                                          "expert", "--video", "policy", "--min-free-mb", "6"});
+                                          "expert", "--speed", "4", "--video", "policy", "--min-free-mb", "6"});
   WsClient ws("127.0.0.1", station.port());
   std::set<std::string> recorded;
   std::vector<std::string> failures;
+  std::map<std::string, int> seen;  // events by type, for a failure's message
+  json last_status;
   // events until `until` holds or `timeout` passes, keeping the recorded ids and the failures
   auto watch = [&](const std::function<bool(const json&)>& until, seconds timeout) {
     const auto end = std::chrono::steady_clock::now() + timeout;
@@ -117,14 +120,24 @@ TEST(StoreFullTest, AFullDiskLosesNothingStartsNothingSaysSoAndRecordingResumesW
       const auto m = ws.read(milliseconds(500));
       if (!m || m->binary) continue;
       const json event = json::parse(m->data);
+      ++seen[event.value("type", "?")];
+      if (event["type"] == "status") last_status = event;
       if (event["type"] == "recorded") recorded.insert(event["id"].get<std::string>());
       if (event["type"] == "error") failures.push_back(event["message"]);
       if (until(event)) return event;
     }
     return json();
   };
+  // what the viewer got, for a failure's message
+  const auto got = [&] {
+    std::string all;
+    for (const std::string& f : failures) all += "\n  " + f;
+    all += "\n  events:";
+    for (const auto& [type, count] : seen) all += " " + type + " x" + std::to_string(count);
+    return all + "\n  last status: " + last_status.dump();
+  };
   ASSERT_FALSE(watch([&](const json&) { return recorded.size() >= 2; }, seconds(120)).is_null())
-      << "the expert did not record two episodes";
+      << "the expert did not record two episodes in 2 minutes:" << got();
 
   // the disk fills while an episode runs: its write fails, and no other starts
   ASSERT_FALSE(watch([](const json& e) { return e["type"] == "status" && e["mode"] == "expert"; },
