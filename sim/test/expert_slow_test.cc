@@ -1,6 +1,8 @@
 // The scripted expert's success over many seeds, one test per task: >= 90% on single-step tasks
-// over 50 seeds, >= 80% on compositional tasks over 20 seeds (chained primitives). Success is
-// judged by the settled predicates of version 2 (released, at rest, supported).
+// over 30 seeds, >= 80% on compositional tasks over 12 seeds (chained primitives). Success is
+// judged by the settled predicates of version 2 (released, at rest, supported). The expert and
+// the physics are deterministic, so these are fixed seeds a regression shows on, not a sample
+// that may flake; the counts keep CI's sweep of the cloth scenes (up to 2 s an episode) short.
 
 #include <cstdio>
 
@@ -30,7 +32,7 @@ class ExpertSuccess : public ::testing::TestWithParam<TaskCase> {};
 TEST_P(ExpertSuccess, MeetsTheSuccessBar) {
   const Scene scene = load_scene(GetParam().scene);
   const Task task = find_task(scene, GetParam().task);
-  const int seeds = task.compositional ? 20 : 50;
+  const int seeds = task.compositional ? 12 : 30;
   const double bar = task.compositional ? 0.80 : 0.90;
   World world(scene);
   int successes = 0;

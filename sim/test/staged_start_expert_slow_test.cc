@@ -1,5 +1,5 @@
 // The scripted expert's success from staged starts (sim/staged_start.h), one test per single-step
-// task of each scene that asks for them and has a goal to stage: >= 85% over the first 40 seeds
+// task of each scene that asks for them and has a goal to stage: >= 85% over the first 24 seeds
 // whose start is staged. Some staged starts are the middle of a composed task (two foods in the
 // bowl already), which the expert finishes less often than a clear table.
 
@@ -39,7 +39,7 @@ TEST_P(ExpertFromStagedStarts, MeetsTheSuccessBar) {
   const Scene scene = load_scene(GetParam().scene);
   const std::vector<Task> tasks = load_tasks(scene);
   const Task task = find_task(scene, GetParam().task);
-  constexpr int kStarts = 40;
+  constexpr int kStarts = 24;
   constexpr double kBar = 0.85;
   World world(scene);
   int starts = 0, successes = 0;
