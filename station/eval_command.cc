@@ -7,6 +7,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cctype>
 #include <chrono>
 #include <cstring>
 #include <ctime>
@@ -93,6 +94,29 @@ json checkpoint_marks(const eval::EvalPlan& plan) {
   return marks;
 }
 
+// the plan's episodes and groups that the request's shard runs
+int shard_episodes(const eval::EvalPlan& plan) {
+  return static_cast<int>(std::count_if(plan.episodes.begin(), plan.episodes.end(), [&](const auto& e) {
+    return eval::in_shard(plan.request, e.group);
+  }));
+}
+int shard_groups(const eval::EvalPlan& plan) {
+  const eval::EvalRequest& r = plan.request;
+  return plan.groups / r.shards + (r.shard < plan.groups % r.shards ? 1 : 0);
+}
+
+// --run-id: it begins every episode's id and file name
+std::string checked_run_id(const std::string& id) {
+  const bool fine = !id.empty() && id.size() <= 64 && std::all_of(id.begin(), id.end(), [](char c) {
+    return std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_' || c == '.';
+  }) && id.front() != '.';
+  if (!fine) {
+    throw std::invalid_argument("--run-id: expected 1 to 64 letters, digits, '-', '_' or '.' (not "
+                                "first), got '" + id + "'");
+  }
+  return id;
+}
+
 pid_t spawn_worker(const fs::path& exe, const eval::RunFolder& folder, int worker, int workers,
                    const std::string& video) {
   fs::create_directories(folder.worker_log(worker).parent_path());
@@ -134,8 +158,10 @@ std::string progress_line(const eval::EvalPlan& plan, const std::map<int, eval::
                           int done_before, double elapsed_s) {
   std::map<std::string, std::pair<int, int>> per_method;  // successes, episodes
   std::vector<std::string> order;
-  int done = 0;
+  int done = 0, total = 0;
   for (const eval::PlannedEpisode& e : plan.episodes) {
+    if (!eval::in_shard(plan.request, e.group)) continue;
+    ++total;
     const std::string& method = plan.arms[static_cast<std::size_t>(e.arm)].method;
     if (!per_method.count(method)) order.push_back(method);
     auto& counts = per_method[method];
@@ -145,7 +171,6 @@ std::string progress_line(const eval::EvalPlan& plan, const std::map<int, eval::
     ++counts.second;
     counts.first += it->second.success ? 1 : 0;
   }
-  const int total = static_cast<int>(plan.episodes.size());
   std::string text = "eval " + std::to_string(done) + "/" + std::to_string(total);
   for (const std::string& m : order) {
     text += " · " + m + " " + std::to_string(per_method[m].first) + "/" +
@@ -165,7 +190,12 @@ std::string run_summary(const eval::EvalPlan& plan, const std::map<int, eval::Ep
   std::string suite;
   for (const std::string& n : r.suite) suite += (suite.empty() ? "" : ", ") + n;
   out << "- suite: " << suite << "\n"
-      << "- seeds: " << r.first_seed << "-" << r.first_seed + r.seeds - 1 << "\n"
+      << "- seeds: " << r.first_seed << "-" << r.first_seed + r.seeds - 1 << "\n";
+  if (r.shards > 1) {
+    out << "- shard: " << r.shard << "/" << r.shards << " (the groups of a task and seed g with g mod "
+        << r.shards << " = " << r.shard << ", of " << plan.groups << ")\n";
+  }
+  out
       << "- instructions: " << r.instructions << "\n"
       << "- goals: " << (r.goal_images.empty() ? "the scripted expert's end states" : r.goal_images)
       << "\n- checkpoints:\n";
@@ -219,7 +249,12 @@ void write_tables(const eval::EvalPlan& plan, const std::map<int, eval::EpisodeR
   out["checkpoints"] = checkpoints_json(plan);
   out["outcomes"] = json::array();
   for (const eval::EpisodeOutcome& o : outcomes) out["outcomes"].push_back(eval::outcome_json(o));
-  const fs::path kept = eval::suite_table_path(folder.episodes(), plan.request.run_id);
+  // shards of one run may share a store: each keeps its own table there
+  const eval::EvalRequest& r = plan.request;
+  const std::string name = r.shards > 1 ? r.run_id + "-shard" + std::to_string(r.shard) + "of" +
+                                              std::to_string(r.shards)
+                                        : r.run_id;
+  const fs::path kept = eval::suite_table_path(folder.episodes(), name);
   fs::create_directories(kept.parent_path());
   std::ofstream(kept) << out.dump() << "\n";
   std::ofstream(fs::path(kept).replace_extension(".svg")) << svg;
@@ -263,12 +298,121 @@ int run_eval_worker(const Args& args, eval::RunFolder folder) {
   return 0;
 }
 
+// the keys of two JSON objects whose values differ, for an error message
+std::string differing_keys(const json& a, const json& b) {
+  std::string keys;
+  for (const auto& [key, value] : a.items()) {
+    if (!b.contains(key) || b.at(key) != value) keys += (keys.empty() ? "" : ", ") + key;
+  }
+  for (const auto& [key, value] : b.items()) {
+    if (!a.contains(key)) keys += (keys.empty() ? "" : ", ") + key;
+  }
+  return keys;
+}
+
+// `station eval merge DIR... --out OUT`: every shard of one run, each finished, in the table
+// that the run unsharded gives
+int run_eval_merge(int argc, char** argv) {
+  int first_flag = 3;
+  std::vector<std::string> dirs;
+  for (; first_flag < argc && std::string(argv[first_flag]).rfind("--", 0) != 0; ++first_flag) {
+    dirs.emplace_back(argv[first_flag]);
+  }
+  Args args(argc, argv, first_flag, {"out"});
+  if (dirs.empty()) {
+    throw std::invalid_argument("eval merge: name the shards' run folders: station eval merge DIR... --out DIR");
+  }
+  if (!args.has("out")) throw std::invalid_argument("--out DIR: where the merged table goes");
+  // the request as the unsharded run would store it
+  const auto whole = [](eval::EvalRequest r) {
+    r.shard = 0;
+    r.shards = 1;
+    return r;
+  };
+  const auto without_run_id = [&](const eval::EvalRequest& r) {
+    eval::EvalRequest w = whole(r);
+    w.run_id.clear();
+    return eval::request_json(w);
+  };
+  std::vector<StoredRun> shards;
+  for (const std::string& dir : dirs) shards.push_back(read_run(eval::RunFolder{dir}, "eval merge '" + dir + "'"));
+  const eval::EvalRequest& first = shards.front().plan.request;
+  std::map<int, std::string> dir_of;
+  std::map<int, eval::EpisodeRow> rows;
+  json merged_shards = json::array();
+  for (std::size_t i = 0; i < shards.size(); ++i) {
+    const StoredRun& run = shards[i];
+    const eval::EvalRequest& r = run.plan.request;
+    const std::string name = "'" + dirs[i] + "' (shard " + std::to_string(r.shard) + "/" +
+                             std::to_string(r.shards) + ")";
+    if (const std::string keys = differing_keys(without_run_id(first), without_run_id(r)); !keys.empty()) {
+      throw std::invalid_argument("eval merge: " + name + " is not a shard of the run of '" + dirs[0] +
+                                  "': its request differs in " + keys);
+    }
+    if (run.stored.value("checkpoints", json()) != shards.front().stored.value("checkpoints", json())) {
+      throw std::invalid_argument("eval merge: " + name + " ran other checkpoints (or other versions of "
+                                  "them) than '" + dirs[0] + "'");
+    }
+    if (r.shards != first.shards) {
+      throw std::invalid_argument("eval merge: " + name + " is one of " + std::to_string(r.shards) +
+                                  " shards, '" + dirs[0] + "' one of " + std::to_string(first.shards));
+    }
+    if (const auto [it, added] = dir_of.emplace(r.shard, dirs[i]); !added) {
+      throw std::invalid_argument("eval merge: " + name + " and '" + it->second + "' are the same shard");
+    }
+    int done = 0;
+    for (const auto& [index, row] : eval::read_rows(run.folder)) {
+      if (index < 0 || index >= static_cast<int>(run.plan.episodes.size()) ||
+          !eval::in_shard(r, run.plan.episodes[static_cast<std::size_t>(index)].group)) {
+        continue;
+      }
+      rows[index] = row;
+      ++done;
+    }
+    if (const int planned = shard_episodes(run.plan); done < planned) {
+      throw std::invalid_argument("eval merge: " + name + " has " + std::to_string(done) + " of its " +
+                                  std::to_string(planned) + " episodes: `station eval --out " +
+                                  dirs[i] + " --resume` finishes it");
+    }
+    merged_shards.push_back({{"shard", r.shard}, {"dir", fs::absolute(dirs[i]).string()},
+                             {"run_id", r.run_id}, {"episodes", done}});
+  }
+  std::string given;
+  for (const auto& [shard, dir] : dir_of) given += (given.empty() ? "" : ", ") + std::to_string(shard);
+  for (int shard = 0; shard < first.shards; ++shard) {
+    if (!dir_of.count(shard)) {
+      throw std::invalid_argument("eval merge: shard " + std::to_string(shard) + "/" +
+                                  std::to_string(first.shards) + " is missing (given: " + given + ")");
+    }
+  }
+
+  eval::EvalPlan plan = shards.front().plan;
+  plan.request = whole(first);
+  std::ostringstream header;
+  header << "# station eval " << plan.request.run_id << ": " << first.shards << " shards merged\n\n";
+  for (const json& shard : merged_shards) {
+    header << "- shard " << shard["shard"].get<int>() << "/" << first.shards << " (run "
+           << shard["run_id"].get<std::string>() << "): " << shard["dir"].get<std::string>() << "\n";
+  }
+  const std::vector<eval::EpisodeOutcome> outcomes = eval::outcomes_of(plan, rows);
+  json extra = {{"request", eval::request_json(plan.request)}, {"episodes", rows.size()},
+                {"shards", merged_shards}, {"checkpoints", checkpoints_json(plan)},
+                {"outcomes", json::array()}};
+  for (const eval::EpisodeOutcome& o : outcomes) extra["outcomes"].push_back(eval::outcome_json(o));
+  const fs::path out = args.text("out");
+  fs::create_directories(out);
+  write_table_files(out, header.str() + run_summary(plan, rows), eval::summarise(outcomes), extra);
+  return 0;
+}
+
 }  // namespace
 
 int run_eval(int argc, char** argv) {
+  if (argc > 2 && std::string(argv[2]) == "merge") return run_eval_merge(argc, argv);
   Args args(argc, argv, 2,
             {"suite", "policy", "conditioning", "episodes-per-task", "seeds", "workers", "out",
-             "instructions", "mode", "video", "worker", "recordings", "goal-images"},
+             "instructions", "mode", "video", "worker", "recordings", "goal-images", "shard",
+             "run-id"},
             {"resume"});
   if (!args.has("out")) throw std::invalid_argument("--out DIR: where the run's episodes and tables go");
   eval::RunFolder folder{args.text("out")};
@@ -280,7 +424,7 @@ int run_eval(int argc, char** argv) {
   eval::EvalPlan plan;
   if (args.on("resume")) {
     for (const char* flag : {"suite", "policy", "conditioning", "episodes-per-task", "seeds",
-                             "instructions", "mode", "recordings", "goal-images"}) {
+                             "instructions", "mode", "recordings", "goal-images", "shard", "run-id"}) {
       if (args.has(flag)) {
         throw std::invalid_argument(std::string("--resume goes on with the run's own request; drop --") + flag);
       }
@@ -299,7 +443,8 @@ int run_eval(int argc, char** argv) {
                                   "' holds a run already: --resume goes on with it");
     }
     eval::EvalRequest request;
-    request.run_id = utc_run_id();
+    request.run_id = args.has("run-id") ? checked_run_id(args.text("run-id")) : utc_run_id();
+    if (args.has("shard")) std::tie(request.shard, request.shards) = eval::parse_shard(args.text("shard"));
     if (!args.has("suite")) throw std::invalid_argument("--suite: name a suite or tasks");
     request.suite = split_list(args.text("suite"));
     for (const std::string& p : args.texts("policy")) request.checkpoints.emplace_back(p);
@@ -325,13 +470,19 @@ int run_eval(int argc, char** argv) {
   }
   std::map<int, eval::EpisodeRow> rows = eval::read_rows(folder);
   const int done_before = static_cast<int>(rows.size());
-  const int spawned = std::min(workers, plan.groups);
-  std::fprintf(stderr, "eval %s: %zu episodes (%d done), %zu checkpoints, %d workers, into %s\n",
-               plan.request.run_id.c_str(), plan.episodes.size(), done_before, plan.arms.size(),
+  const int planned = shard_episodes(plan);
+  const int spawned = std::min(workers, shard_groups(plan));
+  const std::string sharded = plan.request.shards > 1
+                                  ? " (shard " + std::to_string(plan.request.shard) + "/" +
+                                        std::to_string(plan.request.shards) + " of " +
+                                        std::to_string(plan.episodes.size()) + ")"
+                                  : "";
+  std::fprintf(stderr, "eval %s: %d episodes%s (%d done), %zu checkpoints, %d workers, into %s\n",
+               plan.request.run_id.c_str(), planned, sharded.c_str(), done_before, plan.arms.size(),
                spawned, folder.root.string().c_str());
   const fs::path exe = fs::read_symlink("/proc/self/exe");
   std::vector<pid_t> children;
-  if (done_before < static_cast<int>(plan.episodes.size())) {
+  if (done_before < planned) {
     for (int w = 0; w < spawned; ++w) children.push_back(spawn_worker(exe, folder, w, spawned, video));
   }
   const bool in_place = ::isatty(::fileno(stderr)) == 1;

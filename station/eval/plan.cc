@@ -1,6 +1,7 @@
 #include "eval/plan.h"
 
 #include <algorithm>
+#include <cctype>
 #include <fstream>
 #include <map>
 #include <stdexcept>
@@ -193,7 +194,34 @@ EvalPlan make_plan(const EvalRequest& request) {
     throw std::invalid_argument("the plan has no episodes: no checkpoint takes a task of the suite "
                                 "with the conditioning asked for");
   }
+  const std::string shard = std::to_string(request.shard) + "/" + std::to_string(request.shards);
+  if (request.shards < 1 || request.shard < 0 || request.shard >= request.shards) {
+    throw std::invalid_argument("--shard " + shard + ": expected I/N with 0 <= I < N");
+  }
+  if (request.shard >= plan.groups) {
+    throw std::invalid_argument("--shard " + shard + ": the plan has " + std::to_string(plan.groups) +
+                                " groups of a task and seed, so this shard would run nothing; "
+                                "use at most " + std::to_string(plan.groups) + " shards");
+  }
   return plan;
+}
+
+std::pair<int, int> parse_shard(const std::string& text) {
+  const auto slash = text.find('/');
+  try {
+    if (slash == std::string::npos) throw std::invalid_argument(text);
+    std::size_t used_i = 0, used_n = 0;
+    const int i = std::stoi(text.substr(0, slash), &used_i);
+    const int n = std::stoi(text.substr(slash + 1), &used_n);
+    if (used_i != slash || used_n != text.size() - slash - 1 || i < 0 || n < 1 || i >= n ||
+        n > 100000 || !std::isdigit(static_cast<unsigned char>(text[0]))) {
+      throw std::invalid_argument(text);
+    }
+    return {i, n};
+  } catch (const std::exception&) {
+    throw std::invalid_argument("--shard: expected I/N with 0 <= I < N (the shard I of N, from "
+                                "0), got '" + text + "'");
+  }
 }
 
 nlohmann::json request_json(const EvalRequest& request) {
@@ -208,7 +236,9 @@ nlohmann::json request_json(const EvalRequest& request) {
           {"instructions", request.instructions},
           {"goal_images", request.goal_images.empty() ? std::string()
                                                       : fs::absolute(request.goal_images).string()},
-          {"mode", request.mode}};
+          {"mode", request.mode},
+          {"shard", request.shard},
+          {"shards", request.shards}};
 }
 
 EvalRequest request_from_json(const nlohmann::json& j) {
@@ -225,6 +255,8 @@ EvalRequest request_from_json(const nlohmann::json& j) {
     r.instructions = j.at("instructions").get<std::string>();
     r.mode = j.at("mode").get<std::string>();
     r.goal_images = j.value("goal_images", std::string());  // absent in runs from before it
+    r.shard = j.value("shard", 0);
+    r.shards = j.value("shards", 1);
   } catch (const nlohmann::json::exception& e) {
     throw std::invalid_argument(std::string("the run's request: ") + e.what());
   }

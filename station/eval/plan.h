@@ -3,6 +3,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -39,7 +40,20 @@ struct EvalRequest {
   std::string goal_images;
   /// "state" or "pixels": every checkpoint must be of that observation mode; empty: any.
   std::string mode;
+  /// `station eval --shard I/N`: the run does the plan's groups g with g % N == I. The plan
+  /// stays whole, so that every shard numbers its episodes as the unsharded run does and the
+  /// shards' rows merge into its table; 0 of 1 is the whole plan.
+  int shard = 0;
+  int shards = 1;
 };
+
+/// Whether the request's shard runs `group` of its plan.
+inline bool in_shard(const EvalRequest& request, int group) {
+  return group % request.shards == request.shard;
+}
+
+/// Parses "I/N" (0 <= I < N <= 100000); throws std::invalid_argument naming --shard otherwise.
+std::pair<int, int> parse_shard(const std::string& text);
 
 /// One checkpoint of an evaluation and the method its episodes are counted under.
 struct EvalArm {
@@ -82,7 +96,8 @@ struct EvalPlan {
 /// every requested conditioning its method takes. Throws sim::InputError or
 /// std::invalid_argument naming what is wrong: an unknown suite or task, no checkpoint, one
 /// that does not load its metadata, one of a scene no task of the suite is in, of another mode
-/// than `mode`, or a conditioning asked for alone that its method does not take; seeds < 1; an
+/// than `mode`, or a conditioning asked for alone that its method does not take; seeds < 1; a
+/// shard out of range or with no group of the plan to run; an
 /// instructions or goal images file that cannot be read, has a line without a tab, or names a
 /// task that the suite does not have; a goal image that does not exist, cannot be decoded, is
 /// not of a pixels checkpoint's frame size or is meant for a state checkpoint; a plan without

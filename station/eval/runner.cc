@@ -139,7 +139,11 @@ void run_worker(const EvalPlan& plan, const RunFolder& folder, int worker, int w
   std::optional<sim::Image> goal_image;
 
   for (const PlannedEpisode& e : plan.episodes) {
-    if (e.group % workers != worker || done.count(e.index)) continue;
+    // the shard's groups in turn, dealt to its workers
+    if (!in_shard(plan.request, e.group) || (e.group / plan.request.shards) % workers != worker ||
+        done.count(e.index)) {
+      continue;
+    }
     auto& worlds = scenes[e.task.scene];
     if (!worlds) {
       worlds = std::make_unique<SceneWorlds>(e.task.scene);

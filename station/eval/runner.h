@@ -55,7 +55,8 @@ struct RunFolder {
   std::filesystem::path worker_log(int worker) const;
 };
 
-/// Runs worker `worker`'s share of the plan (the groups g with g % workers == worker) that
+/// Runs worker `worker`'s share of the request's shard of the plan (of the shard's groups in
+/// plan order, those whose place k in that order has k % workers == worker) that
 /// `done` lacks, in plan order (first cutting off an unfinished last row of its results file,
 /// as a killed worker leaves one): each episode recorded into the run's episode store as a file
 /// and a video (kind `eval`, driver `policy:<id>`, its conditioning, instruction and suite run;

@@ -234,6 +234,91 @@ TEST_F(EvalTest, RunsOfOneCheckpointEachCombineIntoTheTableOfOneRunOfBoth) {
   EXPECT_NE(bare_output.find("--run DIR"), std::string::npos) << bare_output;
 }
 
+TEST_F(EvalTest, ThreeShardsMergeIntoTheTableOfTheUnshardedRunEpisodeByEpisode) {
+  const std::string flags = kTwoTasks + " --policy " + checkpoint("tiny-tra.pt") + " --policy " +
+                            checkpoint("tiny-lcbc.pt") + " --video none --workers 2";
+  const auto [whole_status, whole_output] = eval("unsharded", flags);
+  ASSERT_EQ(whole_status, 0) << whole_output;
+  std::string shard_dirs;
+  for (int i = 0; i < 3; ++i) {
+    const std::string out = "shard-" + std::to_string(i);
+    const auto [status, output] = eval(out, flags + " --shard " + std::to_string(i) + "/3 --run-id sharded");
+    ASSERT_EQ(status, 0) << output;
+    // 6 groups of a task and seed, 2 a shard, each of 3 episodes (tra twice, lcbc once)
+    EXPECT_NE(output.find("6 episodes (shard " + std::to_string(i) + "/3 of 18)"), std::string::npos) << output;
+    EXPECT_EQ(rows(out).size(), 6u);
+    shard_dirs += " " + (*dir_ / out).string();
+  }
+  const std::string station = STATION_BINARY;
+  const auto merge = [&](const std::string& dirs) {
+    return run_command(station + " eval merge" + dirs + " --out " + (*dir_ / "merged").string());
+  };
+
+  // a shard killed part-way is refused until it is resumed alone
+  const fs::path killed = *dir_ / "shard-1" / "results";
+  for (const auto& entry : fs::directory_iterator(killed)) fs::remove(entry.path());
+  const auto [cut_status, cut_output] = merge(shard_dirs);
+  EXPECT_NE(cut_status, 0);
+  EXPECT_NE(cut_output.find("(shard 1/3) has 0 of its 6 episodes: `station eval --out "), std::string::npos)
+      << cut_output;
+  const auto [resume_status, resume_output] = eval("shard-1", "--resume --workers 2 --video none");
+  ASSERT_EQ(resume_status, 0) << resume_output;
+
+  const auto [status, output] = merge(shard_dirs);
+  ASSERT_EQ(status, 0) << output;
+  EXPECT_NE(output.find("3 shards merged"), std::string::npos) << output;
+  const json merged = table("merged"), whole = table("unsharded");
+  EXPECT_EQ(merged["tasks"], whole["tasks"]);
+  EXPECT_EQ(merged["sets"], whole["sets"]);
+  EXPECT_EQ(merged["comparisons"], whole["comparisons"]);
+  EXPECT_EQ(merged["episodes"], 18);
+  // episode by episode: every plan index once, with the unsharded run's outcome
+  const auto unsharded = rows("unsharded");
+  std::map<int, eval::EpisodeRow> sharded;
+  for (int i = 0; i < 3; ++i) {
+    for (const auto& [index, row] : rows("shard-" + std::to_string(i))) {
+      EXPECT_TRUE(sharded.emplace(index, row).second) << "episode " << index << " ran in two shards";
+    }
+  }
+  ASSERT_EQ(sharded.size(), unsharded.size());
+  for (const auto& [index, row] : unsharded) {
+    ASSERT_EQ(sharded.count(index), 1u) << index;
+    EXPECT_EQ(sharded.at(index).success, row.success) << index;
+    EXPECT_EQ(sharded.at(index).steps, row.steps) << index;
+    EXPECT_EQ(sharded.at(index).partial, row.partial) << index;
+    EXPECT_EQ(sharded.at(index).episode_id.rfind("sharded-", 0), 0u) << sharded.at(index).episode_id;
+  }
+
+  // what is not one whole run is refused, naming what is wrong
+  const std::string s0 = " " + (*dir_ / "shard-0").string(), s1 = " " + (*dir_ / "shard-1").string();
+  const auto [other_status, other_output] =
+      eval("other-shard", "--suite drawer:open_drawer,drawer:close_drawer --seeds 1000-1003 --policy " +
+                              checkpoint("tiny-tra.pt") + " --video none --shard 2/3");
+  ASSERT_EQ(other_status, 0) << other_output;
+  for (const auto& [dirs, expected] : std::vector<std::pair<std::string, std::string>>{
+           {s0 + s1, "shard 2/3 is missing (given: 0, 1)"},
+           {s0 + s0, "are the same shard"},
+           {s0 + s1 + " " + (*dir_ / "other-shard").string(), "its request differs in checkpoints, seeds"},
+           {s0 + " " + (*dir_ / "nowhere").string(), "nowhere/run.json' does not exist"},
+           {"", "name the shards' run folders"},
+       }) {
+    const auto [bad_status, bad_output] = merge(dirs);
+    EXPECT_NE(bad_status, 0) << dirs;
+    EXPECT_NE(bad_output.find(expected), std::string::npos) << dirs << "\n" << bad_output;
+  }
+  for (const auto& [shard_flags, expected] : std::vector<std::pair<std::string, std::string>>{
+           {flags + " --shard 3/3", "--shard: expected I/N with 0 <= I < N"},
+           {flags + " --shard 1", "--shard: expected I/N"},
+           {flags + " --shard 7/8", "the plan has 6 groups of a task and seed, so this shard would run nothing"},
+           {flags + " --run-id ../up", "--run-id: expected 1 to 64 letters"},
+           {"--resume --shard 0/2", "drop --shard"},
+       }) {
+    const auto [bad_status, bad_output] = eval(shard_flags.find("--resume") == 0 ? "shard-0" : "bad-shard", shard_flags);
+    EXPECT_NE(bad_status, 0) << shard_flags;
+    EXPECT_NE(bad_output.find(expected), std::string::npos) << shard_flags << "\n" << bad_output;
+  }
+}
+
 TEST_F(EvalTest, AGoalEpisodeRecordsItsGoalImageAndBothCameras) {
   const auto [status, output] = eval(
       "video", "--suite drawer:close_drawer --seeds 1000-1000 --conditioning goal --workers 1 "
