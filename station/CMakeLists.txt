@@ -29,6 +29,7 @@ foreach(test_source ${TRA_STATION_TESTS})
   target_include_directories(${test_name} SYSTEM PRIVATE ${Boost_INCLUDE_DIRS} ${OpenCV_INCLUDE_DIRS})
   target_compile_definitions(${test_name} PRIVATE STATION_BINARY="$<TARGET_FILE:station>"
                                                   TRA_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/test/data"
+                                                  TRA_SLURM_DIR="${CMAKE_CURRENT_SOURCE_DIR}/slurm"
                                                   BOOST_BEAST_USE_STD_STRING_VIEW)
   target_link_libraries(${test_name} PRIVATE tra_station GTest::gtest_main SQLite::SQLite3
                                              OpenSSL::SSL OpenSSL::Crypto ${OpenCV_LIBS})

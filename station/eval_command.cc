@@ -418,7 +418,8 @@ int run_eval(int argc, char** argv) {
   eval::RunFolder folder{args.text("out")};
   if (args.has("worker")) return run_eval_worker(args, folder);
 
-  const std::string video = args.text("video", "policy");
+  // a resumed run records as it began unless told otherwise
+  std::string video = args.text("video", "policy");
   eval::check_worker_options({video, {}});
   const int workers = static_cast<int>(args.integer("workers", 2, 1, 64));
   eval::EvalPlan plan;
@@ -435,6 +436,7 @@ int run_eval(int argc, char** argv) {
       throw std::invalid_argument("--resume: a checkpoint changed since the run began (" +
                                   then.dump() + " then, " + checkpoint_marks(run.plan).dump() + " now)");
     }
+    if (!args.has("video")) video = run.stored.value("video", video);
     folder = std::move(run.folder);
     plan = std::move(run.plan);
   } else {
@@ -464,7 +466,8 @@ int run_eval(int argc, char** argv) {
     fs::create_directories(folder.root);
     std::ofstream(folder.request()) << json{{"request", eval::request_json(plan.request)},
                                             {"checkpoints", checkpoint_marks(plan)},
-                                            {"recordings", folder.recordings.string()}}
+                                            {"recordings", folder.recordings.string()},
+                                            {"video", video}}
                                            .dump(1)
                                     << "\n";
   }
