@@ -29,6 +29,9 @@ int run_serve(int argc, char** argv);
 int run_bench_stream(int argc, char** argv);
 int run_train(int argc, char** argv);
 int run_policy_eval(int argc, char** argv);
+/// `station policy-serve CKPT [--host H] [--port P]`: the checkpoint over HTTP (API.md, "Remote
+/// policies"); runs until killed.
+int run_policy_serve(int argc, char** argv);
 int run_eval(int argc, char** argv);
 /// `station eval-table --run DIR... --out DIR`: one table of several eval runs' episodes (each
 /// counted once: two runs holding the same checkpoint, task, conditioning and seed are refused).

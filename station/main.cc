@@ -37,9 +37,10 @@ const std::map<std::string, Command>& commands() {
       {"bench-stream", {run_bench_stream, "frames per second to 1 and 8 viewers, key-to-motion latency, as JSON"}},
       {"train", {run_train, "train a policy on recorded demos: --method tra|grif|gcbc|lcbc|awr [--mode state|pixels] --data DIR --steps N --out CKPT [--resume] [--holdout F]"}},
       {"policy-eval", {run_policy_eval, "a policy's success on single-step tasks from unseen seeds: --policy CKPT [--conditioning language|goal|both] [--seeds N] [--video DIR] [--staged-starts [--staged-by-expert [--random-placement]]] [--expert-stages K]"}},
+      {"policy-serve", {run_policy_serve, "a checkpoint over HTTP for remote stations and scripts: CKPT [--host 127.0.0.1] [--port 8000]; POST /act (OpenVLA), POST /reset + /query (Octo), GET /info"}},
       {"eval", {run_eval, "an evaluation suite in worker processes, every episode recorded, the paper's table with Wilson intervals and Fisher tests: --suite compositional|one-step|training|SCENE:TASK,... --policy CKPT... --out DIR [--conditioning language|goal|both] [--seeds A-B | --episodes-per-task N] [--workers W] [--instructions task|paraphrases|FILE] [--goal-images FILE] [--video policy|hq|none] [--recordings STORE] [--shard I/N] [--run-id ID] [--resume]; `station eval merge DIR... --out DIR` merges the shards of a run into its table"}},
       {"eval-table", {run_eval_table, "one table of several eval runs, each episode counted once: --run DIR [--run DIR ...] --out DIR"}},
-      {"serve", {run_serve, "the live station: [--scene S] [--port P] [--token T] [--recordings DIR] [--policy CKPT]..."}},
+      {"serve", {run_serve, "the live station: [--scene S] [--port P] [--token T] [--recordings DIR] [--policy CKPT]... [--remote-policy openvla|octo:http://HOST:PORT[,name=N]]..."}},
   };
   return table;
 }

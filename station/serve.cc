@@ -22,6 +22,7 @@
 #include "request_guard.h"
 #include "server.h"
 #include "store_health.h"
+#include "remote_policy.h"
 #include "session.h"
 #include "sim/video.h"
 
@@ -49,9 +50,9 @@ PolicyList load_policies(const std::vector<std::string>& paths, const std::strin
   PolicyList policies;
   std::set<std::string> ids;
   for (const std::string& path : paths) {
-    std::unique_ptr<policy::Policy> loaded;
+    std::unique_ptr<DrivingPolicy> loaded;
     try {
-      loaded = policy::Policy::load(path, scene);
+      loaded = local_policy(policy::Policy::load(path, scene));
     } catch (const std::exception& e) {
       const std::string what = e.what();
       // the policy library names the file; say it where it does not
@@ -59,8 +60,8 @@ PolicyList load_policies(const std::vector<std::string>& paths, const std::strin
                                                       ? "checkpoint '" + path + "': " + what
                                                       : what));
     }
-    if (!ids.insert(loaded->info().id).second) {
-      throw std::invalid_argument("--policy: two checkpoints named '" + loaded->info().id +
+    if (!ids.insert(loaded->description().id).second) {
+      throw std::invalid_argument("--policy: two checkpoints named '" + loaded->description().id +
                                   "' (a policy is known by its file's stem): rename one of them");
     }
     policies.push_back(std::move(loaded));
@@ -88,31 +89,15 @@ std::string random_token() {
   return token;
 }
 
-// What /api/policies says of a loaded checkpoint.
-PolicyListing listing_of(const policy::Policy& loaded) {
-  const policy::CheckpointInfo& info = loaded.info();
-  const policy::Method method = info.config.method;
-  nlohmann::json conditionings = nlohmann::json::array();
-  if (policy::takes_language(method)) conditionings.push_back("language");
-  if (policy::takes_goals(method)) conditionings.push_back("goal");
-  const bool has_phi = method != policy::Method::kGcbc && method != policy::Method::kLcbc;
+// What /api/policies says of a policy.
+PolicyListing listing_of(const DrivingPolicy& loaded) {
   PolicyListing listing;
-  listing.id = info.id;
-  listing.description = {{"id", info.id},
-                         {"driver", loaded.name()},
-                         {"path", info.path.string()},
-                         {"method", policy::to_string(method)},
-                         {"mode", policy::to_string(info.config.mode)},
-                         {"scene", info.scene},
-                         {"conditionings", conditionings},
-                         {"alignment", has_phi},
-                         {"step", info.step},
-                         {"steps", info.config.steps},
-                         {"tasks", info.tasks},
-                         {"episodes", info.episodes},
-                         {"created_at", info.created_at},
-                         {"checkpoint", info}};
-  listing.metrics = std::filesystem::path(info.path).replace_extension(".metrics.jsonl");
+  listing.id = loaded.description().id;
+  listing.description = loaded.listing();
+  if (listing.description.contains("path")) {
+    listing.metrics = std::filesystem::path(listing.description["path"].get<std::string>())
+                          .replace_extension(".metrics.jsonl");
+  }
   return listing;
 }
 
@@ -120,7 +105,7 @@ PolicyListing listing_of(const policy::Policy& loaded) {
 
 int run_serve(int argc, char** argv) {
   Args args(argc, argv, 2,
-            {"scene", "host", "port", "token", "recordings", "policy", "stream-size", "fps",
+            {"scene", "host", "port", "token", "recordings", "policy", "remote-policy", "stream-size", "fps",
              "speed", "autorun", "egl", "seed", "video", "allow-host", "header-timeout",
              "body-timeout", "idle-timeout", "ws-timeout", "max-connections", "min-free-mb", "tls-cert", "tls-key"},
             {"stream-shadows", "no-token"});
@@ -134,14 +119,24 @@ int run_serve(int argc, char** argv) {
   }
   // checkpoints first: a bad one stops the station before it touches the recordings
   PolicyList policies = load_policies(args.texts("policy"), args.text("scene", "drawer"));
+  sim::RendererOptions renderer;
+  if (args.has("egl")) renderer.egl_platform = sim::parse_egl_platform(args.text("egl"));
+  for (const std::string& spec : args.texts("remote-policy")) {
+    const RemotePolicyOptions remote = parse_remote_policy(spec);
+    for (const auto& p : policies) {
+      if (p->description().id == remote.name) {
+        throw std::invalid_argument("--remote-policy '" + spec + "': a policy named '" + remote.name +
+                                    "' is loaded already: give it another with ,name=N");
+      }
+    }
+    policies.push_back(remote_policy(remote, renderer));
+  }
   std::vector<PolicyListing> policy_listings;
   nlohmann::json policy_ids = nlohmann::json::array();
   for (const auto& p : policies) {
     policy_listings.push_back(listing_of(*p));
-    policy_ids.push_back(p->info().id);
+    policy_ids.push_back(p->description().id);
   }
-  sim::RendererOptions renderer;
-  if (args.has("egl")) renderer.egl_platform = sim::parse_egl_platform(args.text("egl"));
 
   EpisodeIndex index(args.text("recordings", "recordings"));
   const double min_free_mb = args.has("min-free-mb")

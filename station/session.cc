@@ -98,7 +98,7 @@ struct PolicyStep {
   double nearest_similarity = std::numeric_limits<double>::quiet_NaN();
 };
 
-PolicyStep infer_step(policy::Policy& policy, const std::vector<GoalRepresentation>& gallery,
+PolicyStep infer_step(DrivingPolicy& policy, const std::vector<GoalRepresentation>& gallery,
                       const sim::World& world) {
   PolicyStep step;
   const auto began = Clock::now();
@@ -128,17 +128,17 @@ PolicyStep infer_step(policy::Policy& policy, const std::vector<GoalRepresentati
 // on, the step being inferred on the policy thread, and the telemetry of the steps so far.
 class PolicyDriver final {
  public:
-  PolicyDriver(policy::Policy& policy, std::string conditioning, std::string goal_task,
+  PolicyDriver(DrivingPolicy& policy, std::string conditioning, std::string goal_task,
                std::vector<GoalRepresentation> gallery)
       : policy_(policy),
         conditioning_(std::move(conditioning)),
         goal_task_(std::move(goal_task)),
         gallery_(std::make_shared<const std::vector<GoalRepresentation>>(std::move(gallery))) {}
 
-  policy::Policy& policy() const { return policy_; }
+  DrivingPolicy& policy() const { return policy_; }
   std::shared_ptr<const std::vector<GoalRepresentation>> gallery() const { return gallery_; }
   std::string name() const { return policy_.name(); }
-  const std::string& checkpoint() const { return policy_.info().id; }
+  const std::string& checkpoint() const { return policy_.description().id; }
   const std::string& conditioning() const { return conditioning_; }
   const std::string& goal_task() const { return goal_task_; }
 
@@ -163,7 +163,7 @@ class PolicyDriver final {
     json alignment = json::array();
     for (const double a : alignment_) alignment.push_back(finite_or_null(a));
     return {{"checkpoint", checkpoint()},
-            {"method", policy::to_string(policy_.info().config.method)},
+            {"method", policy_.description().method},
             {"conditioning", conditioning_},
             {"goal_task", goal_task_.empty() ? json(nullptr) : json(goal_task_)},
             {"inference_ms", inferences_ ? json(last_inference_ms_) : json(nullptr)},
@@ -188,7 +188,7 @@ class PolicyDriver final {
  private:
   double mean_inference_ms() const { return total_inference_ms_ / std::max(1, inferences_); }
 
-  policy::Policy& policy_;
+  DrivingPolicy& policy_;
   std::string conditioning_, goal_task_;
   std::shared_ptr<const std::vector<GoalRepresentation>> gallery_;
   std::vector<double> alignment_;
@@ -210,7 +210,7 @@ struct Session::Impl {
   EventSink events;
   std::function<int()> viewer_count;
   std::function<std::string()> recording_problem;
-  PolicyList policies;  // called on the policy thread only (their info() on any)
+  PolicyList policies;  // called on the policy thread only (their description() on any)
 
   // the command queue, shared with the network thread
   mutable std::mutex mutex;
@@ -758,15 +758,15 @@ struct Session::Impl {
 
   // --- policy episodes --------------------------------------------------------------------
 
-  policy::Policy& find_policy(const std::string& id) {
+  DrivingPolicy& find_policy(const std::string& id) {
     if (policies.empty()) {
       throw sim::InputError(
           "no policy is loaded: start the station with --policy CHECKPOINT to run one");
     }
     std::string known;
     for (const auto& p : policies) {
-      if (p->info().id == id) return *p;
-      known += (known.empty() ? "" : ", ") + p->info().id;
+      if (p->description().id == id) return *p;
+      known += (known.empty() ? "" : ", ") + p->description().id;
     }
     if (id.empty()) {
       throw sim::InputError("'policy' is required: name a checkpoint (" + known + ")");
@@ -810,26 +810,24 @@ struct Session::Impl {
   void start_policy_episode(const json& m, const std::string& typed_instruction) {
     // validate everything before the (slower) goal states are computed
     if (episode) throw sim::InputError("an episode is already running; stop it first");
-    policy::Policy& chosen = find_policy(
-        string_or(m, "policy", policies.size() == 1 ? policies.front()->info().id : ""));
-    const policy::CheckpointInfo& info = chosen.info();
-    if (info.scene != world->scene().name) {
+    DrivingPolicy& chosen = find_policy(
+        string_or(m, "policy", policies.size() == 1 ? policies.front()->description().id : ""));
+    const DrivingPolicy::Description& info = chosen.description();
+    if (!info.scene.empty() && info.scene != world->scene().name) {
       throw sim::InputError("policy '" + info.id + "' was trained on scene '" + info.scene +
                             "', and the station is on scene '" + world->scene().name +
                             "': reset to scene '" + info.scene + "' first");
     }
-    const policy::Method method = info.config.method;
-    const std::string method_name = policy::to_string(method);
-    const std::string conditioning =
-        string_or(m, "conditioning", policy::takes_language(method) ? "language" : "goal");
+    const std::string& method_name = info.method;
+    const std::string conditioning = string_or(m, "conditioning", info.language ? "language" : "goal");
     if (conditioning != "language" && conditioning != "goal") {
       throw sim::InputError("'conditioning' must be language or goal, not '" + conditioning + "'");
     }
-    if (conditioning == "language" && !policy::takes_language(method)) {
+    if (conditioning == "language" && !info.language) {
       throw sim::InputError("policy '" + info.id + "' (" + method_name +
                             ") takes goals, not instructions: use conditioning 'goal'");
     }
-    if (conditioning == "goal" && !policy::takes_goals(method)) {
+    if (conditioning == "goal" && !info.goals) {
       throw sim::InputError("policy '" + info.id + "' (" + method_name +
                             ") takes instructions, not goals: use conditioning 'language'");
     }

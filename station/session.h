@@ -10,7 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "live_view.h"
-#include "policy/policy.h"
+#include "driving_policy.h"
 #include "recorder.h"
 #include "sim/image.h"
 #include "sim/renderer.h"
@@ -55,7 +55,7 @@ struct SessionLinks {
 };
 
 /// Trained policies a session may start episodes with, each named by its checkpoint id.
-using PolicyList = std::vector<std::unique_ptr<policy::Policy>>;
+using PolicyList = std::vector<std::unique_ptr<DrivingPolicy>>;
 
 /// The simulation thread of `station serve`: owns the world, takes commands from a queue
 /// (teleop, reset, start and stop episodes), steps in real time (or faster, see speed), publishes

@@ -26,9 +26,11 @@ namespace tra::station {
 /// SIGKILL after 20 s).
 class StationProcess final {
  public:
-  /// Runs `<binary> serve --port 0 <flags>` and waits (up to 60 s) for its "listening" line;
-  /// throws std::runtime_error with what it printed if it does not come.
-  StationProcess(const std::string& binary, std::vector<std::string> flags) {
+  /// Runs `<binary> <command...> --port 0 <flags>` (`station serve` by default, or e.g.
+  /// {"policy-serve", CKPT}) and waits (up to 60 s) for its "listening" line; throws
+  /// std::runtime_error with what it printed if it does not come.
+  StationProcess(const std::string& binary, std::vector<std::string> flags,
+                 const std::vector<std::string>& command = {"serve"}) {
     int out[2];
     if (pipe(out) != 0) throw std::runtime_error("pipe failed");
     pid_ = fork();
@@ -36,7 +38,9 @@ class StationProcess final {
       dup2(out[1], STDOUT_FILENO);
       close(out[0]);
       close(out[1]);
-      std::vector<std::string> words = {binary, "serve", "--port", "0"};
+      std::vector<std::string> words = {binary};
+      words.insert(words.end(), command.begin(), command.end());
+      words.insert(words.end(), {"--port", "0"});
       words.insert(words.end(), flags.begin(), flags.end());
       std::vector<char*> argv;
       for (std::string& w : words) argv.push_back(w.data());

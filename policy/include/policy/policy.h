@@ -11,6 +11,8 @@
 
 namespace tra::policy {
 
+struct Observations;  // the model's input (policy/src/models/model.h)
+
 /// Sets how many threads torch uses in this process (inference of one small network is fastest
 /// on one; training sets its own).
 void set_torch_threads(int threads);
@@ -55,6 +57,14 @@ class Policy final : public sim::Driver {
   /// 1. Throws std::runtime_error when not conditioned, or when the network's output is not
   /// finite (naming the component).
   sim::Action act(const sim::World& world) override;
+  /// The action for an observation as the station records it, without a world: in state mode
+  /// the proprio and the object state (sim::object_state's layout of the checkpoint's scene), in
+  /// pixels mode the policy camera's frame at CheckpointInfo::frame_size and the proprio; the
+  /// motion clipped into `limits` as act(world) clips it. Throws std::invalid_argument naming
+  /// what does not fit (an object state of another size, a frame of another size or none), and
+  /// what act(world) throws.
+  sim::Action act(const sim::Proprio& proprio, const std::vector<double>& object_state,
+                  const sim::Image* frame, const sim::ActionLimits& limits);
   std::string name() const override { return "policy:" + info().id; }
 
   /// phi(s) . z for the world now, cosine in [-1, 1]: TRA's learned progress towards the
@@ -72,6 +82,7 @@ class Policy final : public sim::Driver {
   explicit Policy(std::unique_ptr<Impl> impl);
   /// Throws std::invalid_argument unless the method takes goals (lcbc takes instructions only).
   void require_goals() const;
+  sim::Action act_on(const Observations& observation, const sim::ActionLimits& limits);
   std::unique_ptr<Impl> impl_;
 };
 

@@ -153,11 +153,33 @@ sim::Action Policy::act(const sim::World& world) {
     throw std::runtime_error("policy '" + info().id + "': no instruction or goal to act on");
   }
   torch::NoGradGuard no_grad;
+  return act_on(impl_->observation(world), world.options().action_limits);
+}
+
+sim::Action Policy::act(const sim::Proprio& proprio, const std::vector<double>& object_state,
+                        const sim::Image* frame, const sim::ActionLimits& limits) {
+  if (!impl_->z.defined()) {
+    throw std::runtime_error("policy '" + info().id + "': no instruction or goal to act on");
+  }
+  torch::NoGradGuard no_grad;
+  if (impl_->pixels()) {
+    const int size = info().frame_size;
+    if (!frame || frame->width != size || frame->height != size) {
+      throw std::invalid_argument("policy '" + info().id + "' sees " + std::to_string(size) + "x" +
+                                  std::to_string(size) + " " + kPolicyCamera + " frames" +
+                                  (frame ? ", not " + std::to_string(frame->width) + "x" +
+                                               std::to_string(frame->height)
+                                         : std::string(", and none was given")));
+    }
+    return act_on(impl_->observation(*frame, proprio), limits);
+  }
+  return act_on(impl_->observation(proprio, object_state), limits);
+}
+
+sim::Action Policy::act_on(const Observations& s, const sim::ActionLimits& limits) {
   PolicyModel& model = impl_->checkpoint.model;
-  const Observations s = impl_->observation(world);
   const torch::Tensor raw = model->denormalise_action(model->act(model->encode_state(s), impl_->z));
   const auto a = raw.accessor<float, 2>();
-  const sim::ActionLimits& limits = world.options().action_limits;
   sim::Action action{};
   for (int i = 0; i < 7; ++i) {
     const double v = a[0][i];

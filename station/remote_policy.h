@@ -1,0 +1,53 @@
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "driving_policy.h"
+#include "sim/image.h"
+#include "sim/renderer.h"
+
+namespace tra::station {
+
+/// Where and how to reach a policy served over HTTP (API.md, "Remote policies"):
+///   openvla  POST BASE/act with the observation and the instruction, the 7-D action back
+///            (OpenVLA's deploy.py), language only;
+///   octo     POST BASE/reset with the instruction or the goal when an episode starts, then
+///            POST BASE/query with each observation, the action back.
+struct RemotePolicyOptions {
+  std::string protocol;  ///< "openvla" or "octo"
+  std::string host;
+  std::uint16_t port = 80;
+  std::string base;      ///< a path prefix of the endpoints, "" or e.g. "/v1"
+  std::string name;      ///< its id in the station; "HOST-PORT" by default
+  std::chrono::milliseconds timeout{10000};  ///< per request
+  int retries = 2;       ///< tries after the first when a request fails or times out
+  int image_size = 128;  ///< side of the over_shoulder frame it is sent
+};
+
+/// Parses `PROTOCOL:http://HOST[:PORT][/BASE][,name=N][,timeout=SECONDS][,retries=R][,image=SIDE]`
+/// (station serve --remote-policy). Throws std::invalid_argument naming what is wrong.
+RemotePolicyOptions parse_remote_policy(const std::string& spec);
+
+/// A policy served elsewhere. Every request has the options' time-out and retries; a server
+/// that does not answer, answers an HTTP error or something that is not a 7-D action of finite
+/// numbers is a std::runtime_error naming the server and what it did, which ends the episode.
+/// Its driver name is "remote:<name>".
+std::unique_ptr<DrivingPolicy> remote_policy(const RemotePolicyOptions& options,
+                                             const sim::RendererOptions& renderer = {});
+
+/// numpy arrays as json_numpy writes them (what OpenVLA's deploy.py reads and answers):
+/// {"__numpy__": base64 of the bytes, "dtype": "|u1" or "<f4" / "<f8", "shape": [...]}.
+nlohmann::json numpy_image(const sim::Image& image);
+/// An RGB uint8 image of [H, W, 3]; throws std::invalid_argument naming what is wrong.
+sim::Image image_of_numpy(const nlohmann::json& array);
+/// A list of numbers, or a json_numpy float or int array, as doubles; throws
+/// std::invalid_argument naming what is wrong.
+std::vector<double> numbers_of(const nlohmann::json& value);
+
+}  // namespace tra::station

@@ -1,0 +1,288 @@
+// Remote policies for real: `station policy-serve` serving a tiny checkpoint on loopback, a
+// `station serve --remote-policy` driven by it (the actions recorded are the in-process policy's
+// bit for bit), and servers that hang, answer garbage or die mid-episode, each ending its
+// episode with an error that names it, the episode recorded and the station serving on.
+
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <chrono>
+#include <filesystem>
+#include <functional>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <boost/asio.hpp>
+#include <boost/beast.hpp>
+#include <nlohmann/json.hpp>
+
+#include "policy/policy.h"
+#include "remote_policy.h"
+#include "sim/episode_file.h"
+#include "sim/expert.h"
+#include "sim/object_state.h"
+#include "station_process.h"
+#include "ws_client.h"
+
+namespace tra::station {
+namespace {
+
+namespace fs = std::filesystem;
+namespace asio = boost::asio;
+namespace beast = boost::beast;
+namespace http = beast::http;
+using nlohmann::json;
+using std::chrono::milliseconds;
+using std::chrono::seconds;
+
+// A policy server that misbehaves on /query and /act (it answers /reset): "hang" never answers,
+// "garbage" answers HTML, "short" an action of two numbers.
+class BadServer {
+ public:
+  explicit BadServer(std::string mode) : mode_(std::move(mode)), acceptor_(io_, {asio::ip::make_address("127.0.0.1"), 0}) {
+    thread_ = std::thread([this] { serve(); });
+  }
+  ~BadServer() {
+    stopping_ = true;
+    {  // a blocking accept does not see the acceptor close: wake it with a connection
+      asio::ip::tcp::socket wake(io_);
+      beast::error_code ignored;
+      wake.connect({asio::ip::make_address("127.0.0.1"), port()}, ignored);
+    }
+    thread_.join();
+    for (std::thread& t : handlers_) t.join();
+  }
+  std::uint16_t port() const { return acceptor_.local_endpoint().port(); }
+
+ private:
+  void serve() {
+    while (!stopping_) {
+      beast::error_code error;
+      asio::ip::tcp::socket socket(io_);
+      acceptor_.accept(socket, error);
+      if (error || stopping_) return;
+      handlers_.emplace_back([this, socket = std::move(socket)]() mutable { answer(std::move(socket)); });
+    }
+  }
+  void answer(asio::ip::tcp::socket socket) {
+    beast::flat_buffer buffer;
+    http::request<http::string_body> request;
+    beast::error_code error;
+    http::read(socket, buffer, request, error);
+    if (error) return;
+    http::response<http::string_body> response{http::status::ok, 11};
+    response.set(http::field::content_type, "application/json");
+    if (request.target() == "/reset") {
+      response.body() = R"({"ok": true})";
+    } else if (mode_ == "hang") {
+      while (!stopping_) std::this_thread::sleep_for(milliseconds(50));
+      return;
+    } else if (mode_ == "garbage") {
+      response.set(http::field::content_type, "text/html");
+      response.body() = "<html>502 upstream</html>";
+    } else {
+      response.body() = R"({"action": [0.1, 0.2]})";
+    }
+    response.prepare_payload();
+    http::write(socket, response, error);
+  }
+
+  std::string mode_;
+  asio::io_context io_;
+  asio::ip::tcp::acceptor acceptor_;
+  std::atomic<bool> stopping_{false};
+  std::vector<std::thread> handlers_;  // the accepting thread's only
+  std::thread thread_;
+};
+
+class RemotePolicyTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new fs::path(fresh_dir("remote-policy"));
+    const std::string station = STATION_BINARY;
+    const std::string demos = (*dir_ / "demos").string();
+    const auto [demos_status, demos_output] = run_command(
+        station + " demos --scene drawer --tasks training --episodes-per-task 2 --no-frames --out " + demos);
+    ASSERT_EQ(demos_status, 0) << demos_output;
+    const auto [status, output] = run_command(
+        station + " train --method tra --data " + demos + " --steps 100 --batch 32 --warmup 0 " +
+        "--log-every 50 --threads 1 --out " + checkpoint());
+    ASSERT_EQ(status, 0) << output;
+  }
+  static void TearDownTestSuite() {
+    fs::remove_all(*dir_);
+    delete dir_;
+  }
+  static std::string checkpoint() { return (*dir_ / "tiny-tra.pt").string(); }
+
+  // the first event of `type`, keeping every error event seen on the way
+  static std::optional<json> wait(WsClient& ws, const std::string& type, seconds timeout,
+                                  std::vector<json>* errors = nullptr) {
+    const auto deadline = std::chrono::steady_clock::now() + timeout;
+    while (std::chrono::steady_clock::now() < deadline) {
+      const auto m = ws.read(milliseconds(500));
+      if (!m || m->binary) continue;
+      const json event = json::parse(m->data);
+      if (errors && event["type"] == "error") errors->push_back(event);
+      if (event["type"] == type) return event;
+    }
+    return std::nullopt;
+  }
+
+  static fs::path* dir_;
+};
+fs::path* RemotePolicyTest::dir_ = nullptr;
+
+TEST_F(RemotePolicyTest, ThroughPolicyServeTheStationActsAsTheInProcessPolicyBitForBit) {
+  StationProcess server(STATION_BINARY, {}, {"policy-serve", checkpoint()});
+  const std::string url = "http://127.0.0.1:" + std::to_string(server.port());
+  const HttpResult info = http_request("127.0.0.1", server.port(), "/info");
+  ASSERT_EQ(info.status, 200) << info.body;
+  EXPECT_EQ(json::parse(info.body)["id"], "tiny-tra");
+
+  const fs::path recordings = *dir_ / "recordings";
+  StationProcess station(STATION_BINARY,
+                         {"--scene", "drawer", "--recordings", recordings.string(), "--stream-size", "160x120",
+                          "--speed", "4", "--remote-policy", "octo:" + url + ",name=octo-tiny",
+                          "--remote-policy", "openvla:" + url + ",name=vla-tiny"});
+  const json listed = json::parse(http_request("127.0.0.1", station.port(), "/api/policies").body);
+  ASSERT_EQ(listed.size(), 2u) << listed.dump();
+  EXPECT_EQ(listed[0]["method"], "remote:octo");
+  EXPECT_EQ(listed[1]["conditionings"], json({"language"}));
+
+  policy::set_torch_threads(1);  // as policy-serve runs it
+  const auto in_process = policy::Policy::load(checkpoint(), "drawer");
+  WsClient ws("127.0.0.1", station.port());
+  for (const auto& [name, conditioning] : {std::pair{"octo-tiny", "language"}, std::pair{"vla-tiny", "language"},
+                                           std::pair{"octo-tiny", "goal"}}) {
+    ws.send_json({{"type", "reset"}, {"task", "open_drawer"}, {"seed", 51}});
+    ws.send_json({{"type", "start"}, {"driver", "policy"}, {"policy", name}, {"conditioning", conditioning},
+                  {"goal_task", conditioning == std::string("goal") ? json("open_drawer") : json(nullptr)}});
+    std::vector<json> errors;
+    const auto recorded = wait(ws, "recorded", seconds(120), &errors);
+    ASSERT_TRUE(recorded) << name << " " << conditioning << ": not recorded; errors: " << json(errors).dump();
+    EXPECT_TRUE(errors.empty()) << json(errors).dump();
+    const sim::EpisodeRecord record =
+        sim::read_episode_file(recordings / ((*recorded)["id"].get<std::string>() + ".h5"));
+    EXPECT_EQ(record.summary.driver, std::string("remote:") + name);
+    ASSERT_GT(record.actions.size(), 0u);
+    if (conditioning == std::string("goal")) {
+      sim::World goal(sim::load_scene("drawer"));
+      const sim::Task task = sim::find_task(goal.scene(), "open_drawer");
+      sim::run_expert_episode(goal, task, 51, /*record=*/false);
+      in_process->condition_on_goal(goal);
+    } else {
+      in_process->condition_on_instruction(sim::find_task(sim::load_scene("drawer"), "open_drawer").instruction);
+    }
+    sim::World replica(sim::load_scene("drawer"));
+    for (std::size_t t = 0; t < record.actions.size(); ++t) {
+      replica.restore_state(record.states[t]);
+      const sim::Action chosen = in_process->act(replica);
+      for (int i = 0; i < 7; ++i) {
+        ASSERT_EQ(chosen[i], record.actions[t][i]) << name << " " << conditioning << ": step " << t << ", action[" << i << "]";
+      }
+    }
+  }
+}
+
+TEST_F(RemotePolicyTest, AServerThatHangsAnswersGarbageOrDiesEndsTheEpisodeRecordedAndTheStationServesOn) {
+  BadServer hangs("hang"), garbage("garbage"), short_action("short");
+  auto dying = std::make_unique<StationProcess>(STATION_BINARY, std::vector<std::string>{},
+                                                std::vector<std::string>{"policy-serve", checkpoint()});
+  const auto spec = [](const char* protocol, std::uint16_t port, const char* name) {
+    return std::string(protocol) + ":http://127.0.0.1:" + std::to_string(port) + ",name=" + name +
+           ",timeout=1,retries=1";
+  };
+  const fs::path recordings = *dir_ / "bad-recordings";
+  StationProcess station(STATION_BINARY,
+                         {"--scene", "drawer", "--recordings", recordings.string(), "--stream-size", "160x120",
+                          "--speed", "4", "--remote-policy", spec("octo", hangs.port(), "hangs"),
+                          "--remote-policy", spec("openvla", garbage.port(), "garbage"),
+                          "--remote-policy", spec("octo", short_action.port(), "short"),
+                          "--remote-policy", spec("octo", dying->port(), "dies")});
+  WsClient ws("127.0.0.1", station.port());
+  for (const auto& [name, wanted] :
+       std::vector<std::pair<std::string, std::string>>{
+           {"hangs", "remote policy 'hangs' (http://127.0.0.1:" + std::to_string(hangs.port()) + "): /query failed 2 times"},
+           {"garbage", "answered /act with what is not JSON: <html>502 upstream</html>"},
+           {"short", "answered an action of 2 numbers, not 7"},
+           {"dies", "remote policy 'dies'"}}) {
+    ws.send_json({{"type", "reset"}, {"task", "open_drawer"}, {"seed", 52}});
+    ws.send_json({{"type", "start"}, {"driver", "policy"}, {"policy", name}, {"conditioning", "language"}});
+    ASSERT_TRUE(wait(ws, "episode_started", seconds(30))) << name;
+    if (name == "dies") {
+      std::this_thread::sleep_for(milliseconds(1500));  // a few steps, then the server is gone
+      dying->kill_hard();
+    }
+    std::vector<json> errors;
+    const auto ended = wait(ws, "episode_ended", seconds(60), &errors);
+    ASSERT_TRUE(ended) << name << ": the episode did not end";
+    EXPECT_EQ((*ended)["reason"], "error") << ended->dump();
+    const std::string error = (*ended)["error"];
+    EXPECT_NE(error.find(wanted), std::string::npos) << name << ": " << error;
+    ASSERT_FALSE(errors.empty()) << name << ": no error event";
+    EXPECT_EQ(errors.front()["message"], error);
+    const auto recorded = wait(ws, "recorded", seconds(30));
+    ASSERT_TRUE(recorded) << name << ": the failed episode was not recorded";
+    const sim::EpisodeSummary summary =
+        sim::read_episode_summary(recordings / ((*recorded)["id"].get<std::string>() + ".h5"));
+    EXPECT_EQ(summary.driver, "remote:" + name);
+    EXPECT_EQ(summary.error.value_or(""), error);
+    if (name == "dies") {
+      EXPECT_GT(summary.steps, 0) << "it died mid-episode";
+    }
+    EXPECT_EQ(http_request("127.0.0.1", station.port(), "/api/health").status, 200);
+    EXPECT_TRUE(station.alive());
+  }
+}
+
+TEST(RemotePolicySpecTest, BadSpecsAreRefusedNamingWhatIsWrong) {
+  const RemotePolicyOptions o = parse_remote_policy("octo:http://gpu-box:9000/v1/,name=octo-s,timeout=2.5,retries=0,image=224");
+  EXPECT_EQ(o.protocol, "octo");
+  EXPECT_EQ(o.host, "gpu-box");
+  EXPECT_EQ(o.port, 9000);
+  EXPECT_EQ(o.base, "/v1");
+  EXPECT_EQ(o.name, "octo-s");
+  EXPECT_EQ(o.timeout, milliseconds(2500));
+  EXPECT_EQ(o.retries, 0);
+  EXPECT_EQ(o.image_size, 224);
+  EXPECT_EQ(parse_remote_policy("openvla:http://10.0.0.2").name, "10.0.0.2-80");
+  for (const auto& [spec, wanted] : std::vector<std::pair<std::string, std::string>>{
+           {"rt2:http://x:1", "unknown protocol 'rt2'"},
+           {"octo:https://x:1", "https is not supported"},
+           {"octo:ftp://x", "must begin with http://"},
+           {"octo:http://:80", "no host"},
+           {"octo:http://x:http", "port 'http' is not a number"},
+           {"octo:http://x:70000", "outside 1..65535"},
+           {"octo:http://x,name=a/b", "name 'a/b'"},
+           {"octo:http://x,timeout=forever", "timeout"},
+           {"octo:http://x,colour=red", "unknown option 'colour'"},
+           {"octo:http://x,retries", "has no value"}}) {
+    try {
+      parse_remote_policy(spec);
+      ADD_FAILURE() << spec << " was accepted";
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find(wanted), std::string::npos) << spec << ": " << e.what();
+    }
+  }
+}
+
+TEST(NumpyTest, ImagesAndActionsRoundTripAsJsonNumpyWritesThem) {
+  sim::Image image{2, 1, {1, 2, 3, 250, 251, 252}};
+  const json encoded = numpy_image(image);
+  EXPECT_EQ(encoded["dtype"], "|u1");
+  EXPECT_EQ(encoded["shape"], json({1, 2, 3}));
+  EXPECT_EQ(encoded["__numpy__"], "AQID+vv8");  // base64.b64encode(bytes([1,2,3,250,251,252]))
+  EXPECT_EQ(image_of_numpy(encoded).rgb, image.rgb);
+  // np.array([0.5, -1.0], dtype=np.float32) as json_numpy writes it
+  EXPECT_EQ(numbers_of(json{{"__numpy__", "AAAAPwAAgL8="}, {"dtype", "<f4"}, {"shape", {2}}}),
+            std::vector<double>({0.5, -1.0}));
+  EXPECT_EQ(numbers_of(json::parse("[1, 2.5]")), std::vector<double>({1, 2.5}));
+  EXPECT_THROW(numbers_of(json{{"__numpy__", "AAAAPw=="}, {"dtype", "<f4"}, {"shape", {2}}}), std::invalid_argument);
+  EXPECT_THROW(numbers_of(json::parse(R"(["a"])")), std::invalid_argument);
+  EXPECT_THROW(image_of_numpy(json{{"__numpy__", "AQID"}, {"dtype", "|u1"}, {"shape", {1, 2, 3}}}), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace tra::station
