@@ -26,12 +26,17 @@ export type Conditioning = "language" | "goal";
 /** One entry of `GET /api/policies`: a checkpoint the station loaded. */
 export interface PolicyInfo {
   id: string;
-  /** The driver name its episodes are recorded with, `policy:<id>`. */
+  /** The driver name its episodes are recorded with, `policy:<id>` (`remote:<id>` for a remote one). */
   driver: string;
-  path: string;
+  path?: string;
+  /** A checkpoint's method, or `remote:openvla` / `remote:octo` for a policy served elsewhere. */
   method: string;
+  /** `state`, `pixels`, or `remote`. */
   mode: string;
-  scene: string;
+  /** The scene it was trained on; null for a remote policy (any scene). */
+  scene: string | null;
+  /** A remote policy's server. */
+  url?: string;
   conditionings: Conditioning[];
   /** Whether the method has phi, so alignment and the nearest goal are shown. */
   alignment: boolean;

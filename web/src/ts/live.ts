@@ -538,8 +538,12 @@ function renderPolicyOptions(): void {
   ui.conditioningGoal.disabled = !goal;
   if (ui.conditioningGoal.checked && !goal) ui.conditioningLanguage.checked = true;
   if (ui.conditioningLanguage.checked && !language) ui.conditioningGoal.checked = true;
+  const origin =
+    policy.mode === "remote"
+      ? `${policy.method} served at ${policy.url ?? "?"}, `
+      : `${policy.method} (${policy.mode} mode) on scene ${policy.scene}, ${policy.step} training steps, `;
   ui.policyAbout.textContent =
-    `${policy.method} (${policy.mode} mode) on scene ${policy.scene}, ${policy.step} training steps, ` +
+    origin +
     `takes ${policy.conditionings.join(" and ")}` +
     (policy.alignment ? "; shows its alignment and nearest goal" : "; no phi, so no alignment");
   ui.goalTask.textContent = goalTask() || "\u2014";
