@@ -217,7 +217,7 @@ void accept(tcp::acceptor& acceptor, Served& served) {
 
 int run_policy_serve(int argc, char** argv) {
   if (argc < 3 || std::string(argv[2]).rfind("--", 0) == 0) {
-    throw std::invalid_argument("policy-serve: name a checkpoint: station policy-serve CKPT [--host H] [--port P]");
+    throw std::invalid_argument("name a checkpoint: station policy-serve CKPT [--host H] [--port P]");
   }
   const std::string checkpoint = argv[2];
   Args args(argc, argv, 3, {"host", "port"});
