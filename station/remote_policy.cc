@@ -123,18 +123,13 @@ class RemotePolicy final : public DrivingPolicy {
                                " numbers, not 7 (dx dy dz droll dpitch dyaw gripper): " +
                                excerpt(answer.dump()));
     }
-    const sim::ActionLimits& limits = world.options().action_limits;
     sim::Action action{};
-    for (int i = 0; i < 7; ++i) {
-      const double v = values[static_cast<std::size_t>(i)];
-      if (!std::isfinite(v)) {
-        throw std::runtime_error(where() + " answered an action whose component " +
-                                 std::to_string(i) + " is not finite");
-      }
-      const double bound = 0.999 * (i < 3 ? limits.max_translation_m : limits.max_rotation_rad);
-      action[static_cast<std::size_t>(i)] = i < 6 ? std::clamp(v, -bound, bound) : v;
+    std::copy(values.begin(), values.end(), action.begin());
+    if (const int bad = sim::first_non_finite(action); bad >= 0) {
+      throw std::runtime_error(where() + " answered an action whose component " +
+                               std::to_string(bad) + " is not finite");
     }
-    return action;
+    return sim::clamp_motion(action, world.options().action_limits);
   }
 
  private:
@@ -247,10 +242,9 @@ RemotePolicyOptions parse_remote_policy(const std::string& spec) {
     if (eq == std::string::npos) throw fail("option '" + parts[i] + "' has no value");
     const std::string key = parts[i].substr(0, eq), value = parts[i].substr(eq + 1);
     if (key == "name") {
-      const bool fine = !value.empty() && value.size() <= 64 && std::all_of(value.begin(), value.end(), [](char c) {
-        return std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_' || c == '.';
-      });
-      if (!fine) throw fail("name '" + value + "' must be 1 to 64 letters, digits, '-', '_' or '.'");
+      if (!is_safe_name(value)) {
+        throw fail("name '" + value + "' must be 1 to 64 letters, digits, '-', '_' or '.' (not first)");
+      }
       o.name = value;
     } else if (key == "timeout") {
       o.timeout = std::chrono::milliseconds(static_cast<long long>(

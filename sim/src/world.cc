@@ -595,6 +595,22 @@ void World::physics_substep(const Vector6d& arm_target, double finger_target) {
   mj_step2(m, d);
 }
 
+int first_non_finite(const Action& raw) {
+  for (int i = 0; i < 7; ++i) {
+    if (!std::isfinite(raw[static_cast<std::size_t>(i)])) return i;
+  }
+  return -1;
+}
+
+Action clamp_motion(const Action& raw, const ActionLimits& limits) {
+  Action action = raw;
+  for (std::size_t i = 0; i < 6; ++i) {
+    const double bound = 0.999 * (i < 3 ? limits.max_translation_m : limits.max_rotation_rad);
+    action[i] = std::clamp(raw[i], -bound, bound);
+  }
+  return action;
+}
+
 void World::validate(const Action& action) const {
   for (int i = 0; i < 7; ++i) {
     const double v = action[i];

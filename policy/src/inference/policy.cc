@@ -181,16 +181,12 @@ sim::Action Policy::act_on(const Observations& s, const sim::ActionLimits& limit
   const torch::Tensor raw = model->denormalise_action(model->act(model->encode_state(s), impl_->z));
   const auto a = raw.accessor<float, 2>();
   sim::Action action{};
-  for (int i = 0; i < 7; ++i) {
-    const double v = a[0][i];
-    if (!std::isfinite(v)) {
-      throw std::runtime_error("policy '" + info().id + "': action component " +
-                               std::to_string(i) + " is not finite");
-    }
-    const double bound = 0.999 * (i < 3 ? limits.max_translation_m : limits.max_rotation_rad);
-    action[static_cast<std::size_t>(i)] = i < 6 ? std::clamp(v, -bound, bound) : v;
+  for (std::size_t i = 0; i < 7; ++i) action[i] = a[0][static_cast<long>(i)];
+  if (const int bad = sim::first_non_finite(action); bad >= 0) {
+    throw std::runtime_error("policy '" + info().id + "': action component " +
+                             std::to_string(bad) + " is not finite");
   }
-  return action;
+  return sim::clamp_motion(action, limits);
 }
 
 double Policy::alignment(const sim::World& world) {

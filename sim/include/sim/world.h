@@ -32,6 +32,12 @@ struct ActionLimits {
   double max_rotation_rad = 0.25;
 };
 
+/// A policy's raw action made one the world accepts: the motion clamped just inside `limits`
+/// (0.999 of each bound), the gripper as given. The index of the first component that is not
+/// finite instead, when one is not (-1 otherwise), for the caller's error message.
+int first_non_finite(const Action& raw);
+Action clamp_motion(const Action& raw, const ActionLimits& limits);
+
 /// The box the end-effector target is kept in, base frame, metres: Bridge's bounds (x 0.10..0.45,
 /// y -0.15..0.25, z -0.10..0.18) widened in y to the simulated table's span that the arm reaches
 /// pointing down. Corners far from the base (x > 0.42 with |y| > 0.2, high up) are not reachable.
