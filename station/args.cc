@@ -1,9 +1,10 @@
 #include "args.h"
 
-#include <sstream>
-
+#include <algorithm>
+#include <cctype>
 #include <charconv>
 #include <cmath>
+#include <sstream>
 #include <stdexcept>
 
 namespace tra::station {
@@ -67,6 +68,13 @@ std::vector<std::string> split_list(const std::string& text, char separator) {
     if (!item.empty()) items.push_back(item);
   }
   return items;
+}
+
+bool is_safe_name(const std::string& text) {
+  return !text.empty() && text.size() <= 64 && text.front() != '.' &&
+         std::all_of(text.begin(), text.end(), [](char c) {
+           return std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_' || c == '.';
+         });
 }
 
 double parse_real_flag(const std::string& flag, const std::string& text, double lo, double hi,

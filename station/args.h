@@ -20,6 +20,10 @@ double parse_real_flag(const std::string& flag, const std::string& text, double 
 /// The non-empty items of a `separator`-separated flag value ("a,,b" gives {"a", "b"}).
 std::vector<std::string> split_list(const std::string& text, char separator = ',');
 
+/// Whether `text` is 1 to 64 letters, digits, '-', '_' or '.', not beginning with '.': a name
+/// that is safe in file names, episode ids and URLs (--run-id, a remote policy's name).
+bool is_safe_name(const std::string& text);
+
 class Args final {
  public:
   /// Parses argv[first..argc). `flags` take a value, `switches` do not.

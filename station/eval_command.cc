@@ -7,7 +7,6 @@
 #include <unistd.h>
 
 #include <algorithm>
-#include <cctype>
 #include <chrono>
 #include <cstring>
 #include <ctime>
@@ -107,10 +106,7 @@ int shard_groups(const eval::EvalPlan& plan) {
 
 // --run-id: it begins every episode's id and file name
 std::string checked_run_id(const std::string& id) {
-  const bool fine = !id.empty() && id.size() <= 64 && std::all_of(id.begin(), id.end(), [](char c) {
-    return std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_' || c == '.';
-  }) && id.front() != '.';
-  if (!fine) {
+  if (!is_safe_name(id)) {
     throw std::invalid_argument("--run-id: expected 1 to 64 letters, digits, '-', '_' or '.' (not "
                                 "first), got '" + id + "'");
   }
