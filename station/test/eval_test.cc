@@ -18,6 +18,7 @@
 #include "sim/image.h"
 #include "station_process.h"
 #include "test/decoded_video.h"
+#include "test/eval_rows.h"
 #include "ws_client.h"
 
 namespace tra::station {
@@ -108,12 +109,7 @@ TEST_F(EvalTest, TwoWorkersGiveTheOutcomesOfOneAndRecordEveryEpisode) {
   const auto one = rows("one"), two = rows("two");
   ASSERT_EQ(one.size(), 18u);
   ASSERT_EQ(two.size(), 18u);
-  for (const auto& [index, row] : one) {
-    ASSERT_EQ(two.count(index), 1u) << index;
-    EXPECT_EQ(two.at(index).success, row.success) << index;
-    EXPECT_EQ(two.at(index).steps, row.steps) << index;
-    EXPECT_EQ(two.at(index).partial, row.partial) << index;
-  }
+  expect_same_outcomes(two, one);
   // both workers took part
   EXPECT_TRUE(fs::exists(*dir_ / "two" / "results" / "worker-0.jsonl"));
   EXPECT_TRUE(fs::exists(*dir_ / "two" / "results" / "worker-1.jsonl"));
@@ -280,13 +276,9 @@ TEST_F(EvalTest, ThreeShardsMergeIntoTheTableOfTheUnshardedRunEpisodeByEpisode) 
       EXPECT_TRUE(sharded.emplace(index, row).second) << "episode " << index << " ran in two shards";
     }
   }
-  ASSERT_EQ(sharded.size(), unsharded.size());
-  for (const auto& [index, row] : unsharded) {
-    ASSERT_EQ(sharded.count(index), 1u) << index;
-    EXPECT_EQ(sharded.at(index).success, row.success) << index;
-    EXPECT_EQ(sharded.at(index).steps, row.steps) << index;
-    EXPECT_EQ(sharded.at(index).partial, row.partial) << index;
-    EXPECT_EQ(sharded.at(index).episode_id.rfind("sharded-", 0), 0u) << sharded.at(index).episode_id;
+  expect_same_outcomes(sharded, unsharded);
+  for (const auto& [index, row] : sharded) {
+    EXPECT_EQ(row.episode_id.rfind("sharded-", 0), 0u) << row.episode_id;
   }
 
   // what is not one whole run is refused, naming what is wrong
