@@ -18,6 +18,7 @@
 
 #include "eval/runner.h"
 #include "station_process.h"
+#include "test/eval_rows.h"
 
 namespace tra::station {
 namespace {
@@ -51,6 +52,19 @@ class LocalCluster {
     const auto [status, output] = run("scontrol show job " + job + " | grep -o 'JobState=[A-Z_]*'");
     return output;
   }
+  // waits up to `seconds` for `job` to finish (its output is complete only then); its state
+  std::string wait_for_job(const std::string& job, int seconds) const {
+    std::string state;
+    for (int i = 0; i < 2 * seconds; ++i) {
+      state = job_state(job);
+      if (state.find("COMPLETED") != std::string::npos || state.find("FAILED") != std::string::npos ||
+          state.find("CANCELLED") != std::string::npos || state.find("TIMEOUT") != std::string::npos) {
+        return state;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(500));
+    }
+    return state;
+  }
   std::string logs() const {
     std::string all;
     for (const char* log : {"slurmctld.log", "slurmd.log"}) {
@@ -69,15 +83,6 @@ class LocalCluster {
   bool stopped_ = false;
   std::string output_;
 };
-
-// waits up to `seconds` for `path` to exist
-bool wait_for(const fs::path& path, int seconds) {
-  for (int i = 0; i < 2 * seconds; ++i) {
-    if (fs::exists(path)) return true;
-    std::this_thread::sleep_for(std::chrono::milliseconds(500));
-  }
-  return fs::exists(path);
-}
 
 json read_json(const fs::path& path) {
   std::ifstream in(path);
@@ -130,7 +135,7 @@ TEST(SlurmEvalTest, AThreeShardArrayAndItsMergeJobGiveTheUnshardedTableAndAShard
   std::string array, merge;
   std::istringstream(submit_output) >> std::ws >> array >> array >> merge >> merge;
   ASSERT_FALSE(merge.empty()) << submit_output;
-  ASSERT_TRUE(wait_for(out / "merged" / "table.json", 300))
+  ASSERT_NE(cluster.wait_for_job(merge, 300).find("COMPLETED"), std::string::npos)
       << "array " << array << ": " << cluster.job_state(array) << ", merge " << merge << ": "
       << cluster.job_state(merge) << "\n"
       << read_text(out / "slurm" / "merge.log") << read_text(out / "slurm" / "shard-0.log") << cluster.logs();
@@ -141,16 +146,7 @@ TEST(SlurmEvalTest, AThreeShardArrayAndItsMergeJobGiveTheUnshardedTableAndAShard
   EXPECT_EQ(merged["sets"], whole["sets"]);
   EXPECT_EQ(merged["episodes"], 12);
   const auto expected = eval::read_rows(eval::RunFolder{unsharded});
-  const auto compare = [&](const std::map<int, eval::EpisodeRow>& got) {
-    ASSERT_EQ(got.size(), expected.size());
-    for (const auto& [index, row] : expected) {
-      ASSERT_EQ(got.count(index), 1u) << index;
-      EXPECT_EQ(got.at(index).success, row.success) << index;
-      EXPECT_EQ(got.at(index).steps, row.steps) << index;
-      EXPECT_EQ(got.at(index).partial, row.partial) << index;
-    }
-  };
-  compare(shard_rows(out, 3));
+  expect_same_outcomes(shard_rows(out, 3), expected);
 
   // shard 1 loses its results, as a killed task leaves it: rerun alone, it resumes its own run
   for (const auto& entry : fs::directory_iterator(out / "shard-1" / "results")) fs::remove(entry.path());
@@ -160,11 +156,14 @@ TEST(SlurmEvalTest, AThreeShardArrayAndItsMergeJobGiveTheUnshardedTableAndAShard
       cluster.run("sbatch --parsable --array=1 --output=" + (out / "slurm" / "rerun-%a.log").string() + " " +
                   kSlurm + "/eval.sbatch " + station + " " + out.string() + " slurmrun 3 " + flags);
   ASSERT_EQ(rerun_status, 0) << rerun_output;
-  ASSERT_TRUE(wait_for(rerun_table, 300))
-      << cluster.job_state(rerun_output) << read_text(out / "slurm" / "rerun-1.log") << cluster.logs();
+  std::string rerun_job = rerun_output;
+  rerun_job.erase(rerun_job.find_last_not_of(" \n") + 1);
+  ASSERT_NE(cluster.wait_for_job(rerun_job, 300).find("COMPLETED"), std::string::npos)
+      << cluster.job_state(rerun_job) << read_text(out / "slurm" / "rerun-1.log") << cluster.logs();
+  EXPECT_TRUE(fs::exists(rerun_table)) << "shard 1 was not finished again";
   EXPECT_NE(read_text(out / "slurm" / "rerun-1.log").find("(0 done)"), std::string::npos)
       << read_text(out / "slurm" / "rerun-1.log");
-  compare(shard_rows(out, 3));
+  expect_same_outcomes(shard_rows(out, 3), expected);
   const auto [merge_status, merge_output] =
       run_command(station + " eval merge " + (out / "shard-0").string() + " " + (out / "shard-1").string() +
                   " " + (out / "shard-2").string() + " --out " + (root / "merged-again").string());
