@@ -28,6 +28,8 @@ find_package(SQLite3 REQUIRED)
 find_package(Boost 1.74 REQUIRED)
 # HTTPS and WSS for `station serve --tls-cert/--tls-key` (Boost.Asio SSL)
 find_package(OpenSSL REQUIRED)
+# the DDS bridge: Cyclone's C library and idlc, which compiles station/dds/idl
+find_package(CycloneDDS REQUIRED)
 
 # the scenes folder every binary finds by default; overridable at run time with TRA_SCENES
 set(TRA_SCENES_DIR "${CMAKE_CURRENT_SOURCE_DIR}/scenes")

@@ -1,8 +1,19 @@
 # station: the `station` executable and its library (CLI commands, HTTP/WebSocket server,
 # sessions, recorder and episode index, replay).
 file(GLOB TRA_STATION_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc
-                                                 ${CMAKE_CURRENT_SOURCE_DIR}/eval/*.cc)
+                                                 ${CMAKE_CURRENT_SOURCE_DIR}/eval/*.cc
+                                                 ${CMAKE_CURRENT_SOURCE_DIR}/dds/*.cc)
 list(REMOVE_ITEM TRA_STATION_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/main.cc)
+# the ROS 2 message types of the DDS bridge, compiled by idlc into C (ros2_messages.h, ...)
+idlc_generate(TARGET tra_dds_idl
+              FILES ${CMAKE_CURRENT_SOURCE_DIR}/dds/idl/ros2_messages.idl
+                    ${CMAKE_CURRENT_SOURCE_DIR}/dds/idl/tra_station.idl
+              INCLUDES ${CMAKE_CURRENT_SOURCE_DIR}/dds/idl
+              DEFAULT_EXTENSIBILITY final)
+# compiled once here (idlc's target hands its sources to every consumer)
+add_library(tra_dds_types STATIC)
+target_link_libraries(tra_dds_types PRIVATE tra_dds_idl PUBLIC CycloneDDS::ddsc)
+target_include_directories(tra_dds_types PUBLIC ${CMAKE_CURRENT_BINARY_DIR})
 add_library(tra_station STATIC ${TRA_STATION_SOURCES})
 target_include_directories(tra_station PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_options(tra_station PRIVATE ${TRA_WARNINGS})
@@ -13,7 +24,7 @@ target_compile_definitions(tra_station PRIVATE TRA_WEB_DIR="${CMAKE_BINARY_DIR}/
                                                BOOST_BEAST_USE_STD_STRING_VIEW)
 target_include_directories(tra_station SYSTEM PRIVATE ${Boost_INCLUDE_DIRS} ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(tra_station
-  PUBLIC tra_sim tra_policy nlohmann_json::nlohmann_json Threads::Threads
+  PUBLIC tra_sim tra_policy nlohmann_json::nlohmann_json Threads::Threads tra_dds_types
   PRIVATE SQLite::SQLite3 OpenSSL::SSL OpenSSL::Crypto ${OpenCV_LIBS})
 
 add_executable(station main.cc)
@@ -98,6 +109,23 @@ station_cli_test(serve_missing_policy "--policy: checkpoint '/nonexistent.pt': n
   "${STATION} serve --policy /nonexistent.pt --port 0 --recordings ${CLI_OUT}/serve 2>&1; echo exit=$?")
 station_cli_test(serve_policy_not_a_checkpoint "--policy: checkpoint '.*not-a-checkpoint.pt': not a readable checkpoint.*exit=2"
   "mkdir -p ${CLI_OUT} && echo junk > ${CLI_OUT}/not-a-checkpoint.pt && ${STATION} serve --policy ${CLI_OUT}/not-a-checkpoint.pt --port 0 --recordings ${CLI_OUT}/serve 2>&1; echo exit=$?")
+station_cli_test(dds_echo_unknown_topic "dds-echo: no station topic 'rt/nope' \\(topics: rt/joint_states, .*rt/gripper_command\\).*exit=2"
+  "${STATION} dds-echo rt/nope --count 1 2>&1; echo exit=$?")
+station_cli_test(dds_echo_needs_a_topic "dds-echo: needs a TOPIC.*exit=2" "${STATION} dds-echo --count 1 2>&1; echo exit=$?")
+station_cli_test(dds_send_to_a_published_topic "the station publishes rt/joint_states; it reads rt/cmd_vel and rt/gripper_command.*exit=2"
+  "${STATION} dds-send joint_states '{}' 2>&1; echo exit=$?")
+station_cli_test(dds_send_bad_json "the sample is not JSON: {linear.*exit=2"
+  "${STATION} dds-send rt/cmd_vel '{linear' 2>&1; echo exit=$?")
+station_cli_test(dds_send_bad_field "rt/cmd_vel: 'linear.x' must be a finite number.*exit=2"
+  "${STATION} dds-send rt/cmd_vel '{\"linear\": {\"x\": \"fast\"}}' --dds-domain 231 2>&1; echo exit=$?")
+station_cli_test(dds_send_without_a_station "no reader of rt/gripper_command appeared.*exit=1"
+  "${STATION} dds-send rt/gripper_command '{\"data\": 1}' --wait 0.3 --dds-domain 231 2>&1; echo exit=$?")
+station_cli_test(dds_bad_domain "--dds-domain: 999 is outside \\[0, 232\\].*exit=2"
+  "${STATION} dds-echo rt/joint_states --dds-domain 999 2>&1; echo exit=$?")
+station_cli_test(dds_bad_interface "--dds-interface: expected an interface name .* got 'lo/><x'.*exit=2"
+  "${STATION} dds-echo rt/joint_states --dds-interface 'lo/><x' 2>&1; echo exit=$?")
+station_cli_test(serve_dds_flag_alone "--dds-domain: only with --dds.*exit=2"
+  "${STATION} serve --dds-domain 3 --port 0 --recordings ${CLI_OUT}/serve 2>&1; echo exit=$?")
 station_cli_test(bench_stream_prints_json "\"viewers_8\".*\"mean_fps\".*\"p95_ms\"" "${STATION} bench-stream --quick 2>/dev/null")
 set_tests_properties(cli_bench_stream_prints_json PROPERTIES LABELS "station;slow" TIMEOUT 600)
 

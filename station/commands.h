@@ -33,6 +33,10 @@ int run_policy_eval(int argc, char** argv);
 /// policies"); runs until killed.
 int run_policy_serve(int argc, char** argv);
 int run_eval(int argc, char** argv);
+/// `station dds-echo TOPIC [--count N] [--timeout S]`: a station topic's samples as JSON lines.
+int run_dds_echo(int argc, char** argv);
+/// `station dds-send TOPIC JSON [--count N] [--rate HZ]`: commands to a station over DDS.
+int run_dds_send(int argc, char** argv);
 /// `station eval-table --run DIR... --out DIR`: one table of several eval runs' episodes (each
 /// counted once: two runs holding the same checkpoint, task, conditioning and seed are refused).
 int run_eval_table(int argc, char** argv);

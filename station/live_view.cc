@@ -39,6 +39,7 @@ struct LiveView::Impl {
   LiveViewOptions options;
   FrameCallback on_frame;
   std::function<bool()> has_viewers;
+  std::function<void(const StateSnapshot&)> observer;
 
   mutable std::mutex mutex;
   std::condition_variable wake;
@@ -106,18 +107,8 @@ struct LiveView::Impl {
 
   void render_and_send(const StateSnapshot& snapshot) {
     if (snapshot.model != model) adopt_model(snapshot.model);
-    const mjModel* m = model.get();
     mjData* d = data.get();
-    mju_copy(d->qpos, snapshot.qpos.data(), m->nq);
-    if (m->nmocap > 0) {
-      mju_copy(d->mocap_pos, snapshot.mocap_pos.data(), 3 * m->nmocap);
-      mju_copy(d->mocap_quat, snapshot.mocap_quat.data(), 4 * m->nmocap);
-    }
-    d->time = snapshot.time_s;
-    // positions, centres of mass (for target-tracking cameras) and cameras: what drawing needs
-    mj_kinematics(m, d);
-    mj_comPos(m, d);
-    mj_camlight(m, d);
+    load_snapshot(snapshot, d);
 
     ++sequence;
     const bool with_wrist = sequence % 2 == 1;
@@ -163,7 +154,26 @@ LiveView::~LiveView() {
   impl_->thread.join();
 }
 
+void load_snapshot(const StateSnapshot& snapshot, mjData* d) {
+  const mjModel* m = snapshot.model.get();
+  mju_copy(d->qpos, snapshot.qpos.data(), m->nq);
+  if (m->nmocap > 0) {
+    mju_copy(d->mocap_pos, snapshot.mocap_pos.data(), 3 * m->nmocap);
+    mju_copy(d->mocap_quat, snapshot.mocap_quat.data(), 4 * m->nmocap);
+  }
+  d->time = snapshot.time_s;
+  // positions, centres of mass (for target-tracking cameras) and cameras: what drawing needs
+  mj_kinematics(m, d);
+  mj_comPos(m, d);
+  mj_camlight(m, d);
+}
+
+void LiveView::set_snapshot_observer(std::function<void(const StateSnapshot&)> observer) {
+  impl_->observer = std::move(observer);
+}
+
 void LiveView::publish(StateSnapshot snapshot) {
+  if (impl_->observer) impl_->observer(snapshot);
   {
     std::lock_guard lock(impl_->mutex);
     impl_->pending = std::move(snapshot);

@@ -55,8 +55,12 @@ class LiveView final {
   LiveView(const LiveView&) = delete;
   LiveView& operator=(const LiveView&) = delete;
 
-  /// Replaces the pending snapshot (never blocks on rendering).
+  /// Replaces the pending snapshot (never blocks on rendering), after handing it to the
+  /// observer if there is one.
   void publish(StateSnapshot snapshot);
+  /// Someone else who wants every published snapshot (the DDS bridge), called on the publishing
+  /// thread; it must return at once. Set it before the first publish().
+  void set_snapshot_observer(std::function<void(const StateSnapshot&)> observer);
   /// Main-camera frames rendered per second over the last second or so.
   double fps() const;
   /// The EGL context's description once the first snapshot arrived (empty before, and if the
@@ -68,6 +72,10 @@ class LiveView final {
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
+
+/// Puts a snapshot's positions into `data` (of the snapshot's model) and computes the
+/// kinematics, centres of mass and cameras: what drawing and reading site poses need.
+void load_snapshot(const StateSnapshot& snapshot, mjData* data);
 
 /// Builds a frame message: 4-byte little-endian header length, the JSON header, the JPEG bytes.
 std::string frame_message(const std::string& header_json, const std::string& jpeg);

@@ -13,6 +13,8 @@
 
 #include "args.h"
 #include "commands.h"
+#include "dds/bridge.h"
+#include "dds_flags.h"
 #include "goal_gallery.h"
 #include "index.h"
 #include "live_view.h"
@@ -107,8 +109,14 @@ int run_serve(int argc, char** argv) {
   Args args(argc, argv, 2,
             {"scene", "host", "port", "token", "recordings", "policy", "remote-policy", "stream-size", "fps",
              "speed", "autorun", "egl", "seed", "video", "allow-host", "header-timeout",
-             "body-timeout", "idle-timeout", "ws-timeout", "max-connections", "min-free-mb", "tls-cert", "tls-key"},
-            {"stream-shadows", "no-token"});
+             "body-timeout", "idle-timeout", "ws-timeout", "max-connections", "min-free-mb", "tls-cert", "tls-key",
+             "dds-domain", "dds-interface", "dds-image-hz"},
+            {"stream-shadows", "no-token", "dds"});
+  for (const char* flag : {"dds-domain", "dds-interface", "dds-image-hz"}) {
+    if (args.has(flag) && !args.on("dds")) {
+      throw std::invalid_argument(std::string("--") + flag + ": only with --dds");
+    }
+  }
   const std::string autorun = args.text("autorun", "");
   if (!autorun.empty() && autorun != "expert") {
     throw std::invalid_argument("--autorun: expected 'expert', got '" + autorun + "'");
@@ -225,6 +233,32 @@ int run_serve(int argc, char** argv) {
       },
       [&] { return server.viewer_count() > 0; });
   live_view = &view;
+  // the DDS bridge joins the server as a viewer of its own and sees every snapshot the view gets
+  std::unique_ptr<dds::Bridge> bridge;
+  if (args.on("dds")) {
+    dds::BridgeOptions bridge_options;
+    bridge_options.domain = parse_dds_domain_flags(args);
+    if (args.has("dds-image-hz")) {
+      bridge_options.image_hz = parse_real_flag("dds-image-hz", args.text("dds-image-hz"), 0.1, 60.0, "Hz in [0.1, 60]");
+    }
+    bridge_options.image_width = session_options.record_width;
+    bridge_options.image_height = session_options.record_height;
+    bridge_options.renderer = renderer;
+    const int bridge_viewer = server.join_local_viewer("dds", [&bridge](std::shared_ptr<const std::string> text) {
+      if (bridge) bridge->receive(std::move(text));
+    });
+    bridge = std::make_unique<dds::Bridge>(
+        bridge_options, dds::BridgeLinks{[&server, bridge_viewer](std::string command) {
+          server.local_command(bridge_viewer, std::move(command));
+        }});
+    view.set_snapshot_observer([&bridge](const StateSnapshot& s) { bridge->observe(s); });
+    const std::string where = bridge_options.domain.interface.empty()
+                                  ? std::string("any interface")
+                                  : "interface " + bridge_options.domain.interface;
+    std::printf("station: DDS on domain %d (%s): rt/joint_states, rt/ee_pose, rt/camera/*/image_raw, "
+                "rt/station/episode_events; commands on rt/cmd_vel, rt/gripper_command\n",
+                bridge_options.domain.domain, where.c_str());
+  }
   Recorder recorder(
       index,
       [&](const sim::EpisodeSummary& s) {

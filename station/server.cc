@@ -209,6 +209,19 @@ class Viewer {
   int id_;
 };
 
+// A viewer inside the process (Server::join_local_viewer): events go to a callback, frames nowhere.
+class LocalViewer final : public Viewer {
+ public:
+  LocalViewer(int id, std::function<void(std::shared_ptr<const std::string>)> on_text)
+      : Viewer(id), on_text_(std::move(on_text)) {}
+  void queue_text(std::shared_ptr<const std::string> text) override { on_text_(std::move(text)); }
+  void queue_frame(std::size_t, std::shared_ptr<const std::string>) override {}
+  void close() override {}
+
+ private:
+  std::function<void(std::shared_ptr<const std::string>)> on_text_;
+};
+
 // One open connection counted against ServerOptions::max_connections, from its acceptance to
 // its close; moves from the HTTP connection to the viewer it upgrades to.
 class ConnectionSlot {
@@ -241,7 +254,8 @@ struct Server::Impl {
   std::atomic<int> viewers{0};
   std::atomic<int> connections{0};  // open HTTP and WebSocket connections
   std::map<int, std::weak_ptr<Viewer>> live;  // network thread only
-  int next_viewer = 1;
+  std::atomic<int> next_viewer{1};
+  std::map<int, std::shared_ptr<LocalViewer>> local_viewers;
   int control_holder = 0;  // 0: nobody
   std::mutex catalogue_mutex;
   std::optional<json> scenes_catalogue;
@@ -615,7 +629,7 @@ void Server::Impl::accept() {
 
 void Server::Impl::on_viewer_joined(const std::shared_ptr<Viewer>& viewer) {
   live[viewer->id()] = viewer;
-  viewers = static_cast<int>(live.size());
+  viewers = static_cast<int>(live.size() - local_viewers.size());
   viewer->authorized = options.token.empty();
   json welcome = services.describe();
   welcome["type"] = "welcome";
@@ -634,7 +648,8 @@ void Server::Impl::on_viewer_left(int id) {
     if (auto viewer = it->second.lock()) viewer->close();
     live.erase(it);
   }
-  viewers = static_cast<int>(live.size());
+  local_viewers.erase(id);
+  viewers = static_cast<int>(live.size() - local_viewers.size());
   if (control_holder == id) {
     control_holder = 0;
     broadcast_control();
@@ -1151,5 +1166,30 @@ void Server::send_event(int viewer, std::string text) {
 }
 
 int Server::viewer_count() const { return impl_->viewers.load(); }
+
+int Server::join_local_viewer(std::string name,
+                              std::function<void(std::shared_ptr<const std::string>)> on_text) {
+  const int id = impl_->next_viewer++;
+  asio::post(impl_->io, [this, id, name = std::move(name), on_text = std::move(on_text)]() mutable {
+    auto viewer = std::make_shared<LocalViewer>(id, std::move(on_text));
+    viewer->name = std::move(name);
+    impl_->local_viewers[id] = viewer;
+    impl_->on_viewer_joined(viewer);
+    viewer->authorized = true;
+  });
+  return id;
+}
+
+void Server::local_command(int viewer, std::string text) {
+  asio::post(impl_->io, [this, viewer, text = std::move(text)] {
+    if (const auto it = impl_->local_viewers.find(viewer); it != impl_->local_viewers.end()) {
+      impl_->handle_command(it->second, text);
+    }
+  });
+}
+
+void Server::leave_local_viewer(int viewer) {
+  asio::post(impl_->io, [this, viewer] { impl_->on_viewer_left(viewer); });
+}
 
 }  // namespace tra::station

@@ -94,7 +94,18 @@ class Server final {
   void broadcast_frame(std::size_t slot, std::shared_ptr<const std::string> message);
   /// Sends a JSON event to one viewer, or to all when `viewer` is 0.
   void send_event(int viewer, std::string json);
+  /// WebSocket viewers connected now (local viewers are not counted).
   int viewer_count() const;
+
+  /// A viewer inside this process (the DDS bridge). It gets every event a WebSocket viewer gets,
+  /// through `on_text` on the server's thread (no frames), and its commands pass the same checks
+  /// and control lock; it counts as holding the token, since the operator started it. Returns
+  /// its id. Thread-safe, as are local_command and leave_local_viewer.
+  int join_local_viewer(std::string name, std::function<void(std::shared_ptr<const std::string>)> on_text);
+  /// A command from a local viewer, as JSON text (API.md's client messages).
+  void local_command(int viewer, std::string text);
+  /// The local viewer leaves; a control lock it held is released.
+  void leave_local_viewer(int viewer);
 
   /// The implementation (public only so that server.cc's connection classes can name it).
   struct Impl;

@@ -22,6 +22,15 @@
 
 namespace tra::station {
 
+/// SIGKILL to a child process and waits for it; `pid` becomes -1 (nothing happens when it is
+/// not positive).
+inline void kill_and_reap(pid_t& pid) {
+  if (pid <= 0) return;
+  ::kill(pid, SIGKILL);
+  waitpid(pid, nullptr, 0);
+  pid = -1;
+}
+
 /// A `station serve` child process. Not copyable; the destructor stops it (SIGTERM, then
 /// SIGKILL after 20 s).
 class StationProcess final {
@@ -107,12 +116,7 @@ class StationProcess final {
     return -1;
   }
   /// SIGKILL: the process gets no chance to clean up.
-  void kill_hard() {
-    if (pid_ <= 0) return;
-    ::kill(pid_, SIGKILL);
-    waitpid(pid_, nullptr, 0);
-    pid_ = -1;
-  }
+  void kill_hard() { kill_and_reap(pid_); }
 
  private:
   bool reaped() const {
