@@ -205,8 +205,18 @@ int run_serve(int argc, char** argv) {
   server_options.web_dir = web_dir();
 
   Session* session = nullptr;
+  std::unique_ptr<dds::Bridge> bridge;  // with --dds; made once the server and the view exist
+  nlohmann::json dds_description = nullptr;
   LiveView* live_view = nullptr;
   const auto started = std::chrono::steady_clock::now();
+  const auto dds_description_now = [&] {
+    if (!bridge) return nlohmann::json(nullptr);
+    const dds::BridgeCounters c = bridge->counters();
+    nlohmann::json d = dds_description;
+    d["published"] = {{"joint_states", c.joint_states}, {"images", c.images}, {"events", c.events}};
+    d["commands"] = {{"forwarded", c.commands}, {"refused", c.refused}};
+    return d;
+  };
   const auto describe = [&] {
     return nlohmann::json{
         {"uptime_s", std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count()},
@@ -218,7 +228,8 @@ int run_serve(int argc, char** argv) {
         {"policy", policy_ids.empty() ? nlohmann::json(nullptr) : policy_ids.front()},
         {"policies", policy_ids},
         {"storage", store.check()},
-        {"video_codec", video_codec.empty() ? nlohmann::json(nullptr) : nlohmann::json(video_codec)}};
+        {"video_codec", video_codec.empty() ? nlohmann::json(nullptr) : nlohmann::json(video_codec)},
+        {"dds", dds_description_now()}};
   };
   Server server(server_options,
                 ServerServices{index, goals,
@@ -234,7 +245,6 @@ int run_serve(int argc, char** argv) {
       [&] { return server.viewer_count() > 0; });
   live_view = &view;
   // the DDS bridge joins the server as a viewer of its own and sees every snapshot the view gets
-  std::unique_ptr<dds::Bridge> bridge;
   if (args.on("dds")) {
     dds::BridgeOptions bridge_options;
     bridge_options.domain = parse_dds_domain_flags(args);
@@ -252,6 +262,9 @@ int run_serve(int argc, char** argv) {
           server.local_command(bridge_viewer, std::move(command));
         }});
     view.set_snapshot_observer([&bridge](const StateSnapshot& s) { bridge->observe(s); });
+    dds_description = {{"domain", bridge_options.domain.domain},
+                       {"interface", bridge_options.domain.interface.empty() ? nlohmann::json(nullptr)
+                                                                            : nlohmann::json(bridge_options.domain.interface)}};
     const std::string where = bridge_options.domain.interface.empty()
                                   ? std::string("any interface")
                                   : "interface " + bridge_options.domain.interface;

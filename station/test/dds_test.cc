@@ -254,6 +254,11 @@ TEST_F(DdsTest, KilledPeersLeaveTheStationServing) {
   EXPECT_TRUE(station_->alive());
   const HttpResult health = http_request("127.0.0.1", port(), "/api/health");
   EXPECT_EQ(health.status, 200) << health.body;
+  const json dds = json::parse(health.body)["dds"];
+  EXPECT_EQ(dds["domain"], std::stoi(kDomain)) << health.body;
+  EXPECT_EQ(dds["interface"], "lo");
+  EXPECT_GT(dds["published"]["joint_states"].get<long long>(), 0);
+  EXPECT_GT(dds["commands"]["forwarded"].get<long long>(), 0) << "the killed driver's commands";
   EXPECT_EQ(echo("rt/joint_states", 5).size(), 5u) << "a new subscriber is served";
   WsClient browser("127.0.0.1", port());
   EXPECT_TRUE(browser_takes_control(browser, 5s)) << "the killed publisher's lock is released";
