@@ -1,5 +1,7 @@
 #include "driving_policy.h"
 
+#include <stdexcept>
+
 #include "policy/config.h"
 
 namespace tra::station {
@@ -42,6 +44,9 @@ class LocalPolicy final : public DrivingPolicy {
     policy_->condition_on_instruction(instruction);
   }
   void condition_on_goal(const sim::World& goal) override { policy_->condition_on_goal(goal); }
+  void condition_on_goal_image(const sim::Image& image, const sim::Proprio& proprio) override {
+    policy_->condition_on_goal_image(image, proprio);
+  }
   sim::Action act(const sim::World& world) override { return policy_->act(world); }
   std::string name() const override { return policy_->name(); }
   double alignment(const sim::World& world) override { return policy_->alignment(world); }
@@ -58,6 +63,10 @@ class LocalPolicy final : public DrivingPolicy {
 };
 
 }  // namespace
+
+void DrivingPolicy::condition_on_goal_image(const sim::Image&, const sim::Proprio&) {
+  throw std::invalid_argument("policy '" + description().id + "' does not take goal images");
+}
 
 std::unique_ptr<DrivingPolicy> local_policy(std::unique_ptr<policy::Policy> loaded) {
   return std::make_unique<LocalPolicy>(std::move(loaded));

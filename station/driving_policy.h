@@ -33,6 +33,9 @@ class DrivingPolicy : public sim::Driver {
   /// conditioning it does not take) or std::runtime_error (a remote server that fails).
   virtual void condition_on_instruction(const std::string& instruction) = 0;
   virtual void condition_on_goal(const sim::World& goal) = 0;
+  /// Goal conditioning from a picture (a researcher's own over_shoulder image, at the size the
+  /// policy sees) with the proprio of the goal; by default std::invalid_argument.
+  virtual void condition_on_goal_image(const sim::Image& image, const sim::Proprio& proprio);
 
   /// phi(s) . z, and phi and psi themselves; NaN and empty without alignment.
   virtual double alignment(const sim::World&) { return std::numeric_limits<double>::quiet_NaN(); }

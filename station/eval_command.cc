@@ -196,6 +196,11 @@ std::string run_summary(const eval::EvalPlan& plan, const std::map<int, eval::Ep
       << "- goals: " << (r.goal_images.empty() ? "the scripted expert's end states" : r.goal_images)
       << "\n- checkpoints:\n";
   for (const eval::EvalArm& arm : plan.arms) {
+    if (arm.remote) {
+      out << "  - " << arm.info.id << " (a remote " << arm.remote->protocol << " server, every scene): http://"
+          << arm.remote->host << ":" << arm.remote->port << arm.remote->base << "\n";
+      continue;
+    }
     out << "  - " << arm.info.id << " (" << arm.method << ", scene " << arm.info.scene << ", step "
         << arm.info.step << "): " << arm.checkpoint.string() << "\n";
   }
@@ -211,8 +216,13 @@ std::string run_summary(const eval::EvalPlan& plan, const std::map<int, eval::Ep
 json checkpoints_json(const eval::EvalPlan& plan) {
   json out = json::array();
   for (const eval::EvalArm& arm : plan.arms) {
-    out.push_back({{"id", arm.info.id}, {"method", arm.method}, {"scene", arm.info.scene},
-                   {"step", arm.info.step}, {"path", arm.checkpoint.string()}});
+    json entry = {{"id", arm.info.id}, {"method", arm.method}, {"scene", arm.info.scene},
+                  {"step", arm.info.step}, {"path", arm.checkpoint.string()}};
+    if (arm.remote) {
+      entry["remote"] = {{"protocol", arm.remote->protocol}, {"host", arm.remote->host},
+                         {"port", arm.remote->port}, {"base", arm.remote->base}};
+    }
+    out.push_back(std::move(entry));
   }
   return out;
 }
@@ -406,8 +416,8 @@ int run_eval_merge(int argc, char** argv) {
 int run_eval(int argc, char** argv) {
   if (argc > 2 && std::string(argv[2]) == "merge") return run_eval_merge(argc, argv);
   Args args(argc, argv, 2,
-            {"suite", "policy", "conditioning", "episodes-per-task", "seeds", "workers", "out",
-             "instructions", "mode", "video", "worker", "recordings", "goal-images", "shard",
+            {"suite", "policy", "remote-policy", "conditioning", "episodes-per-task", "seeds", "workers",
+             "out", "instructions", "mode", "video", "worker", "recordings", "goal-images", "shard",
              "run-id"},
             {"resume"});
   if (!args.has("out")) throw std::invalid_argument("--out DIR: where the run's episodes and tables go");
@@ -420,7 +430,7 @@ int run_eval(int argc, char** argv) {
   const int workers = static_cast<int>(args.integer("workers", 2, 1, 64));
   eval::EvalPlan plan;
   if (args.on("resume")) {
-    for (const char* flag : {"suite", "policy", "conditioning", "episodes-per-task", "seeds",
+    for (const char* flag : {"suite", "policy", "remote-policy", "conditioning", "episodes-per-task", "seeds",
                              "instructions", "mode", "recordings", "goal-images", "shard", "run-id"}) {
       if (args.has(flag)) {
         throw std::invalid_argument(std::string("--resume goes on with the run's own request; drop --") + flag);
@@ -446,6 +456,7 @@ int run_eval(int argc, char** argv) {
     if (!args.has("suite")) throw std::invalid_argument("--suite: name a suite or tasks");
     request.suite = split_list(args.text("suite"));
     for (const std::string& p : args.texts("policy")) request.checkpoints.emplace_back(p);
+    request.remote_policies = args.texts("remote-policy");
     const std::string conditioning = args.text("conditioning", "both");
     request.conditionings = conditioning == "both" ? std::vector<std::string>{"language", "goal"}
                                                    : std::vector<std::string>{conditioning};

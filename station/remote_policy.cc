@@ -105,6 +105,18 @@ class RemotePolicy final : public DrivingPolicy {
     post("/reset", reset);
   }
 
+  void condition_on_goal_image(const sim::Image& image, const sim::Proprio& proprio) override {
+    if (options_.protocol != "octo") {
+      throw std::invalid_argument("remote policy '" + options_.name + "' (" + options_.protocol +
+                                  ") takes instructions, not goals");
+    }
+    instruction_.clear();
+    step_ = 0;
+    post("/reset", {{"goal", {{"image", numpy_image(image)},
+                              {"proprio", std::vector<double>(proprio.begin(), proprio.end())},
+                              {"step", 0}}}});
+  }
+
   sim::Action act(const sim::World& world) override {
     json body = observation(world);
     if (!instruction_.empty()) body["instruction"] = instruction_;

@@ -77,20 +77,19 @@ std::map<std::string, std::vector<std::string>> read_goal_image_file(
       for (const SuiteTask& t : tasks) {
         if (t.task != task && t.scene + ":" + t.task != task) continue;
         for (const EvalArm& arm : arms) {
-          if (arm.info.scene != t.scene || !goals || !policy::takes_goals(arm.info.config.method)) continue;
-          if (arm.info.config.mode != policy::ObservationMode::kPixels) {
+          if (!arm.runs_scene(t.scene) || !goals || !arm.takes("goal")) continue;
+          if (!arm.sees_pixels()) {
             throw std::invalid_argument(where + ": checkpoint '" + arm.info.id +
                                         "' sees the state; goal images condition pixels policies "
                                         "only (evaluate it without --goal-images)");
           }
-          if (image.width != arm.info.frame_size || image.height != arm.info.frame_size) {
+          const std::string side = std::to_string(arm.frame_size());
+          if (image.width != arm.frame_size() || image.height != arm.frame_size()) {
             throw std::invalid_argument(
                 where + ": goal image '" + file + "' is " + std::to_string(image.width) + "x" +
-                std::to_string(image.height) + ", and checkpoint '" + arm.info.id + "' sees " +
-                std::to_string(arm.info.frame_size) + "x" + std::to_string(arm.info.frame_size) +
-                " over_shoulder frames (`station render --camera over_shoulder --size " +
-                std::to_string(arm.info.frame_size) + "x" + std::to_string(arm.info.frame_size) +
-                "` makes one)");
+                std::to_string(image.height) + ", and policy '" + arm.info.id + "' sees " + side +
+                "x" + side + " over_shoulder frames (`station render --camera over_shoulder --size " +
+                side + "x" + side + "` makes one)");
           }
         }
       }
@@ -105,18 +104,25 @@ std::string method_label(const policy::CheckpointInfo& info) {
   return label;
 }
 
-bool takes(const policy::CheckpointInfo& info, const std::string& conditioning) {
+}  // namespace
+
+bool EvalArm::takes(const std::string& conditioning) const {
+  if (remote) return conditioning == "language" || remote->protocol == "octo";
   return conditioning == "language" ? policy::takes_language(info.config.method)
                                     : policy::takes_goals(info.config.method);
 }
 
-}  // namespace
+bool EvalArm::sees_pixels() const {
+  return remote || info.config.mode == policy::ObservationMode::kPixels;
+}
 
 EvalPlan make_plan(const EvalRequest& request) {
   EvalPlan plan;
   plan.request = request;
   plan.tasks = resolve_suite(request.suite);
-  if (request.checkpoints.empty()) throw std::invalid_argument("--policy: name at least one checkpoint");
+  if (request.checkpoints.empty() && request.remote_policies.empty()) {
+    throw std::invalid_argument("--policy: name at least one checkpoint (or --remote-policy)");
+  }
   if (request.seeds < 1) throw std::invalid_argument("seeds: at least one per task is needed");
   if (request.conditionings.empty()) throw std::invalid_argument("--conditioning: none given");
   for (const std::string& c : request.conditionings) {
@@ -128,7 +134,7 @@ EvalPlan make_plan(const EvalRequest& request) {
     throw std::invalid_argument("--mode: expected state or pixels, got '" + request.mode + "'");
   }
   for (const fs::path& checkpoint : request.checkpoints) {
-    EvalArm arm{checkpoint, policy::read_checkpoint_info(checkpoint), ""};
+    EvalArm arm{checkpoint, policy::read_checkpoint_info(checkpoint), "", std::nullopt};
     arm.method = method_label(arm.info);
     const std::string where = "--policy '" + checkpoint.string() + "' (" + arm.method + ")";
     const bool scene_in_suite = std::any_of(plan.tasks.begin(), plan.tasks.end(),
@@ -141,7 +147,7 @@ EvalPlan make_plan(const EvalRequest& request) {
     if (!request.mode.empty() && mode != request.mode) {
       throw std::invalid_argument(where + ": a " + mode + " checkpoint, and --mode is " + request.mode);
     }
-    if (request.conditionings.size() == 1 && !takes(arm.info, request.conditionings.front())) {
+    if (request.conditionings.size() == 1 && !arm.takes(request.conditionings.front())) {
       throw std::invalid_argument(where + " does not take " + request.conditionings.front() +
                                   " conditioning");
     }
@@ -149,6 +155,27 @@ EvalPlan make_plan(const EvalRequest& request) {
       if (other.info.id == arm.info.id) {
         throw std::invalid_argument("--policy: two checkpoints named '" + arm.info.id +
                                     "' (a policy is known by its file's stem): rename one of them");
+      }
+    }
+    plan.arms.push_back(std::move(arm));
+  }
+  for (const std::string& spec : request.remote_policies) {
+    EvalArm arm;
+    arm.remote = parse_remote_policy(spec);
+    arm.info.id = arm.remote->name;
+    arm.method = "remote:" + arm.remote->name;
+    const std::string where = "--remote-policy '" + spec + "'";
+    if (!request.mode.empty() && request.mode != "pixels") {
+      throw std::invalid_argument(where + ": a remote policy sees pixels, and --mode is " + request.mode);
+    }
+    if (request.conditionings.size() == 1 && !arm.takes(request.conditionings.front())) {
+      throw std::invalid_argument(where + " (" + arm.remote->protocol + ") does not take " +
+                                  request.conditionings.front() + " conditioning");
+    }
+    for (const EvalArm& other : plan.arms) {
+      if (other.info.id == arm.info.id) {
+        throw std::invalid_argument(where + ": a policy named '" + arm.info.id +
+                                    "' is evaluated already: give it another with ,name=N");
       }
     }
     plan.arms.push_back(std::move(arm));
@@ -177,7 +204,7 @@ EvalPlan make_plan(const EvalRequest& request) {
       for (const std::string& conditioning : request.conditionings) {
         for (std::size_t a = 0; a < plan.arms.size(); ++a) {
           const EvalArm& arm = plan.arms[a];
-          if (arm.info.scene != suite_task.scene || !takes(arm.info, conditioning)) continue;
+          if (!arm.runs_scene(suite_task.scene) || !arm.takes(conditioning)) continue;
           const std::string instruction =
               conditioning == "language" ? sentences[static_cast<std::size_t>(s) % sentences.size()]
                                          : suite_task.instruction;
@@ -230,6 +257,7 @@ nlohmann::json request_json(const EvalRequest& request) {
   return {{"run_id", request.run_id},
           {"suite", request.suite},
           {"checkpoints", checkpoints},
+          {"remote_policies", request.remote_policies},
           {"conditionings", request.conditionings},
           {"first_seed", request.first_seed},
           {"seeds", request.seeds},
@@ -249,6 +277,7 @@ EvalRequest request_from_json(const nlohmann::json& j) {
     for (const std::string& p : j.at("checkpoints").get<std::vector<std::string>>()) {
       r.checkpoints.emplace_back(p);
     }
+    r.remote_policies = j.value("remote_policies", std::vector<std::string>());  // absent before them
     r.conditionings = j.at("conditionings").get<std::vector<std::string>>();
     r.first_seed = j.at("first_seed").get<std::uint64_t>();
     r.seeds = j.at("seeds").get<int>();

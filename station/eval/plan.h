@@ -2,6 +2,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -10,6 +11,7 @@
 
 #include "eval/suite.h"
 #include "policy/checkpoint.h"
+#include "remote_policy.h"
 
 namespace tra::station::eval {
 
@@ -24,6 +26,9 @@ struct EvalRequest {
   std::string run_id;
   std::vector<std::string> suite;  ///< names for resolve_suite
   std::vector<std::filesystem::path> checkpoints;
+  /// Policies served elsewhere (`--remote-policy`, parse_remote_policy's form), evaluated beside
+  /// the checkpoints on every scene of the suite.
+  std::vector<std::string> remote_policies;
   std::vector<std::string> conditionings = {"language", "goal"};
   std::uint64_t first_seed = kDefaultFirstSeed;
   int seeds = kDefaultSeeds;  ///< per task, method and conditioning
@@ -55,13 +60,25 @@ inline bool in_shard(const EvalRequest& request, int group) {
 /// Parses "I/N" (0 <= I < N <= 100000); throws std::invalid_argument naming --shard otherwise.
 std::pair<int, int> parse_shard(const std::string& text);
 
-/// One checkpoint of an evaluation and the method its episodes are counted under.
+/// One policy of an evaluation, a checkpoint or a remote server, and the method its episodes
+/// are counted under.
 struct EvalArm {
-  std::filesystem::path checkpoint;
+  std::filesystem::path checkpoint;  ///< empty for a remote policy
+  /// The checkpoint's metadata; of a remote policy only `id` (its name) is set.
   policy::CheckpointInfo info;
-  /// The method's name ("tra", "gcbc", ...), "-pixels" appended for a pixels checkpoint.
-  /// Checkpoints of one method (several scenes, several training seeds) pool their episodes.
+  /// The method's name ("tra", "gcbc", ...), "-pixels" appended for a pixels checkpoint,
+  /// "remote:NAME" for a remote policy. Checkpoints of one method (several scenes, several
+  /// training seeds) pool their episodes.
   std::string method;
+  std::optional<RemotePolicyOptions> remote;
+
+  /// A checkpoint runs the tasks of the scene it was trained on, a remote policy every task.
+  bool runs_scene(const std::string& scene) const { return remote || info.scene == scene; }
+  /// Whether it takes "language" or "goal" conditioning (an OpenVLA server language only).
+  bool takes(const std::string& conditioning) const;
+  /// Whether it sees pixels (a remote policy always does), and their side.
+  bool sees_pixels() const;
+  int frame_size() const { return remote ? remote->image_size : info.frame_size; }
 };
 
 /// One episode to run.

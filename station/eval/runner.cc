@@ -7,7 +7,9 @@
 #include <optional>
 #include <stdexcept>
 
+#include "driving_policy.h"
 #include "expert_recording.h"
+#include "remote_policy.h"
 #include "review_video.h"
 #include "policy/policy.h"
 #include "sim/episode_file.h"
@@ -55,6 +57,29 @@ struct SceneWorlds {
     }
     throw sim::InputError("scene '" + world.scene().name + "' has no task '" + id + "'");
   }
+};
+
+// Drives with the policy until it throws (a remote server that fails, a conditioning it refuses):
+// then the episode ends there with the error, recorded like any other, and the run goes on.
+class StopsOnFailure final : public sim::Driver {
+ public:
+  explicit StopsOnFailure(DrivingPolicy& policy) : policy_(policy) {}
+  void fail(const std::string& why) { error_ = why; }
+  sim::Action act(const sim::World& world) override {
+    try {
+      return policy_.act(world);
+    } catch (const std::exception& e) {
+      fail(e.what());
+      return sim::Action{};  // not applied: the episode ends before it
+    }
+  }
+  bool finished() const override { return error_.has_value(); }
+  std::string name() const override { return policy_.name(); }
+  const std::optional<std::string>& error() const { return error_; }
+
+ private:
+  DrivingPolicy& policy_;
+  std::optional<std::string> error_;
 };
 
 // a worker killed mid-write leaves its last row without its newline; cut it off before
@@ -132,7 +157,7 @@ void run_worker(const EvalPlan& plan, const RunFolder& folder, int worker, int w
   if (!rows) throw std::runtime_error("cannot write '" + folder.worker_results(worker).string() + "'");
 
   std::map<std::string, std::unique_ptr<SceneWorlds>> scenes;
-  std::map<int, std::unique_ptr<policy::Policy>> policies;
+  std::map<int, std::unique_ptr<DrivingPolicy>> policies;
   // the goal of the group being run: computed once, for every checkpoint of it
   int goal_group = -1;
   bool goal_met = false;
@@ -160,7 +185,11 @@ void run_worker(const EvalPlan& plan, const RunFolder& folder, int worker, int w
     const sim::Task& task = worlds->task(e.task.task);
     const EvalArm& arm = plan.arms[static_cast<std::size_t>(e.arm)];
     auto& policy = policies[e.arm];
-    if (!policy) policy = policy::Policy::load(arm.checkpoint, arm.info.scene);
+    if (!policy) {
+      policy = arm.remote ? remote_policy(*arm.remote, options.renderer)
+                          : local_policy(policy::Policy::load(arm.checkpoint, arm.info.scene));
+    }
+    StopsOnFailure driver(*policy);
 
     std::optional<sim::Image> researchers_goal;
     if (e.conditioning == "goal") {
@@ -175,14 +204,18 @@ void run_worker(const EvalPlan& plan, const RunFolder& folder, int worker, int w
         }
         goal_group = e.group;
       }
-      if (e.goal_image.empty()) {
+    }
+    try {
+      if (e.conditioning != "goal") {
+        policy->condition_on_instruction(e.instruction);
+      } else if (e.goal_image.empty()) {
         policy->condition_on_goal(worlds->goal_world);
       } else {
         researchers_goal = sim::read_png(e.goal_image.string());
         policy->condition_on_goal_image(*researchers_goal, worlds->goal_world.proprio());
       }
-    } else {
-      policy->condition_on_instruction(e.instruction);
+    } catch (const std::exception& error) {
+      driver.fail(error.what());  // recorded as an episode that never moved
     }
 
     RecordingOptions recording;
@@ -192,8 +225,9 @@ void run_worker(const EvalPlan& plan, const RunFolder& folder, int worker, int w
     recording.stop_on_success = true;
     recording.review_video = worlds->review.get();
     sim::EpisodeRecord record =
-        record_episode(worlds->world, worlds->renderer.get(), task, *policy, e.seed, recording);
+        record_episode(worlds->world, worlds->renderer.get(), task, driver, e.seed, recording);
     sim::EpisodeSummary& s = record.summary;
+    if (driver.error()) s.error = "the policy failed: " + *driver.error();
     s.id = episode_id(plan, e);
     s.instruction = e.instruction;
     s.checkpoint = arm.info.id;

@@ -444,9 +444,14 @@ TEST_F(EvalTest, BadInputIsRefusedWithWhatWasWrong) {
       {pixels + " --goal-images " + (*dir_ / "missing.tsv").string(),
        "goal image '" + (*dir_ / "nowhere.png").string() + "' does not exist"},
       {pixels + " --goal-images " + (*dir_ / "small.tsv").string(),
-       "is 64x64, and checkpoint 'tiny-pixels' sees 128x128 over_shoulder frames"},
+       "is 64x64, and policy 'tiny-pixels' sees 128x128 over_shoulder frames"},
       {" --suite drawer:close_drawer" + tra + " --goal-images " + (*dir_ / "right.tsv").string(),
        "checkpoint 'tiny-tra' sees the state; goal images condition pixels policies only"},
+      {" --suite drawer:close_drawer --remote-policy grpc://x", "--remote-policy"},
+      {" --suite drawer:close_drawer --remote-policy octo:http://127.0.0.1:9 --mode state",
+       "a remote policy sees pixels, and --mode is state"},
+      {" --suite drawer:close_drawer" + tra + " --remote-policy octo:http://127.0.0.1:9,name=tiny-tra",
+       "a policy named 'tiny-tra' is evaluated already: give it another with ,name=N"},
   });
   for (const auto& [flags, expected] : cases) {
     const auto [status, output] = eval("bad", flags);

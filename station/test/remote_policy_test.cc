@@ -17,6 +17,8 @@
 #include <boost/beast.hpp>
 #include <nlohmann/json.hpp>
 
+#include "eval/runner.h"
+#include "eval_rows.h"
 #include "policy/policy.h"
 #include "remote_policy.h"
 #include "sim/episode_file.h"
@@ -235,6 +237,48 @@ TEST_F(RemotePolicyTest, AServerThatHangsAnswersGarbageOrDiesEndsTheEpisodeRecor
     EXPECT_EQ(http_request("127.0.0.1", station.port(), "/api/health").status, 200);
     EXPECT_TRUE(station.alive());
   }
+}
+
+TEST_F(RemotePolicyTest, EvalOfAPolicyServeServerGivesItsCheckpointsOutcomesAndAFailingServerFailsItsEpisodes) {
+  StationProcess server(STATION_BINARY, {}, {"policy-serve", checkpoint()});
+  const std::string url = "http://127.0.0.1:" + std::to_string(server.port());
+  const std::string station = STATION_BINARY;
+  const std::string common = " --suite drawer:open_drawer,drawer:close_drawer --conditioning both --seeds 1000-1001 "
+                             "--workers 2 --video none --out ";
+  const fs::path local = *dir_ / "eval-local", remote = *dir_ / "eval-remote", dead = *dir_ / "eval-dead";
+  for (const fs::path& d : {local, remote, dead}) fs::remove_all(d);
+  auto [status, output] = run_command(station + " eval --policy " + checkpoint() + common + local.string());
+  ASSERT_EQ(status, 0) << output;
+  std::tie(status, output) =
+      run_command(station + " eval --remote-policy octo:" + url + ",name=octo-tiny" + common + remote.string());
+  ASSERT_EQ(status, 0) << output;
+  EXPECT_NE(output.find("remote:octo-tiny"), std::string::npos) << output;
+  const auto remote_rows = eval::read_rows(eval::RunFolder(remote));
+  ASSERT_EQ(remote_rows.size(), 8u) << "2 tasks x 2 seeds x 2 conditionings";
+  expect_same_outcomes(remote_rows, eval::read_rows(eval::RunFolder(local)));
+  for (const auto& [index, row] : remote_rows) EXPECT_EQ(row.error, "") << index;
+
+  // nothing listens on port 1: every episode ends at once with the error, and the run finishes
+  std::tie(status, output) = run_command(station + " eval --remote-policy openvla:http://127.0.0.1:1,name=dead," +
+                                         "retries=0,timeout=1 --suite drawer:open_drawer --conditioning language "
+                                         "--seeds 1000-1001 --workers 1 --video none --out " + dead.string());
+  ASSERT_EQ(status, 0) << output;
+  const auto dead_rows = eval::read_rows(eval::RunFolder(dead));
+  ASSERT_EQ(dead_rows.size(), 2u);
+  for (const auto& [index, row] : dead_rows) {
+    EXPECT_FALSE(row.success);
+    EXPECT_EQ(row.steps, 0);
+    EXPECT_NE(row.error.find("the policy failed: "), std::string::npos) << row.error;
+    EXPECT_NE(row.error.find("127.0.0.1:1"), std::string::npos) << "names the server: " << row.error;
+    EXPECT_TRUE(fs::exists(dead / "episodes" / (row.episode_id + ".h5"))) << "recorded like any other";
+  }
+
+  // an OpenVLA server takes no goals
+  std::tie(status, output) = run_command(station + " eval --remote-policy openvla:" + url +
+                                         " --suite drawer:open_drawer --conditioning goal --out " +
+                                         (*dir_ / "eval-vla-goal").string());
+  EXPECT_EQ(status, 2) << output;
+  EXPECT_NE(output.find("(openvla) does not take goal conditioning"), std::string::npos) << output;
 }
 
 TEST(RemotePolicySpecTest, BadSpecsAreRefusedNamingWhatIsWrong) {
