@@ -28,6 +28,9 @@ find_package(SQLite3 REQUIRED)
 find_package(Boost 1.74 REQUIRED)
 # HTTPS and WSS for `station serve --tls-cert/--tls-key` (Boost.Asio SSL)
 find_package(OpenSSL REQUIRED)
+# the Bullet backend (its CMake config is broken in Debian's package; pkg-config works)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(BULLET REQUIRED IMPORTED_TARGET bullet)
 # the DDS bridge: Cyclone's C library and idlc, which compiles station/dds/idl
 find_package(CycloneDDS REQUIRED)
 

@@ -9,7 +9,7 @@ target_compile_definitions(tra_sim PRIVATE TRA_SCENES_DIR="${TRA_SCENES_DIR}")
 target_link_libraries(tra_sim
   PUBLIC mujoco::mujoco Eigen3::Eigen nlohmann_json::nlohmann_json
   PRIVATE OpenGL::EGL ${OpenCV_LIBS} Threads::Threads
-          ${HDF5_C_LIBRARIES} ZLIB::ZLIB)
+          ${HDF5_C_LIBRARIES} ZLIB::ZLIB PkgConfig::BULLET)
 target_include_directories(tra_sim SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS} ${HDF5_C_INCLUDE_DIRS})
 
 # one gtest binary per sim/test/*_test.cc; files named *_slow_test.cc carry the `slow` label

@@ -1,0 +1,48 @@
+#pragma once
+
+// Bullet 3.24 as a second physics engine for a scene MuJoCo has loaded: the bodies and collision
+// geoms come from the compiled mjModel, and the state goes back and forth through mjData, so
+// everything that reads mjData (rendering, predicates, recording) is unchanged.
+//
+// This is the rigid part of the Bullet backend (issue 12): every body on a free joint (objects,
+// containers) is a Bullet rigid body with a compound of its collision geoms; every other body
+// (the table, walls, the arm's links, a drawer) is a kinematic body that follows mjData. The arm
+// as a btMultiBody under the controller, the drawer's prismatic joint and soft cloth come next.
+
+#include <memory>
+
+#include <mujoco/mujoco.h>
+
+namespace tra::sim {
+
+class BulletPhysics final {
+ public:
+  /// Builds the Bullet world of `model` (gravity and time step from its options). Box, sphere,
+  /// capsule, cylinder and ellipsoid geoms become Bullet shapes; geoms that collide with nothing
+  /// (contype and conaffinity 0) are left out. Throws InputError naming a collision geom of a
+  /// type Bullet is not given here (mesh, height field).
+  explicit BulletPhysics(const mjModel* model);
+  ~BulletPhysics();
+  BulletPhysics(const BulletPhysics&) = delete;
+  BulletPhysics& operator=(const BulletPhysics&) = delete;
+
+  /// Takes every body's pose and every free body's velocity from `data` (whose kinematics must
+  /// be current: after mj_forward or mj_kinematics).
+  void pull(const mjData* data);
+  /// Moves the kinematic bodies to `data`'s current poses and advances Bullet by one model time
+  /// step.
+  void step(const mjData* data);
+  /// Writes the free bodies' positions and velocities into `data`'s qpos and qvel and recomputes
+  /// its kinematics; the other joints are left as they are.
+  void push(mjData* data) const;
+
+  /// Bodies simulated by Bullet (on free joints) and bodies that follow mjData.
+  int dynamic_bodies() const;
+  int kinematic_bodies() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace tra::sim

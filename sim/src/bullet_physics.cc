@@ -1,0 +1,234 @@
+#include "sim/bullet_physics.h"
+
+#include <string>
+#include <vector>
+
+#include <btBulletDynamicsCommon.h>
+
+#include "sim/error.h"
+
+namespace tra::sim {
+namespace {
+
+btVector3 vec(const mjtNum* v) { return {static_cast<btScalar>(v[0]), static_cast<btScalar>(v[1]), static_cast<btScalar>(v[2])}; }
+
+// MuJoCo quaternions are w, x, y, z
+btQuaternion quat(const mjtNum* q) {
+  return {static_cast<btScalar>(q[1]), static_cast<btScalar>(q[2]), static_cast<btScalar>(q[3]),
+          static_cast<btScalar>(q[0])};
+}
+
+btTransform frame(const mjtNum* position, const mjtNum* orientation) {
+  return btTransform(quat(orientation), vec(position));
+}
+
+// a world pose from MuJoCo's position and 3x3 rotation matrix (row-major)
+btTransform frame_of_matrix(const mjtNum* position, const mjtNum* m) {
+  const btMatrix3x3 rotation(static_cast<btScalar>(m[0]), static_cast<btScalar>(m[1]), static_cast<btScalar>(m[2]),
+                             static_cast<btScalar>(m[3]), static_cast<btScalar>(m[4]), static_cast<btScalar>(m[5]),
+                             static_cast<btScalar>(m[6]), static_cast<btScalar>(m[7]), static_cast<btScalar>(m[8]));
+  return btTransform(rotation, vec(position));
+}
+
+constexpr btScalar kMargin = 0.001f;  // Bullet's default 4 cm would swell a 3 cm sushi
+
+std::string geom_name(const mjModel* m, int g) {
+  const char* name = mj_id2name(m, mjOBJ_GEOM, g);
+  const char* body = mj_id2name(m, mjOBJ_BODY, m->geom_bodyid[g]);
+  return std::string(name ? name : "#" + std::to_string(g)) + " of body '" + (body ? body : "world") + "'";
+}
+
+// the Bullet shape of one geom, in the geom's own frame
+std::unique_ptr<btCollisionShape> shape_of(const mjModel* m, int g) {
+  const mjtNum* s = m->geom_size + 3 * g;
+  std::unique_ptr<btCollisionShape> shape;
+  switch (m->geom_type[g]) {
+    case mjGEOM_BOX: shape = std::make_unique<btBoxShape>(vec(s)); break;
+    case mjGEOM_SPHERE: shape = std::make_unique<btSphereShape>(static_cast<btScalar>(s[0])); break;
+    case mjGEOM_CAPSULE:
+      shape = std::make_unique<btCapsuleShapeZ>(static_cast<btScalar>(s[0]), static_cast<btScalar>(2 * s[1]));
+      break;
+    case mjGEOM_CYLINDER:
+      shape = std::make_unique<btCylinderShapeZ>(btVector3(static_cast<btScalar>(s[0]), static_cast<btScalar>(s[0]),
+                                                           static_cast<btScalar>(s[1])));
+      break;
+    case mjGEOM_ELLIPSOID: {
+      const btVector3 centre(0, 0, 0);
+      const btScalar unit = 1;
+      auto sphere = std::make_unique<btMultiSphereShape>(&centre, &unit, 1);
+      sphere->setLocalScaling(vec(s));
+      shape = std::move(sphere);
+      break;
+    }
+    case mjGEOM_PLANE:
+      shape = std::make_unique<btStaticPlaneShape>(btVector3(0, 0, 1), 0);
+      break;
+    default:
+      throw InputError("Bullet: collision geom " + geom_name(m, g) + " is of a type (" +
+                       std::to_string(m->geom_type[g]) + ") the Bullet backend does not build");
+  }
+  shape->setMargin(kMargin);
+  return shape;
+}
+
+bool collides(const mjModel* m, int g) { return m->geom_contype[g] != 0 || m->geom_conaffinity[g] != 0; }
+
+}  // namespace
+
+struct BulletPhysics::Impl {
+  const mjModel* model;
+  btDefaultCollisionConfiguration configuration;
+  btCollisionDispatcher dispatcher{&configuration};
+  btDbvtBroadphase broadphase;
+  btSequentialImpulseConstraintSolver solver;
+  btDiscreteDynamicsWorld world{&dispatcher, &broadphase, &solver, &configuration};
+
+  std::vector<std::unique_ptr<btCollisionShape>> shapes;
+  std::vector<std::unique_ptr<btRigidBody>> rigid;
+  // per MuJoCo body: its Bullet body (null: nothing that collides), and whether it is on a free joint
+  std::vector<btRigidBody*> body_of;
+  std::vector<bool> free;
+  // a free body's frame seen from its centre of mass (the Bullet body's frame)
+  std::vector<btTransform> origin_from_com;
+
+  explicit Impl(const mjModel* m) : model(m), body_of(static_cast<std::size_t>(m->nbody), nullptr),
+                                     free(static_cast<std::size_t>(m->nbody), false),
+                                     origin_from_com(static_cast<std::size_t>(m->nbody), btTransform::getIdentity()) {
+    world.setGravity(vec(m->opt.gravity));
+    world.getSolverInfo().m_numIterations = 50;
+    world.getSolverInfo().m_splitImpulse = 1;
+    for (int b = 0; b < m->nbody; ++b) build_body(b);
+  }
+
+  ~Impl() {
+    for (auto& body : rigid) world.removeRigidBody(body.get());
+  }
+
+  void build_body(int b) {
+    const mjModel* m = model;
+    std::vector<int> geoms;
+    for (int g = 0; g < m->ngeom; ++g) {
+      if (m->geom_bodyid[g] == b && collides(m, g)) geoms.push_back(g);
+    }
+    if (geoms.empty()) return;
+    const bool is_free = m->body_jntnum[b] == 1 && m->jnt_type[m->body_jntadr[b]] == mjJNT_FREE;
+    free[static_cast<std::size_t>(b)] = is_free;
+    // a free body's Bullet frame is its centre of mass on its principal axes
+    const btTransform com = is_free ? frame(m->body_ipos + 3 * b, m->body_iquat + 4 * b) : btTransform::getIdentity();
+    origin_from_com[static_cast<std::size_t>(b)] = com.inverse();
+    auto compound = std::make_unique<btCompoundShape>();
+    btScalar friction = 0, rolling = 0, spinning = 0;
+    for (int g : geoms) {
+      if (m->geom_type[g] == mjGEOM_PLANE) {  // an infinite plane stands alone, static
+        add_static_plane(g);
+        continue;
+      }
+      auto shape = shape_of(m, g);
+      compound->addChildShape(com.inverse() * frame(m->geom_pos + 3 * g, m->geom_quat + 4 * g), shape.get());
+      shapes.push_back(std::move(shape));
+      friction += static_cast<btScalar>(m->geom_friction[3 * g]);
+      spinning += static_cast<btScalar>(m->geom_friction[3 * g + 1]);
+      rolling += static_cast<btScalar>(m->geom_friction[3 * g + 2]);
+    }
+    if (compound->getNumChildShapes() == 0) return;
+    const auto n = static_cast<btScalar>(compound->getNumChildShapes());
+    const btScalar mass = is_free ? static_cast<btScalar>(m->body_mass[b]) : 0;
+    btRigidBody::btRigidBodyConstructionInfo info(mass, nullptr, compound.get(),
+                                                  is_free ? vec(m->body_inertia + 3 * b) : btVector3(0, 0, 0));
+    info.m_friction = friction / n;
+    info.m_rollingFriction = rolling / n;
+    info.m_spinningFriction = spinning / n;
+    auto body = std::make_unique<btRigidBody>(info);
+    if (!is_free) {
+      body->setCollisionFlags(body->getCollisionFlags() | btCollisionObject::CF_KINEMATIC_OBJECT);
+    }
+    body->setActivationState(DISABLE_DEACTIVATION);  // MuJoCo never puts a body to sleep either
+    world.addRigidBody(body.get());
+    body_of[static_cast<std::size_t>(b)] = body.get();
+    shapes.push_back(std::move(compound));
+    rigid.push_back(std::move(body));
+  }
+
+  void add_static_plane(int g) {
+    auto shape = shape_of(model, g);
+    btRigidBody::btRigidBodyConstructionInfo info(0, nullptr, shape.get());
+    info.m_friction = static_cast<btScalar>(model->geom_friction[3 * g]);
+    auto body = std::make_unique<btRigidBody>(info);
+    body->setWorldTransform(frame(model->geom_pos + 3 * g, model->geom_quat + 4 * g));
+    world.addRigidBody(body.get());
+    shapes.push_back(std::move(shape));
+    rigid.push_back(std::move(body));
+  }
+
+  void follow_kinematic(const mjData* d) {
+    for (int b = 0; b < model->nbody; ++b) {
+      btRigidBody* body = body_of[static_cast<std::size_t>(b)];
+      if (!body || free[static_cast<std::size_t>(b)]) continue;
+      body->setWorldTransform(frame_of_matrix(d->xpos + 3 * b, d->xmat + 9 * b));
+    }
+  }
+};
+
+BulletPhysics::BulletPhysics(const mjModel* model) : impl_(std::make_unique<Impl>(model)) {}
+BulletPhysics::~BulletPhysics() = default;
+
+void BulletPhysics::pull(const mjData* d) {
+  const mjModel* m = impl_->model;
+  impl_->follow_kinematic(d);
+  for (int b = 0; b < m->nbody; ++b) {
+    btRigidBody* body = impl_->body_of[static_cast<std::size_t>(b)];
+    if (!body || !impl_->free[static_cast<std::size_t>(b)]) continue;
+    body->setWorldTransform(frame_of_matrix(d->xipos + 3 * b, d->ximat + 9 * b));
+    mjtNum velocity[6];  // angular, then linear at the centre of mass, world frame
+    mj_objectVelocity(m, d, mjOBJ_BODY, b, velocity, 0);
+    body->setAngularVelocity(vec(velocity));
+    body->setLinearVelocity(vec(velocity + 3));
+    body->clearForces();
+  }
+}
+
+void BulletPhysics::step(const mjData* d) {
+  impl_->follow_kinematic(d);
+  const auto dt = static_cast<btScalar>(impl_->model->opt.timestep);
+  impl_->world.stepSimulation(dt, 1, dt);
+}
+
+void BulletPhysics::push(mjData* d) const {
+  const mjModel* m = impl_->model;
+  for (int b = 0; b < m->nbody; ++b) {
+    const btRigidBody* body = impl_->body_of[static_cast<std::size_t>(b)];
+    if (!body || !impl_->free[static_cast<std::size_t>(b)]) continue;
+    const btTransform com = body->getWorldTransform();
+    const btTransform origin = com * impl_->origin_from_com[static_cast<std::size_t>(b)];
+    const int j = m->body_jntadr[b];
+    mjtNum* qpos = d->qpos + m->jnt_qposadr[j];
+    mjtNum* qvel = d->qvel + m->jnt_dofadr[j];
+    const btVector3 p = origin.getOrigin();
+    const btQuaternion q = origin.getRotation();
+    qpos[0] = p.x(), qpos[1] = p.y(), qpos[2] = p.z();
+    qpos[3] = q.w(), qpos[4] = q.x(), qpos[5] = q.y(), qpos[6] = q.z();
+    // a free joint moves with the velocity of the body's origin (world frame) and turns with the
+    // angular velocity in the body's own frame
+    const btVector3 w = body->getAngularVelocity();
+    const btVector3 v = body->getLinearVelocity() + w.cross(p - com.getOrigin());
+    const btVector3 w_local = origin.getBasis().transpose() * w;
+    qvel[0] = v.x(), qvel[1] = v.y(), qvel[2] = v.z();
+    qvel[3] = w_local.x(), qvel[4] = w_local.y(), qvel[5] = w_local.z();
+  }
+  mj_kinematics(m, d);
+  mj_comPos(m, d);
+}
+
+int BulletPhysics::dynamic_bodies() const {
+  int n = 0;
+  for (std::size_t b = 0; b < impl_->body_of.size(); ++b) n += impl_->body_of[b] && impl_->free[b] ? 1 : 0;
+  return n;
+}
+
+int BulletPhysics::kinematic_bodies() const {
+  int n = 0;
+  for (std::size_t b = 0; b < impl_->body_of.size(); ++b) n += impl_->body_of[b] && !impl_->free[b] ? 1 : 0;
+  return n;
+}
+
+}  // namespace tra::sim
