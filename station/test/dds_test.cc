@@ -18,6 +18,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <filesystem>
 #include <future>
 #include <set>
 #include <sstream>
@@ -107,8 +108,9 @@ double ee_x() {
 // A peer process (dds-echo, dds-send) that runs until killed.
 class Peer {
  public:
-  explicit Peer(const std::string& words) {
-    const std::string command = dds_command(words) + " >/dev/null 2>&1";
+  /// Runs `station WORDS` on the test's domain, its stdout into `out`.
+  Peer(const std::string& words, const std::filesystem::path& out) {
+    const std::string command = dds_command(words) + " >" + out.string() + " 2>/dev/null";
     std::vector<std::string> argv_words = {"/bin/sh", "-c", "exec " + command};
     std::vector<char*> argv;
     for (std::string& w : argv_words) argv.push_back(w.data());
@@ -242,10 +244,27 @@ TEST_F(DdsTest, EpisodeEventsArriveOnTheirTopic) {
 }
 
 TEST_F(DdsTest, KilledPeersLeaveTheStationServing) {
+  const std::filesystem::path dir = fresh_dir("dds-peers");
+  const auto forwarded = [&] {
+    return json::parse(http_request("127.0.0.1", port(), "/api/health").body)["dds"]["commands"]["forwarded"].get<long long>();
+  };
+  const long long forwarded_before = forwarded();
+  const auto bytes = [](const std::filesystem::path& file) {  // 0 until the shell has made it
+    std::error_code error;
+    const auto size = std::filesystem::file_size(file, error);
+    return error ? std::uintmax_t{0} : size;
+  };
   {
-    Peer images("dds-echo rt/camera/over_shoulder/image_raw");
-    Peer driver("dds-send rt/cmd_vel '{\"angular\": {\"z\": 0.2}}' --count 0 --rate 20");
-    std::this_thread::sleep_for(3s);
+    Peer images("dds-echo rt/camera/over_shoulder/image_raw", dir / "images.jsonl");
+    Peer driver("dds-send rt/cmd_vel '{\"angular\": {\"z\": 0.2}}' --count 0 --rate 20", dir / "driver.out");
+    // both peers at work (a loaded machine takes seconds to start them and match), then killed
+    const auto deadline = std::chrono::steady_clock::now() + 30s;
+    while (std::chrono::steady_clock::now() < deadline &&
+           (bytes(dir / "images.jsonl") == 0 || forwarded() == forwarded_before)) {
+      std::this_thread::sleep_for(200ms);
+    }
+    ASSERT_GT(bytes(dir / "images.jsonl"), 0u) << "the subscriber got images";
+    ASSERT_GT(forwarded(), forwarded_before) << "the publisher drove the arm";
     ASSERT_TRUE(images.alive());
     ASSERT_TRUE(driver.alive());
     images.kill_hard();
@@ -258,7 +277,6 @@ TEST_F(DdsTest, KilledPeersLeaveTheStationServing) {
   EXPECT_EQ(dds["domain"], std::stoi(kDomain)) << health.body;
   EXPECT_EQ(dds["interface"], "lo");
   EXPECT_GT(dds["published"]["joint_states"].get<long long>(), 0);
-  EXPECT_GT(dds["commands"]["forwarded"].get<long long>(), 0) << "the killed driver's commands";
   EXPECT_EQ(echo("rt/joint_states", 5).size(), 5u) << "a new subscriber is served";
   WsClient browser("127.0.0.1", port());
   EXPECT_TRUE(browser_takes_control(browser, 5s)) << "the killed publisher's lock is released";
