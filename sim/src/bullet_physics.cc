@@ -4,6 +4,12 @@
 #include <vector>
 
 #include <btBulletDynamicsCommon.h>
+#include <BulletDynamics/Featherstone/btMultiBody.h>
+#include <BulletDynamics/Featherstone/btMultiBodyConstraintSolver.h>
+#include <BulletDynamics/Featherstone/btMultiBodyDynamicsWorld.h>
+#include <BulletDynamics/Featherstone/btMultiBodyJointLimitConstraint.h>
+#include <BulletDynamics/Featherstone/btMultiBodyJointMotor.h>
+#include <BulletDynamics/Featherstone/btMultiBodyLinkCollider.h>
 
 #include "sim/error.h"
 
@@ -80,8 +86,8 @@ struct BulletPhysics::Impl {
   btDefaultCollisionConfiguration configuration;
   btCollisionDispatcher dispatcher{&configuration};
   btDbvtBroadphase broadphase;
-  btSequentialImpulseConstraintSolver solver;
-  btDiscreteDynamicsWorld world{&dispatcher, &broadphase, &solver, &configuration};
+  btMultiBodyConstraintSolver solver;
+  btMultiBodyDynamicsWorld world{&dispatcher, &broadphase, &solver, &configuration};
 
   std::vector<std::unique_ptr<btCollisionShape>> shapes;
   std::vector<std::unique_ptr<btRigidBody>> rigid;
@@ -91,18 +97,173 @@ struct BulletPhysics::Impl {
   // a free body's frame seen from its centre of mass (the Bullet body's frame)
   std::vector<btTransform> origin_from_com;
 
+  // the arm: the subtree of `base_link` (one hinge or slide joint per body) as a btMultiBody on
+  // a fixed base, each joint with the position servo of its MuJoCo actuator as a joint motor
+  std::unique_ptr<btMultiBody> arm;
+  std::vector<std::unique_ptr<btMultiBodyLinkCollider>> colliders;
+  std::vector<std::unique_ptr<btMultiBodyConstraint>> constraints;
+  std::vector<bool> in_arm;
+  struct Link {
+    int body = -1, joint = -1, actuator = -1;
+    btMultiBodyJointMotor* motor = nullptr;
+  };
+  std::vector<Link> links;
+
   explicit Impl(const mjModel* m) : model(m), body_of(static_cast<std::size_t>(m->nbody), nullptr),
                                      free(static_cast<std::size_t>(m->nbody), false),
-                                     origin_from_com(static_cast<std::size_t>(m->nbody), btTransform::getIdentity()) {
+                                     origin_from_com(static_cast<std::size_t>(m->nbody), btTransform::getIdentity()),
+                                     in_arm(static_cast<std::size_t>(m->nbody), false) {
     world.setGravity(vec(m->opt.gravity));
     world.getSolverInfo().m_numIterations = 50;
     world.getSolverInfo().m_splitImpulse = 1;
-    for (int b = 0; b < m->nbody; ++b) build_body(b);
+    build_arm();
+    for (int b = 0; b < m->nbody; ++b) {
+      if (!in_arm[static_cast<std::size_t>(b)]) build_body(b);
+    }
   }
 
   ~Impl() {
+    for (auto& c : constraints) world.removeMultiBodyConstraint(c.get());
+    for (auto& c : colliders) world.removeCollisionObject(c.get());
+    if (arm) world.removeMultiBody(arm.get());
     for (auto& body : rigid) world.removeRigidBody(body.get());
   }
+
+  // a body's Bullet link frame in its own coordinates: its centre of mass on its principal axes
+  // (the fixed base keeps its body frame)
+  btTransform link_frame(int b, int root) const {
+    return b == root ? btTransform::getIdentity() : frame(model->body_ipos + 3 * b, model->body_iquat + 4 * b);
+  }
+
+  // the collision geoms of body b as one compound in the frame `f` (body coordinates)
+  std::unique_ptr<btCompoundShape> compound_of(int b, const btTransform& f, btScalar& friction) {
+    auto compound = std::make_unique<btCompoundShape>();
+    friction = 0;
+    for (int g = 0; g < model->ngeom; ++g) {
+      if (model->geom_bodyid[g] != b || !collides(model, g)) continue;
+      auto shape = shape_of(model, g);
+      compound->addChildShape(f.inverse() * frame(model->geom_pos + 3 * g, model->geom_quat + 4 * g), shape.get());
+      shapes.push_back(std::move(shape));
+      friction += static_cast<btScalar>(model->geom_friction[3 * g]);
+    }
+    if (compound->getNumChildShapes() > 0) friction /= static_cast<btScalar>(compound->getNumChildShapes());
+    return compound;
+  }
+
+  void add_collider(int link, std::unique_ptr<btCompoundShape> compound, btScalar friction) {
+    if (compound->getNumChildShapes() == 0) return;
+    auto collider = std::make_unique<btMultiBodyLinkCollider>(arm.get(), link);
+    collider->setCollisionShape(compound.get());
+    collider->setFriction(friction);
+    world.addCollisionObject(collider.get(), btBroadphaseProxy::DefaultFilter, btBroadphaseProxy::AllFilter);
+    if (link < 0) {
+      arm->setBaseCollider(collider.get());
+    } else {
+      arm->getLink(link).m_collider = collider.get();
+    }
+    shapes.push_back(std::move(compound));
+    colliders.push_back(std::move(collider));
+  }
+
+  void build_arm() {
+    const mjModel* m = model;
+    const int root = mj_name2id(m, mjOBJ_BODY, "base_link");
+    if (root < 0) return;
+    in_arm[static_cast<std::size_t>(root)] = true;
+    std::vector<int> index_of(static_cast<std::size_t>(m->nbody), -1);
+    for (int b = root + 1; b < m->nbody; ++b) {  // bodies come in depth-first order
+      if (!in_arm[static_cast<std::size_t>(m->body_parentid[b])]) continue;
+      in_arm[static_cast<std::size_t>(b)] = true;
+      const int j = m->body_jntadr[b];
+      if (m->body_jntnum[b] != 1 || (m->jnt_type[j] != mjJNT_HINGE && m->jnt_type[j] != mjJNT_SLIDE)) {
+        const char* name = mj_id2name(m, mjOBJ_BODY, b);
+        throw InputError(std::string("Bullet: arm body '") + (name ? name : "?") +
+                         "' must have exactly one hinge or slide joint");
+      }
+      index_of[static_cast<std::size_t>(b)] = static_cast<int>(links.size());
+      Link link;
+      link.body = b;
+      link.joint = j;
+      for (int a = 0; a < m->nu; ++a) {
+        if (m->actuator_trntype[a] == mjTRN_JOINT && m->actuator_trnid[2 * a] == j) link.actuator = a;
+      }
+      links.push_back(link);
+    }
+    arm = std::make_unique<btMultiBody>(static_cast<int>(links.size()), 0, btVector3(0, 0, 0), true, false);
+    arm->setBaseWorldTransform(frame(m->body_pos + 3 * root, m->body_quat + 4 * root));
+    arm->setHasSelfCollision(false);
+    for (std::size_t i = 0; i < links.size(); ++i) {
+      const int b = links[i].body, j = links[i].joint, p = m->body_parentid[b];
+      const btTransform parent_frame = link_frame(p, root), own_frame = link_frame(b, root);
+      const btTransform in_parent = frame(m->body_pos + 3 * b, m->body_quat + 4 * b);
+      const btTransform this_in_parent_frame = parent_frame.inverse() * in_parent * own_frame;
+      const btVector3 pivot = vec(m->jnt_pos + 3 * j);  // body coordinates
+      const btVector3 axis = own_frame.getBasis().transpose() * vec(m->jnt_axis + 3 * j);
+      const btVector3 parent_com_to_pivot = parent_frame.inverse() * (in_parent * pivot);
+      const btVector3 pivot_to_com = own_frame.getBasis().transpose() * (own_frame.getOrigin() - pivot);
+      // MuJoCo's armature is rotor inertia about the joint: added along the axis
+      const btScalar armature = static_cast<btScalar>(m->dof_armature[m->jnt_dofadr[j]]);
+      const btVector3 inertia = vec(m->body_inertia + 3 * b) + armature * axis * axis;
+      const int parent = p == root ? -1 : index_of[static_cast<std::size_t>(p)];
+      const auto mass = static_cast<btScalar>(m->body_mass[b]);
+      const btQuaternion parent_to_this = this_in_parent_frame.getRotation().inverse();
+      if (m->jnt_type[j] == mjJNT_HINGE) {
+        arm->setupRevolute(static_cast<int>(i), mass, inertia, parent, parent_to_this, axis, parent_com_to_pivot,
+                           pivot_to_com, true);
+      } else {
+        arm->setupPrismatic(static_cast<int>(i), mass, inertia, parent, parent_to_this, axis, parent_com_to_pivot,
+                            pivot_to_com, true);
+      }
+      arm->getLink(static_cast<int>(i)).m_jointDamping = static_cast<btScalar>(m->dof_damping[m->jnt_dofadr[j]]);
+    }
+    arm->finalizeMultiDof();
+    world.addMultiBody(arm.get());
+    btScalar friction = 0;
+    auto base = compound_of(root, link_frame(root, root), friction);
+    add_collider(-1, std::move(base), friction);
+    const auto dt = static_cast<btScalar>(m->opt.timestep);
+    for (std::size_t i = 0; i < links.size(); ++i) {
+      Link& link = links[i];
+      add_collider(static_cast<int>(i), compound_of(link.body, link_frame(link.body, root), friction), friction);
+      if (m->jnt_limited[link.joint]) {
+        constraints.push_back(std::make_unique<btMultiBodyJointLimitConstraint>(
+            arm.get(), static_cast<int>(i), static_cast<btScalar>(m->jnt_range[2 * link.joint]),
+            static_cast<btScalar>(m->jnt_range[2 * link.joint + 1])));
+        world.addMultiBodyConstraint(constraints.back().get());
+      }
+      if (link.actuator >= 0) {
+        const auto force = static_cast<btScalar>(m->actuator_forcerange[2 * link.actuator + 1]);
+        auto motor = std::make_unique<btMultiBodyJointMotor>(arm.get(), static_cast<int>(i), 0, 0, force * dt);
+        link.motor = motor.get();
+        world.addMultiBodyConstraint(motor.get());
+        constraints.push_back(std::move(motor));
+      }
+    }
+  }
+
+  void pull_arm(const mjData* d) {
+    if (!arm) return;
+    for (std::size_t i = 0; i < links.size(); ++i) {
+      const int j = links[i].joint;
+      arm->setJointPos(static_cast<int>(i), static_cast<btScalar>(d->qpos[model->jnt_qposadr[j]]));
+      arm->setJointVel(static_cast<int>(i), static_cast<btScalar>(d->qvel[model->jnt_dofadr[j]]));
+    }
+    btAlignedObjectArray<btQuaternion> rotations;
+    btAlignedObjectArray<btVector3> origins;
+    arm->forwardKinematics(rotations, origins);
+    arm->updateCollisionObjectWorldTransforms(rotations, origins);
+  }
+
+  // each servo towards its actuator's control: a stiff, force-limited velocity constraint
+  void drive_arm(const mjData* d) {
+    for (Link& link : links) {
+      if (!link.motor) continue;
+      link.motor->setPositionTarget(static_cast<btScalar>(d->ctrl[link.actuator]), kServoPositionGain);
+      link.motor->setVelocityTarget(0, kServoVelocityGain);
+    }
+  }
+
+  static constexpr btScalar kServoPositionGain = 0.1f, kServoVelocityGain = 1.0f;
 
   void build_body(int b) {
     const mjModel* m = model;
@@ -175,6 +336,7 @@ BulletPhysics::~BulletPhysics() = default;
 void BulletPhysics::pull(const mjData* d) {
   const mjModel* m = impl_->model;
   impl_->follow_kinematic(d);
+  impl_->pull_arm(d);
   for (int b = 0; b < m->nbody; ++b) {
     btRigidBody* body = impl_->body_of[static_cast<std::size_t>(b)];
     if (!body || !impl_->free[static_cast<std::size_t>(b)]) continue;
@@ -189,6 +351,7 @@ void BulletPhysics::pull(const mjData* d) {
 
 void BulletPhysics::step(const mjData* d) {
   impl_->follow_kinematic(d);
+  impl_->drive_arm(d);
   const auto dt = static_cast<btScalar>(impl_->model->opt.timestep);
   impl_->world.stepSimulation(dt, 1, dt);
 }
@@ -215,8 +378,20 @@ void BulletPhysics::push(mjData* d) const {
     qvel[0] = v.x(), qvel[1] = v.y(), qvel[2] = v.z();
     qvel[3] = w_local.x(), qvel[4] = w_local.y(), qvel[5] = w_local.z();
   }
+  for (std::size_t i = 0; i < impl_->links.size(); ++i) {
+    const int j = impl_->links[i].joint;
+    d->qpos[m->jnt_qposadr[j]] = impl_->arm->getJointPos(static_cast<int>(i));
+    d->qvel[m->jnt_dofadr[j]] = impl_->arm->getJointVel(static_cast<int>(i));
+  }
   mj_kinematics(m, d);
   mj_comPos(m, d);
+}
+
+int BulletPhysics::arm_links() const { return static_cast<int>(impl_->links.size()); }
+
+std::array<double, 3> BulletPhysics::link_position(int link) const {
+  const btVector3 p = impl_->arm->localPosToWorld(link, btVector3(0, 0, 0));
+  return {p.x(), p.y(), p.z()};
 }
 
 int BulletPhysics::dynamic_bodies() const {

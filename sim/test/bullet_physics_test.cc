@@ -6,7 +6,9 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
 #include <map>
+#include <vector>
 #include <string>
 
 #include "sim/error.h"
@@ -38,7 +40,46 @@ TEST(BulletPhysicsTest, EveryFreeBodyIsSimulatedAndTheRestFollowsMuJoCo) {
   World world(load_scene("semantic_generalization"));
   BulletPhysics bullet(world.model());
   EXPECT_EQ(bullet.dynamic_bodies(), 6) << "bowl, plate, banana, corn, sushi, mushroom";
-  EXPECT_GT(bullet.kinematic_bodies(), 6) << "the table and the arm's links at least";
+  EXPECT_EQ(bullet.kinematic_bodies(), 1) << "the world body: table and pedestal";
+  EXPECT_EQ(bullet.arm_links(), 8) << "six arm joints and two fingers";
+}
+
+constexpr std::array<const char*, 8> kArmBodies = {"shoulder_link", "upper_arm_link", "upper_forearm_link",
+                                                   "lower_forearm_link", "wrist_link", "gripper_link",
+                                                   "left_finger_link", "right_finger_link"};
+
+TEST(BulletPhysicsTest, TheArmsLinksSitWhereMuJoCoHasThem) {
+  World world(load_scene("semantic_generalization"));
+  world.reset(5, StartConditions{});
+  BulletPhysics bullet(world.model());
+  bullet.pull(world.data());
+  for (int i = 0; i < 8; ++i) {
+    const int body = mj_name2id(world.model(), mjOBJ_BODY, kArmBodies[static_cast<std::size_t>(i)]);
+    const Eigen::Vector3d mujoco(world.data()->xipos + 3 * body);
+    const std::array<double, 3> p = bullet.link_position(i);
+    EXPECT_LT((Eigen::Vector3d(p[0], p[1], p[2]) - mujoco).norm(), 0.001)
+        << kArmBodies[static_cast<std::size_t>(i)] << ": Bullet " << p[0] << " " << p[1] << " " << p[2]
+        << ", MuJoCo " << mujoco.transpose();
+  }
+}
+
+TEST(BulletPhysicsTest, TheArmHoldsAgainstGravityAndFollowsItsServoTargets) {
+  World world(load_scene("semantic_generalization"));
+  world.reset(6);
+  mjData* d = const_cast<mjData*>(world.data());
+  const mjModel* m = world.model();
+  std::vector<double> targets;
+  for (int a = 0; a < 6; ++a) targets.push_back(d->qpos[m->jnt_qposadr[m->actuator_trnid[2 * a]]]);
+  targets[0] += 0.3;  // the waist turns, the rest holds
+  targets[2] -= 0.2;  // the elbow lifts
+  for (int a = 0; a < 6; ++a) d->ctrl[a] = targets[static_cast<std::size_t>(a)];
+  BulletPhysics bullet(m);
+  bullet.pull(d);
+  run_bullet(bullet, world, 1.0);
+  for (int a = 0; a < 6; ++a) {
+    const double q = d->qpos[m->jnt_qposadr[m->actuator_trnid[2 * a]]];
+    EXPECT_NEAR(q, targets[static_cast<std::size_t>(a)], 0.02) << mj_id2name(m, mjOBJ_ACTUATOR, a);
+  }
 }
 
 TEST(BulletPhysicsTest, ObjectsMuJoCoBroughtToRestStayAtRest) {

@@ -6,9 +6,12 @@
 //
 // This is the rigid part of the Bullet backend (issue 12): every body on a free joint (objects,
 // containers) is a Bullet rigid body with a compound of its collision geoms; every other body
-// (the table, walls, the arm's links, a drawer) is a kinematic body that follows mjData. The arm
-// as a btMultiBody under the controller, the drawer's prismatic joint and soft cloth come next.
+// (the table, walls, a drawer) is a kinematic body that follows mjData, except the arm: the
+// subtree of `base_link` is a btMultiBody on a fixed base whose joints are driven towards their
+// position actuators' controls (mjData::ctrl) by force-limited joint motors. The drawer's
+// prismatic joint and soft cloth come next.
 
+#include <array>
 #include <memory>
 
 #include <mujoco/mujoco.h>
@@ -29,16 +32,19 @@ class BulletPhysics final {
   /// Takes every body's pose and every free body's velocity from `data` (whose kinematics must
   /// be current: after mj_forward or mj_kinematics).
   void pull(const mjData* data);
-  /// Moves the kinematic bodies to `data`'s current poses and advances Bullet by one model time
-  /// step.
+  /// Moves the kinematic bodies to `data`'s current poses, sets the arm's servo targets from its
+  /// position actuators' `ctrl`, and advances Bullet by one model time step.
   void step(const mjData* data);
-  /// Writes the free bodies' positions and velocities into `data`'s qpos and qvel and recomputes
-  /// its kinematics; the other joints are left as they are.
+  /// Writes the free bodies' and the arm joints' positions and velocities into `data`'s qpos and
+  /// qvel and recomputes its kinematics; the other joints are left as they are.
   void push(mjData* data) const;
 
   /// Bodies simulated by Bullet (on free joints) and bodies that follow mjData.
   int dynamic_bodies() const;
   int kinematic_bodies() const;
+  /// The arm's links (one per joint) and where the centre of mass of one is now, world frame.
+  int arm_links() const;
+  std::array<double, 3> link_position(int link) const;
 
  private:
   struct Impl;
