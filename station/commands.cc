@@ -244,7 +244,9 @@ std::string failure_reason(const sim::EpisodeResult& e) {
 }
 
 int run_expert_eval(int argc, char** argv) {
-  Args args(argc, argv, 2, {"scene", "task", "seeds", "seed-start", "json"}, {"trace"});
+  Args args(argc, argv, 2, {"scene", "task", "seeds", "seed-start", "json", "physics"}, {"trace"});
+  sim::WorldOptions world_options;
+  world_options.physics = sim::parse_physics(args.text("physics", "mujoco"));
   const long long seeds = args.integer("seeds", 50, 1, 100000);
   const bool trace = args.on("trace");
   const long long first_seed = args.integer("seed-start", 0);
@@ -254,7 +256,7 @@ int run_expert_eval(int argc, char** argv) {
   std::unique_ptr<sim::World> world;
   for (const auto& task : selected_tasks(args)) {
     if (!world || world->scene().name != task.scene) {
-      world = std::make_unique<sim::World>(sim::load_scene(task.scene));
+      world = std::make_unique<sim::World>(sim::load_scene(task.scene), world_options);
     }
     int successes = 0;
     double partial = 0, steps = 0;
@@ -282,6 +284,7 @@ int run_expert_eval(int argc, char** argv) {
     }
     std::fflush(stdout);
     table.push_back({{"scene", task.scene}, {"task", task.id}, {"set", task.set},
+                     {"physics", sim::to_string(world_options.physics)},
                      {"compositional", task.compositional}, {"seeds", seeds},
                      {"success_rate", rate}, {"mean_partial", partial / seeds},
                      {"mean_steps", steps / seeds}, {"failed_seeds", failed},

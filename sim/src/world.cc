@@ -1,5 +1,7 @@
 #include "sim/world.h"
 
+#include "sim/bullet_physics.h"
+
 #include <algorithm>
 #include <bit>
 #include <cmath>
@@ -170,6 +172,15 @@ World::World(Scene scene, WorldOptions options)
         ids_->free_qpos[object.name] = m->jnt_qposadr[j];
         body_id(object.name);
         break;
+      }
+    }
+  }
+  if (options_.physics == Physics::kBullet) {
+    for (const auto& object : scene_.objects) {
+      if (object.kind == ObjectKind::kDrawer || object.kind == ObjectKind::kCloth) {
+        throw InputError(context + ": --physics bullet does not simulate " +
+                         (object.kind == ObjectKind::kDrawer ? "drawers" : "cloth") + " yet ('" +
+                         object.name + "'); scenes of rigid objects only");
       }
     }
   }
@@ -566,7 +577,10 @@ void World::set_particle_cloth_points(const std::string& name,
 
 void World::settle(double seconds) {
   const int steps = static_cast<int>(std::lround(seconds / model_->opt.timestep));
+  settling_ = true;  // MuJoCo settles under either engine: the same start for both
   for (int i = 0; i < steps; ++i) physics_substep(arm_command_, finger_command_);
+  settling_ = false;
+  bullet_.reset();
   check_finite("settling");
   refresh_derived();
 }
@@ -580,7 +594,35 @@ void World::refresh_derived() {
   mj_fwdVelocity(model_.get(), data_.get());
 }
 
+std::string to_string(Physics physics) { return physics == Physics::kBullet ? "bullet" : "mujoco"; }
+
+Physics parse_physics(const std::string& name) {
+  if (name == "mujoco") return Physics::kMuJoCo;
+  if (name == "bullet") return Physics::kBullet;
+  throw InputError("--physics: expected mujoco or bullet, got '" + name + "'");
+}
+
+void World::bullet_substep(const Vector6d& arm_target, double finger_target) {
+  const mjModel* m = model_.get();
+  mjData* d = data_.get();
+  if (!bullet_) {
+    mj_forward(m, d);
+    bullet_ = std::make_unique<BulletPhysics>(m);
+    bullet_->pull(d);
+  }
+  // Bullet's servos hold against gravity themselves: the targets go in unshifted
+  for (int i = 0; i < 6; ++i) {
+    const int a = ids_->arm_actuator[i];
+    d->ctrl[a] = std::clamp(arm_target[i], m->actuator_ctrlrange[2 * a], m->actuator_ctrlrange[2 * a + 1]);
+  }
+  for (int a : ids_->finger_actuator) d->ctrl[a] = finger_target;
+  bullet_->step(d);
+  bullet_->push(d);
+  d->time += m->opt.timestep;
+}
+
 void World::physics_substep(const Vector6d& arm_target, double finger_target) {
+  if (options_.physics == Physics::kBullet && !settling_) return bullet_substep(arm_target, finger_target);
   const mjModel* m = model_.get();
   mjData* d = data_.get();
   // step1 computes the bias forces of the current state; the servo targets are shifted by
@@ -875,6 +917,7 @@ Eigen::Matrix3d World::site_rotation(const std::string& site) const {
 
 void World::place_object(const std::string& name, const Eigen::Vector3d& position_m,
                          const Eigen::Quaterniond& orientation) {
+  bullet_.reset();  // the state is set from outside: Bullet starts afresh from it
   const mjModel* m = model_.get();
   if (ids_->cloth_slides.count(name) > 0) {
     place_particle_cloth(name, position_m, orientation);
@@ -899,6 +942,7 @@ void World::place_object(const std::string& name, const Eigen::Vector3d& positio
 
 void World::place_cloth_points(const std::string& name,
                                const std::vector<Eigen::Vector3d>& points) {
+  bullet_.reset();  // the state is set from outside: Bullet starts afresh from it
   if (ids_->cloth_slides.count(name) == 0) {
     throw InputError("scene '" + scene_.name + "': '" + name + "' is not a particle cloth");
   }
@@ -912,6 +956,7 @@ void World::place_cloth_points(const std::string& name,
 }
 
 void World::set_joint_position(const std::string& joint, double value) {
+  bullet_.reset();  // the state is set from outside: Bullet starts afresh from it
   const mjModel* m = model_.get();
   const int j = mj_name2id(m, mjOBJ_JOINT, joint.c_str());
   if (j < 0) throw InputError("scene '" + scene_.name + "': MJCF has no joint '" + joint + "'");
@@ -951,6 +996,7 @@ WorldState World::save_state() const {
 }
 
 void World::restore_state(const WorldState& state) {
+  bullet_.reset();  // the state is set from outside: Bullet starts afresh from it
   const mjModel* m = model_.get();
   mjData* d = data_.get();
   const auto& v = state.values;

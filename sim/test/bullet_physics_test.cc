@@ -12,6 +12,8 @@
 #include <string>
 
 #include "sim/error.h"
+#include "sim/expert.h"
+#include "sim/task.h"
 #include "sim/scene.h"
 #include "sim/world.h"
 
@@ -115,6 +117,54 @@ TEST(BulletPhysicsTest, ADroppedObjectLandsWhereMuJoCoHadItResting) {
                                                      << was.transpose();
     EXPECT_NEAR(landed.z(), was.z(), 0.003) << name;
   }
+}
+
+WorldOptions bullet_options() {
+  WorldOptions options;
+  options.physics = Physics::kBullet;
+  return options;
+}
+
+TEST(BulletWorldTest, AScenesStartIsTheSameUnderBothEngines) {
+  World mujoco(load_scene("semantic_generalization"));
+  World bullet(load_scene("semantic_generalization"), bullet_options());
+  for (std::uint64_t seed : {7, 8}) {
+    mujoco.reset(seed);
+    bullet.reset(seed);
+    EXPECT_EQ(mujoco.save_state().values, bullet.save_state().values) << "seed " << seed;
+  }
+}
+
+TEST(BulletWorldTest, TheScriptedExpertPicksAndPlacesUnderBullet) {
+  World world(load_scene("semantic_generalization"), bullet_options());
+  for (const std::string id : {"put_corn_on_plate", "put_sushi_in_bowl"}) {
+    const Task task = find_task(world.scene(), id);
+    const EpisodeResult e = run_expert_episode(world, task, 3, /*record=*/false);
+    EXPECT_TRUE(e.progress.success) << id << " after " << e.steps << " steps";
+  }
+}
+
+TEST(BulletWorldTest, AReplayFromTheStartStateIsBitExact) {
+  World world(load_scene("semantic_generalization"), bullet_options());
+  const Task task = find_task(world.scene(), "put_corn_in_bowl");
+  const EpisodeResult e = run_expert_episode(world, task, 4, /*record=*/true);
+  ASSERT_GT(e.actions.size(), 10u);
+  world.restore_state(e.states.front());
+  for (std::size_t i = 0; i < e.actions.size(); ++i) {
+    world.step(e.actions[i]);
+    ASSERT_EQ(world.save_state().values, e.states[i + 1].values) << "after step " << i;
+  }
+}
+
+TEST(BulletWorldTest, ScenesItCannotSimulateYetAreRefusedNamingWhat) {
+  try {
+    World world(load_scene("drawer"), bullet_options());
+    FAIL() << "a drawer scene was accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("does not simulate drawers yet ('drawer')"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(parse_physics("physx"), InputError);
+  EXPECT_EQ(parse_physics("bullet"), Physics::kBullet);
 }
 
 }  // namespace

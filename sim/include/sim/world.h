@@ -74,8 +74,19 @@ struct StartConditions {
   std::optional<Eigen::Vector3d> arm_position;
 };
 
+/// The physics engine a World steps with. A start is settled by MuJoCo under either, so that a
+/// scene and seed start from the same poses; Bullet takes over from the first step after it
+/// (sim/bullet_physics.h), for scenes without drawers or cloth so far.
+enum class Physics { kMuJoCo, kBullet };
+std::string to_string(Physics physics);
+/// "mujoco" or "bullet"; throws InputError naming anything else.
+Physics parse_physics(const std::string& name);
+
+class BulletPhysics;
+
 struct WorldOptions {
   double control_hz = 5.0;
+  Physics physics = Physics::kMuJoCo;
   ActionLimits action_limits;
   Workspace workspace;
   double settle_s = 0.4;  ///< physics run after placing objects, before the first control step
@@ -270,6 +281,11 @@ class World final {
   Eigen::Quaterniond target_orientation_ = Eigen::Quaterniond::Identity();
   Eigen::Matrix<double, 6, 1> arm_command_ = Eigen::Matrix<double, 6, 1>::Zero();
   double finger_command_ = 0.037;
+  // with Physics::kBullet: made afresh from mjData at the first substep after the state was set
+  // from outside (reset, restore, placing), so that a replay re-simulates bit for bit
+  std::unique_ptr<BulletPhysics> bullet_;
+  bool settling_ = false;
+  void bullet_substep(const Eigen::Matrix<double, 6, 1>& arm_target, double finger_target);
 };
 
 /// How much longer (s) a staged start settles than an ordinary one: objects set down in a bowl
