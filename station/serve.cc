@@ -215,6 +215,8 @@ int run_serve(int argc, char** argv) {
     nlohmann::json d = dds_description;
     d["published"] = {{"joint_states", c.joint_states}, {"images", c.images}, {"events", c.events}};
     d["commands"] = {{"forwarded", c.commands}, {"refused", c.refused}};
+    d["readers"] = {{"joint_states", c.joint_state_readers}, {"images", c.image_readers},
+                    {"events", c.event_readers}};
     return d;
   };
   const auto describe = [&] {

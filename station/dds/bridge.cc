@@ -76,6 +76,7 @@ struct Bridge::Impl {
   int ee_site = -1;
   double measured_gripper = 1.0;
   Clock::time_point next_state{}, next_image{}, next_command{}, last_command{}, last_refusal_log{};
+  Clock::time_point next_reader_count{};
   bool holding = false;
   std::optional<double> gripper;
   std::optional<Twist> newest_twist;
@@ -115,6 +116,7 @@ struct Bridge::Impl {
         for (const auto& text : texts) handle_text(*text);
         forward_commands();
         publish_due();
+        count_readers();
       } catch (const std::exception& e) {
         std::fprintf(stderr, "station: dds: %s\n", e.what());
       }
@@ -246,6 +248,19 @@ struct Bridge::Impl {
     message.json = c_text(text);
     events.write(message);
     count(&BridgeCounters::events);
+  }
+
+  void count_readers() {
+    const auto now = Clock::now();
+    if (now < next_reader_count) return;
+    next_reader_count = now + std::chrono::milliseconds(100);
+    const int joints = joint_states.matched();
+    const int images = cameras[0].matched() + cameras[1].matched();
+    const int listeners = events.matched();
+    std::lock_guard lock(mutex);
+    counts.joint_state_readers = joints;
+    counts.image_readers = images;
+    counts.event_readers = listeners;
   }
 
   // --- DDS to the station -----------------------------------------------------------------

@@ -39,6 +39,9 @@ struct BridgeLinks {
 /// Counts of what the bridge did, for logs and tests.
 struct BridgeCounters {
   long long joint_states = 0, images = 0, events = 0, commands = 0, refused = 0;
+  /// Readers matched now (refreshed every 100 ms): of the joint states, of either camera, of
+  /// the episode events.
+  int joint_state_readers = 0, image_readers = 0, event_readers = 0;
 };
 
 /// The station on DDS, with ROS 2 names and types (station/dds/messages.h): publishes joint

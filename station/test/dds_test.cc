@@ -227,7 +227,12 @@ TEST_F(DdsTest, APublisherProcessDrivesTheArmUnderTheBrowsersControlLock) {
 
 TEST_F(DdsTest, EpisodeEventsArriveOnTheirTopic) {
   auto events = std::async(std::launch::async, [] { return echo("rt/station/episode_events", 2); });
-  std::this_thread::sleep_for(2s);  // the subscriber joins the domain first
+  // the subscriber must have joined first: the events are not kept for late joiners
+  const auto deadline = std::chrono::steady_clock::now() + 30s;
+  while (std::chrono::steady_clock::now() < deadline &&
+         json::parse(http_request("127.0.0.1", port(), "/api/health").body)["dds"]["readers"]["events"] == 0) {
+    std::this_thread::sleep_for(100ms);
+  }
   WsClient browser("127.0.0.1", port());
   ASSERT_TRUE(browser_takes_control(browser, 5s));
   browser.send_json({{"type", "start"}, {"driver", "expert"}});
