@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "clock.h"
+#include "sim/world.h"
 #include "jpeg.h"
 
 namespace tra::station {
@@ -18,10 +19,6 @@ namespace tra::station {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-
-struct DataDeleter {
-  void operator()(mjData* d) const { mj_deleteData(d); }
-};
 
 }  // namespace
 
@@ -51,7 +48,7 @@ struct LiveView::Impl {
 
   // render-thread state
   std::shared_ptr<const mjModel> model;
-  std::unique_ptr<mjData, DataDeleter> data;
+  sim::DataPtr data;
   std::unique_ptr<sim::Renderer> renderer;
   bool context_tried = false;  // brought up once before any viewer came
   sim::Image image;

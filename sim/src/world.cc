@@ -594,6 +594,18 @@ void World::refresh_derived() {
   mj_fwdVelocity(model_.get(), data_.get());
 }
 
+// The arm's servo controls (clamped into their ranges) and the fingers' target into mjData::ctrl,
+// as either engine reads them.
+static void set_servo_controls(const mjModel* m, mjData* d, const std::array<int, 6>& arm_actuators,
+                        const std::array<int, 2>& finger_actuators, const Eigen::Matrix<double, 6, 1>& arm_ctrl,
+                        double finger_target) {
+  for (int i = 0; i < 6; ++i) {
+    const int a = arm_actuators[static_cast<std::size_t>(i)];
+    d->ctrl[a] = std::clamp(arm_ctrl[i], m->actuator_ctrlrange[2 * a], m->actuator_ctrlrange[2 * a + 1]);
+  }
+  for (int a : finger_actuators) d->ctrl[a] = finger_target;
+}
+
 std::string to_string(Physics physics) { return physics == Physics::kBullet ? "bullet" : "mujoco"; }
 
 Physics parse_physics(const std::string& name) {
@@ -611,11 +623,7 @@ void World::bullet_substep(const Vector6d& arm_target, double finger_target) {
     bullet_->pull(d);
   }
   // Bullet's servos hold against gravity themselves: the targets go in unshifted
-  for (int i = 0; i < 6; ++i) {
-    const int a = ids_->arm_actuator[i];
-    d->ctrl[a] = std::clamp(arm_target[i], m->actuator_ctrlrange[2 * a], m->actuator_ctrlrange[2 * a + 1]);
-  }
-  for (int a : ids_->finger_actuator) d->ctrl[a] = finger_target;
+  set_servo_controls(m, d, ids_->arm_actuator, ids_->finger_actuator, arm_target, finger_target);
   bullet_->step(d);
   bullet_->push(d);
   d->time += m->opt.timestep;
@@ -628,14 +636,12 @@ void World::physics_substep(const Vector6d& arm_target, double finger_target) {
   // step1 computes the bias forces of the current state; the servo targets are shifted by
   // them so that gravity is compensated exactly and the result depends on the state alone
   mj_step1(m, d);
-  for (int i = 0; i < 6; ++i) {
-    const int a = ids_->arm_actuator[i];
-    const double ctrl = arm_target[i] + d->qfrc_bias[ids_->arm_dof[i]] / ids_->arm_kp[i];
-    d->ctrl[a] = std::clamp(ctrl, m->actuator_ctrlrange[2 * a], m->actuator_ctrlrange[2 * a + 1]);
-  }
-  for (int a : ids_->finger_actuator) d->ctrl[a] = finger_target;
+  Vector6d shifted = arm_target;
+  for (int i = 0; i < 6; ++i) shifted[i] += d->qfrc_bias[ids_->arm_dof[i]] / ids_->arm_kp[i];
+  set_servo_controls(m, d, ids_->arm_actuator, ids_->finger_actuator, shifted, finger_target);
   mj_step2(m, d);
 }
+
 
 int first_non_finite(const Action& raw) {
   for (int i = 0; i < 7; ++i) {

@@ -12,6 +12,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "sim/world.h"
+
 #include "dds/messages.h"
 
 namespace tra::station::dds {
@@ -25,9 +27,6 @@ constexpr std::array<const char*, 8> kJointNames = {"waist",       "shoulder",  
                                                     "forearm_roll", "wrist_angle", "wrist_rotate",
                                                     "left_finger",  "right_finger"};
 
-struct DataDeleter {
-  void operator()(mjData* d) const { mj_deleteData(d); }
-};
 
 std_msgs_msg_dds__Header_ header(const char* frame_id) {
   return {stamp_now(), const_cast<char*>(frame_id)};
@@ -68,7 +67,7 @@ struct Bridge::Impl {
 
   // bridge-thread state
   std::shared_ptr<const mjModel> model;
-  std::unique_ptr<mjData, DataDeleter> data;
+  sim::DataPtr data;
   std::unique_ptr<sim::Renderer> renderer;
   bool renderer_failed = false;
   std::vector<std::string> joint_names;
