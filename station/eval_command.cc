@@ -30,6 +30,7 @@
 #include "eval/table.h"
 #include "index.h"
 #include "policy/policy.h"
+#include "remote_policy.h"
 
 extern char** environ;
 
@@ -102,6 +103,20 @@ int shard_episodes(const eval::EvalPlan& plan) {
 int shard_groups(const eval::EvalPlan& plan) {
   const eval::EvalRequest& r = plan.request;
   return plan.groups / r.shards + (r.shard < plan.groups % r.shards ? 1 : 0);
+}
+
+// An octo server keeps what /reset said; clients sharing one that does not keep it per session
+// (workers, shards) would drive with each other's instructions and goals.
+void refuse_shared_sessionless_servers(const eval::EvalPlan& plan) {
+  for (const eval::EvalArm& arm : plan.arms) {
+    if (!arm.remote || arm.remote->protocol != "octo") continue;
+    if (keeps_sessions(*arm.remote) == false) {
+      throw std::invalid_argument("--remote-policy '" + arm.remote->name + "': its server does not keep a " +
+                                  "conditioning per session (GET /info has no \"sessions\": true), so " +
+                                  "parallel workers or shards would condition each other's episodes: use " +
+                                  "--workers 1 and no --shard");
+    }
+  }
 }
 
 // --run-id: it begins every episode's id and file name
@@ -467,6 +482,8 @@ int run_eval(int argc, char** argv) {
     plan = eval::make_plan(request);
     if (args.has("recordings")) folder.recordings = fs::absolute(args.text("recordings"));
   }
+  const int spawned = std::min(workers, shard_groups(plan));
+  if (spawned > 1 || plan.request.shards > 1) refuse_shared_sessionless_servers(plan);
   // opened before anything is written, so that a store it cannot use fails a new run cleanly
   EpisodeIndex store(folder.episodes());
   if (!args.on("resume")) {
@@ -481,7 +498,6 @@ int run_eval(int argc, char** argv) {
   std::map<int, eval::EpisodeRow> rows = eval::read_rows(folder);
   const int done_before = static_cast<int>(rows.size());
   const int planned = shard_episodes(plan);
-  const int spawned = std::min(workers, shard_groups(plan));
   const std::string sharded = plan.request.shards > 1
                                   ? " (shard " + std::to_string(plan.request.shard) + "/" +
                                         std::to_string(plan.request.shards) + " of " +

@@ -2,7 +2,10 @@
 // protocols (API.md, "Remote policies"), so that a station, a Python script or another robot can
 // drive with it over HTTP: OpenVLA's POST /act, Octo-style POST /reset + POST /query, GET /info.
 
+#include <algorithm>
+#include <cstdint>
 #include <cstdio>
+#include <map>
 #include <memory>
 #include <optional>
 #include <string>
@@ -34,78 +37,116 @@ struct BadRequest : std::invalid_argument {
   using std::invalid_argument::invalid_argument;
 };
 
-// The served policy and what it is conditioned on. One request at a time (the io_context has
-// one thread), so the policy is never called concurrently.
+// The served checkpoint: one policy per client session, each with its own conditioning, so that
+// clients sharing the server (an evaluation's workers) do not condition each other's episodes. A
+// request names its session with "session"; one without belongs to the default session. Requests
+// are answered one at a time (the io_context has one thread), so no policy is called concurrently.
 class Served {
  public:
-  explicit Served(const std::string& checkpoint)
-      : policy_(policy::Policy::load(checkpoint)),
-        object_state_size_(sim::object_state(sim::World(sim::load_scene(policy_->info().scene))).size()) {}
+  static constexpr std::size_t kMaxSessions = 64;
+
+  explicit Served(std::string checkpoint) : checkpoint_(std::move(checkpoint)) {
+    Session& first = sessions_[""];
+    first.policy = policy::Policy::load(checkpoint_);
+    info_ = first.policy->info();
+    object_state_size_ = sim::object_state(sim::World(sim::load_scene(info_.scene))).size();
+  }
 
   json info() const {
-    const policy::CheckpointInfo& i = policy_->info();
-    return {{"id", i.id},
-            {"method", policy::to_string(i.config.method)},
-            {"mode", policy::to_string(i.config.mode)},
-            {"scene", i.scene},
-            {"frame_size", i.frame_size},
+    return {{"id", info_.id},
+            {"method", policy::to_string(info_.config.method)},
+            {"mode", policy::to_string(info_.config.mode)},
+            {"scene", info_.scene},
+            {"frame_size", info_.frame_size},
             {"object_state_size", object_state_size_},
-            {"language", policy::takes_language(i.config.method)},
-            {"goals", policy::takes_goals(i.config.method)},
+            {"language", policy::takes_language(info_.config.method)},
+            {"goals", policy::takes_goals(info_.config.method)},
+            {"sessions", true},
+            {"max_sessions", kMaxSessions},
             {"endpoints", {"POST /act", "POST /reset", "POST /query", "GET /info"}}};
   }
 
   // OpenVLA's /act: the instruction comes with every observation
   json act(const json& body) {
+    Session& s = session(body);
     const std::string instruction = text_field(body, "instruction");
-    if (instruction != instruction_ || policy_->conditioning() != "language") condition(instruction);
-    return action_json(action(body));
+    if (instruction != s.instruction || s.policy->conditioning() != "language") condition(s, instruction);
+    return action_json(action(s, body));
   }
 
   json reset(const json& body) {
+    Session& s = session(body);
     if (body.contains("instruction")) {
-      condition(text_field(body, "instruction"));
+      condition(s, text_field(body, "instruction"));
     } else if (body.contains("goal")) {
       const json& goal = body["goal"];
       if (!goal.is_object()) throw BadRequest("'goal' must be an observation object");
       try {
-        if (policy_->info().config.mode == policy::ObservationMode::kPixels) {
-          policy_->condition_on_goal_image(image_field(goal), proprio_field(goal));
+        if (info_.config.mode == policy::ObservationMode::kPixels) {
+          s.policy->condition_on_goal_image(image_field(goal), proprio_field(goal));
         } else {
-          policy_->condition_on_goal(proprio_field(goal), numbers_field(goal, "object_state"));
+          s.policy->condition_on_goal(proprio_field(goal), numbers_field(goal, "object_state"));
         }
       } catch (const std::invalid_argument& e) {
         throw BadRequest(e.what());
       }
-      instruction_.clear();
+      s.instruction.clear();
     } else {
       throw BadRequest("/reset takes {\"instruction\": TEXT} or {\"goal\": OBSERVATION}");
     }
-    return {{"ok", true}, {"conditioning", policy_->conditioning()}};
+    return {{"ok", true}, {"conditioning", s.policy->conditioning()}};
   }
 
-  json query(const json& body) { return {{"action", action_json(action(body))}}; }
+  json query(const json& body) { return {{"action", action_json(action(session(body), body))}}; }
 
  private:
-  void condition(const std::string& instruction) {
+  struct Session {
+    std::unique_ptr<policy::Policy> policy;
+    std::string instruction;  // what an /act client last conditioned it on
+    std::uint64_t last_used = 0;
+  };
+
+  // the request's session, loading a policy for a new one (and forgetting the least recently
+  // used session beyond kMaxSessions)
+  Session& session(const json& body) {
+    std::string id;
+    if (body.contains("session")) {
+      if (!body["session"].is_string()) throw BadRequest("'session' must be a string");
+      id = body["session"].get<std::string>();
+      if (id.size() > 200) throw BadRequest("'session' is longer than 200 characters");
+    }
+    auto found = sessions_.find(id);
+    if (found == sessions_.end()) {
+      if (sessions_.size() >= kMaxSessions) {
+        sessions_.erase(std::min_element(sessions_.begin(), sessions_.end(), [](const auto& a, const auto& b) {
+          return a.second.last_used < b.second.last_used;
+        }));
+      }
+      found = sessions_.emplace(id, Session{policy::Policy::load(checkpoint_), "", 0}).first;
+    }
+    found->second.last_used = ++clock_;
+    return found->second;
+  }
+
+  static void condition(Session& s, const std::string& instruction) {
     try {
-      policy_->condition_on_instruction(instruction);
+      s.policy->condition_on_instruction(instruction);
     } catch (const std::invalid_argument& e) {
       throw BadRequest(e.what());
     }
-    instruction_ = instruction;
+    s.instruction = instruction;
   }
 
-  sim::Action action(const json& body) {
-    if (policy_->conditioning().empty()) {
+  sim::Action action(Session& s, const json& body) {
+    if (s.policy->conditioning().empty()) {
       throw BadRequest("not conditioned yet: POST /reset with an instruction or a goal first");
     }
-    const bool pixels = policy_->info().config.mode == policy::ObservationMode::kPixels;
+    const bool pixels = info_.config.mode == policy::ObservationMode::kPixels;
     std::optional<sim::Image> frame;
     if (pixels) frame = image_field(body);
     const std::vector<double> objects = pixels ? std::vector<double>{} : numbers_field(body, "object_state");
     try {
-      return policy_->act(proprio_field(body), objects, frame ? &*frame : nullptr, limits_);
+      return s.policy->act(proprio_field(body), objects, frame ? &*frame : nullptr, limits_);
     } catch (const std::invalid_argument& e) {
       throw BadRequest(e.what());
     }
@@ -146,10 +187,12 @@ class Served {
     }
   }
 
-  std::unique_ptr<policy::Policy> policy_;
+  std::string checkpoint_;
+  policy::CheckpointInfo info_;
+  std::size_t object_state_size_ = 0;
   sim::ActionLimits limits_ = sim::WorldOptions{}.action_limits;
-  std::string instruction_;
-  std::size_t object_state_size_;
+  std::map<std::string, Session> sessions_;
+  std::uint64_t clock_ = 0;
 };
 
 http::response<http::string_body> answer(Served& served, const http::request<http::string_body>& request) {

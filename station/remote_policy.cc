@@ -1,12 +1,15 @@
 #include "remote_policy.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cctype>
 #include <cmath>
 #include <cstring>
 #include <optional>
 #include <stdexcept>
 #include <thread>
+
+#include <unistd.h>
 
 #include "args.h"
 #include "sim/object_state.h"
@@ -66,6 +69,15 @@ class RemotePolicy final : public DrivingPolicy {
   RemotePolicy(RemotePolicyOptions options, sim::RendererOptions renderer)
       : options_(std::move(options)), renderer_options_(renderer) {
     description_ = {options_.name, "remote:" + options_.protocol, "", true, options_.protocol == "octo", false};
+  }
+
+  // A name for this client's conditioning on the server, unique across processes and machines
+  // sharing it: an octo server keeps what /reset said per session.
+  static std::string new_session() {
+    static std::atomic<int> made{0};
+    char host[256] = "";
+    gethostname(host, sizeof host - 1);
+    return std::string(host) + "-" + std::to_string(getpid()) + "-" + std::to_string(++made);
   }
 
   const Description& description() const override { return description_; }
@@ -166,7 +178,8 @@ class RemotePolicy final : public DrivingPolicy {
   }
 
   // POST with retries on failures to connect, time-outs and 5xx answers
-  json post(const std::string& endpoint, const json& body) {
+  json post(const std::string& endpoint, json body) {
+    body["session"] = session_;
     const std::string text = body.dump();
     std::string failure;
     for (int attempt = 0; attempt <= options_.retries; ++attempt) {
@@ -201,6 +214,7 @@ class RemotePolicy final : public DrivingPolicy {
   RemotePolicyOptions options_;
   sim::RendererOptions renderer_options_;
   Description description_;
+  std::string session_ = new_session();
   std::unique_ptr<sim::Renderer> renderer_;
   const mjModel* rendered_model_ = nullptr;
   std::string instruction_;
@@ -208,6 +222,18 @@ class RemotePolicy final : public DrivingPolicy {
 };
 
 }  // namespace
+
+std::optional<bool> keeps_sessions(const RemotePolicyOptions& options) {
+  HttpResult result;
+  try {
+    result = http_request(options.host, options.port, options.base + "/info", "GET", "", {}, options.timeout);
+  } catch (const std::exception&) {
+    return std::nullopt;
+  }
+  if (result.status != 200) return false;
+  const json info = json::parse(result.body, nullptr, false);
+  return info.is_object() && info.value("sessions", false) == true;
+}
 
 RemotePolicyOptions parse_remote_policy(const std::string& spec) {
   const auto fail = [&](const std::string& why) {

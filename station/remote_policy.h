@@ -3,6 +3,7 @@
 #include <chrono>
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -40,6 +41,12 @@ RemotePolicyOptions parse_remote_policy(const std::string& spec);
 /// Its driver name is "remote:<name>".
 std::unique_ptr<DrivingPolicy> remote_policy(const RemotePolicyOptions& options,
                                              const sim::RendererOptions& renderer = {});
+
+/// Whether the server keeps one conditioning per client session (a "session" in each request's
+/// body; `station policy-serve` does, and says "sessions": true in GET BASE/info): false when it
+/// answers /info without saying so, or answers it with an error; nullopt when it cannot be
+/// reached. Clients that share a server without sessions condition each other's episodes.
+std::optional<bool> keeps_sessions(const RemotePolicyOptions& options);
 
 /// numpy arrays as json_numpy writes them (what OpenVLA's deploy.py reads and answers):
 /// {"__numpy__": base64 of the bytes, "dtype": "|u1" or "<f4" / "<f8", "shape": [...]}.

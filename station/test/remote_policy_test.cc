@@ -188,6 +188,52 @@ TEST_F(RemotePolicyTest, ThroughPolicyServeTheStationActsAsTheInProcessPolicyBit
   }
 }
 
+TEST_F(RemotePolicyTest, PolicyServeKeepsOneConditioningPerSession) {
+  StationProcess server(STATION_BINARY, {}, {"policy-serve", checkpoint()});
+  const auto post = [&](const std::string& target, const json& body) {
+    return http_request("127.0.0.1", server.port(), target, "POST", body.dump(), {{"Content-Type", "application/json"}});
+  };
+  const json info = json::parse(http_request("127.0.0.1", server.port(), "/info").body);
+  EXPECT_EQ(info["sessions"], true) << info.dump();
+
+  const sim::Scene scene = sim::load_scene("drawer");
+  const std::string open = sim::find_task(scene, "open_drawer").instruction;
+  const std::string close = sim::find_task(scene, "close_drawer").instruction;
+  sim::World world(scene);
+  world.reset(53);
+  const sim::Proprio proprio = world.proprio();
+  const json observation = {{"proprio", std::vector<double>(proprio.begin(), proprio.end())},
+                            {"object_state", sim::object_state(world)}};
+  policy::set_torch_threads(1);
+  const auto expected = [&](const std::string& instruction) {
+    const auto in_process = policy::Policy::load(checkpoint(), "drawer");
+    in_process->condition_on_instruction(instruction);
+    const sim::Action a = in_process->act(world);
+    return json(std::vector<double>(a.begin(), a.end()));
+  };
+  const json open_action = expected(open), close_action = expected(close);
+  ASSERT_NE(open_action, close_action) << "the two instructions must ask for different actions";
+
+  // two clients conditioned in turn, then each asking: each gets its own conditioning's action
+  ASSERT_EQ(post("/reset", {{"session", "worker-0"}, {"instruction", open}}).status, 200);
+  ASSERT_EQ(post("/reset", {{"session", "worker-1"}, {"instruction", close}}).status, 200);
+  for (const auto& [session, wanted] : {std::pair{"worker-0", &open_action}, std::pair{"worker-1", &close_action},
+                                        std::pair{"worker-0", &open_action}}) {
+    json body = observation;
+    body["session"] = session;
+    const HttpResult answer = post("/query", body);
+    ASSERT_EQ(answer.status, 200) << answer.body;
+    EXPECT_EQ(json::parse(answer.body)["action"], *wanted) << session;
+  }
+  // a client that names no session has the default one, not conditioned yet
+  const HttpResult unconditioned = post("/query", observation);
+  EXPECT_EQ(unconditioned.status, 400);
+  EXPECT_NE(unconditioned.body.find("not conditioned yet"), std::string::npos) << unconditioned.body;
+  const HttpResult bad = post("/reset", {{"session", 7}, {"instruction", open}});
+  EXPECT_EQ(bad.status, 400);
+  EXPECT_NE(bad.body.find("'session' must be a string"), std::string::npos) << bad.body;
+}
+
 TEST_F(RemotePolicyTest, AServerThatHangsAnswersGarbageOrDiesEndsTheEpisodeRecordedAndTheStationServesOn) {
   BadServer hangs("hang"), garbage("garbage"), short_action("short");
   auto dying = std::make_unique<StationProcess>(STATION_BINARY, std::vector<std::string>{},
@@ -272,6 +318,16 @@ TEST_F(RemotePolicyTest, EvalOfAPolicyServeServerGivesItsCheckpointsOutcomesAndA
     EXPECT_NE(row.error.find("127.0.0.1:1"), std::string::npos) << "names the server: " << row.error;
     EXPECT_TRUE(fs::exists(dead / "episodes" / (row.episode_id + ".h5"))) << "recorded like any other";
   }
+
+  // an octo server that keeps one conditioning for all its clients cannot be shared by workers
+  BadServer sessionless("garbage");
+  const std::string sessionless_spec = "octo:http://127.0.0.1:" + std::to_string(sessionless.port()) + ",name=stateful";
+  std::tie(status, output) = run_command(station + " eval --remote-policy " + sessionless_spec +
+                                         " --suite drawer:open_drawer --conditioning language --seeds 1000-1001 "
+                                         "--workers 2 --out " + (*dir_ / "eval-sessionless").string());
+  EXPECT_EQ(status, 2) << output;
+  EXPECT_NE(output.find("'stateful': its server does not keep a conditioning per session"), std::string::npos) << output;
+  EXPECT_FALSE(fs::exists(*dir_ / "eval-sessionless" / "run.json")) << "refused before anything is written";
 
   // an OpenVLA server takes no goals
   std::tie(status, output) = run_command(station + " eval --remote-policy openvla:" + url +
