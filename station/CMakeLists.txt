@@ -91,7 +91,7 @@ station_cli_test(demos_bad_noise "--noise: expected a standard deviation in metr
   "${STATION} demos --scene drawer --task open_drawer --noise abc --out ${CLI_OUT}/x 2>&1; echo exit=$?")
 station_cli_test(showcase_writes_video_and_sheet "video .*\\.mp4 \\(h264.*sheet .*-sheet\\.png.*bytes=[1-9]"
   "${STATION} showcase --out ${CLI_OUT}/show --size 320x240 2>&1; echo bytes=$(stat -c %s ${CLI_OUT}/show/*.mp4)")
-station_cli_test(bench_prints_json "\"overhead\".*\"256x256_fps\".*\"episodes_per_s\"" "${STATION} bench --quick 2>/dev/null")
+station_cli_test(bench_prints_json "\"overhead\".*\"256x256_fps\".*\"episodes_per_s\".*\"bullet\": {.*\"control_steps_per_s\".*\"bullet_time_per_step_over_mujoco\"" "${STATION} bench --quick 2>/dev/null")
 set_tests_properties(cli_bench_prints_json PROPERTIES LABELS "station;slow" TIMEOUT 900)
 station_cli_test(bench_policy_flag_alone "--steps: only with --policy.*exit=2" "${STATION} bench --steps 3 2>&1; echo exit=$?")
 station_cli_test(bench_policy_prints_json "\"cpp\".*\"python\".*\"parameters_match\": true.*\"act_ms\".*\"problems\": \\[\\]"
@@ -151,6 +151,17 @@ station_store_cli_test(export_writes_dataset_and_manifest
   "${STATION} export --recordings $D --out $D-out --task close_drawer --success true 2>&1 && cat $D-out/manifest.json && echo files=$(ls $D-out)")
 station_store_cli_test(export_no_match "no episodes in .* match --task nope.*exit=2"
   "${STATION} export --recordings $D --out $D-out --task nope 2>&1; echo exit=$?")
+# the Bullet backend through the commands: its demos replay bit for bit (the file names the engine,
+# so the replay runs Bullet), and what it cannot simulate is refused naming it
+station_cli_test(demos_under_bullet_replay_under_bullet
+  "replay [0-9T]+-drawer-open_drawer-s0: [0-9]+ steps, all [0-9]+ states match.*exit=0"
+  "D=${CLI_OUT}/store/bullet && rm -rf $D && ${STATION} demos --scene drawer --task open_drawer --episodes 1 --no-frames --physics bullet --out $D >/dev/null 2>&1 && ${STATION} replay $D/*-s0.h5 2>&1; echo exit=$?")
+station_cli_test(demos_bad_physics "--physics: expected mujoco or bullet, got 'physx'.*exit=2"
+  "${STATION} demos --scene drawer --task open_drawer --episodes 1 --no-frames --physics physx --out ${CLI_OUT}/store/physx 2>&1; echo exit=$?")
+station_cli_test(eval_bullet_refuses_cloth "--physics: .*does not simulate cloth yet \\('cloth'\\).*exit=2"
+  "${STATION} eval --suite task_generalization:sweep_towel_a_right --remote-policy octo:http://127.0.0.1:1 --physics bullet --out ${CLI_OUT}/eval-bullet-cloth 2>&1; echo exit=$?")
+station_cli_test(serve_bullet_refuses_cloth "does not simulate cloth yet \\('cloth'\\).*exit=2"
+  "${STATION} serve --scene task_generalization --physics bullet --port 0 --recordings ${CLI_OUT}/serve 2>&1; echo exit=$?")
 station_cli_test(replay_unknown_id "episode 'nope': no file nope.h5 in .*exit=2"
   "${STATION} replay nope --recordings ${CLI_OUT} 2>&1; echo exit=$?")
 station_cli_test(replay_garbage_file "episode file '.*garbage.h5': not a readable HDF5 file.*exit=2"

@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <fstream>
 #include <iterator>
+#include <memory>
 #include <set>
 #include <stdexcept>
 #include <string>
@@ -105,6 +106,44 @@ nlohmann::ordered_json bench_expert(const std::string& scene_name, const std::st
           {"episodes_per_s", episodes / s}, {"control_steps_per_s", steps / s}};
 }
 
+// The scripted expert's control steps per second under each physics engine: the same task and
+// seeds, the engines' episodes alternating so that both see the same machine load.
+nlohmann::ordered_json bench_physics(const std::string& scene_name, const std::string& task_id, int episodes) {
+  const sim::Scene scene = sim::load_scene(scene_name);
+  const sim::Task task = sim::find_task(scene, task_id);
+  struct Engine {
+    sim::Physics physics;
+    std::unique_ptr<sim::World> world;
+    int steps = 0, successes = 0;
+    double seconds = 0;
+  };
+  std::vector<Engine> engines;
+  for (const sim::Physics physics : {sim::Physics::kMuJoCo, sim::Physics::kBullet}) {
+    sim::WorldOptions options;
+    options.physics = physics;
+    engines.push_back({physics, std::make_unique<sim::World>(scene, options)});
+  }
+  for (int i = 0; i < episodes; ++i) {
+    for (Engine& engine : engines) {
+      engine.seconds += time_s([&] {
+        const auto e = sim::run_expert_episode(*engine.world, task, static_cast<std::uint64_t>(i), /*record=*/false);
+        engine.steps += e.steps;
+        engine.successes += e.progress.success ? 1 : 0;
+      });
+    }
+  }
+  nlohmann::ordered_json out = {{"scene", scene_name}, {"task", task_id}, {"episodes", episodes}};
+  for (const Engine& engine : engines) {
+    out[sim::to_string(engine.physics)] = {{"successes", engine.successes},
+                                          {"control_steps_per_s", engine.steps / engine.seconds},
+                                          {"physics_steps_per_s", engine.steps * engine.world->substeps_per_control() /
+                                                                      engine.seconds}};
+  }
+  out["bullet_time_per_step_over_mujoco"] =
+      (engines[1].seconds / engines[1].steps) / (engines[0].seconds / engines[0].steps);
+  return out;
+}
+
 // the simulation, renderer and expert throughput of every scene
 void run_sim_bench(nlohmann::ordered_json& report, bool quick) {
   for (const char* scene : {"empty", "drawer", "semantic_generalization", "dependency",
@@ -119,6 +158,10 @@ void run_sim_bench(nlohmann::ordered_json& report, bool quick) {
       {"task_generalization", "sweep_towel_a_right"}};
   for (const auto& [scene, task] : experts) {
     report["expert"].push_back(bench_expert(scene, task, quick ? 1 : 5));
+  }
+  for (const auto& [scene, task] : experts) {
+    if (std::string(scene) == "task_generalization" || std::string(scene) == "dependency") continue;  // cloth: MuJoCo only
+    report["physics"].push_back(bench_physics(scene, task, quick ? 1 : 5));
   }
 }
 

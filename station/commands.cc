@@ -161,7 +161,7 @@ int run_render(int argc, char** argv) {
 int run_demos(int argc, char** argv) {
   Args args(argc, argv, 2,
             {"scene", "task", "tasks", "episodes", "episodes-per-task", "out", "seed-start", "size",
-             "egl", "workers", "noise", "cameras", "seed-stride", "arm-starts"},
+             "egl", "workers", "noise", "cameras", "seed-stride", "arm-starts", "physics"},
             {"no-frames", "staged-starts", "staged-by-expert", "random-placement", "resume"});
   if (args.has("episodes") && args.has("episodes-per-task")) {
     throw std::invalid_argument("--episodes and --episodes-per-task are one setting: give one");
@@ -172,6 +172,7 @@ int run_demos(int argc, char** argv) {
   plan.first_seed = static_cast<std::uint64_t>(args.integer("seed-start", 0));
   plan.seed_stride = static_cast<std::uint64_t>(args.integer("seed-stride", 0, 0));
   plan.workers = static_cast<int>(args.integer("workers", 1, 1, 256));
+  plan.physics = sim::parse_physics(args.text("physics", "mujoco"));
   plan.recording.kind = "demo";
   if (args.has("noise")) plan.recording.translation_noise_m = parse_noise_flag(args.text("noise"));
   plan.recording.staged_start = args.on("staged-starts");

@@ -188,6 +188,7 @@ DemoCounts record_demos(const sim::Scene& scene, const DemoPlan& plan, EpisodeIn
     filter.scene = scene.name;
     filter.driver = "expert";
     filter.kind = "demo";
+    filter.physics = sim::to_string(plan.physics);
     for (filter.offset = 0;; filter.offset += filter.limit) {
       const std::vector<EpisodeRow> rows = index.list(filter);
       for (const auto& row : rows) {
@@ -225,7 +226,9 @@ DemoCounts record_demos(const sim::Scene& scene, const DemoPlan& plan, EpisodeIn
   std::vector<std::unique_ptr<sim::World>> worlds;
   std::vector<std::unique_ptr<sim::Renderer>> renderers;
   for (std::size_t w = 0; w < worker_count; ++w) {
-    worlds.push_back(std::make_unique<sim::World>(scene));
+    sim::WorldOptions world_options;
+    world_options.physics = plan.physics;
+    worlds.push_back(std::make_unique<sim::World>(scene, world_options));
     if (!plan.recording.cameras.empty()) {
       renderers.push_back(std::make_unique<sim::Renderer>(worlds.back()->model(), plan.renderer));
     }

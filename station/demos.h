@@ -44,6 +44,8 @@ struct DemoPlan {
   std::uint64_t seed_stride = 0;
   /// Worker threads, each with its own World and (when frames are recorded) Renderer.
   int workers = 1;
+  /// The engine the worlds simulate with; a resumed run counts only demos recorded with it.
+  sim::Physics physics = sim::Physics::kMuJoCo;
   /// How each episode is recorded; empty cameras record no frames and create no renderer.
   ExpertRecordingOptions recording;
   sim::RendererOptions renderer;

@@ -202,6 +202,7 @@ std::string run_summary(const eval::EvalPlan& plan, const std::map<int, eval::Ep
   for (const std::string& n : r.suite) suite += (suite.empty() ? "" : ", ") + n;
   out << "- suite: " << suite << "\n"
       << "- seeds: " << r.first_seed << "-" << r.first_seed + r.seeds - 1 << "\n";
+  if (r.physics != sim::Physics::kMuJoCo) out << "- physics: " << sim::to_string(r.physics) << "\n";
   if (r.shards > 1) {
     out << "- shard: " << r.shard << "/" << r.shards << " (the groups of a task and seed g with g mod "
         << r.shards << " = " << r.shard << ", of " << plan.groups << ")\n";
@@ -433,7 +434,7 @@ int run_eval(int argc, char** argv) {
   Args args(argc, argv, 2,
             {"suite", "policy", "remote-policy", "conditioning", "episodes-per-task", "seeds", "workers",
              "out", "instructions", "mode", "video", "worker", "recordings", "goal-images", "shard",
-             "run-id"},
+             "run-id", "physics"},
             {"resume"});
   if (!args.has("out")) throw std::invalid_argument("--out DIR: where the run's episodes and tables go");
   eval::RunFolder folder{args.text("out")};
@@ -446,7 +447,7 @@ int run_eval(int argc, char** argv) {
   eval::EvalPlan plan;
   if (args.on("resume")) {
     for (const char* flag : {"suite", "policy", "remote-policy", "conditioning", "episodes-per-task", "seeds",
-                             "instructions", "mode", "recordings", "goal-images", "shard", "run-id"}) {
+                             "instructions", "mode", "recordings", "goal-images", "shard", "run-id", "physics"}) {
       if (args.has(flag)) {
         throw std::invalid_argument(std::string("--resume goes on with the run's own request; drop --") + flag);
       }
@@ -479,6 +480,7 @@ int run_eval(int argc, char** argv) {
     request.instructions = args.text("instructions", "task");
     request.mode = args.text("mode", "");
     request.goal_images = args.text("goal-images", "");
+    request.physics = sim::parse_physics(args.text("physics", "mujoco"));
     plan = eval::make_plan(request);
     if (args.has("recordings")) folder.recordings = fs::absolute(args.text("recordings"));
   }

@@ -132,6 +132,7 @@ sim::EpisodeRecord record_episode(sim::World& world, sim::Renderer* renderer,
     s.frame_height = options.frame_height;
   }
   s.control_hz = world.options().control_hz;
+  s.physics = sim::to_string(world.options().physics);
   record.states = std::move(e.states);
   return record;
 }

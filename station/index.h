@@ -33,6 +33,8 @@ struct EpisodeFilter {
   std::optional<std::string> human;
   /// The `station eval` run the episode belongs to (EpisodeSummary::suite_run).
   std::optional<std::string> suite_run;
+  /// The physics engine that simulated it (EpisodeSummary::physics): "mujoco" or "bullet".
+  std::optional<std::string> physics;
   int limit = 1000;
   int offset = 0;
 };

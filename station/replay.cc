@@ -46,6 +46,7 @@ ReplayReport replay_episode(const sim::EpisodeRecord& record) {
   const sim::EpisodeSummary& s = record.summary;
   sim::WorldOptions options;
   options.control_hz = s.control_hz;
+  options.physics = sim::parse_physics(s.physics);
   sim::World world(sim::load_scene(s.scene), options);
   world.reset(s.seed);
   world.restore_state(record.states.front());

@@ -108,7 +108,7 @@ PolicyListing listing_of(const DrivingPolicy& loaded) {
 int run_serve(int argc, char** argv) {
   Args args(argc, argv, 2,
             {"scene", "host", "port", "token", "recordings", "policy", "remote-policy", "stream-size", "fps",
-             "speed", "autorun", "egl", "seed", "video", "allow-host", "header-timeout",
+             "speed", "physics", "autorun", "egl", "seed", "video", "allow-host", "header-timeout",
              "body-timeout", "idle-timeout", "ws-timeout", "max-connections", "min-free-mb", "tls-cert", "tls-key",
              "dds-domain", "dds-interface", "dds-image-hz"},
             {"stream-shadows", "no-token", "dds"});
@@ -166,6 +166,7 @@ int run_serve(int argc, char** argv) {
   SessionOptions session_options;
   session_options.scene = args.text("scene", "drawer");
   session_options.speed = parse_speed(args.text("speed", "1"));
+  session_options.physics = sim::parse_physics(args.text("physics", "mujoco"));
   session_options.autorun = autorun;
   session_options.first_seed = static_cast<std::uint64_t>(args.integer("seed", 0));
   session_options.renderer = renderer;

@@ -151,6 +151,7 @@ json summary_json(const sim::EpisodeSummary& s) {
           {"cameras", s.cameras},
           {"frame_width", s.frame_width},
           {"frame_height", s.frame_height},
+          {"physics", s.physics},
           {"start", s.start}};
 }
 
@@ -946,6 +947,10 @@ Response Server::Impl::handle_api(const Request& request, const Target& target) 
     }
     filter.human = query_value(target, "human");  // the index names a bad label
     filter.suite_run = query_value(target, "suite_run");
+    filter.physics = query_value(target, "physics");
+    if (filter.physics && *filter.physics != "mujoco" && *filter.physics != "bullet") {
+      fail(http::status::bad_request, "query 'physics': expected mujoco or bullet, got '" + *filter.physics + "'");
+    }
     filter.limit = query_int(target, "limit", 200, 1, 1000);
     filter.offset = query_int(target, "offset", 0, 0, 1 << 30);
     json list = json::array();

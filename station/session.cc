@@ -294,7 +294,9 @@ struct Session::Impl {
     sim::Scene scene = sim::load_scene(name);
     std::vector<sim::Task> scene_tasks = sim::load_tasks(scene);
     if (scene_tasks.empty()) throw sim::InputError("scene '" + name + "' has no tasks");
-    sim::World next(std::move(scene));
+    sim::WorldOptions world_options;
+    world_options.physics = options.physics;
+    sim::World next(std::move(scene), world_options);
     observation_renderer.reset();
     world.emplace(std::move(next));
     tasks = std::move(scene_tasks);
@@ -588,6 +590,7 @@ struct Session::Impl {
     s.frame_width = options.record_width;
     s.frame_height = options.record_height;
     s.control_hz = world->options().control_hz;
+    s.physics = sim::to_string(world->options().physics);
     e.record.goal_image = std::move(goal);
     s.has_goal_image = e.record.goal_image.has_value();
     const bool has_goal_task = e.policy && !e.policy->goal_task().empty();

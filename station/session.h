@@ -34,6 +34,8 @@ struct SessionOptions {
   std::string autorun;
   std::uint64_t first_seed = 0;
   sim::RendererOptions renderer;
+  /// The engine the scene is simulated with; a scene it cannot simulate is refused when loaded.
+  sim::Physics physics = sim::Physics::kMuJoCo;
 };
 
 /// A command from a viewer: the parsed JSON message of API.md's "client to server" section.

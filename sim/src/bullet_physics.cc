@@ -1,6 +1,9 @@
 #include "sim/bullet_physics.h"
 
+#include <algorithm>
+#include <set>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <btBulletDynamicsCommon.h>
@@ -77,6 +80,17 @@ std::unique_ptr<btCollisionShape> shape_of(const mjModel* m, int g) {
   return shape;
 }
 
+// MuJoCo gives a contact the larger of its two geoms' frictions; Bullet's default is their product
+btScalar larger_friction(const btCollisionObject* a, const btCollisionObject* b) {
+  return std::max(a->getFriction(), b->getFriction());
+}
+btScalar larger_rolling_friction(const btCollisionObject* a, const btCollisionObject* b) {
+  return std::max(a->getRollingFriction(), b->getRollingFriction());
+}
+btScalar larger_spinning_friction(const btCollisionObject* a, const btCollisionObject* b) {
+  return std::max(a->getSpinningFriction(), b->getSpinningFriction());
+}
+
 bool collides(const mjModel* m, int g) { return m->geom_contype[g] != 0 || m->geom_conaffinity[g] != 0; }
 
 }  // namespace
@@ -97,35 +111,64 @@ struct BulletPhysics::Impl {
   // a free body's frame seen from its centre of mass (the Bullet body's frame)
   std::vector<btTransform> origin_from_com;
 
-  // the arm: the subtree of `base_link` (one hinge or slide joint per body) as a btMultiBody on
-  // a fixed base, each joint with the position servo of its MuJoCo actuator as a joint motor
-  std::unique_ptr<btMultiBody> arm;
-  std::vector<std::unique_ptr<btMultiBodyLinkCollider>> colliders;
-  std::vector<std::unique_ptr<btMultiBodyConstraint>> constraints;
-  std::vector<bool> in_arm;
+  // Articulations: bodies on one hinge or slide joint each hanging from a fixed body, as
+  // btMultiBodies on a fixed base: the arm (the subtree of `base_link`, whose joints have the
+  // position servos of their MuJoCo actuators as joint motors) and each drawer (a slide joint
+  // from the world). The arm comes first when the scene has one.
   struct Link {
     int body = -1, joint = -1, actuator = -1;
-    btMultiBodyJointMotor* motor = nullptr;
+    btMultiBodyJointMotor* servo = nullptr;
+    btScalar damping = 0;  // of an unactuated joint; the arm's servos are stiff velocity constraints
   };
-  std::vector<Link> links;
+  struct Articulation {
+    int root = 0;  // the fixed body it hangs from (0: the world)
+    std::unique_ptr<btMultiBody> body;
+    std::vector<Link> links;
+  };
+  std::vector<Articulation> articulations;
+  const Articulation* arm = nullptr;
+  std::vector<std::unique_ptr<btMultiBodyLinkCollider>> colliders;
+  std::vector<std::unique_ptr<btMultiBodyConstraint>> constraints;
+  std::vector<bool> articulated;
+  // per MuJoCo body: the collision object of its geoms (for the scene's contact exclusions)
+  std::vector<btCollisionObject*> collision_of;
 
   explicit Impl(const mjModel* m) : model(m), body_of(static_cast<std::size_t>(m->nbody), nullptr),
                                      free(static_cast<std::size_t>(m->nbody), false),
                                      origin_from_com(static_cast<std::size_t>(m->nbody), btTransform::getIdentity()),
-                                     in_arm(static_cast<std::size_t>(m->nbody), false) {
+                                     articulated(static_cast<std::size_t>(m->nbody), false),
+                                     collision_of(static_cast<std::size_t>(m->nbody), nullptr) {
     world.setGravity(vec(m->opt.gravity));
+    gCalculateCombinedFrictionCallback = larger_friction;  // process-wide; every world here wants it
+    gCalculateCombinedRollingFrictionCallback = larger_rolling_friction;
+    gCalculateCombinedSpinningFrictionCallback = larger_spinning_friction;
     world.getSolverInfo().m_numIterations = 50;
     world.getSolverInfo().m_splitImpulse = 1;
-    build_arm();
+    exclude_contacts();
+    articulations.reserve(static_cast<std::size_t>(m->nbody));  // Link pointers stay valid
+    if (const int base = mj_name2id(m, mjOBJ_BODY, "base_link"); base >= 0) {
+      std::vector<int> bodies = subtree(base);
+      bodies.erase(bodies.begin());
+      articulated[static_cast<std::size_t>(base)] = true;
+      build_articulation(base, bodies);
+      arm = &articulations.back();
+    }
+    for (int b = 1; b < m->nbody; ++b) {
+      if (m->body_parentid[b] != 0 || articulated[static_cast<std::size_t>(b)]) continue;
+      const std::vector<int> bodies = subtree(b);
+      if (std::all_of(bodies.begin(), bodies.end(), [&](int c) { return on_one_hinge_or_slide(c); })) {
+        build_articulation(0, bodies);
+      }
+    }
     for (int b = 0; b < m->nbody; ++b) {
-      if (!in_arm[static_cast<std::size_t>(b)]) build_body(b);
+      if (!articulated[static_cast<std::size_t>(b)]) build_body(b);
     }
   }
 
   ~Impl() {
     for (auto& c : constraints) world.removeMultiBodyConstraint(c.get());
     for (auto& c : colliders) world.removeCollisionObject(c.get());
-    if (arm) world.removeMultiBody(arm.get());
+    for (auto& a : articulations) world.removeMultiBody(a.body.get());
     for (auto& body : rigid) world.removeRigidBody(body.get());
   }
 
@@ -135,65 +178,92 @@ struct BulletPhysics::Impl {
     return b == root ? btTransform::getIdentity() : frame(model->body_ipos + 3 * b, model->body_iquat + 4 * b);
   }
 
-  // the collision geoms of body b as one compound in the frame `f` (body coordinates)
-  std::unique_ptr<btCompoundShape> compound_of(int b, const btTransform& f, btScalar& friction) {
-    auto compound = std::make_unique<btCompoundShape>();
-    friction = 0;
+  // the collision geoms of a body as one compound, with their mean sliding friction
+  struct Collision {
+    std::unique_ptr<btCompoundShape> shape;
+    btScalar friction = 0;
+  };
+
+  // body b's collision geoms in the frame `f` (body coordinates)
+  Collision compound_of(int b, const btTransform& f) {
+    Collision c{std::make_unique<btCompoundShape>(), 0};
     for (int g = 0; g < model->ngeom; ++g) {
       if (model->geom_bodyid[g] != b || !collides(model, g)) continue;
       auto shape = shape_of(model, g);
-      compound->addChildShape(f.inverse() * frame(model->geom_pos + 3 * g, model->geom_quat + 4 * g), shape.get());
+      c.shape->addChildShape(f.inverse() * frame(model->geom_pos + 3 * g, model->geom_quat + 4 * g), shape.get());
       shapes.push_back(std::move(shape));
-      friction += static_cast<btScalar>(model->geom_friction[3 * g]);
+      c.friction += static_cast<btScalar>(model->geom_friction[3 * g]);
     }
-    if (compound->getNumChildShapes() > 0) friction /= static_cast<btScalar>(compound->getNumChildShapes());
-    return compound;
+    if (c.shape->getNumChildShapes() > 0) c.friction /= static_cast<btScalar>(c.shape->getNumChildShapes());
+    return c;
   }
 
-  void add_collider(int link, std::unique_ptr<btCompoundShape> compound, btScalar friction) {
-    if (compound->getNumChildShapes() == 0) return;
-    auto collider = std::make_unique<btMultiBodyLinkCollider>(arm.get(), link);
-    collider->setCollisionShape(compound.get());
-    collider->setFriction(friction);
+  bool on_one_hinge_or_slide(int b) const {
+    const int j = model->body_jntadr[b];
+    return model->body_jntnum[b] == 1 && (model->jnt_type[j] == mjJNT_HINGE || model->jnt_type[j] == mjJNT_SLIDE);
+  }
+
+  // b and its descendants, parents before children (MuJoCo numbers bodies depth first)
+  std::vector<int> subtree(int b) const {
+    std::vector<int> out{b};
+    std::vector<bool> in(static_cast<std::size_t>(model->nbody), false);
+    in[static_cast<std::size_t>(b)] = true;
+    for (int c = b + 1; c < model->nbody; ++c) {
+      if (!in[static_cast<std::size_t>(model->body_parentid[c])]) continue;
+      in[static_cast<std::size_t>(c)] = true;
+      out.push_back(c);
+    }
+    return out;
+  }
+
+  void add_collider(Articulation& a, int link, Collision collision, int body) {
+    if (collision.shape->getNumChildShapes() == 0) return;
+    auto collider = std::make_unique<btMultiBodyLinkCollider>(a.body.get(), link);
+    collider->setCollisionShape(collision.shape.get());
+    collider->setFriction(collision.friction);
+    collider->setUserIndex(body);
     world.addCollisionObject(collider.get(), btBroadphaseProxy::DefaultFilter, btBroadphaseProxy::AllFilter);
     if (link < 0) {
-      arm->setBaseCollider(collider.get());
+      a.body->setBaseCollider(collider.get());
     } else {
-      arm->getLink(link).m_collider = collider.get();
+      a.body->getLink(link).m_collider = collider.get();
     }
-    shapes.push_back(std::move(compound));
+    collision_of[static_cast<std::size_t>(body)] = collider.get();
+    shapes.push_back(std::move(collision.shape));
     colliders.push_back(std::move(collider));
   }
 
-  void build_arm() {
+  // `bodies` (parents before children, each on one hinge or slide joint, each parent the root or
+  // one of them) as a btMultiBody on a fixed base at `root`; the root's own geoms are its base
+  // collider unless it is the world (whose geoms are static bodies of their own)
+  void build_articulation(int root, const std::vector<int>& bodies) {
     const mjModel* m = model;
-    const int root = mj_name2id(m, mjOBJ_BODY, "base_link");
-    if (root < 0) return;
-    in_arm[static_cast<std::size_t>(root)] = true;
+    Articulation& a = articulations.emplace_back();
+    a.root = root;
     std::vector<int> index_of(static_cast<std::size_t>(m->nbody), -1);
-    for (int b = root + 1; b < m->nbody; ++b) {  // bodies come in depth-first order
-      if (!in_arm[static_cast<std::size_t>(m->body_parentid[b])]) continue;
-      in_arm[static_cast<std::size_t>(b)] = true;
-      const int j = m->body_jntadr[b];
-      if (m->body_jntnum[b] != 1 || (m->jnt_type[j] != mjJNT_HINGE && m->jnt_type[j] != mjJNT_SLIDE)) {
+    for (const int b : bodies) {
+      if (!on_one_hinge_or_slide(b)) {
         const char* name = mj_id2name(m, mjOBJ_BODY, b);
-        throw InputError(std::string("Bullet: arm body '") + (name ? name : "?") +
+        throw InputError(std::string("Bullet: articulated body '") + (name ? name : "?") +
                          "' must have exactly one hinge or slide joint");
       }
-      index_of[static_cast<std::size_t>(b)] = static_cast<int>(links.size());
+      articulated[static_cast<std::size_t>(b)] = true;
+      index_of[static_cast<std::size_t>(b)] = static_cast<int>(a.links.size());
       Link link;
       link.body = b;
-      link.joint = j;
-      for (int a = 0; a < m->nu; ++a) {
-        if (m->actuator_trntype[a] == mjTRN_JOINT && m->actuator_trnid[2 * a] == j) link.actuator = a;
+      link.joint = m->body_jntadr[b];
+      for (int u = 0; u < m->nu; ++u) {
+        if (m->actuator_trntype[u] == mjTRN_JOINT && m->actuator_trnid[2 * u] == link.joint) link.actuator = u;
       }
-      links.push_back(link);
+      if (link.actuator < 0) link.damping = static_cast<btScalar>(m->dof_damping[m->jnt_dofadr[link.joint]]);
+      a.links.push_back(link);
     }
-    arm = std::make_unique<btMultiBody>(static_cast<int>(links.size()), 0, btVector3(0, 0, 0), true, false);
-    arm->setBaseWorldTransform(frame(m->body_pos + 3 * root, m->body_quat + 4 * root));
-    arm->setHasSelfCollision(false);
-    for (std::size_t i = 0; i < links.size(); ++i) {
-      const int b = links[i].body, j = links[i].joint, p = m->body_parentid[b];
+    a.body = std::make_unique<btMultiBody>(static_cast<int>(a.links.size()), 0, btVector3(0, 0, 0), true, false);
+    a.body->setBaseWorldTransform(root == 0 ? btTransform::getIdentity()
+                                            : frame(m->body_pos + 3 * root, m->body_quat + 4 * root));
+    a.body->setHasSelfCollision(false);
+    for (std::size_t i = 0; i < a.links.size(); ++i) {
+      const int b = a.links[i].body, j = a.links[i].joint, p = m->body_parentid[b];
       const btTransform parent_frame = link_frame(p, root), own_frame = link_frame(b, root);
       const btTransform in_parent = frame(m->body_pos + 3 * b, m->body_quat + 4 * b);
       const btTransform this_in_parent_frame = parent_frame.inverse() * in_parent * own_frame;
@@ -201,65 +271,105 @@ struct BulletPhysics::Impl {
       const btVector3 axis = own_frame.getBasis().transpose() * vec(m->jnt_axis + 3 * j);
       const btVector3 parent_com_to_pivot = parent_frame.inverse() * (in_parent * pivot);
       const btVector3 pivot_to_com = own_frame.getBasis().transpose() * (own_frame.getOrigin() - pivot);
-      // MuJoCo's armature is rotor inertia about the joint: added along the axis
+      // MuJoCo's armature is rotor inertia (or mass) along the joint
       const btScalar armature = static_cast<btScalar>(m->dof_armature[m->jnt_dofadr[j]]);
-      const btVector3 inertia = vec(m->body_inertia + 3 * b) + armature * axis * axis;
       const int parent = p == root ? -1 : index_of[static_cast<std::size_t>(p)];
-      const auto mass = static_cast<btScalar>(m->body_mass[b]);
+      auto mass = static_cast<btScalar>(m->body_mass[b]);
+      btVector3 inertia = vec(m->body_inertia + 3 * b);
       const btQuaternion parent_to_this = this_in_parent_frame.getRotation().inverse();
       if (m->jnt_type[j] == mjJNT_HINGE) {
-        arm->setupRevolute(static_cast<int>(i), mass, inertia, parent, parent_to_this, axis, parent_com_to_pivot,
-                           pivot_to_com, true);
+        inertia += armature * axis * axis;
+        a.body->setupRevolute(static_cast<int>(i), mass, inertia, parent, parent_to_this, axis, parent_com_to_pivot,
+                              pivot_to_com, true);
       } else {
-        arm->setupPrismatic(static_cast<int>(i), mass, inertia, parent, parent_to_this, axis, parent_com_to_pivot,
-                            pivot_to_com, true);
+        mass += armature;
+        a.body->setupPrismatic(static_cast<int>(i), mass, inertia, parent, parent_to_this, axis, parent_com_to_pivot,
+                               pivot_to_com, true);
       }
-      arm->getLink(static_cast<int>(i)).m_jointDamping = static_cast<btScalar>(m->dof_damping[m->jnt_dofadr[j]]);
     }
-    arm->finalizeMultiDof();
-    world.addMultiBody(arm.get());
-    btScalar friction = 0;
-    auto base = compound_of(root, link_frame(root, root), friction);
-    add_collider(-1, std::move(base), friction);
+    a.body->finalizeMultiDof();
+    world.addMultiBody(a.body.get());
+    if (root != 0) add_collider(a, -1, compound_of(root, link_frame(root, root)), root);
     const auto dt = static_cast<btScalar>(m->opt.timestep);
-    for (std::size_t i = 0; i < links.size(); ++i) {
-      Link& link = links[i];
-      add_collider(static_cast<int>(i), compound_of(link.body, link_frame(link.body, root), friction), friction);
+    for (std::size_t i = 0; i < a.links.size(); ++i) {
+      Link& link = a.links[i];
+      const int index = static_cast<int>(i);
+      add_collider(a, index, compound_of(link.body, link_frame(link.body, root)), link.body);
       if (m->jnt_limited[link.joint]) {
         constraints.push_back(std::make_unique<btMultiBodyJointLimitConstraint>(
-            arm.get(), static_cast<int>(i), static_cast<btScalar>(m->jnt_range[2 * link.joint]),
+            a.body.get(), index, static_cast<btScalar>(m->jnt_range[2 * link.joint]),
             static_cast<btScalar>(m->jnt_range[2 * link.joint + 1])));
         world.addMultiBodyConstraint(constraints.back().get());
       }
       if (link.actuator >= 0) {
         const auto force = static_cast<btScalar>(m->actuator_forcerange[2 * link.actuator + 1]);
-        auto motor = std::make_unique<btMultiBodyJointMotor>(arm.get(), static_cast<int>(i), 0, 0, force * dt);
-        link.motor = motor.get();
+        auto motor = std::make_unique<btMultiBodyJointMotor>(a.body.get(), index, 0, 0, force * dt);
+        link.servo = motor.get();
         world.addMultiBodyConstraint(motor.get());
         constraints.push_back(std::move(motor));
+      } else if (const mjtNum loss = m->dof_frictionloss[m->jnt_dofadr[link.joint]]; loss > 0) {
+        // dry friction: a motor holding the joint still with at most the friction loss
+        auto friction_motor = std::make_unique<btMultiBodyJointMotor>(a.body.get(), index, 0,
+                                                                      static_cast<btScalar>(loss) * dt);
+        world.addMultiBodyConstraint(friction_motor.get());
+        constraints.push_back(std::move(friction_motor));
       }
     }
   }
 
-  void pull_arm(const mjData* d) {
-    if (!arm) return;
-    for (std::size_t i = 0; i < links.size(); ++i) {
-      const int j = links[i].joint;
-      arm->setJointPos(static_cast<int>(i), static_cast<btScalar>(d->qpos[model->jnt_qposadr[j]]));
-      arm->setJointVel(static_cast<int>(i), static_cast<btScalar>(d->qvel[model->jnt_dofadr[j]]));
+  // The scene's <contact><exclude> pairs (the fingers, the drawer in its cabinet) collide in
+  // Bullet neither: a filter on the broadphase's pairs (btRigidBody's own ignore list is not
+  // consulted against a multibody link), by the MuJoCo body each collision object carries as its
+  // user index. Installed before any object is added, since the broadphase pairs them at once.
+  struct ExcludedPairs final : btOverlapFilterCallback {
+    std::set<std::pair<int, int>> bodies;
+    bool needBroadphaseCollision(btBroadphaseProxy* a, btBroadphaseProxy* b) const override {
+      const bool by_filter = (a->m_collisionFilterGroup & b->m_collisionFilterMask) != 0 &&
+                             (b->m_collisionFilterGroup & a->m_collisionFilterMask) != 0;
+      if (!by_filter) return false;
+      const int body_a = static_cast<const btCollisionObject*>(a->m_clientObject)->getUserIndex();
+      const int body_b = static_cast<const btCollisionObject*>(b->m_clientObject)->getUserIndex();
+      return bodies.count({body_a, body_b}) == 0;
     }
-    btAlignedObjectArray<btQuaternion> rotations;
-    btAlignedObjectArray<btVector3> origins;
-    arm->forwardKinematics(rotations, origins);
-    arm->updateCollisionObjectWorldTransforms(rotations, origins);
+  } excluded;
+
+  void exclude_contacts() {
+    for (int e = 0; e < model->nexclude; ++e) {
+      const int signature = model->exclude_signature[e];
+      const int a = (signature >> 16) - 1, b = (signature & 0xFFFF) - 1;  // MuJoCo stores body ids + 1
+      excluded.bodies.insert({a, b});
+      excluded.bodies.insert({b, a});
+    }
+    world.getPairCache()->setOverlapFilterCallback(&excluded);
   }
 
-  // each servo towards its actuator's control: a stiff, force-limited velocity constraint
-  void drive_arm(const mjData* d) {
-    for (Link& link : links) {
-      if (!link.motor) continue;
-      link.motor->setPositionTarget(static_cast<btScalar>(d->ctrl[link.actuator]), kServoPositionGain);
-      link.motor->setVelocityTarget(0, kServoVelocityGain);
+  void pull_articulations(const mjData* d) {
+    for (Articulation& a : articulations) {
+      for (std::size_t i = 0; i < a.links.size(); ++i) {
+        const int j = a.links[i].joint;
+        a.body->setJointPos(static_cast<int>(i), static_cast<btScalar>(d->qpos[model->jnt_qposadr[j]]));
+        a.body->setJointVel(static_cast<int>(i), static_cast<btScalar>(d->qvel[model->jnt_dofadr[j]]));
+      }
+      btAlignedObjectArray<btQuaternion> rotations;
+      btAlignedObjectArray<btVector3> origins;
+      a.body->forwardKinematics(rotations, origins);
+      a.body->updateCollisionObjectWorldTransforms(rotations, origins);
+    }
+  }
+
+  // each servo towards its actuator's control (a stiff, force-limited velocity constraint); the
+  // unactuated joints' viscous damping as a joint force
+  void drive_articulations(const mjData* d) {
+    for (Articulation& a : articulations) {
+      for (std::size_t i = 0; i < a.links.size(); ++i) {
+        Link& link = a.links[i];
+        if (link.servo) {
+          link.servo->setPositionTarget(static_cast<btScalar>(d->ctrl[link.actuator]), kServoPositionGain);
+          link.servo->setVelocityTarget(0, kServoVelocityGain);
+        } else if (link.damping > 0) {
+          a.body->addJointTorque(static_cast<int>(i), -link.damping * a.body->getJointVel(static_cast<int>(i)));
+        }
+      }
     }
   }
 
@@ -304,8 +414,10 @@ struct BulletPhysics::Impl {
       body->setCollisionFlags(body->getCollisionFlags() | btCollisionObject::CF_KINEMATIC_OBJECT);
     }
     body->setActivationState(DISABLE_DEACTIVATION);  // MuJoCo never puts a body to sleep either
+    body->setUserIndex(b);
     world.addRigidBody(body.get());
     body_of[static_cast<std::size_t>(b)] = body.get();
+    collision_of[static_cast<std::size_t>(b)] = body.get();
     shapes.push_back(std::move(compound));
     rigid.push_back(std::move(body));
   }
@@ -316,6 +428,7 @@ struct BulletPhysics::Impl {
     info.m_friction = static_cast<btScalar>(model->geom_friction[3 * g]);
     auto body = std::make_unique<btRigidBody>(info);
     body->setWorldTransform(frame(model->geom_pos + 3 * g, model->geom_quat + 4 * g));
+    body->setUserIndex(model->geom_bodyid[g]);
     world.addRigidBody(body.get());
     shapes.push_back(std::move(shape));
     rigid.push_back(std::move(body));
@@ -336,7 +449,7 @@ BulletPhysics::~BulletPhysics() = default;
 void BulletPhysics::pull(const mjData* d) {
   const mjModel* m = impl_->model;
   impl_->follow_kinematic(d);
-  impl_->pull_arm(d);
+  impl_->pull_articulations(d);
   for (int b = 0; b < m->nbody; ++b) {
     btRigidBody* body = impl_->body_of[static_cast<std::size_t>(b)];
     if (!body || !impl_->free[static_cast<std::size_t>(b)]) continue;
@@ -351,7 +464,7 @@ void BulletPhysics::pull(const mjData* d) {
 
 void BulletPhysics::step(const mjData* d) {
   impl_->follow_kinematic(d);
-  impl_->drive_arm(d);
+  impl_->drive_articulations(d);
   const auto dt = static_cast<btScalar>(impl_->model->opt.timestep);
   impl_->world.stepSimulation(dt, 1, dt);
 }
@@ -378,20 +491,39 @@ void BulletPhysics::push(mjData* d) const {
     qvel[0] = v.x(), qvel[1] = v.y(), qvel[2] = v.z();
     qvel[3] = w_local.x(), qvel[4] = w_local.y(), qvel[5] = w_local.z();
   }
-  for (std::size_t i = 0; i < impl_->links.size(); ++i) {
-    const int j = impl_->links[i].joint;
-    d->qpos[m->jnt_qposadr[j]] = impl_->arm->getJointPos(static_cast<int>(i));
-    d->qvel[m->jnt_dofadr[j]] = impl_->arm->getJointVel(static_cast<int>(i));
+  for (const Impl::Articulation& a : impl_->articulations) {
+    for (std::size_t i = 0; i < a.links.size(); ++i) {
+      const int j = a.links[i].joint;
+      d->qpos[m->jnt_qposadr[j]] = a.body->getJointPos(static_cast<int>(i));
+      d->qvel[m->jnt_dofadr[j]] = a.body->getJointVel(static_cast<int>(i));
+    }
   }
   mj_kinematics(m, d);
   mj_comPos(m, d);
 }
 
-int BulletPhysics::arm_links() const { return static_cast<int>(impl_->links.size()); }
+int BulletPhysics::arm_links() const { return impl_->arm ? static_cast<int>(impl_->arm->links.size()) : 0; }
+
+int BulletPhysics::articulations() const { return static_cast<int>(impl_->articulations.size()); }
 
 std::array<double, 3> BulletPhysics::link_position(int link) const {
-  const btVector3 p = impl_->arm->localPosToWorld(link, btVector3(0, 0, 0));
+  const btVector3 p = impl_->arm->body->localPosToWorld(link, btVector3(0, 0, 0));
   return {p.x(), p.y(), p.z()};
+}
+
+int BulletPhysics::contacts(int body_a, int body_b) const {
+  const btCollisionObject* a = impl_->collision_of.at(static_cast<std::size_t>(body_a));
+  const btCollisionObject* b = impl_->collision_of.at(static_cast<std::size_t>(body_b));
+  int n = 0;
+  btDispatcher* dispatcher = impl_->world.getDispatcher();
+  for (int i = 0; i < dispatcher->getNumManifolds(); ++i) {
+    const btPersistentManifold* manifold = dispatcher->getManifoldByIndexInternal(i);
+    const bool between = (manifold->getBody0() == a && manifold->getBody1() == b) ||
+                         (manifold->getBody0() == b && manifold->getBody1() == a);
+    if (!between) continue;
+    for (int c = 0; c < manifold->getNumContacts(); ++c) n += manifold->getContactPoint(c).getDistance() <= 0 ? 1 : 0;
+  }
+  return n;
 }
 
 int BulletPhysics::dynamic_bodies() const {

@@ -329,6 +329,7 @@ void write_summary_attributes(const FileContext& ctx, hid_t demo, const EpisodeS
   write_attribute(ctx, demo, "frame_width", static_cast<std::int64_t>(s.frame_width));
   write_attribute(ctx, demo, "frame_height", static_cast<std::int64_t>(s.frame_height));
   write_attribute(ctx, demo, "control_hz", s.control_hz);
+  write_text_attribute(ctx, demo, "physics", s.physics);
   write_text_attribute(ctx, demo, "start", nlohmann::json(s.start).dump());
 }
 
@@ -614,6 +615,12 @@ EpisodeSummary read_summary(const FileContext& ctx, hid_t demo) {
   s.frame_width = read_int_attribute(ctx, demo, "frame_width", 0, kMaxInt);
   s.frame_height = read_int_attribute(ctx, demo, "frame_height", 0, kMaxInt);
   s.control_hz = read_attribute<double>(ctx, demo, "control_hz");
+  if (H5Aexists(demo, "physics") > 0) {
+    s.physics = read_text_attribute(ctx, demo, "physics");
+    if (s.physics != "mujoco" && s.physics != "bullet") {
+      ctx.fail("attribute 'physics' = '" + s.physics + "' is neither mujoco nor bullet");
+    }
+  }
   // files written before episodes recorded their start have no such attribute
   if (H5Aexists(demo, "start") > 0) s.start = parse_start(ctx, read_text_attribute(ctx, demo, "start"));
   return s;
@@ -891,6 +898,7 @@ void validate_episode_record(const EpisodeRecord& record) {
   if (!(s.control_hz > 0 && std::isfinite(s.control_hz))) {
     fail("control_hz = " + std::to_string(s.control_hz) + " is not positive");
   }
+  if (s.physics != "mujoco" && s.physics != "bullet") fail("physics '" + s.physics + "' is neither mujoco nor bullet");
 
   std::vector<std::string> cameras;
   for (const auto& [camera, frames] : record.frames) cameras.push_back(camera);

@@ -20,6 +20,8 @@ constexpr std::array<const char*, 6> kArmJoints = {"waist",       "shoulder",   
 constexpr std::array<const char*, 7> kActionNames = {"dx",     "dy",   "dz",     "droll",
                                                      "dpitch", "dyaw", "gripper"};
 constexpr double kStateVersion = 1.0;
+// Bullet's collision margin (sim/src/bullet_physics.cc): how far apart it may rest two bodies
+constexpr double kBulletRestingGapM = 0.001;
 
 using Vector6d = Eigen::Matrix<double, 6, 1>;
 using Matrix6d = Eigen::Matrix<double, 6, 6>;
@@ -177,11 +179,17 @@ World::World(Scene scene, WorldOptions options)
   }
   if (options_.physics == Physics::kBullet) {
     for (const auto& object : scene_.objects) {
-      if (object.kind == ObjectKind::kDrawer || object.kind == ObjectKind::kCloth) {
-        throw InputError(context + ": --physics bullet does not simulate " +
-                         (object.kind == ObjectKind::kDrawer ? "drawers" : "cloth") + " yet ('" +
-                         object.name + "'); scenes of rigid objects only");
+      if (object.kind == ObjectKind::kCloth) {
+        throw InputError(context + ": --physics bullet does not simulate cloth yet ('" + object.name +
+                         "'); scenes of rigid objects and drawers only");
       }
+    }
+    // Bullet rests bodies up to its collision margin apart, where MuJoCo would see no contact:
+    // MuJoCo reports contacts within that distance (for the predicates), and a gap as wide keeps
+    // them out of its own solver, so the settling that MuJoCo still does is unchanged.
+    for (int g = 0; g < model_->ngeom; ++g) {
+      model_->geom_margin[g] += kBulletRestingGapM;
+      model_->geom_gap[g] += kBulletRestingGapM;
     }
   }
   reset(0);

@@ -158,13 +158,88 @@ TEST(BulletWorldTest, AReplayFromTheStartStateIsBitExact) {
 
 TEST(BulletWorldTest, ScenesItCannotSimulateYetAreRefusedNamingWhat) {
   try {
-    World world(load_scene("drawer"), bullet_options());
-    FAIL() << "a drawer scene was accepted";
+    World world(load_scene("task_generalization"), bullet_options());
+    FAIL() << "a cloth scene was accepted";
   } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("does not simulate drawers yet ('drawer')"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("does not simulate cloth yet ('cloth')"), std::string::npos) << e.what();
   }
   EXPECT_THROW(parse_physics("physx"), InputError);
   EXPECT_EQ(parse_physics("bullet"), Physics::kBullet);
+}
+
+double drawer_opening(const World& world) {
+  const mjModel* m = world.model();
+  return world.data()->qpos[m->jnt_qposadr[mj_name2id(m, mjOBJ_JOINT, "drawer_slide")]];
+}
+
+// the drawer's slide set moving at `speed` (m/s, outwards), then left to itself for `seconds`:
+// where each engine brings it to rest
+double coast_drawer(World& world, double speed, double seconds, BulletPhysics* bullet) {
+  const mjModel* m = world.model();
+  mjData* d = const_cast<mjData*>(world.data());
+  const int joint = mj_name2id(m, mjOBJ_JOINT, "drawer_slide");
+  d->qpos[m->jnt_qposadr[joint]] = 0.02;
+  d->qvel[m->jnt_dofadr[joint]] = speed;
+  mj_forward(m, d);
+  if (bullet) {
+    bullet->pull(d);
+    run_bullet(*bullet, world, seconds);
+  } else {
+    for (int i = 0; i < static_cast<int>(seconds / m->opt.timestep); ++i) mj_step(m, d);
+  }
+  return drawer_opening(world);
+}
+
+TEST(BulletPhysicsTest, TheDrawerSlidesOnItsPrismaticJointAsUnderMuJoCo) {
+  World world(load_scene("drawer"));
+  {
+    BulletPhysics bullet(world.model());
+    EXPECT_EQ(bullet.articulations(), 2) << "the arm and the drawer";
+    EXPECT_EQ(bullet.kinematic_bodies(), 2) << "the world body and the cabinet";
+  }
+  // a push: damping (15 N s/m) and friction loss (0.5 N) stop it within millimetres, alike
+  for (const double speed : {0.2, 0.5}) {
+    world.reset(3);
+    const double mujoco = coast_drawer(world, speed, 0.5, nullptr);
+    world.reset(3);
+    BulletPhysics bullet(world.model());
+    const double in_bullet = coast_drawer(world, speed, 0.5, &bullet);
+    EXPECT_GT(in_bullet, 0.02 + 0.001) << "it moved at " << speed << " m/s";
+    EXPECT_NEAR(in_bullet, mujoco, 0.0015) << "pushed at " << speed << " m/s";
+  }
+  // the scene excludes the cabinet's contacts with the drawer sliding in it: Bullet too
+  world.reset(3);
+  {
+    BulletPhysics bullet(world.model());
+    bullet.pull(world.data());
+    const int cabinet = mj_name2id(world.model(), mjOBJ_BODY, "cabinet");
+    const int drawer = mj_name2id(world.model(), mjOBJ_BODY, "drawer");
+    const int table = 0;
+    int touching = 0;
+    for (int i = 0; i < 50; ++i) {
+      run_bullet(bullet, world, 0.002);
+      touching += bullet.contacts(cabinet, drawer);
+    }
+    EXPECT_EQ(touching, 0) << "contacts of the cabinet with the drawer in it";
+    const int mushroom = mj_name2id(world.model(), mjOBJ_BODY, "mushroom");
+    EXPECT_GT(bullet.contacts(mushroom, table), 0) << "while the mushroom rests on the table";
+  }
+  // a shove far past its travel: the joint's range (0 to 0.10 m) stops it in both
+  world.reset(3);
+  BulletPhysics bullet(world.model());
+  EXPECT_LT(coast_drawer(world, 20.0, 0.5, &bullet), 0.101);
+  world.reset(3);
+  EXPECT_LT(coast_drawer(world, 20.0, 0.5, nullptr), 0.101);
+}
+
+TEST(BulletWorldTest, TheScriptedExpertOpensAndClosesTheDrawerUnderBullet) {
+  World world(load_scene("drawer"), bullet_options());
+  for (const std::string id : {"open_drawer", "close_drawer"}) {
+    const Task task = find_task(world.scene(), id);
+    const EpisodeResult e = run_expert_episode(world, task, 5, /*record=*/false);
+    EXPECT_TRUE(e.progress.success) << id << " after " << e.steps << " steps; the drawer is open "
+                                    << drawer_opening(world) << " m";
+  }
 }
 
 }  // namespace

@@ -799,6 +799,39 @@ TEST_F(EpisodeFileTest, AMalformedStartInAFileIsRejectedNamingTheFileAndTheAttri
   }
 }
 
+TEST_F(EpisodeFileTest, ThePhysicsEngineIsWrittenAsAnAttributeAndReadBack) {
+  for (const std::string physics : {"mujoco", "bullet"}) {
+    EpisodeRecord r = make_record("engine", 2);
+    r.summary.physics = physics;
+    const fs::path path = dir_ / "engine.h5";
+    write_episode_file(r, path);
+    EXPECT_EQ(read_episode_summary(path).physics, physics);
+    EXPECT_EQ(read_episode_file(path).summary.physics, physics);
+    const hid_t file = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+    ASSERT_GE(file, 0);
+    EXPECT_EQ(text_attribute(file, "/data/demo_0", "physics"), physics);
+    H5Fclose(file);
+  }
+  EpisodeRecord unknown = make_record("physx", 2);
+  unknown.summary.physics = "physx";
+  EXPECT_THROW(write_episode_file(unknown, dir_ / "physx.h5"), InputError);
+  EXPECT_FALSE(fs::exists(dir_ / "physx.h5"));
+}
+
+TEST_F(EpisodeFileTest, AFileRecordedBeforeThePhysicsWasStoredReadsBackAsMuJoCo) {
+  const fs::path path = dir_ / "older.h5";
+  EpisodeRecord r = make_record("older", 2);
+  r.summary.physics = "bullet";
+  write_episode_file(r, path);
+  edit_hdf5(path, [](hid_t file) {
+    EXPECT_GE(H5Adelete_by_name(file, "data/demo_0", "physics", H5P_DEFAULT), 0);
+  });
+  EXPECT_EQ(read_episode_summary(path).physics, "mujoco");
+  set_demo_text_attribute(path, "physics", "havok");
+  EXPECT_EQ(input_error_of([&] { read_episode_summary(path); }),
+            "episode file '" + path.string() + "': attribute 'physics' = 'havok' is neither mujoco nor bullet");
+}
+
 TEST(EpisodeId, NamesTheUtcMillisecondSceneTaskAndSeed) {
   // 2026-12-13T06:15:00.123Z
   const system_clock::time_point t =

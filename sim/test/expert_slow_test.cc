@@ -3,7 +3,10 @@
 // judged by the settled predicates of version 2 (released, at rest, supported). The expert and
 // the physics are deterministic, so these are fixed seeds a regression shows on, not a sample
 // that may flake; the counts keep CI's sweep of the cloth scenes (up to 2 s an episode) short.
+// Under Bullet, every single-step task of the scenes it simulates (rigid objects, drawers) is
+// held to the same bar on the same seeds.
 
+#include <algorithm>
 #include <cstdio>
 
 #include <gtest/gtest.h>
@@ -27,14 +30,26 @@ std::vector<TaskCase> every_task() {
   return cases;
 }
 
-class ExpertSuccess : public ::testing::TestWithParam<TaskCase> {};
+// the single-step tasks of the scenes without cloth
+std::vector<TaskCase> bullet_tasks() {
+  std::vector<TaskCase> cases;
+  for (const TaskCase& c : every_task()) {
+    const Scene scene = load_scene(c.scene);
+    const bool cloth = std::any_of(scene.objects.begin(), scene.objects.end(),
+                                   [](const SceneObject& o) { return o.kind == ObjectKind::kCloth; });
+    if (!cloth && !find_task(scene, c.task).compositional) cases.push_back(c);
+  }
+  return cases;
+}
 
-TEST_P(ExpertSuccess, MeetsTheSuccessBar) {
-  const Scene scene = load_scene(GetParam().scene);
-  const Task task = find_task(scene, GetParam().task);
+void expect_success_bar(const TaskCase& c, Physics physics) {
+  const Scene scene = load_scene(c.scene);
+  const Task task = find_task(scene, c.task);
   const int seeds = task.compositional ? 12 : 30;
   const double bar = task.compositional ? 0.80 : 0.90;
-  World world(scene);
+  WorldOptions options;
+  options.physics = physics;
+  World world(scene, options);
   int successes = 0;
   double partial = 0.0;
   std::string failed;
@@ -50,14 +65,21 @@ TEST_P(ExpertSuccess, MeetsTheSuccessBar) {
     }
   }
   const double rate = static_cast<double>(successes) / seeds;
-  std::printf("| %-24s | %-30s | %-26s | %3d/%-3d | %5.1f%% | partial %.2f |%s",
-              scene.name.c_str(), task.id.c_str(), task.set.c_str(), successes, seeds, 100 * rate,
-              partial / seeds, failed.empty() ? "" : " failed seeds:");
+  std::printf("| %-6s | %-24s | %-30s | %-26s | %3d/%-3d | %5.1f%% | partial %.2f |%s",
+              to_string(physics).c_str(), scene.name.c_str(), task.id.c_str(), task.set.c_str(), successes,
+              seeds, 100 * rate, partial / seeds, failed.empty() ? "" : " failed seeds:");
   std::printf("%s\n", failed.c_str());
   EXPECT_GE(rate, bar) << task.id << ": " << successes << "/" << seeds << "; failed seeds:" << failed;
 }
 
+class ExpertSuccess : public ::testing::TestWithParam<TaskCase> {};
+TEST_P(ExpertSuccess, MeetsTheSuccessBar) { expect_success_bar(GetParam(), Physics::kMuJoCo); }
 INSTANTIATE_TEST_SUITE_P(EveryTask, ExpertSuccess, ::testing::ValuesIn(every_task()),
+                         test::task_case_name);
+
+class BulletExpertSuccess : public ::testing::TestWithParam<TaskCase> {};
+TEST_P(BulletExpertSuccess, MeetsTheSuccessBarOfMuJoCo) { expect_success_bar(GetParam(), Physics::kBullet); }
+INSTANTIATE_TEST_SUITE_P(EverySingleStepTaskWithoutCloth, BulletExpertSuccess, ::testing::ValuesIn(bullet_tasks()),
                          test::task_case_name);
 
 }  // namespace

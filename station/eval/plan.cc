@@ -4,10 +4,13 @@
 #include <cctype>
 #include <fstream>
 #include <map>
+#include <set>
 #include <stdexcept>
 
 #include "policy/config.h"
+#include "sim/error.h"
 #include "sim/image.h"
+#include "sim/scene.h"
 
 namespace tra::station::eval {
 
@@ -132,6 +135,19 @@ EvalPlan make_plan(const EvalRequest& request) {
   }
   if (!request.mode.empty() && request.mode != "state" && request.mode != "pixels") {
     throw std::invalid_argument("--mode: expected state or pixels, got '" + request.mode + "'");
+  }
+  if (request.physics != sim::Physics::kMuJoCo) {  // a scene the engine cannot simulate fails here, not in a worker
+    std::set<std::string> scenes;
+    for (const auto& t : plan.tasks) scenes.insert(t.scene);
+    sim::WorldOptions options;
+    options.physics = request.physics;
+    for (const std::string& scene : scenes) {
+      try {
+        sim::World world(sim::load_scene(scene), options);
+      } catch (const sim::InputError& e) {
+        throw std::invalid_argument(std::string("--physics: ") + e.what());
+      }
+    }
   }
   for (const fs::path& checkpoint : request.checkpoints) {
     EvalArm arm{checkpoint, policy::read_checkpoint_info(checkpoint), "", std::nullopt};
@@ -266,7 +282,8 @@ nlohmann::json request_json(const EvalRequest& request) {
                                                       : fs::absolute(request.goal_images).string()},
           {"mode", request.mode},
           {"shard", request.shard},
-          {"shards", request.shards}};
+          {"shards", request.shards},
+          {"physics", sim::to_string(request.physics)}};
 }
 
 EvalRequest request_from_json(const nlohmann::json& j) {
@@ -286,6 +303,9 @@ EvalRequest request_from_json(const nlohmann::json& j) {
     r.goal_images = j.value("goal_images", std::string());  // absent in runs from before it
     r.shard = j.value("shard", 0);
     r.shards = j.value("shards", 1);
+    r.physics = sim::parse_physics(j.value("physics", std::string("mujoco")));  // absent before it
+  } catch (const sim::InputError& e) {
+    throw std::invalid_argument(std::string("the run's request: ") + e.what());
   } catch (const nlohmann::json::exception& e) {
     throw std::invalid_argument(std::string("the run's request: ") + e.what());
   }

@@ -12,6 +12,7 @@
 #include "eval/suite.h"
 #include "policy/checkpoint.h"
 #include "remote_policy.h"
+#include "sim/world.h"
 
 namespace tra::station::eval {
 
@@ -50,6 +51,8 @@ struct EvalRequest {
   /// shards' rows merge into its table; 0 of 1 is the whole plan.
   int shard = 0;
   int shards = 1;
+  /// The engine every episode (and every expert goal) is simulated with.
+  sim::Physics physics = sim::Physics::kMuJoCo;
 };
 
 /// Whether the request's shard runs `group` of its plan.

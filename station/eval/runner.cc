@@ -47,8 +47,8 @@ struct SceneWorlds {
   std::unique_ptr<sim::Renderer> renderer, goal_renderer;
   std::unique_ptr<ReviewVideoCapture> review;
 
-  explicit SceneWorlds(const std::string& name)
-      : world(sim::load_scene(name)), goal_world(sim::load_scene(name)) {
+  SceneWorlds(const std::string& name, const sim::WorldOptions& options)
+      : world(sim::load_scene(name), options), goal_world(sim::load_scene(name), options) {
     tasks = sim::load_tasks(world.scene());
   }
   const sim::Task& task(const std::string& id) const {
@@ -171,7 +171,9 @@ void run_worker(const EvalPlan& plan, const RunFolder& folder, int worker, int w
     }
     auto& worlds = scenes[e.task.scene];
     if (!worlds) {
-      worlds = std::make_unique<SceneWorlds>(e.task.scene);
+      sim::WorldOptions world_options;
+      world_options.physics = plan.request.physics;
+      worlds = std::make_unique<SceneWorlds>(e.task.scene, world_options);
       if (frames) {
         worlds->renderer = std::make_unique<sim::Renderer>(worlds->world.model(), options.renderer);
         worlds->goal_renderer =

@@ -327,6 +327,27 @@ TEST_F(EvalTest, AGoalEpisodeRecordsItsGoalImageAndBothCameras) {
   EXPECT_TRUE(r.begin()->second.goal_met) << "the expert closes the drawer from seed 1000";
 }
 
+TEST_F(EvalTest, UnderBulletEveryEpisodeAndItsGoalAreSimulatedByBulletAndReplayAsRecorded) {
+  const auto [status, output] = eval(
+      "bullet", "--suite drawer:close_drawer --seeds 1000-1000 --conditioning goal --workers 1 --video none "
+                "--physics bullet --policy " + checkpoint("tiny-tra.pt"));
+  ASSERT_EQ(status, 0) << output;
+  EXPECT_NE(output.find("- physics: bullet"), std::string::npos) << "the table says so: " << output;
+  const auto r = rows("bullet");
+  ASSERT_EQ(r.size(), 1u);
+  const fs::path file = *dir_ / "bullet" / "episodes" / (r.begin()->second.episode_id + ".h5");
+  EXPECT_EQ(sim::read_episode_summary(file).physics, "bullet");
+  EXPECT_TRUE(r.begin()->second.goal_met) << "the Bullet expert closes the drawer from seed 1000";
+  const auto [replay_status, replay_output] =
+      run_command(std::string(STATION_BINARY) + " replay " + file.string());
+  EXPECT_EQ(replay_status, 0) << replay_output;
+  EXPECT_NE(replay_output.find("states match"), std::string::npos) << replay_output;
+  // a resumed run keeps its engine
+  const auto [resumed, resumed_output] = eval("bullet", "--resume --physics mujoco");
+  EXPECT_EQ(resumed, 2) << resumed_output;
+  EXPECT_NE(resumed_output.find("drop --physics"), std::string::npos) << resumed_output;
+}
+
 TEST_F(EvalTest, HqVideoIsRenderedFromTheSubstepsAndTheStoreServesTheRun) {
   const auto [status, output] = eval(
       "hq", "--suite drawer:close_drawer --seeds 1000-1000 --conditioning language --workers 1 "

@@ -126,6 +126,31 @@ TEST_F(IndexTest, AddsListsFiltersAndFindsEpisodesNewestFirst) {
   EXPECT_TRUE(index.list(policies).empty());
 }
 
+TEST_F(IndexTest, ListsByThePhysicsEngineThatSimulatedTheEpisode) {
+  EpisodeIndex index(dir_);
+  sim::EpisodeSummary mujoco = write_episode(dir_, "m", "open_drawer", true, "expert", "2026-12-13T06:00:00.000Z");
+  index.add(mujoco);
+  sim::EpisodeSummary bullet = write_episode(dir_, "b", "open_drawer", true, "expert", "2026-12-13T07:00:00.000Z");
+  bullet.physics = "bullet";  // as the file would say: write it so
+  {
+    sim::EpisodeRecord r = sim::read_episode_file(dir_ / "b.h5");
+    r.summary.physics = "bullet";
+    sim::write_episode_file(r, dir_ / "b.h5");
+  }
+  index.add(bullet);
+  EpisodeFilter by_engine;
+  by_engine.physics = "bullet";
+  EXPECT_EQ(ids_of(index.list(by_engine)), (std::vector<std::string>{"b"}));
+  by_engine.physics = "mujoco";
+  EXPECT_EQ(ids_of(index.list(by_engine)), (std::vector<std::string>{"m"}));
+  EXPECT_EQ(index.find("b")->summary.physics, "bullet");
+  // a rebuild reads it from the files
+  EpisodeIndex rebuilt(dir_);
+  rebuilt.rebuild();
+  EXPECT_EQ(rebuilt.find("b")->summary.physics, "bullet");
+  EXPECT_EQ(rebuilt.find("m")->summary.physics, "mujoco");
+}
+
 TEST_F(IndexTest, HumanScoresGoToTheScoresFileAndSurviveARebuild) {
   EpisodeIndex index(dir_);
   index.add(write_episode(dir_, "ep"));

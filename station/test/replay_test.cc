@@ -9,10 +9,12 @@ namespace tra::station {
 namespace {
 
 // an expert episode of the drawer scene as a record, without frames
-sim::EpisodeRecord drawer_episode() {
+sim::EpisodeRecord drawer_episode(sim::Physics physics = sim::Physics::kMuJoCo) {
   const sim::Scene scene = sim::load_scene("drawer");
   const sim::Task task = sim::find_task(scene, "close_drawer");
-  sim::World world(scene);
+  sim::WorldOptions options;
+  options.physics = physics;
+  sim::World world(scene, options);
   sim::EpisodeResult e = sim::run_expert_episode(world, task, 4);
   sim::EpisodeRecord r;
   r.summary.id = "replayed";
@@ -21,6 +23,7 @@ sim::EpisodeRecord drawer_episode() {
   r.summary.steps = e.steps;
   r.summary.progress = e.progress;
   r.summary.control_hz = world.options().control_hz;
+  r.summary.physics = sim::to_string(physics);
   r.states = std::move(e.states);
   r.actions = std::move(e.actions);
   r.proprio = e.proprio;
@@ -44,6 +47,15 @@ TEST_F(ReplayTest, ARecordedEpisodeReplaysBitForBit) {
   EXPECT_GT(report.steps, 5);
   EXPECT_EQ(report.steps, recorded_->summary.steps);
   EXPECT_EQ(report.states_compared, report.steps + 1);
+}
+
+TEST_F(ReplayTest, AnEpisodeRecordedUnderBulletReplaysBitForBitUnderBulletAndNotUnderMuJoCo) {
+  sim::EpisodeRecord r = drawer_episode(sim::Physics::kBullet);
+  const ReplayReport report = replay_episode(r);
+  EXPECT_TRUE(report.matches()) << "first mismatch at state " << report.first_mismatch.value_or(-1);
+  EXPECT_EQ(report.states_compared, r.summary.steps + 1);
+  r.summary.physics = "mujoco";  // as if the file did not say: the other engine moves otherwise
+  EXPECT_FALSE(replay_episode(r).matches());
 }
 
 TEST_F(ReplayTest, AnEpisodeThatStartsAwayFromAResetReplaysFromItsRecordedStart) {

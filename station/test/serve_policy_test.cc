@@ -435,6 +435,7 @@ TEST_F(ServePolicyTest, LanguageAndGoalConditionedEpisodesAreRecorded) {
   EXPECT_EQ(language_row["instruction"], "  Open the drawer. ");
   EXPECT_EQ(language_row["conditioning"], "language");
   EXPECT_FALSE(language_row["has_goal_image"].get<bool>());
+  EXPECT_EQ(language_row["physics"], "mujoco") << "the engine the station runs";
   const json& goal_row = by_id[goal.recorded["id"]];
   EXPECT_EQ(goal_row["checkpoint"], "tiny-tra");
   EXPECT_EQ(goal_row["task"], "close_drawer");

@@ -142,6 +142,10 @@ TEST_F(ServerTest, BadRequestsGetClearErrorsAndTheServerStaysUp) {
   EXPECT_EQ(label.status, 400);
   EXPECT_NE(label.body.find("human label 'great'"), std::string::npos) << label.body;
   EXPECT_EQ(get("/api/episodes?human=none").status, 200);
+  const HttpResult engine = get("/api/episodes?physics=havok");
+  EXPECT_EQ(engine.status, 400);
+  EXPECT_NE(engine.body.find("query 'physics': expected mujoco or bullet, got 'havok'"), std::string::npos) << engine.body;
+  EXPECT_EQ(get("/api/episodes?physics=bullet").status, 200);
   EXPECT_EQ(get("/api/episodes?limit=-3").status, 400);
   // a decoded '/' must not make the path absolute: /%2Fetc%2Fhostname is not /etc/hostname
   for (const char* escape : {"/%2Fetc%2Fhostname", "/%2e%2e/%2e%2e/etc/hostname", "/a%5C..%5C..%5Cetc"}) {

@@ -4,12 +4,13 @@
 // geoms come from the compiled mjModel, and the state goes back and forth through mjData, so
 // everything that reads mjData (rendering, predicates, recording) is unchanged.
 //
-// This is the rigid part of the Bullet backend (issue 12): every body on a free joint (objects,
-// containers) is a Bullet rigid body with a compound of its collision geoms; every other body
-// (the table, walls, a drawer) is a kinematic body that follows mjData, except the arm: the
-// subtree of `base_link` is a btMultiBody on a fixed base whose joints are driven towards their
-// position actuators' controls (mjData::ctrl) by force-limited joint motors. The drawer's
-// prismatic joint and soft cloth come next.
+// Every body on a free joint (objects, containers) is a Bullet rigid body with a compound of its
+// collision geoms. Bodies on one hinge or slide joint each, hanging from a fixed body, are
+// btMultiBodies on a fixed base: the arm (the subtree of `base_link`), whose joints are driven
+// towards their position actuators' controls (mjData::ctrl) by force-limited joint motors, and
+// each drawer (a prismatic link from the world, with its joint's range, damping and friction
+// loss). Every other body (the table, walls, a cabinet) is a kinematic body that follows mjData.
+// The scene's contact exclusions hold in Bullet too. Cloth is not simulated here.
 
 #include <array>
 #include <memory>
@@ -35,13 +36,18 @@ class BulletPhysics final {
   /// Moves the kinematic bodies to `data`'s current poses, sets the arm's servo targets from its
   /// position actuators' `ctrl`, and advances Bullet by one model time step.
   void step(const mjData* data);
-  /// Writes the free bodies' and the arm joints' positions and velocities into `data`'s qpos and
+  /// Writes the free bodies' and the articulations' joint positions and velocities into `data`'s qpos and
   /// qvel and recomputes its kinematics; the other joints are left as they are.
   void push(mjData* data) const;
 
   /// Bodies simulated by Bullet (on free joints) and bodies that follow mjData.
   int dynamic_bodies() const;
   int kinematic_bodies() const;
+  /// Contact points (touching or penetrating) between two MuJoCo bodies' geoms after the last
+  /// step; 0 for a body without collision geoms.
+  int contacts(int body_a, int body_b) const;
+  /// Fixed-base btMultiBodies: the arm and each drawer.
+  int articulations() const;
   /// The arm's links (one per joint) and where the centre of mass of one is now, world frame.
   int arm_links() const;
   std::array<double, 3> link_position(int link) const;

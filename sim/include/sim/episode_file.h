@@ -65,6 +65,10 @@ struct EpisodeSummary {
   int frame_width = 0, frame_height = 0;
   /// Control steps per second of the world that ran the episode (stored in env_args).
   double control_hz = 5.0;
+  /// The physics engine that simulated it: "mujoco" or "bullet" (sim::to_string(Physics)), so
+  /// that a replay runs the same one. Files recorded before the attribute existed read back as
+  /// "mujoco".
+  std::string physics = "mujoco";
   /// How the episode's start was drawn and its actions executed. Files recorded before the
   /// attribute existed read back as an ordinary start without noise.
   struct Start {

@@ -160,6 +160,8 @@ export interface EpisodeSummary {
   cameras: string[];
   frame_width: number;
   frame_height: number;
+  /** The physics engine that simulated it. */
+  physics: "mujoco" | "bullet";
   /** How the episode started and its actions ran (episode file attribute `start`). */
   start: EpisodeStart;
   human: HumanScore | null;
