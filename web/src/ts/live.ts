@@ -459,6 +459,17 @@ function announce(text: string): void {
 
 // --- scenes, tasks, goals ------------------------------------------------------------------
 
+
+/** "2 checkpoints and 1 remote policy loaded": what the driver choice offers. */
+function policiesLoaded(policies: PolicyInfo[]): string {
+  const remote = policies.filter((p) => p.mode === "remote").length;
+  const local = policies.length - remote;
+  const parts: string[] = [];
+  if (local > 0) parts.push(`${local} checkpoint${local === 1 ? "" : "s"}`);
+  if (remote > 0) parts.push(`${remote} remote polic${remote === 1 ? "y" : "ies"}`);
+  return `${parts.join(" and ")} loaded`;
+}
+
 function formatUptime(seconds: number): string {
   if (seconds < 120) return `${Math.round(seconds)} s`;
   if (seconds < 7200) return `${Math.round(seconds / 60)} min`;
@@ -496,9 +507,7 @@ async function loadPolicies(): Promise<void> {
   }
   const loaded = state.policies.length > 0;
   ui.driverPolicy.disabled = !loaded;
-  ui.policyName.textContent = loaded
-    ? `${state.policies.length} checkpoint${state.policies.length === 1 ? "" : "s"} loaded`
-    : "none loaded";
+  ui.policyName.textContent = loaded ? policiesLoaded(state.policies) : "none loaded";
   if (!loaded && ui.driverPolicy.checked) byId<HTMLInputElement>("driver-teleop").checked = true;
   fillSelect(
     ui.policy,
@@ -555,7 +564,10 @@ async function loadTrainingCurve(): Promise<void> {
   state.trainingOf = policy.id;
   ui.trainingOf.textContent = policy.id;
   if (!policy.metrics_url) {
-    ui.trainingChart.replaceChildren(el("p", { class: "hint" }, `no ${policy.id}.metrics.jsonl beside the checkpoint`));
+    const why = policy.mode === "remote"
+      ? `served at ${policy.url ?? "?"}: its training is not known here`
+      : `no ${policy.id}.metrics.jsonl beside the checkpoint`;
+    ui.trainingChart.replaceChildren(el("p", { class: "hint" }, why));
     return;
   }
   let lines: MetricsLine[];
