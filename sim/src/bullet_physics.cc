@@ -93,12 +93,29 @@ btScalar larger_spinning_friction(const btCollisionObject* a, const btCollisionO
 
 bool collides(const mjModel* m, int g) { return m->geom_contype[g] != 0 || m->geom_conaffinity[g] != 0; }
 
+// The scene's <contact><exclude> pairs (the fingers, the drawer in its cabinet) collide in Bullet
+// neither: a filter on the broadphase's pairs (btRigidBody's own ignore list is not consulted
+// against a multibody link), by the MuJoCo body each collision object carries as its user index.
+// Installed before any object is added, since the broadphase pairs them at once.
+struct ExcludedPairs final : btOverlapFilterCallback {
+  std::set<std::pair<int, int>> bodies;
+  bool needBroadphaseCollision(btBroadphaseProxy* a, btBroadphaseProxy* b) const override {
+    const bool by_filter = (a->m_collisionFilterGroup & b->m_collisionFilterMask) != 0 &&
+                           (b->m_collisionFilterGroup & a->m_collisionFilterMask) != 0;
+    if (!by_filter) return false;
+    const int body_a = static_cast<const btCollisionObject*>(a->m_clientObject)->getUserIndex();
+    const int body_b = static_cast<const btCollisionObject*>(b->m_clientObject)->getUserIndex();
+    return bodies.count({body_a, body_b}) == 0;
+  }
+};
+
 }  // namespace
 
 struct BulletPhysics::Impl {
   const mjModel* model;
   btDefaultCollisionConfiguration configuration;
   btCollisionDispatcher dispatcher{&configuration};
+  ExcludedPairs excluded;  // outlives the broadphase that calls it
   btDbvtBroadphase broadphase;
   btMultiBodyConstraintSolver solver;
   btMultiBodyDynamicsWorld world{&dispatcher, &broadphase, &solver, &configuration};
@@ -316,22 +333,6 @@ struct BulletPhysics::Impl {
       }
     }
   }
-
-  // The scene's <contact><exclude> pairs (the fingers, the drawer in its cabinet) collide in
-  // Bullet neither: a filter on the broadphase's pairs (btRigidBody's own ignore list is not
-  // consulted against a multibody link), by the MuJoCo body each collision object carries as its
-  // user index. Installed before any object is added, since the broadphase pairs them at once.
-  struct ExcludedPairs final : btOverlapFilterCallback {
-    std::set<std::pair<int, int>> bodies;
-    bool needBroadphaseCollision(btBroadphaseProxy* a, btBroadphaseProxy* b) const override {
-      const bool by_filter = (a->m_collisionFilterGroup & b->m_collisionFilterMask) != 0 &&
-                             (b->m_collisionFilterGroup & a->m_collisionFilterMask) != 0;
-      if (!by_filter) return false;
-      const int body_a = static_cast<const btCollisionObject*>(a->m_clientObject)->getUserIndex();
-      const int body_b = static_cast<const btCollisionObject*>(b->m_clientObject)->getUserIndex();
-      return bodies.count({body_a, body_b}) == 0;
-    }
-  } excluded;
 
   void exclude_contacts() {
     for (int e = 0; e < model->nexclude; ++e) {
