@@ -107,7 +107,8 @@ nlohmann::ordered_json bench_expert(const std::string& scene_name, const std::st
 }
 
 // The scripted expert's control steps per second under each physics engine: the same task and
-// seeds, the engines' episodes alternating so that both see the same machine load.
+// seeds, the engines' episodes alternating so that both see the same machine load. The time
+// includes each episode's reset, which MuJoCo settles under both engines.
 nlohmann::ordered_json bench_physics(const std::string& scene_name, const std::string& task_id, int episodes) {
   const sim::Scene scene = sim::load_scene(scene_name);
   const sim::Task task = sim::find_task(scene, task_id);
