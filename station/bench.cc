@@ -161,7 +161,7 @@ void run_sim_bench(nlohmann::ordered_json& report, bool quick) {
     report["expert"].push_back(bench_expert(scene, task, quick ? 1 : 5));
   }
   for (const auto& [scene, task] : experts) {
-    if (std::string(scene) == "task_generalization" || std::string(scene) == "dependency") continue;  // cloth: MuJoCo only
+    if (sim::unsupported_by(sim::Physics::kBullet, sim::load_scene(scene))) continue;
     report["physics"].push_back(bench_physics(scene, task, quick ? 1 : 5));
   }
 }

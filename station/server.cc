@@ -948,7 +948,7 @@ Response Server::Impl::handle_api(const Request& request, const Target& target) 
     filter.human = query_value(target, "human");  // the index names a bad label
     filter.suite_run = query_value(target, "suite_run");
     filter.physics = query_value(target, "physics");
-    if (filter.physics && *filter.physics != "mujoco" && *filter.physics != "bullet") {
+    if (filter.physics && !sim::physics_named(*filter.physics)) {
       fail(http::status::bad_request, "query 'physics': expected mujoco or bullet, got '" + *filter.physics + "'");
     }
     filter.limit = query_int(target, "limit", 200, 1, 1000);

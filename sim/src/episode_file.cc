@@ -22,6 +22,7 @@
 #include "sim/error.h"
 #include "sim/episode_start_json.h"
 #include "sim/progress_json.h"
+#include "sim/world.h"
 
 namespace tra::sim {
 namespace {
@@ -617,7 +618,7 @@ EpisodeSummary read_summary(const FileContext& ctx, hid_t demo) {
   s.control_hz = read_attribute<double>(ctx, demo, "control_hz");
   if (H5Aexists(demo, "physics") > 0) {
     s.physics = read_text_attribute(ctx, demo, "physics");
-    if (s.physics != "mujoco" && s.physics != "bullet") {
+    if (!physics_named(s.physics)) {
       ctx.fail("attribute 'physics' = '" + s.physics + "' is neither mujoco nor bullet");
     }
   }
@@ -898,7 +899,7 @@ void validate_episode_record(const EpisodeRecord& record) {
   if (!(s.control_hz > 0 && std::isfinite(s.control_hz))) {
     fail("control_hz = " + std::to_string(s.control_hz) + " is not positive");
   }
-  if (s.physics != "mujoco" && s.physics != "bullet") fail("physics '" + s.physics + "' is neither mujoco nor bullet");
+  if (!physics_named(s.physics)) fail("physics '" + s.physics + "' is neither mujoco nor bullet");
 
   std::vector<std::string> cameras;
   for (const auto& [camera, frames] : record.frames) cameras.push_back(camera);

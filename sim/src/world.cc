@@ -177,13 +177,8 @@ World::World(Scene scene, WorldOptions options)
       }
     }
   }
+  if (const auto why = unsupported_by(options_.physics, scene_)) throw InputError(context + ": " + *why);
   if (options_.physics == Physics::kBullet) {
-    for (const auto& object : scene_.objects) {
-      if (object.kind == ObjectKind::kCloth) {
-        throw InputError(context + ": --physics bullet does not simulate cloth yet ('" + object.name +
-                         "'); scenes of rigid objects and drawers only");
-      }
-    }
     // Bullet rests bodies up to its collision margin apart, where MuJoCo would see no contact:
     // MuJoCo reports contacts within that distance (for the predicates), and a gap as wide keeps
     // them out of its own solver, so the settling that MuJoCo still does is unchanged.
@@ -616,10 +611,26 @@ static void set_servo_controls(const mjModel* m, mjData* d, const std::array<int
 
 std::string to_string(Physics physics) { return physics == Physics::kBullet ? "bullet" : "mujoco"; }
 
-Physics parse_physics(const std::string& name) {
+std::optional<Physics> physics_named(const std::string& name) {
   if (name == "mujoco") return Physics::kMuJoCo;
   if (name == "bullet") return Physics::kBullet;
+  return std::nullopt;
+}
+
+Physics parse_physics(const std::string& name) {
+  if (const auto physics = physics_named(name)) return *physics;
   throw InputError("--physics: expected mujoco or bullet, got '" + name + "'");
+}
+
+std::optional<std::string> unsupported_by(Physics physics, const Scene& scene) {
+  if (physics != Physics::kBullet) return std::nullopt;
+  for (const auto& object : scene.objects) {
+    if (object.kind == ObjectKind::kCloth) {
+      return "--physics bullet does not simulate cloth yet ('" + object.name +
+             "'); scenes of rigid objects and drawers only";
+    }
+  }
+  return std::nullopt;
 }
 
 void World::bullet_substep(const Vector6d& arm_target, double finger_target) {

@@ -6,7 +6,6 @@
 // Under Bullet, every single-step task of the scenes it simulates (rigid objects, drawers) is
 // held to the same bar on the same seeds.
 
-#include <algorithm>
 #include <cstdio>
 
 #include <gtest/gtest.h>
@@ -30,14 +29,12 @@ std::vector<TaskCase> every_task() {
   return cases;
 }
 
-// the single-step tasks of the scenes without cloth
+// the single-step tasks of the scenes Bullet simulates
 std::vector<TaskCase> bullet_tasks() {
   std::vector<TaskCase> cases;
   for (const TaskCase& c : every_task()) {
     const Scene scene = load_scene(c.scene);
-    const bool cloth = std::any_of(scene.objects.begin(), scene.objects.end(),
-                                   [](const SceneObject& o) { return o.kind == ObjectKind::kCloth; });
-    if (!cloth && !find_task(scene, c.task).compositional) cases.push_back(c);
+    if (!unsupported_by(Physics::kBullet, scene) && !find_task(scene, c.task).compositional) cases.push_back(c);
   }
   return cases;
 }

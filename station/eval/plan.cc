@@ -139,13 +139,9 @@ EvalPlan make_plan(const EvalRequest& request) {
   if (request.physics != sim::Physics::kMuJoCo) {  // a scene the engine cannot simulate fails here, not in a worker
     std::set<std::string> scenes;
     for (const auto& t : plan.tasks) scenes.insert(t.scene);
-    sim::WorldOptions options;
-    options.physics = request.physics;
     for (const std::string& scene : scenes) {
-      try {
-        sim::World world(sim::load_scene(scene), options);
-      } catch (const sim::InputError& e) {
-        throw std::invalid_argument(std::string("--physics: ") + e.what());
+      if (const auto why = sim::unsupported_by(request.physics, sim::load_scene(scene))) {
+        throw std::invalid_argument("--physics: scene '" + scene + "': " + *why);
       }
     }
   }
