@@ -41,7 +41,8 @@ EpisodeStart start_of_episode(const Scene& scene, const Task& task, std::uint64_
   EpisodeStart start;
   if (options.staged_start || options.staged_by_expert) {
     const std::vector<Task> scene_tasks = load_tasks(scene);
-    start = episode_start(scene, task, scene_tasks, seed, /*staged=*/true);
+    start = episode_start(scene, task, scene_tasks, seed, /*staged=*/true,
+                          options.staged_by_expert ? StagedBy::kExpert : StagedBy::kPlacement);
     // the expert sets the goals up from the task's own start, and leaves the arm where it does
     if (options.staged_by_expert && !start.staged_tasks.empty()) {
       start = expert_staging_start(scene, task, scene_tasks, start);

@@ -81,11 +81,12 @@ SceneObject parse_object(const nlohmann::json& j, const std::string& scene_conte
 StagedStarts parse_staged_starts(const nlohmann::json& j, const std::string& scene_context) {
   const std::string context = scene_context + ": staged_starts";
   if (!j.is_object()) {
-    throw InputError(context + ": expected an object with probability, max_goals");
+    throw InputError(context + ": expected an object with probability, max_goals, expert_only_goals");
   }
   for (const auto& [key, value] : j.items()) {
-    if (key != "probability" && key != "max_goals") {
-      throw InputError(context + ": unknown key '" + key + "' (expected probability, max_goals)");
+    if (key != "probability" && key != "max_goals" && key != "expert_only_goals") {
+      throw InputError(context + ": unknown key '" + key +
+                       "' (expected probability, max_goals, expert_only_goals)");
     }
   }
   StagedStarts staged;
@@ -95,6 +96,7 @@ StagedStarts parse_staged_starts(const nlohmann::json& j, const std::string& sce
   }
   staged.max_goals = json_util::optional<int>(j, "max_goals", 1, context);
   if (staged.max_goals < 1) throw InputError(context + ": 'max_goals' must be at least 1");
+  staged.expert_only_goals = json_util::optional<bool>(j, "expert_only_goals", false, context);
   return staged;
 }
 

@@ -1,6 +1,7 @@
 #include "sim/staged_start.h"
 
 #include <algorithm>
+#include <array>
 #include <map>
 #include <optional>
 #include <random>
@@ -12,15 +13,20 @@
 namespace tra::sim {
 namespace {
 
-// what setting up one task's goal takes: objects moved onto targets, drawers opened
+using Corners = std::set<std::array<int, 2>>;
+
+// what setting up one task's goal takes: objects moved onto targets, drawers opened, and (only
+// the expert can) objects or cloths pushed along, cloth corners folded
 struct GoalSetup {
   std::vector<StagedObject> objects;
   std::map<std::string, double> joints;
-  std::set<std::string> moved;  // the objects and drawers it moves
+  std::set<std::string> moved;              // the objects and drawers it moves as a whole
+  std::map<std::string, Corners> folds;     // the cloths it folds, and which of their corners
 };
 
-// the setup that meets `p`, or none when a start cannot be set up to meet it
-std::optional<GoalSetup> setup_for(const Predicate& p, const Scene& scene) {
+// the setup that meets `p`, or none when a start cannot be set up to meet it: by placing
+// objects and setting joints, or with `by_expert` also by the expert doing the task
+std::optional<GoalSetup> setup_for(const Predicate& p, const Scene& scene, StagedBy by) {
   GoalSetup setup;
   std::vector<const Predicate*> leaves;
   if (p.type == Predicate::Type::kAll) {
@@ -48,15 +54,69 @@ std::optional<GoalSetup> setup_for(const Predicate& p, const Scene& scene) {
         setup.moved.insert(leaf->object);
         break;
       }
+      case Predicate::Type::kDisplaced:
+        if (by != StagedBy::kExpert) return std::nullopt;
+        setup.moved.insert(leaf->object);
+        break;
+      case Predicate::Type::kFolded:
+        if (by != StagedBy::kExpert) return std::nullopt;
+        setup.folds[leaf->object].insert(leaf->corners.begin(), leaf->corners.end());
+        break;
       case Predicate::Type::kNot:
         break;  // "the mushroom is not in the drawer": follows from where it is put
       default:
-        return std::nullopt;  // closed drawers, displacements, folds, choices, orders
+        return std::nullopt;  // closed drawers, choices, orders
     }
   }
-  if (setup.moved.empty()) return std::nullopt;
+  if (setup.moved.empty() && setup.folds.empty()) return std::nullopt;
   return setup;
 }
+
+bool share_a_corner(const Corners& a, const Corners& b) {
+  return std::any_of(a.begin(), a.end(), [&](const auto& c) { return b.count(c) > 0; });
+}
+
+// the cloths that `goal` puts something on
+std::set<std::string> cloths_loaded_by(const GoalSetup& goal, const Scene& scene) {
+  std::set<std::string> cloths;
+  for (const auto& o : goal.objects) {
+    if (!o.target.empty() && scene.object(o.target).kind == ObjectKind::kCloth) {
+      cloths.insert(o.target);
+    }
+  }
+  return cloths;
+}
+
+// What the goals taken for one start move, so that no two of them move the same thing: an
+// object or drawer has one place, a cloth corner one fold. Folding corners of a cloth moves the
+// cloth only there; pushing it moves all of it. A cloth that is pushed or folded drags along
+// what lies on it, so no goal puts anything on a cloth another moves.
+struct Claimed {
+  std::set<std::string> moved;
+  std::map<std::string, Corners> folds;
+  std::set<std::string> loaded_cloths;
+
+  bool clashes_with(const GoalSetup& goal, const Scene& scene) const {
+    for (const auto& o : goal.moved) {
+      if (moved.count(o) > 0 || folds.count(o) > 0 || loaded_cloths.count(o) > 0) return true;
+    }
+    for (const auto& [cloth, corners] : goal.folds) {
+      if (moved.count(cloth) > 0 || loaded_cloths.count(cloth) > 0) return true;
+      const auto taken = folds.find(cloth);
+      if (taken != folds.end() && share_a_corner(taken->second, corners)) return true;
+    }
+    for (const auto& cloth : cloths_loaded_by(goal, scene)) {
+      if (moved.count(cloth) > 0 || folds.count(cloth) > 0) return true;
+    }
+    return false;
+  }
+  void add(const GoalSetup& goal, const Scene& scene) {
+    moved.insert(goal.moved.begin(), goal.moved.end());
+    for (const auto& [cloth, corners] : goal.folds) folds[cloth].insert(corners.begin(), corners.end());
+    const std::set<std::string> loaded = cloths_loaded_by(goal, scene);
+    loaded_cloths.insert(loaded.begin(), loaded.end());
+  }
+};
 
 // every object a predicate names, as object or as target
 void collect_names(const Predicate& p, std::set<std::string>& names) {
@@ -96,18 +156,30 @@ void check_scene(const Scene& scene, const Task& task) {
 }  // namespace
 
 std::vector<const Task*> stageable_goals(const Scene& scene, const Task& task,
-                                         const std::vector<Task>& scene_tasks) {
+                                         const std::vector<Task>& scene_tasks, StagedBy by) {
   check_scene(scene, task);
+  if (by == StagedBy::kExpert && !scene.staged_starts.expert_only_goals) by = StagedBy::kPlacement;
   const std::set<std::string> named = named_by(task, scene);
   std::set<std::string> moved_by_task;
-  for (const auto& s : task.expert) moved_by_task.insert(s.object);
+  // what the task folds counts as its own cloth's corners, so another corner's fold may be staged
+  std::map<std::string, Corners> folded_by_task;
+  for (const auto& s : task.expert) {
+    moved_by_task.insert(s.object);
+    if (s.kind == ExpertStep::Kind::kFoldCorner) folded_by_task[s.object].insert(s.corner);
+  }
   std::vector<const Task*> goals;
   for (const Task& other : scene_tasks) {
     if (other.id == task.id || other.compositional || other.scene != scene.name) continue;
-    const std::optional<GoalSetup> setup = setup_for(other.success, scene);
+    const std::optional<GoalSetup> setup = setup_for(other.success, scene, by);
     if (!setup) continue;
-    const bool touches_task = std::any_of(setup->moved.begin(), setup->moved.end(),
-                                          [&](const std::string& o) { return named.count(o) > 0; });
+    const bool touches_task =
+        std::any_of(setup->moved.begin(), setup->moved.end(),
+                    [&](const std::string& o) { return named.count(o) > 0; }) ||
+        std::any_of(setup->folds.begin(), setup->folds.end(), [&](const auto& fold) {
+          if (named.count(fold.first) == 0) return false;
+          const auto own = folded_by_task.find(fold.first);
+          return own == folded_by_task.end() || share_a_corner(own->second, fold.second);
+        });
     // a drawer carries what is in it, but what lies on a cloth the task sweeps or folds gets
     // dragged along or folded in
     const bool on_a_moving_cloth =
@@ -121,13 +193,14 @@ std::vector<const Task*> stageable_goals(const Scene& scene, const Task& task,
 }
 
 EpisodeStart episode_start(const Scene& scene, const Task& task,
-                           const std::vector<Task>& scene_tasks, std::uint64_t seed, bool staged) {
+                           const std::vector<Task>& scene_tasks, std::uint64_t seed, bool staged,
+                           StagedBy by) {
   check_scene(scene, task);
   EpisodeStart start{task.start, {}};
   if (!staged || scene.staged_starts.probability <= 0.0) return start;
   std::mt19937_64 rng(seed ^ kStagedStream);
   if (unit_draw(rng) >= scene.staged_starts.probability) return start;
-  std::vector<const Task*> goals = stageable_goals(scene, task, scene_tasks);
+  std::vector<const Task*> goals = stageable_goals(scene, task, scene_tasks, by);
   if (goals.empty()) return start;
 
   // how many, then which: the goals in a drawn order, each taken unless it moves something
@@ -136,7 +209,7 @@ EpisodeStart episode_start(const Scene& scene, const Task& task,
   for (std::size_t i = goals.size() - 1; i > 0; --i) {
     std::swap(goals[i], goals[static_cast<std::size_t>(unit_draw(rng) * static_cast<double>(i + 1))]);
   }
-  std::set<std::string> moved;
+  Claimed claimed;
   // what is to lie on each surface or cloth (in footprint radii, m): things on a surface must
   // lie side by side on its top, so their radii may add up to its radius at most. The task's own
   // object counts; heaps in a container are fine
@@ -153,11 +226,8 @@ EpisodeStart episode_start(const Scene& scene, const Task& task,
   }
   for (const Task* goal : goals) {
     if (static_cast<int>(start.staged_tasks.size()) == wanted) break;
-    GoalSetup setup = *setup_for(goal->success, scene);
-    if (std::any_of(setup.moved.begin(), setup.moved.end(),
-                    [&](const std::string& o) { return moved.count(o) > 0; })) {
-      continue;
-    }
+    GoalSetup setup = *setup_for(goal->success, scene, by);
+    if (claimed.clashes_with(setup, scene)) continue;
     // a table area is kept clear for an object to go to: with a second area kept clear (the
     // task's own, or another goal's) the other objects may find no room left
     const bool clears_an_area =
@@ -176,7 +246,7 @@ EpisodeStart episode_start(const Scene& scene, const Task& task,
       continue;
     }
     load = std::move(loaded);
-    moved.insert(setup.moved.begin(), setup.moved.end());
+    claimed.add(setup, scene);
     for (auto& object : setup.objects) {
       if (object.area) start.conditions.keep_clear.push_back(*object.area);
       start.conditions.staged.push_back(std::move(object));

@@ -6,6 +6,8 @@
 #include "sim/expert.h"
 #include "sim/staged_start.h"
 
+#include "staged_by_expert.h"
+
 namespace tra::sim {
 namespace {
 
@@ -245,12 +247,8 @@ TEST(StagedByExpertTest, AStagedTasksOpenDrawerIsOpenedForItAndNotForTheDrawersO
   EXPECT_TRUE(start.conditions.staged.empty()) << "the expert moves the mushroom, not the start";
   EXPECT_EQ(start.conditions.joints.at("drawer_slide"), 0.1);
 
-  EpisodeOptions options;
-  options.staged_by_expert = true;
-  options.step_limit = 1;
-  ScriptedExpert expert(corn.expert);
   World world(scene);
-  const EpisodeResult e = run_episode(world, corn, expert, seed, options);
+  const EpisodeResult e = test::run_expert_staged_start(world, corn, seed);
   ASSERT_FALSE(e.error) << *e.error;
   EXPECT_EQ(e.staged_tasks, drawn.staged_tasks) << "the expert took the mushroom out";
 

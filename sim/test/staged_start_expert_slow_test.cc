@@ -1,10 +1,12 @@
 // The scripted expert's success from staged starts (sim/staged_start.h), one test per single-step
 // task of each scene that asks for them and has a goal to stage: >= 85% over the first 24 seeds
-// whose start is staged. Some staged starts are the middle of a composed task (two foods in the
-// bowl already), which the expert finishes less often than a clear table.
+// whose start is staged (12 in a scene with cloth). Some staged starts are the middle of a
+// composed task (two foods in the bowl already), which the expert finishes less often than a
+// clear table.
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdio>
 
 #include "sim/expert.h"
@@ -39,7 +41,11 @@ TEST_P(ExpertFromStagedStarts, MeetsTheSuccessBar) {
   const Scene scene = load_scene(GetParam().scene);
   const std::vector<Task> tasks = load_tasks(scene);
   const Task task = find_task(scene, GetParam().task);
-  constexpr int kStarts = 24;
+  // a cloth scene's episodes cost several times a rigid one's, and it has 14 tasks
+  const bool has_cloth = std::any_of(scene.objects.begin(), scene.objects.end(), [](const auto& o) {
+    return o.kind == ObjectKind::kCloth;
+  });
+  const int kStarts = has_cloth ? 12 : 24;
   constexpr double kBar = 0.85;
   World world(scene);
   int starts = 0, successes = 0;

@@ -15,6 +15,8 @@
 #include "sim/error.h"
 #include "sim/task.h"
 
+#include "staged_by_expert.h"
+
 namespace tra::sim {
 namespace {
 
@@ -332,14 +334,125 @@ TEST(EpisodeStart, GoalsNeverShareAnObjectAndASurfaceHoldsOnlyWhatFitsSideBySide
 }
 
 TEST(EpisodeStart, AtASceneWithoutStagedStartsAskingChangesNothing) {
-  const Scene scene = load_scene("task_generalization");
-  ASSERT_EQ(scene.staged_starts.probability, 0.0);
+  Scene scene = load_scene("task_generalization");
+  scene.staged_starts = {};  // as a manifest without staged_starts reads
   const std::vector<Task> tasks = load_tasks(scene);
   for (std::uint64_t seed = 0; seed < 50; ++seed) {
-    const EpisodeStart start = episode_start(scene, tasks.front(), tasks, seed, true);
-    EXPECT_TRUE(start.staged_tasks.empty());
-    EXPECT_TRUE(start.conditions.staged.empty());
+    for (StagedBy by : {StagedBy::kPlacement, StagedBy::kExpert}) {
+      const EpisodeStart start = episode_start(scene, tasks.front(), tasks, seed, true, by);
+      EXPECT_TRUE(start.staged_tasks.empty());
+      EXPECT_TRUE(start.conditions.staged.empty());
+    }
   }
+}
+
+// --- goals only the expert sets up: a towel swept, a cloth corner folded ---
+
+std::set<std::string> stageable_set(const Scene& scene, const std::vector<Task>& tasks,
+                                    const std::string& id, StagedBy by) {
+  std::set<std::string> ids;
+  for (const Task* t : stageable_goals(scene, task_named(tasks, id), tasks, by)) ids.insert(t->id);
+  return ids;
+}
+
+TEST(ExpertOnlyGoals, TheOtherCornersFoldsAndTheTowelsSweepsAreStagedOnlyByTheExpert) {
+  const Scene scene = load_scene("task_generalization");
+  ASSERT_TRUE(scene.staged_starts.expert_only_goals);
+  const std::vector<Task> tasks = load_tasks(scene);
+  const std::set<std::string> placed =
+      stageable_set(scene, tasks, "fold_cloth_corner_0_4", StagedBy::kPlacement);
+  const std::set<std::string> by_expert =
+      stageable_set(scene, tasks, "fold_cloth_corner_0_4", StagedBy::kExpert);
+  for (const auto& id : {"fold_cloth_corner_0_0", "fold_cloth_corner_4_0",
+                         "fold_cloth_corner_4_4", "sweep_towel_a_right", "sweep_towel_b_right"}) {
+    EXPECT_EQ(placed.count(id), 0u) << id;
+    EXPECT_EQ(by_expert.count(id), 1u) << id;
+  }
+  EXPECT_EQ(by_expert.count("fold_cloth_corner_0_4"), 0u) << "its own corner";
+  for (const auto& id : placed) EXPECT_EQ(by_expert.count(id), 1u) << id;
+
+  // a towel's sweep gets the other towel's, and no fold of the cloth its start puts aside
+  EXPECT_EQ(stageable_set(scene, tasks, "sweep_towel_a_right", StagedBy::kExpert),
+            (std::set<std::string>{"put_spoon_a_on_plate_a", "put_spoon_a_on_plate_b",
+                                   "put_spoon_a_on_towel_b", "put_spoon_b_on_plate_a",
+                                   "put_spoon_b_on_plate_b", "put_spoon_b_on_towel_b",
+                                   "sweep_towel_b_right"}));
+}
+
+TEST(ExpertOnlyGoals, ASceneThatDoesNotAskForThemStagesWhatAPlacedStartStages) {
+  const Scene scene = load_scene("dependency");
+  ASSERT_FALSE(scene.staged_starts.expert_only_goals);
+  const std::vector<Task> tasks = load_tasks(scene);
+  for (const auto& task : tasks) {
+    if (task.compositional) continue;
+    EXPECT_EQ(stageable_set(scene, tasks, task.id, StagedBy::kExpert),
+              stageable_set(scene, tasks, task.id, StagedBy::kPlacement))
+        << task.id;
+    for (std::uint64_t seed = 0; seed < 40; ++seed) {
+      EXPECT_EQ(episode_start(scene, task, tasks, seed, true, StagedBy::kExpert).staged_tasks,
+                episode_start(scene, task, tasks, seed, true).staged_tasks)
+          << task.id << " seed " << seed;
+    }
+  }
+}
+
+TEST(ExpertOnlyGoals, NoStartSweepsATowelThatAnotherGoalPutsASpoonOn) {
+  const Scene scene = load_scene("task_generalization");
+  const std::vector<Task> tasks = load_tasks(scene);
+  int swept = 0, folds_together = 0;
+  for (const auto& task : tasks) {
+    if (task.compositional) continue;
+    for (std::uint64_t seed = 0; seed < 300; ++seed) {
+      const std::vector<std::string> staged =
+          episode_start(scene, task, tasks, seed, true, StagedBy::kExpert).staged_tasks;
+      const std::set<std::string> ids(staged.begin(), staged.end());
+      EXPECT_EQ(ids.size(), staged.size()) << task.id << " seed " << seed;
+      EXPECT_LE(staged.size(), static_cast<std::size_t>(scene.staged_starts.max_goals));
+      int folds = 0;
+      for (const auto& id : staged) folds += id.rfind("fold_cloth_corner_", 0) == 0 ? 1 : 0;
+      folds_together += folds >= 2 ? 1 : 0;
+      for (const char towel : {'a', 'b'}) {
+        const std::string sweep = std::string("sweep_towel_") + towel + "_right";
+        if (ids.count(sweep) == 0) continue;
+        ++swept;
+        for (const char spoon : {'a', 'b'}) {
+          EXPECT_EQ(ids.count(std::string("put_spoon_") + spoon + "_on_towel_" + towel), 0u)
+              << task.id << " seed " << seed;
+        }
+      }
+    }
+  }
+  EXPECT_GT(swept, 0);
+  EXPECT_GT(folds_together, 0) << "no start folds two corners before a fold";
+}
+
+TEST(ExpertOnlyGoals, TheExpertFoldsAStagedCornerAndTheTasksOwnIsStillToDo) {
+  const Scene scene = load_scene("task_generalization");
+  const std::vector<Task> tasks = load_tasks(scene);
+  const Task& task = task_named(tasks, "fold_cloth_corner_4_4");
+  std::uint64_t seed = 0;
+  auto drawn = [&] {
+    return episode_start(scene, task, tasks, seed, true, StagedBy::kExpert).staged_tasks;
+  };
+  while (drawn() != std::vector<std::string>{"fold_cloth_corner_0_0"}) {
+    ASSERT_LT(++seed, 2000u) << "no start stages the first corner's fold alone";
+  }
+  World world(scene);
+  const EpisodeResult e = test::run_expert_staged_start(world, task, seed);
+  ASSERT_FALSE(e.error) << *e.error;
+  ASSERT_EQ(e.staged_tasks, std::vector<std::string>{"fold_cloth_corner_0_0"})
+      << "the expert folded the first corner";
+  world.restore_state(e.states.front());
+  const StartPositions at_start = start_positions(world);
+  std::string why;
+  EXPECT_TRUE(goal_holds(task_named(tasks, "fold_cloth_corner_0_0").success, world, at_start, &why))
+      << why;
+  EXPECT_FALSE(goal_holds(task.success, world, at_start));
+}
+
+TEST(ExpertOnlyGoals, AreReadFromTheManifestAndOffByDefault) {
+  EXPECT_FALSE(load_scene("semantic_generalization").staged_starts.expert_only_goals);
+  EXPECT_TRUE(load_scene("task_generalization").staged_starts.expert_only_goals);
 }
 
 TEST(EpisodeStart, ATaskOfAnotherSceneIsRejectedNamingBoth) {
@@ -462,6 +575,8 @@ TEST_F(StagedManifest, BadEntriesAreNamed) {
   EXPECT_NE(e.find("unknown key 'maximum'"), std::string::npos) << e;
   e = error_loading(R"({"max_goals": 2})");
   EXPECT_NE(e.find("missing key 'probability'"), std::string::npos) << e;
+  e = error_loading(R"({"probability": 0.5, "expert_only_goals": "yes"})");
+  EXPECT_NE(e.find("expert_only_goals"), std::string::npos) << e;
   e = error_loading("0.5");
   EXPECT_NE(e.find("staged_starts: expected an object"), std::string::npos) << e;
 }

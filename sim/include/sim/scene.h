@@ -58,6 +58,9 @@ struct SceneObject {
 struct StagedStarts {
   double probability = 0.0;  ///< that a seed's start is staged, in [0, 1]; 0: never
   int max_goals = 1;         ///< other tasks' goals set up at most in one start, >= 1
+  /// Whether a start staged by the expert also sets up goals that only the expert can meet
+  /// (a cloth pushed along, its corners folded); a placed start never does.
+  bool expert_only_goals = false;
 };
 
 /// A scene manifest (scenes/NAME.json): the MJCF file and the objects and their start ranges.
@@ -67,8 +70,8 @@ struct Scene {
   std::filesystem::path manifest_path;
   std::filesystem::path mjcf_path;
   std::vector<SceneObject> objects;
-  /// From the manifest's optional `"staged_starts": {"probability": p, "max_goals": n}`;
-  /// probability 0 when it has none.
+  /// From the manifest's optional `"staged_starts": {"probability": p, "max_goals": n,
+  /// "expert_only_goals": b}`; probability 0 when it has none.
   StagedStarts staged_starts;
 
   /// The object called `name`; throws InputError naming the scene and the object if absent.

@@ -18,18 +18,25 @@
 
 namespace tra::sim {
 
+/// Who sets a staged start's goals up: the start, by placing objects and setting joints, or the
+/// scripted expert, by doing the goals' tasks (EpisodeOptions::staged_by_expert).
+enum class StagedBy { kPlacement, kExpert };
+
 /// The goals of the scene's other tasks that a staged start of `task` may set up, as pointers
 /// into `scene_tasks`, in their order. A task qualifies when it is single-step (not
 /// compositional), its success is a leaf or an `all` of leaves that a start can be set up to meet
 /// (inside, on, in_area: the object put there; drawer_open: the drawer opened all the way;
-/// `not` leaves are taken to follow), and what it moves (those leaves' objects) is nothing that
-/// `task` names: no object or target of its success or its expert plan, no object its start
-/// ranges place and no joint its start sets; nor does it put anything on a cloth that `task`
-/// sweeps or folds (a drawer `task` opens or closes may have something in it). What `task`
-/// moves can thus never start at its goal.
-/// Throws InputError if `task` is not a task of `scene`.
+/// `not` leaves are taken to follow; and, set up by the expert in a scene whose staged_starts
+/// ask for expert_only_goals, displaced: the object pushed along, and folded: the corners folded),
+/// and what it moves (those leaves' objects) is nothing that `task` names: no object or target of
+/// its success or its expert plan, no object its start ranges place and no joint its start sets;
+/// nor does it put anything on a cloth that `task` sweeps or folds (a drawer `task` opens or
+/// closes may have something in it). A fold moves its cloth only at the corners it folds, so
+/// another corner's fold of the cloth that `task` folds qualifies. What `task` moves can thus
+/// never start at its goal. Throws InputError if `task` is not a task of `scene`.
 std::vector<const Task*> stageable_goals(const Scene& scene, const Task& task,
-                                         const std::vector<Task>& scene_tasks);
+                                         const std::vector<Task>& scene_tasks,
+                                         StagedBy by = StagedBy::kPlacement);
 
 /// The start of one episode and which tasks' goals it sets up.
 struct EpisodeStart {
@@ -47,12 +54,15 @@ struct EpisodeStart {
 /// own object included, may add up to its radius at most; a heap in a container is fine), or
 /// puts an object in a table area when the start keeps an area clear already. Their objects are
 /// put in or on their targets (StartConditions::staged; a table area one goes to is kept clear of
-/// the other objects' draws), their drawers opened (StartConditions::joints). When
-/// no goal is taken the start is task.start exactly. A function of the arguments alone, drawn on
-/// a random stream of its own: the same seed gives the same start. Throws InputError if `task`
-/// is not one of the scene's tasks.
+/// the other objects' draws), their drawers opened (StartConditions::joints); goals only the
+/// expert can set up (`by` kExpert) are drawn too and leave the conditions as they are, for the
+/// expert to meet (expert_staging_start), and two goals never push the same thing or fold the
+/// same corner. When no goal is taken the start is task.start exactly. A function of the
+/// arguments alone, drawn on a random stream of its own: the same seed gives the same start.
+/// Throws InputError if `task` is not one of the scene's tasks.
 EpisodeStart episode_start(const Scene& scene, const Task& task,
-                           const std::vector<Task>& scene_tasks, std::uint64_t seed, bool staged);
+                           const std::vector<Task>& scene_tasks, std::uint64_t seed, bool staged,
+                           StagedBy by = StagedBy::kPlacement);
 
 /// The start from which the scripted expert sets up `drawn`'s staged goals by doing their tasks
 /// (EpisodeOptions::staged_by_expert), rather than by placing their objects: task.start, with
