@@ -5,6 +5,9 @@ add_library(tra_sim STATIC ${TRA_SIM_SOURCES})
 target_include_directories(tra_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                    PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_compile_options(tra_sim PRIVATE ${TRA_WARNINGS})
+# Bullet's deformable solver headers (btReducedVector copies) trip GCC 12's maybe-uninitialized
+set_source_files_properties(src/bullet_physics.cc src/bullet_cloth.cc PROPERTIES
+                            COMPILE_OPTIONS -Wno-maybe-uninitialized)
 target_compile_definitions(tra_sim PRIVATE TRA_SCENES_DIR="${TRA_SCENES_DIR}")
 target_link_libraries(tra_sim
   PUBLIC mujoco::mujoco Eigen3::Eigen nlohmann_json::nlohmann_json

@@ -13,7 +13,12 @@
 #include <BulletDynamics/Featherstone/btMultiBodyJointLimitConstraint.h>
 #include <BulletDynamics/Featherstone/btMultiBodyJointMotor.h>
 #include <BulletDynamics/Featherstone/btMultiBodyLinkCollider.h>
+#include <BulletSoftBody/btDeformableBodySolver.h>
+#include <BulletSoftBody/btDeformableMultiBodyConstraintSolver.h>
+#include <BulletSoftBody/btDeformableMultiBodyDynamicsWorld.h>
+#include <BulletSoftBody/btSoftBodyRigidBodyCollisionConfiguration.h>
 
+#include "bullet_cloth.h"
 #include "sim/error.h"
 
 namespace tra::sim {
@@ -111,14 +116,48 @@ struct ExcludedPairs final : btOverlapFilterCallback {
 
 }  // namespace
 
+// A world of rigid bodies and multibodies, and with cloth one that simulates deformables too
+struct Engine {
+  explicit Engine(bool deformable) {
+    if (deformable) {
+      configuration = std::make_unique<btSoftBodyRigidBodyCollisionConfiguration>();
+    } else {
+      configuration = std::make_unique<btDefaultCollisionConfiguration>();
+    }
+    dispatcher = std::make_unique<btCollisionDispatcher>(configuration.get());
+    if (deformable) {
+      deformable_solver = std::make_unique<btDeformableBodySolver>();
+      auto constraints = std::make_unique<btDeformableMultiBodyConstraintSolver>();
+      constraints->setDeformableSolver(deformable_solver.get());
+      world = std::make_unique<btDeformableMultiBodyDynamicsWorld>(dispatcher.get(), &broadphase, constraints.get(),
+                                                                   configuration.get(), deformable_solver.get());
+      solver = std::move(constraints);
+    } else {
+      solver = std::make_unique<btMultiBodyConstraintSolver>();
+      world = std::make_unique<btMultiBodyDynamicsWorld>(dispatcher.get(), &broadphase, solver.get(),
+                                                         configuration.get());
+    }
+  }
+  btDeformableMultiBodyDynamicsWorld* deformable() const {
+    return deformable_solver ? static_cast<btDeformableMultiBodyDynamicsWorld*>(world.get()) : nullptr;
+  }
+
+  std::unique_ptr<btDefaultCollisionConfiguration> configuration;
+  std::unique_ptr<btCollisionDispatcher> dispatcher;
+  btDbvtBroadphase broadphase;
+  std::unique_ptr<btDeformableBodySolver> deformable_solver;
+  std::unique_ptr<btMultiBodyConstraintSolver> solver;
+  std::unique_ptr<btMultiBodyDynamicsWorld> world;
+};
+
 struct BulletPhysics::Impl {
   const mjModel* model;
-  btDefaultCollisionConfiguration configuration;
-  btCollisionDispatcher dispatcher{&configuration};
+  std::vector<ClothGrid> cloth_grids;
   ExcludedPairs excluded;  // outlives the broadphase that calls it
-  btDbvtBroadphase broadphase;
-  btMultiBodyConstraintSolver solver;
-  btMultiBodyDynamicsWorld world{&dispatcher, &broadphase, &solver, &configuration};
+  Engine engine{!cloth_grids.empty()};
+  btMultiBodyDynamicsWorld& world = *engine.world;
+  std::unique_ptr<BulletCloth> cloth;  // goes before the world it is in
+  int finger_actuator = -1;            // whose target tells the cloth's pinch to let go
 
   std::vector<std::unique_ptr<btCollisionShape>> shapes;
   std::vector<std::unique_ptr<btRigidBody>> rigid;
@@ -150,7 +189,7 @@ struct BulletPhysics::Impl {
   // per MuJoCo body: the collision object of its geoms (for the scene's contact exclusions)
   std::vector<btCollisionObject*> collision_of;
 
-  explicit Impl(const mjModel* m) : model(m), body_of(static_cast<std::size_t>(m->nbody), nullptr),
+  explicit Impl(const mjModel* m) : model(m), cloth_grids(find_cloth_grids(m)), body_of(static_cast<std::size_t>(m->nbody), nullptr),
                                      free(static_cast<std::size_t>(m->nbody), false),
                                      origin_from_com(static_cast<std::size_t>(m->nbody), btTransform::getIdentity()),
                                      articulated(static_cast<std::size_t>(m->nbody), false),
@@ -177,8 +216,23 @@ struct BulletPhysics::Impl {
         build_articulation(0, bodies);
       }
     }
+    for (const ClothGrid& grid : cloth_grids) {
+      for (int b : grid.bodies) articulated[static_cast<std::size_t>(b)] = true;  // not rigid bodies
+    }
     for (int b = 0; b < m->nbody; ++b) {
       if (!articulated[static_cast<std::size_t>(b)]) build_body(b);
+    }
+    if (!cloth_grids.empty()) {
+      cloth = std::make_unique<BulletCloth>(m, cloth_grids, *engine.deformable());
+      const int hand = mj_name2id(m, mjOBJ_BODY, "gripper_link");
+      const int left = mj_name2id(m, mjOBJ_BODY, "left_finger_link");
+      const int right = mj_name2id(m, mjOBJ_BODY, "right_finger_link");
+      finger_actuator = mj_name2id(m, mjOBJ_ACTUATOR, "left_finger");
+      if (hand >= 0 && left >= 0 && right >= 0 && arm && finger_actuator >= 0) {
+        cloth->set_gripper(static_cast<btMultiBodyLinkCollider*>(collision_of[static_cast<std::size_t>(hand)]),
+                           collision_of[static_cast<std::size_t>(left)],
+                           collision_of[static_cast<std::size_t>(right)]);
+      }
     }
   }
 
@@ -461,11 +515,13 @@ void BulletPhysics::pull(const mjData* d) {
     body->setLinearVelocity(vec(velocity + 3));
     body->clearForces();
   }
+  if (impl_->cloth) impl_->cloth->pull(m, d);
 }
 
 void BulletPhysics::step(const mjData* d) {
   impl_->follow_kinematic(d);
   impl_->drive_articulations(d);
+  if (impl_->cloth && impl_->finger_actuator >= 0) impl_->cloth->update_pinch(d->ctrl[impl_->finger_actuator]);
   const auto dt = static_cast<btScalar>(impl_->model->opt.timestep);
   impl_->world.stepSimulation(dt, 1, dt);
 }
@@ -499,11 +555,16 @@ void BulletPhysics::push(mjData* d) const {
       d->qvel[m->jnt_dofadr[j]] = a.body->getJointVel(static_cast<int>(i));
     }
   }
+  if (impl_->cloth) impl_->cloth->push(m, d);
   mj_kinematics(m, d);
   mj_comPos(m, d);
 }
 
 int BulletPhysics::arm_links() const { return impl_->arm ? static_cast<int>(impl_->arm->links.size()) : 0; }
+
+int BulletPhysics::cloth_nodes() const { return impl_->cloth ? impl_->cloth->nodes() : 0; }
+
+int BulletPhysics::pinched_nodes() const { return impl_->cloth ? impl_->cloth->pinched() : 0; }
 
 int BulletPhysics::articulations() const { return static_cast<int>(impl_->articulations.size()); }
 

@@ -244,3 +244,57 @@ TEST(BulletWorldTest, TheScriptedExpertOpensAndClosesTheDrawerUnderBullet) {
 
 }  // namespace
 }  // namespace tra::sim
+
+namespace tra::sim {
+namespace {
+
+// --- cloth: soft bodies whose composite elements follow them ---
+
+TEST(BulletClothTest, TheClothAndTowelsLieWhereMuJoCoBroughtThemToRestAndTheirJointsFollow) {
+  World world(load_scene("task_generalization"));
+  world.reset(3, StartConditions{});
+  std::map<std::string, std::vector<Eigen::Vector3d>> at_rest;
+  for (const auto& name : {"cloth", "towel_a", "towel_b"}) at_rest[name] = world.cloth_points(name);
+  BulletPhysics bullet(world.model());
+  EXPECT_EQ(bullet.cloth_nodes(), 75) << "three 5 x 5 composites";
+  EXPECT_EQ(bullet.dynamic_bodies(), 4) << "spoons and plates; the towels' free joints are cloth";
+  bullet.pull(world.data());
+  // MuJoCo's side moved away (towel_a lifted and turned, the cloth's particles shifted): only
+  // what Bullet writes back brings the elements to the nodes again
+  const mjModel* m = world.model();
+  mjData* d = const_cast<mjData*>(world.data());
+  const int towel = mj_name2id(m, mjOBJ_JOINT, "towel_a");
+  d->qpos[m->jnt_qposadr[towel] + 2] += 0.05;
+  d->qpos[m->jnt_qposadr[towel] + 6] += 0.3;
+  for (int j = 0; j < m->njnt; ++j) {
+    const char* name = mj_id2name(m, mjOBJ_JOINT, j);
+    if (name && std::string(name).rfind("clothJ", 0) == 0) d->qpos[m->jnt_qposadr[j]] += 0.01;
+  }
+  mj_normalizeQuat(m, d->qpos);
+  mj_kinematics(m, d);
+  ASSERT_GT((world.cloth_points("towel_a")[0] - at_rest["towel_a"][0]).norm(), 0.02);
+  run_bullet(bullet, world, 0.5);
+  for (const auto& [name, points] : at_rest) {
+    const std::vector<Eigen::Vector3d> now = world.cloth_points(name);
+    ASSERT_EQ(now.size(), points.size());
+    for (std::size_t k = 0; k < now.size(); ++k) {
+      // the particles' slide joints and the towels' free joint and hinges put each element
+      // within a few millimetres of where MuJoCo had it: nothing fell, floated or crumpled
+      EXPECT_LT((now[k] - points[k]).norm(), 0.004) << name << " element " << k;
+    }
+  }
+  EXPECT_EQ(bullet.pinched_nodes(), 0) << "the open gripper holds nothing";
+  // at rest: the velocities written back are a resting cloth's, not Bullet's contact jitter
+  for (const auto& prefix : {"clothB", "towel_aB"}) {
+    for (int b = 0; b < m->nbody; ++b) {
+      const char* name = mj_id2name(m, mjOBJ_BODY, b);
+      if (!name || std::string(name).rfind(prefix, 0) != 0) continue;
+      mjtNum velocity[6];
+      mj_objectVelocity(m, world.data(), mjOBJ_BODY, b, velocity, 0);
+      EXPECT_LT(Eigen::Vector3d(velocity[3], velocity[4], velocity[5]).norm(), 0.01) << name;
+    }
+  }
+}
+
+}  // namespace
+}  // namespace tra::sim

@@ -10,7 +10,10 @@
 // towards their position actuators' controls (mjData::ctrl) by force-limited joint motors, and
 // each drawer (a prismatic link from the world, with its joint's range, damping and friction
 // loss). Every other body (the table, walls, a cabinet) is a kinematic body that follows mjData.
-// The scene's contact exclusions hold in Bullet too. Cloth is not simulated here.
+// The scene's contact exclusions hold in Bullet too. Each cloth composite (a grid of particles,
+// or hinged towel) is a deformable mass-spring soft body whose elements' joints follow its nodes
+// (sim/src/bullet_cloth.h); a pinch of the gripper holds a node as a constraint. The World does
+// not offer cloth scenes under Bullet yet: the towels' sweep is not at MuJoCo's bar.
 
 #include <array>
 #include <memory>
@@ -36,8 +39,9 @@ class BulletPhysics final {
   /// Moves the kinematic bodies to `data`'s current poses, sets the arm's servo targets from its
   /// position actuators' `ctrl`, and advances Bullet by one model time step.
   void step(const mjData* data);
-  /// Writes the free bodies' and the articulations' joint positions and velocities into `data`'s qpos and
-  /// qvel and recomputes its kinematics; the other joints are left as they are.
+  /// Writes the free bodies', the articulations' and the cloths' joint positions and velocities
+  /// into `data`'s qpos and qvel and recomputes its kinematics; the other joints are left as they
+  /// are.
   void push(mjData* data) const;
 
   /// Bodies simulated by Bullet (on free joints) and bodies that follow mjData.
@@ -46,6 +50,9 @@ class BulletPhysics final {
   /// Contact points (touching or penetrating) between two MuJoCo bodies' geoms after the last
   /// step; 0 for a body without collision geoms.
   int contacts(int body_a, int body_b) const;
+  /// Nodes of the cloth soft bodies (one per composite element), and how many a pinch holds.
+  int cloth_nodes() const;
+  int pinched_nodes() const;
   /// Fixed-base btMultiBodies: the arm and each drawer.
   int articulations() const;
   /// The arm's links (one per joint) and where the centre of mass of one is now, world frame.
