@@ -116,7 +116,6 @@ std::vector<ClothGrid> find_cloth_grids(const mjModel* m) {
     for (int b : grid.bodies) {
       if (!in_grid(m->body_parentid[b])) {
         ++roots;
-        grid.root = b;
         tree = tree && joints_are(m, b, 1, mjJNT_FREE);
       } else {
         tree = tree && m->body_jntnum[b] >= 1 && joints_are(m, b, m->body_jntnum[b], mjJNT_HINGE);
@@ -127,7 +126,6 @@ std::vector<ClothGrid> find_cloth_grids(const mjModel* m) {
       throw InputError("Bullet: cloth '" + prefix + "': its elements are neither particles on three slide joints "
                        "nor a tree of hinges under one free joint");
     }
-    if (!grid.hinged) grid.root = -1;
     int lo = m->nv, hi = 0;
     for (int b : grid.bodies) {
       lo = std::min(lo, m->body_dofadr[b]);

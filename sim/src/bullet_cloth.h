@@ -32,7 +32,6 @@ struct ClothGrid {
   int rows = 0, cols = 0;
   std::vector<int> bodies;  ///< MuJoCo body of element (i, j) at i * cols + j
   bool hinged = false;      ///< a hinge tree under a free joint; otherwise slide-joint particles
-  int root = -1;            ///< hinged: the body on the free joint
   int first_dof = 0, dofs = 0;  ///< the composite's degrees of freedom, contiguous in qvel
 };
 
