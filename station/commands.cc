@@ -113,7 +113,11 @@ sim::EpisodeResult expert_episode(sim::World& world, const sim::Task& task, std:
                   p.success ? "success" : lacking.c_str());
     };
   }
-  return sim::run_episode(world, task, expert, seed, options);
+  sim::EpisodeResult result = sim::run_episode(world, task, expert, seed, options);
+  if (trace && result.error) {
+    std::printf("  seed %llu stopped: %s\n", static_cast<unsigned long long>(seed), result.error->c_str());
+  }
+  return result;
 }
 
 }  // namespace
@@ -234,6 +238,8 @@ int run_demos(int argc, char** argv) {
 }
 
 std::string failure_reason(const sim::EpisodeResult& e) {
+  // a diverged episode stopped early: its unmet sub-goals say only where it stopped
+  if (e.error) return "simulation error";
   for (const auto& g : e.progress.sub_goals) {
     if (g.met) continue;
     if (g.why_not.empty()) return g.description + ": not met";
@@ -241,7 +247,7 @@ std::string failure_reason(const sim::EpisodeResult& e) {
     // episode's text its own, so a table counts the reason without them
     return g.why_not.substr(0, g.why_not.find(" ("));
   }
-  return e.error ? "simulation error" : "not settled long enough";
+  return "not settled long enough";
 }
 
 int run_expert_eval(int argc, char** argv) {
@@ -299,14 +305,16 @@ int run_expert_eval(int argc, char** argv) {
 }
 
 int run_showcase(int argc, char** argv) {
-  Args args(argc, argv, 2, {"out", "scene", "task", "seed", "size", "egl"});
+  Args args(argc, argv, 2, {"out", "scene", "task", "seed", "size", "egl", "physics"});
   const sim::Scene scene = sim::load_scene(args.text("scene", "drawer"));
   const sim::Task task = sim::find_task(scene, args.text("task", "put_mushroom_in_drawer"));
   const auto seed = static_cast<std::uint64_t>(args.integer("seed", 0));
   const auto [width, height] = args.size("size", {640, 480});
   EpisodeIndex index(args.text("out", "recordings"));
 
-  sim::World world(scene);
+  sim::WorldOptions world_options;
+  world_options.physics = sim::parse_physics(args.text("physics", "mujoco"));
+  sim::World world(scene, world_options);
   sim::Renderer renderer(world.model(), renderer_options(args));
   std::vector<sim::Image> frames;
   std::vector<std::string> captions;
