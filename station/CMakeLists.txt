@@ -151,17 +151,16 @@ station_store_cli_test(export_writes_dataset_and_manifest
   "${STATION} export --recordings $D --out $D-out --task close_drawer --success true 2>&1 && cat $D-out/manifest.json && echo files=$(ls $D-out)")
 station_store_cli_test(export_no_match "no episodes in .* match --task nope.*exit=2"
   "${STATION} export --recordings $D --out $D-out --task nope 2>&1; echo exit=$?")
-# the Bullet backend through the commands: its demos replay bit for bit (the file names the engine,
-# so the replay runs Bullet), and what it cannot simulate is refused naming it
+# the Bullet backend through the commands: its demos, rigid and cloth, replay bit for bit (the
+# file names the engine, so the replay runs Bullet)
 station_cli_test(demos_under_bullet_replay_under_bullet
   "replay [0-9T]+-drawer-open_drawer-s0: [0-9]+ steps, all [0-9]+ states match.*exit=0"
   "D=${CLI_OUT}/store/bullet && rm -rf $D && ${STATION} demos --scene drawer --task open_drawer --episodes 1 --no-frames --physics bullet --out $D >/dev/null 2>&1 && ${STATION} replay $D/*-s0.h5 2>&1; echo exit=$?")
+station_cli_test(cloth_demos_under_bullet_replay_under_bullet
+  "replay [0-9T]+-task_generalization-fold_cloth_corner_4_0-s0: [0-9]+ steps, all [0-9]+ states match.*exit=0"
+  "D=${CLI_OUT}/store/bullet-cloth && rm -rf $D && ${STATION} demos --scene task_generalization --task fold_cloth_corner_4_0 --episodes 1 --no-frames --physics bullet --out $D >/dev/null 2>&1 && ${STATION} replay $D/*-s0.h5 2>&1; echo exit=$?")
 station_cli_test(demos_bad_physics "--physics: expected mujoco or bullet, got 'physx'.*exit=2"
   "${STATION} demos --scene drawer --task open_drawer --episodes 1 --no-frames --physics physx --out ${CLI_OUT}/store/physx 2>&1; echo exit=$?")
-station_cli_test(eval_bullet_refuses_cloth "--physics: .*does not simulate cloth yet \\('cloth'\\).*exit=2"
-  "${STATION} eval --suite task_generalization:sweep_towel_a_right --remote-policy octo:http://127.0.0.1:1 --physics bullet --out ${CLI_OUT}/eval-bullet-cloth 2>&1; echo exit=$?")
-station_cli_test(serve_bullet_refuses_cloth "does not simulate cloth yet \\('cloth'\\).*exit=2"
-  "${STATION} serve --scene task_generalization --physics bullet --port 0 --recordings ${CLI_OUT}/serve 2>&1; echo exit=$?")
 station_cli_test(replay_unknown_id "episode 'nope': no file nope.h5 in .*exit=2"
   "${STATION} replay nope --recordings ${CLI_OUT} 2>&1; echo exit=$?")
 station_cli_test(replay_garbage_file "episode file '.*garbage.h5': not a readable HDF5 file.*exit=2"

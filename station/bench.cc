@@ -160,10 +160,7 @@ void run_sim_bench(nlohmann::ordered_json& report, bool quick) {
   for (const auto& [scene, task] : experts) {
     report["expert"].push_back(bench_expert(scene, task, quick ? 1 : 5));
   }
-  for (const auto& [scene, task] : experts) {
-    if (sim::unsupported_by(sim::Physics::kBullet, sim::load_scene(scene))) continue;
-    report["physics"].push_back(bench_physics(scene, task, quick ? 1 : 5));
-  }
+  for (const auto& [scene, task] : experts) report["physics"].push_back(bench_physics(scene, task, quick ? 1 : 5));
 }
 
 // --policy: the trainer against python3-torch and the policy's latency (bench_policy.h)

@@ -1,10 +1,12 @@
 #include "bullet_cloth.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <deque>
 #include <limits>
 #include <map>
+#include <numeric>
 #include <regex>
 #include <tuple>
 
@@ -17,14 +19,11 @@
 #include <BulletSoftBody/btDeformableMultiBodyDynamicsWorld.h>
 #include <BulletSoftBody/btSoftBody.h>
 
+#include "bullet_convert.h"
 #include "sim/error.h"
 
 namespace tra::sim {
 namespace {
-
-btVector3 vec(const mjtNum* v) {
-  return {static_cast<btScalar>(v[0]), static_cast<btScalar>(v[1]), static_cast<btScalar>(v[2])};
-}
 
 bool joints_are(const mjModel* m, int b, int count, mjtJoint type) {
   if (m->body_jntnum[b] != count) return false;
@@ -38,8 +37,9 @@ bool joints_are(const mjModel* m, int b, int count, mjtJoint type) {
 // neighbours only (tendons, hinges), so a fold does not spring back; stiff enough that a 16 cm
 // cloth lifted by a corner stretches by a few millimetres, where MuJoCo's does not at all
 constexpr btScalar kStretchStiffness = 200, kStretchDamping = 0.05f;
+// a cell's centre node weighs this share of an element (light: MuJoCo has no mass there)
+constexpr btScalar kCentreMassShare = 0.2f;
 // a pad touches a node within its radius and Bullet's margins
-constexpr std::size_t kVelocityWindow = 10;  // substeps
 constexpr btScalar kPinchReach = 0.0025f;
 // closing: the pads came this much closer in a step; told to open by kReleaseM, they let go
 constexpr btScalar kClosingM = 1e-5f;
@@ -65,6 +65,11 @@ struct Pad {
     return gap <= kPinchReach;
   }
 };
+
+btVector3 centre_of(const std::vector<btVector3>& x, int a, int b, int c, int d) {
+  const auto at = [&](int k) { return x[static_cast<std::size_t>(k)]; };
+  return (at(a) + at(b) + at(c) + at(d)) * btScalar(0.25);
+}
 
 Pad pad_of(const btCollisionObject* link) {
   Pad pad;
@@ -148,9 +153,10 @@ struct BulletCloth::Impl {
     std::unique_ptr<btDeformableMassSpringForce> springs;
     std::unique_ptr<btDeformableGravityForce> gravity;
     btScalar radius = 0;                   // of an element's geom: how thick the cloth is
+    std::vector<std::array<int, 4>> centres;  // the element nodes around each centre node
     std::vector<btVector3> rest;           // element positions at qpos0 (particles: where qpos is 0)
     std::vector<bool> pinched;
-    // node positions at the last kVelocityWindow pushes, oldest first: a node resting on the
+    // node positions at the last kVelocityWindowSubsteps pushes, oldest first: a node resting on the
     // table hops by a step of gravity and back, so the velocity written back is its mean over
     // that window
     std::deque<std::vector<btVector3>> pushed;
@@ -178,7 +184,7 @@ BulletCloth::BulletCloth(const mjModel* m, std::vector<ClothGrid> grids,
                          btDeformableMultiBodyDynamicsWorld& world)
     : impl_(std::make_unique<Impl>(world)) {
   btSoftBodyWorldInfo& info = world.getWorldInfo();
-  info.m_gravity = vec(m->opt.gravity);
+  info.m_gravity = bt_vector(m->opt.gravity);
   info.m_sparsesdf.Initialize();
   mjData* rest = mj_makeData(m);
   mj_kinematics(m, rest);
@@ -190,7 +196,7 @@ BulletCloth::BulletCloth(const mjModel* m, std::vector<ClothGrid> grids,
     btScalar friction = 0;
     for (int k = 0; k < n; ++k) {
       const int b = grid.bodies[static_cast<std::size_t>(k)];
-      x[static_cast<std::size_t>(k)] = vec(rest->xpos + 3 * b);
+      x[static_cast<std::size_t>(k)] = bt_vector(rest->xpos + 3 * b);
       mass[static_cast<std::size_t>(k)] = static_cast<btScalar>(m->body_mass[b]);
       const int g = m->body_geomadr[b];
       if (g >= 0) {
@@ -199,16 +205,35 @@ BulletCloth::BulletCloth(const mjModel* m, std::vector<ClothGrid> grids,
       }
     }
     s.rest = x;
-    s.body = new btSoftBody(&info, n, x.data(), mass.data());
+    // a node at each cell's centre, after the elements' nodes: a cell of two triangles folds only
+    // along the diagonal they share, and folded along the other one its triangles collapse (and
+    // Bullet's contacts with them turn to NaN); four triangles around a centre fold along either
     auto node = [&](int i, int j) { return i * grid.cols + j; };
+    const btScalar element_mass = std::accumulate(mass.begin(), mass.end(), btScalar{0}) / static_cast<btScalar>(n);
+    for (int i = 0; i + 1 < grid.rows; ++i) {
+      for (int j = 0; j + 1 < grid.cols; ++j) {
+        x.push_back(centre_of(x, node(i, j), node(i + 1, j), node(i + 1, j + 1), node(i, j + 1)));
+        mass.push_back(kCentreMassShare * element_mass);
+      }
+    }
+    // the cloth keeps MuJoCo's mass
+    const btScalar total = std::accumulate(mass.begin(), mass.end(), btScalar{0});
+    for (btScalar& m_k : mass) m_k *= element_mass * static_cast<btScalar>(n) / total;
+    s.body = new btSoftBody(&info, static_cast<int>(x.size()), x.data(), mass.data());
     auto link = [&](int a, int b) { s.body->appendLink(a, b); };
+    int centre = n;
     for (int i = 0; i < grid.rows; ++i) {
       for (int j = 0; j < grid.cols; ++j) {
         if (i + 1 < grid.rows) link(node(i, j), node(i + 1, j));
         if (j + 1 < grid.cols) link(node(i, j), node(i, j + 1));
         if (i + 1 < grid.rows && j + 1 < grid.cols) {
-          s.body->appendFace(node(i, j), node(i + 1, j), node(i, j + 1));
-          s.body->appendFace(node(i + 1, j), node(i + 1, j + 1), node(i, j + 1));
+          const std::array<int, 4> ring = {node(i, j), node(i + 1, j), node(i + 1, j + 1), node(i, j + 1)};
+          for (std::size_t k = 0; k < ring.size(); ++k) {
+            link(centre, ring[k]);
+            s.body->appendFace(centre, ring[k], ring[(k + 1) % ring.size()]);
+          }
+          s.centres.push_back(ring);
+          ++centre;
         }
       }
     }
@@ -225,7 +250,7 @@ BulletCloth::BulletCloth(const mjModel* m, std::vector<ClothGrid> grids,
     world.addForce(s.body, s.springs.get());
     s.gravity = std::make_unique<btDeformableGravityForce>(info.m_gravity);
     world.addForce(s.body, s.gravity.get());
-    s.pinched.assign(static_cast<std::size_t>(n), false);
+    s.pinched.assign(x.size(), false);
     s.grid = std::move(grid);
     impl_->soft.push_back(std::move(s));
   }
@@ -248,9 +273,22 @@ void BulletCloth::pull(const mjModel* m, const mjData* d) {
       mjtNum velocity[6];  // angular, then linear, world frame
       mj_objectVelocity(m, d, mjOBJ_BODY, b, velocity, 0);
       btSoftBody::Node& n = s.body->m_nodes[static_cast<int>(k)];
-      n.m_x = n.m_q = vec(d->xpos + 3 * b);
-      n.m_v = n.m_vn = vec(velocity + 3);
+      n.m_x = n.m_q = bt_vector(d->xpos + 3 * b);
+      n.m_v = n.m_vn = bt_vector(velocity + 3);
       n.m_f = btVector3(0, 0, 0);
+    }
+    for (std::size_t c = 0; c < s.centres.size(); ++c) {
+      btSoftBody::Node& centre = s.body->m_nodes[static_cast<int>(s.grid.bodies.size() + c)];
+      btVector3 x(0, 0, 0), v(0, 0, 0);
+      for (int k : s.centres[c]) {
+        x += s.body->m_nodes[k].m_x * btScalar(0.25);
+        v += s.body->m_nodes[k].m_v * btScalar(0.25);
+      }
+      centre.m_x = centre.m_q = x;
+      centre.m_v = centre.m_vn = v;
+      centre.m_f = btVector3(0, 0, 0);
+    }
+    for (std::size_t k = 0; k < s.pinched.size(); ++k) {
       if (s.pinched[k]) s.body->removeAnchor(static_cast<int>(k));
       s.pinched[k] = false;
     }
@@ -302,7 +340,7 @@ void BulletCloth::push(const mjModel* m, mjData* d) {
       velocity[k] = s.pushed.empty() ? s.body->m_nodes[static_cast<int>(k)].m_v : (now[k] - s.pushed.front()[k]) / span;
     }
     s.pushed.push_back(std::move(now));
-    if (s.pushed.size() > kVelocityWindow) s.pushed.pop_front();
+    if (s.pushed.size() > kVelocityWindowSubsteps) s.pushed.pop_front();
     if (!grid.hinged) {
       for (int k = 0; k < n; ++k) {
         const int b = grid.bodies[static_cast<std::size_t>(k)];
@@ -313,7 +351,7 @@ void BulletCloth::push(const mjModel* m, mjData* d) {
         for (int j = m->body_jntadr[b]; j < m->body_jntadr[b] + 3; ++j) {
           mjtNum axis[3];
           mju_rotVecMat(axis, m->jnt_axis + 3 * j, rotation);
-          const btVector3 a = vec(axis);
+          const btVector3 a = bt_vector(axis);
           d->qpos[m->jnt_qposadr[j]] = offset.dot(a);
           d->qvel[m->jnt_dofadr[j]] = velocity[static_cast<std::size_t>(k)].dot(a);
         }

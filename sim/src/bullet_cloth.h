@@ -7,13 +7,15 @@
 // particles (each element on x, y, z slide joints from the world, held at its spacing by
 // tendons) and a hinged cloth (a tree of elements on two hinges each, under a free joint). Either
 // way the soft body has a node per element, springs to its grid neighbours only (as the
-// composite joins neighbours only, so a fold stays folded), and two triangles per cell to collide
-// with.
+// composite joins neighbours only, so a fold stays folded), and a node at each cell's centre,
+// held by springs to the cell's corners, with four triangles around it to collide with (so that
+// a cell folds along either of its diagonals).
 //
 // Bullet does not hold a cloth by friction between two gripper pads as MuJoCo does (a closing pad
 // slides over a node rather than squeezing it), so a pinch is a constraint: a node that a closing
 // pad reaches is anchored to the hand until the fingers are told to open.
 
+#include <cstddef>
 #include <memory>
 #include <string>
 #include <vector>
@@ -25,6 +27,10 @@ class btMultiBodyLinkCollider;
 class btCollisionObject;
 
 namespace tra::sim {
+
+/// The velocities Bullet writes back into MuJoCo, a body's and a cloth node's, are its motion
+/// over this many substeps: at rest on contacts, Bullet's own jitter within a substep.
+inline constexpr std::size_t kVelocityWindowSubsteps = 10;
 
 /// One cloth composite of a model: its elements on a rows x cols grid.
 struct ClothGrid {
@@ -43,7 +49,6 @@ std::vector<ClothGrid> find_cloth_grids(const mjModel* model);
 class BulletCloth final {
  public:
   /// A soft body per grid, at rest in the shape the model has at qpos0, added to `world`.
-  /// `user_index` marks its collision object for the world's contact filter.
   BulletCloth(const mjModel* model, std::vector<ClothGrid> grids,
               btDeformableMultiBodyDynamicsWorld& world);
   ~BulletCloth();
@@ -65,6 +70,7 @@ class BulletCloth final {
   /// kinematics current. The velocities are the nodes' motion since the last push.
   void push(const mjModel* model, mjData* data);
 
+  /// Nodes of all soft bodies: an element's and a cell centre's.
   int nodes() const;
   /// Nodes held by a pinch now.
   int pinched() const;

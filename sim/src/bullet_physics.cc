@@ -1,6 +1,8 @@
 #include "sim/bullet_physics.h"
 
 #include <algorithm>
+#include <array>
+#include <deque>
 #include <set>
 #include <string>
 #include <utility>
@@ -19,21 +21,14 @@
 #include <BulletSoftBody/btSoftBodyRigidBodyCollisionConfiguration.h>
 
 #include "bullet_cloth.h"
+#include "bullet_convert.h"
 #include "sim/error.h"
 
 namespace tra::sim {
 namespace {
 
-btVector3 vec(const mjtNum* v) { return {static_cast<btScalar>(v[0]), static_cast<btScalar>(v[1]), static_cast<btScalar>(v[2])}; }
-
-// MuJoCo quaternions are w, x, y, z
-btQuaternion quat(const mjtNum* q) {
-  return {static_cast<btScalar>(q[1]), static_cast<btScalar>(q[2]), static_cast<btScalar>(q[3]),
-          static_cast<btScalar>(q[0])};
-}
-
 btTransform frame(const mjtNum* position, const mjtNum* orientation) {
-  return btTransform(quat(orientation), vec(position));
+  return btTransform(bt_quaternion(orientation), bt_vector(position));
 }
 
 // a world pose from MuJoCo's position and 3x3 rotation matrix (row-major)
@@ -41,7 +36,7 @@ btTransform frame_of_matrix(const mjtNum* position, const mjtNum* m) {
   const btMatrix3x3 rotation(static_cast<btScalar>(m[0]), static_cast<btScalar>(m[1]), static_cast<btScalar>(m[2]),
                              static_cast<btScalar>(m[3]), static_cast<btScalar>(m[4]), static_cast<btScalar>(m[5]),
                              static_cast<btScalar>(m[6]), static_cast<btScalar>(m[7]), static_cast<btScalar>(m[8]));
-  return btTransform(rotation, vec(position));
+  return btTransform(rotation, bt_vector(position));
 }
 
 constexpr btScalar kMargin = 0.001f;  // Bullet's default 4 cm would swell a 3 cm sushi
@@ -57,7 +52,7 @@ std::unique_ptr<btCollisionShape> shape_of(const mjModel* m, int g) {
   const mjtNum* s = m->geom_size + 3 * g;
   std::unique_ptr<btCollisionShape> shape;
   switch (m->geom_type[g]) {
-    case mjGEOM_BOX: shape = std::make_unique<btBoxShape>(vec(s)); break;
+    case mjGEOM_BOX: shape = std::make_unique<btBoxShape>(bt_vector(s)); break;
     case mjGEOM_SPHERE: shape = std::make_unique<btSphereShape>(static_cast<btScalar>(s[0])); break;
     case mjGEOM_CAPSULE:
       shape = std::make_unique<btCapsuleShapeZ>(static_cast<btScalar>(s[0]), static_cast<btScalar>(2 * s[1]));
@@ -70,7 +65,7 @@ std::unique_ptr<btCollisionShape> shape_of(const mjModel* m, int g) {
       const btVector3 centre(0, 0, 0);
       const btScalar unit = 1;
       auto sphere = std::make_unique<btMultiSphereShape>(&centre, &unit, 1);
-      sphere->setLocalScaling(vec(s));
+      sphere->setLocalScaling(bt_vector(s));
       shape = std::move(sphere);
       break;
     }
@@ -166,6 +161,10 @@ struct BulletPhysics::Impl {
   std::vector<bool> free;
   // a free body's frame seen from its centre of mass (the Bullet body's frame)
   std::vector<btTransform> origin_from_com;
+  // a free body's joint position at the last kVelocityWindowSubsteps pushes, oldest first: the
+  // velocity written back is its motion over them (a body resting on cloth jitters on Bullet's
+  // contacts by up to 0.7 rad/s within a substep while it turns by 2 degrees a second)
+  std::vector<std::deque<std::array<mjtNum, 7>>> pushed;
 
   // Articulations: bodies on one hinge or slide joint each hanging from a fixed body, as
   // btMultiBodies on a fixed base: the arm (the subtree of `base_link`, whose joints have the
@@ -192,9 +191,10 @@ struct BulletPhysics::Impl {
   explicit Impl(const mjModel* m) : model(m), cloth_grids(find_cloth_grids(m)), body_of(static_cast<std::size_t>(m->nbody), nullptr),
                                      free(static_cast<std::size_t>(m->nbody), false),
                                      origin_from_com(static_cast<std::size_t>(m->nbody), btTransform::getIdentity()),
+                                     pushed(static_cast<std::size_t>(m->nbody)),
                                      articulated(static_cast<std::size_t>(m->nbody), false),
                                      collision_of(static_cast<std::size_t>(m->nbody), nullptr) {
-    world.setGravity(vec(m->opt.gravity));
+    world.setGravity(bt_vector(m->opt.gravity));
     gCalculateCombinedFrictionCallback = larger_friction;  // process-wide; every world here wants it
     gCalculateCombinedRollingFrictionCallback = larger_rolling_friction;
     gCalculateCombinedSpinningFrictionCallback = larger_spinning_friction;
@@ -338,15 +338,15 @@ struct BulletPhysics::Impl {
       const btTransform parent_frame = link_frame(p, root), own_frame = link_frame(b, root);
       const btTransform in_parent = frame(m->body_pos + 3 * b, m->body_quat + 4 * b);
       const btTransform this_in_parent_frame = parent_frame.inverse() * in_parent * own_frame;
-      const btVector3 pivot = vec(m->jnt_pos + 3 * j);  // body coordinates
-      const btVector3 axis = own_frame.getBasis().transpose() * vec(m->jnt_axis + 3 * j);
+      const btVector3 pivot = bt_vector(m->jnt_pos + 3 * j);  // body coordinates
+      const btVector3 axis = own_frame.getBasis().transpose() * bt_vector(m->jnt_axis + 3 * j);
       const btVector3 parent_com_to_pivot = parent_frame.inverse() * (in_parent * pivot);
       const btVector3 pivot_to_com = own_frame.getBasis().transpose() * (own_frame.getOrigin() - pivot);
       // MuJoCo's armature is rotor inertia (or mass) along the joint
       const btScalar armature = static_cast<btScalar>(m->dof_armature[m->jnt_dofadr[j]]);
       const int parent = p == root ? -1 : index_of[static_cast<std::size_t>(p)];
       auto mass = static_cast<btScalar>(m->body_mass[b]);
-      btVector3 inertia = vec(m->body_inertia + 3 * b);
+      btVector3 inertia = bt_vector(m->body_inertia + 3 * b);
       const btQuaternion parent_to_this = this_in_parent_frame.getRotation().inverse();
       if (m->jnt_type[j] == mjJNT_HINGE) {
         inertia += armature * axis * axis;
@@ -460,7 +460,7 @@ struct BulletPhysics::Impl {
     const auto n = static_cast<btScalar>(compound->getNumChildShapes());
     const btScalar mass = is_free ? static_cast<btScalar>(m->body_mass[b]) : 0;
     btRigidBody::btRigidBodyConstructionInfo info(mass, nullptr, compound.get(),
-                                                  is_free ? vec(m->body_inertia + 3 * b) : btVector3(0, 0, 0));
+                                                  is_free ? bt_vector(m->body_inertia + 3 * b) : btVector3(0, 0, 0));
     info.m_friction = friction / n;
     info.m_rollingFriction = rolling / n;
     info.m_spinningFriction = spinning / n;
@@ -511,9 +511,10 @@ void BulletPhysics::pull(const mjData* d) {
     body->setWorldTransform(frame_of_matrix(d->xipos + 3 * b, d->ximat + 9 * b));
     mjtNum velocity[6];  // angular, then linear at the centre of mass, world frame
     mj_objectVelocity(m, d, mjOBJ_BODY, b, velocity, 0);
-    body->setAngularVelocity(vec(velocity));
-    body->setLinearVelocity(vec(velocity + 3));
+    body->setAngularVelocity(bt_vector(velocity));
+    body->setLinearVelocity(bt_vector(velocity + 3));
     body->clearForces();
+    impl_->pushed[static_cast<std::size_t>(b)].clear();
   }
   if (impl_->cloth) impl_->cloth->pull(m, d);
 }
@@ -540,13 +541,26 @@ void BulletPhysics::push(mjData* d) const {
     const btQuaternion q = origin.getRotation();
     qpos[0] = p.x(), qpos[1] = p.y(), qpos[2] = p.z();
     qpos[3] = q.w(), qpos[4] = q.x(), qpos[5] = q.y(), qpos[6] = q.z();
-    // a free joint moves with the velocity of the body's origin (world frame) and turns with the
-    // angular velocity in the body's own frame
-    const btVector3 w = body->getAngularVelocity();
-    const btVector3 v = body->getLinearVelocity() + w.cross(p - com.getOrigin());
-    const btVector3 w_local = origin.getBasis().transpose() * w;
-    qvel[0] = v.x(), qvel[1] = v.y(), qvel[2] = v.z();
-    qvel[3] = w_local.x(), qvel[4] = w_local.y(), qvel[5] = w_local.z();
+    auto& recent = impl_->pushed[static_cast<std::size_t>(b)];
+    if (recent.empty()) {
+      // a free joint moves with the velocity of the body's origin (world frame) and turns with
+      // the angular velocity in the body's own frame
+      const btVector3 w = body->getAngularVelocity();
+      const btVector3 v = body->getLinearVelocity() + w.cross(p - com.getOrigin());
+      const btVector3 w_local = origin.getBasis().transpose() * w;
+      qvel[0] = v.x(), qvel[1] = v.y(), qvel[2] = v.z();
+      qvel[3] = w_local.x(), qvel[4] = w_local.y(), qvel[5] = w_local.z();
+    } else {
+      const mjtNum span = static_cast<mjtNum>(recent.size()) * m->opt.timestep;
+      const std::array<mjtNum, 7>& then = recent.front();
+      for (int i = 0; i < 3; ++i) qvel[i] = (qpos[i] - then[static_cast<std::size_t>(i)]) / span;
+      mju_subQuat(qvel + 3, qpos + 3, then.data() + 3);  // in the body's frame, as a free joint's
+      mju_scl3(qvel + 3, qvel + 3, 1 / span);
+    }
+    std::array<mjtNum, 7> now;
+    std::copy(qpos, qpos + 7, now.begin());
+    recent.push_back(now);
+    if (recent.size() > kVelocityWindowSubsteps) recent.pop_front();
   }
   for (const Impl::Articulation& a : impl_->articulations) {
     for (std::size_t i = 0; i < a.links.size(); ++i) {

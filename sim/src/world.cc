@@ -9,6 +9,7 @@
 #include <random>
 #include <sstream>
 
+#include "bullet_cloth.h"
 #include "sim/error.h"
 #include "unit_draw.h"
 
@@ -177,8 +178,13 @@ World::World(Scene scene, WorldOptions options)
       }
     }
   }
-  if (const auto why = unsupported_by(options_.physics, scene_)) throw InputError(context + ": " + *why);
   if (options_.physics == Physics::kBullet) {
+    // a cloth composite Bullet cannot read is named now, not at the first step
+    try {
+      find_cloth_grids(m);
+    } catch (const InputError& e) {
+      throw InputError(context + ": " + e.what());
+    }
     // Bullet rests bodies up to its collision margin apart, where MuJoCo would see no contact:
     // MuJoCo reports contacts within that distance (for the predicates), and a gap as wide keeps
     // them out of its own solver, so the settling that MuJoCo still does is unchanged.
@@ -620,17 +626,6 @@ std::optional<Physics> physics_named(const std::string& name) {
 Physics parse_physics(const std::string& name) {
   if (const auto physics = physics_named(name)) return *physics;
   throw InputError("--physics: expected mujoco or bullet, got '" + name + "'");
-}
-
-std::optional<std::string> unsupported_by(Physics physics, const Scene& scene) {
-  if (physics != Physics::kBullet) return std::nullopt;
-  for (const auto& object : scene.objects) {
-    if (object.kind == ObjectKind::kCloth) {
-      return "--physics bullet does not simulate cloth yet ('" + object.name +
-             "'); scenes of rigid objects and drawers only";
-    }
-  }
-  return std::nullopt;
 }
 
 void World::bullet_substep(const Vector6d& arm_target, double finger_target) {

@@ -1,15 +1,23 @@
-// The rigid part of the Bullet backend against MuJoCo on the same scene: objects that MuJoCo
-// has brought to rest stay at rest under Bullet, and an object dropped from above lands where
-// MuJoCo had it resting (the shapes, frames, masses and contacts carried over correctly).
+// The Bullet backend against MuJoCo on the same scene: objects that MuJoCo has brought to rest
+// stay at rest under Bullet, and an object dropped from above lands where MuJoCo had it resting
+// (the shapes, frames, masses and contacts carried over correctly); the cloth composites as soft
+// bodies; replays bit-exact within the engine.
 
 #include "sim/bullet_physics.h"
 
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
 #include <array>
+#include <filesystem>
+#include <fstream>
 #include <map>
-#include <vector>
+#include <memory>
 #include <string>
+#include <vector>
+
+#include "bullet_cloth.h"
 
 #include "sim/error.h"
 #include "sim/expert.h"
@@ -19,6 +27,8 @@
 
 namespace tra::sim {
 namespace {
+
+namespace fs = std::filesystem;
 
 // Bullet time steps of the model's own length (2 ms), mjData following each
 void run_bullet(BulletPhysics& bullet, World& world, double seconds) {
@@ -126,12 +136,14 @@ WorldOptions bullet_options() {
 }
 
 TEST(BulletWorldTest, AScenesStartIsTheSameUnderBothEngines) {
-  World mujoco(load_scene("semantic_generalization"));
-  World bullet(load_scene("semantic_generalization"), bullet_options());
-  for (std::uint64_t seed : {7, 8}) {
-    mujoco.reset(seed);
-    bullet.reset(seed);
-    EXPECT_EQ(mujoco.save_state().values, bullet.save_state().values) << "seed " << seed;
+  for (const char* scene : {"semantic_generalization", "task_generalization"}) {
+    World mujoco(load_scene(scene));
+    World bullet(load_scene(scene), bullet_options());
+    for (std::uint64_t seed : {7, 8}) {
+      mujoco.reset(seed);
+      bullet.reset(seed);
+      EXPECT_EQ(mujoco.save_state().values, bullet.save_state().values) << scene << " seed " << seed;
+    }
   }
 }
 
@@ -156,13 +168,72 @@ TEST(BulletWorldTest, AReplayFromTheStartStateIsBitExact) {
   }
 }
 
-TEST(BulletWorldTest, ScenesItCannotSimulateYetAreRefusedNamingWhat) {
-  try {
-    World world(load_scene("task_generalization"), bullet_options());
-    FAIL() << "a cloth scene was accepted";
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("does not simulate cloth yet ('cloth')"), std::string::npos) << e.what();
+TEST(BulletWorldTest, TheExpertFoldsACornerAcrossTheCellsDiagonalsAndTheReplayIsBitExact) {
+  // corner (0, 4) folds across the diagonal a cell's two triangles would not share: with a node
+  // at each cell's centre it folds rather than collapsing the triangles (which made NaN)
+  World world(load_scene("task_generalization"), bullet_options());
+  const Task task = find_task(world.scene(), "fold_cloth_corner_0_4");
+  const EpisodeResult e = run_expert_episode(world, task, 0, /*record=*/true);
+  ASSERT_FALSE(e.error) << *e.error;
+  EXPECT_TRUE(e.progress.success) << "after " << e.steps << " steps";
+  world.restore_state(e.states.front());
+  for (std::size_t i = 0; i < e.actions.size(); ++i) {
+    world.step(e.actions[i]);
+    ASSERT_EQ(world.save_state().values, e.states[i + 1].values) << "after step " << i;
   }
+}
+
+// a model of one composite-named cloth from MJCF `bodies`, on a plane
+std::unique_ptr<mjModel, void (*)(mjModel*)> cloth_model(const std::string& bodies) {
+  const fs::path file = fs::temp_directory_path() / ("tra-cloth-" + std::to_string(::getpid()) + ".xml");
+  std::ofstream(file) << "<mujoco><worldbody><geom type='plane' size='1 1 0.1'/>" << bodies
+                      << "</worldbody></mujoco>";
+  char error[1000] = "";
+  mjModel* m = mj_loadXML(file.c_str(), nullptr, error, sizeof error);
+  fs::remove(file);
+  EXPECT_NE(m, nullptr) << error;
+  return {m, mj_deleteModel};
+}
+
+std::string particle(const std::string& name, double x, double y) {
+  return "<body name='" + name + "' pos='" + std::to_string(x) + " " + std::to_string(y) +
+         " 0.01'><joint type='slide' axis='1 0 0'/><joint type='slide' axis='0 1 0'/>"
+         "<joint type='slide' axis='0 0 1'/><geom type='sphere' size='0.005'/></body>";
+}
+
+TEST(BulletClothTest, ACompositeItCannotReadIsRefusedNamingIt) {
+  const auto full = cloth_model(particle("ragB0_0", 0, 0) + particle("ragB0_1", 0, 0.02) +
+                                particle("ragB1_0", 0.02, 0) + particle("ragB1_1", 0.02, 0.02));
+  const std::vector<ClothGrid> grids = find_cloth_grids(full.get());
+  ASSERT_EQ(grids.size(), 1u);
+  EXPECT_EQ(grids[0].prefix, "rag");
+  EXPECT_EQ(grids[0].rows, 2);
+  EXPECT_FALSE(grids[0].hinged);
+  EXPECT_EQ(grids[0].dofs, 12);
+
+  const auto holed = cloth_model(particle("ragB0_0", 0, 0) + particle("ragB0_1", 0, 0.02) +
+                                 particle("ragB1_0", 0.02, 0));
+  try {
+    find_cloth_grids(holed.get());
+    FAIL() << "a grid with an element missing was read";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("cloth 'rag': its elements ragB<i>_<j> do not fill a grid"), std::string::npos)
+        << e.what();
+  }
+  std::string free_elements;
+  for (const char* name : {"ragB0_0", "ragB0_1", "ragB1_0", "ragB1_1"}) {
+    free_elements += std::string("<body name='") + name + "'><freejoint/><geom type='sphere' size='0.005'/></body>";
+  }
+  const auto loose = cloth_model(free_elements);
+  try {
+    find_cloth_grids(loose.get());
+    FAIL() << "free elements were read as a cloth";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("cloth 'rag': its elements are neither particles"), std::string::npos) << e.what();
+  }
+}
+
+TEST(BulletWorldTest, AnEngineIsNamedMujocoOrBullet) {
   EXPECT_THROW(parse_physics("physx"), InputError);
   EXPECT_EQ(parse_physics("bullet"), Physics::kBullet);
 }
@@ -256,7 +327,7 @@ TEST(BulletClothTest, TheClothAndTowelsLieWhereMuJoCoBroughtThemToRestAndTheirJo
   std::map<std::string, std::vector<Eigen::Vector3d>> at_rest;
   for (const auto& name : {"cloth", "towel_a", "towel_b"}) at_rest[name] = world.cloth_points(name);
   BulletPhysics bullet(world.model());
-  EXPECT_EQ(bullet.cloth_nodes(), 75) << "three 5 x 5 composites";
+  EXPECT_EQ(bullet.cloth_nodes(), 3 * (25 + 16)) << "three 5 x 5 composites, a node at each cell's centre";
   EXPECT_EQ(bullet.dynamic_bodies(), 4) << "spoons and plates; the towels' free joints are cloth";
   bullet.pull(world.data());
   // MuJoCo's side moved away (towel_a lifted and turned, the cloth's particles shifted): only

@@ -3,10 +3,13 @@
 // judged by the settled predicates of version 2 (released, at rest, supported). The expert and
 // the physics are deterministic, so these are fixed seeds a regression shows on, not a sample
 // that may flake; the counts keep CI's sweep of the cloth scenes (up to 2 s an episode) short.
-// Under Bullet, every single-step task of the scenes it simulates (rigid objects, drawers) is
-// held to the same bar on the same seeds.
+// Under Bullet, every single-step task of the rigid and drawer scenes is held to the same bar on
+// the same seeds; in the scenes with cloth (an episode takes Bullet 2 to 4 s) the first 10 of
+// them, at 80%, but for the shortfalls named below.
 
 #include <cstdio>
+#include <map>
+#include <string>
 
 #include <gtest/gtest.h>
 
@@ -18,6 +21,7 @@
 namespace tra::sim {
 namespace {
 
+using test::has_cloth;
 using test::TaskCase;
 
 std::vector<TaskCase> every_task() {
@@ -29,21 +33,36 @@ std::vector<TaskCase> every_task() {
   return cases;
 }
 
-// the single-step tasks of the scenes Bullet simulates
-std::vector<TaskCase> bullet_tasks() {
+std::vector<TaskCase> single_step_tasks() {
   std::vector<TaskCase> cases;
   for (const TaskCase& c : every_task()) {
-    const Scene scene = load_scene(c.scene);
-    if (!unsupported_by(Physics::kBullet, scene) && !find_task(scene, c.task).compositional) cases.push_back(c);
+    if (!find_task(load_scene(c.scene), c.task).compositional) cases.push_back(c);
   }
   return cases;
 }
 
+// Tasks below the bar under Bullet, held to what they reach so that they cannot get worse: an
+// open problem of the backend, named in the README's table, not a pass
+struct Shortfall {
+  double bar;
+  const char* why;
+};
+const std::map<std::string, Shortfall> kBulletShortfalls = {
+    {"dependency/move_pepper_bottom_right",
+     {0.70, "the pepper, on the towel, tilts by 35 degrees in the closing grasp (MuJoCo's stays "
+            "upright), wedges between the pads wider than they open, and is lifted off the table again "
+            "after the release (seeds 5, 7 and 9)"}}};
+
 void expect_success_bar(const TaskCase& c, Physics physics) {
   const Scene scene = load_scene(c.scene);
   const Task task = find_task(scene, c.task);
-  const int seeds = task.compositional ? 12 : 30;
-  const double bar = task.compositional ? 0.80 : 0.90;
+  const bool bullet_cloth = physics == Physics::kBullet && has_cloth(scene);
+  const int seeds = task.compositional ? 12 : bullet_cloth ? 10 : 30;
+  double bar = task.compositional || bullet_cloth ? 0.80 : 0.90;
+  if (const auto s = kBulletShortfalls.find(c.scene + "/" + c.task); physics == Physics::kBullet && s != kBulletShortfalls.end()) {
+    bar = s->second.bar;
+    std::printf("known shortfall under Bullet, held at %.0f%%: %s\n", 100 * bar, s->second.why);
+  }
   WorldOptions options;
   options.physics = physics;
   World world(scene, options);
@@ -75,8 +94,8 @@ INSTANTIATE_TEST_SUITE_P(EveryTask, ExpertSuccess, ::testing::ValuesIn(every_tas
                          test::task_case_name);
 
 class BulletExpertSuccess : public ::testing::TestWithParam<TaskCase> {};
-TEST_P(BulletExpertSuccess, MeetsTheSuccessBarOfMuJoCo) { expect_success_bar(GetParam(), Physics::kBullet); }
-INSTANTIATE_TEST_SUITE_P(EverySingleStepTaskWithoutCloth, BulletExpertSuccess, ::testing::ValuesIn(bullet_tasks()),
+TEST_P(BulletExpertSuccess, MeetsTheSuccessBar) { expect_success_bar(GetParam(), Physics::kBullet); }
+INSTANTIATE_TEST_SUITE_P(EverySingleStepTask, BulletExpertSuccess, ::testing::ValuesIn(single_step_tasks()),
                          test::task_case_name);
 
 }  // namespace

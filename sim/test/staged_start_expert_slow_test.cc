@@ -6,7 +6,6 @@
 
 #include <gtest/gtest.h>
 
-#include <algorithm>
 #include <cstdio>
 
 #include "sim/expert.h"
@@ -42,10 +41,7 @@ TEST_P(ExpertFromStagedStarts, MeetsTheSuccessBar) {
   const std::vector<Task> tasks = load_tasks(scene);
   const Task task = find_task(scene, GetParam().task);
   // a cloth scene's episodes cost several times a rigid one's, and it has 14 tasks
-  const bool has_cloth = std::any_of(scene.objects.begin(), scene.objects.end(), [](const auto& o) {
-    return o.kind == ObjectKind::kCloth;
-  });
-  const int kStarts = has_cloth ? 12 : 24;
+  const int kStarts = test::has_cloth(scene) ? 12 : 24;
   constexpr double kBar = 0.85;
   World world(scene);
   int starts = 0, successes = 0;

@@ -4,7 +4,6 @@
 #include <cctype>
 #include <fstream>
 #include <map>
-#include <set>
 #include <stdexcept>
 
 #include "policy/config.h"
@@ -135,15 +134,6 @@ EvalPlan make_plan(const EvalRequest& request) {
   }
   if (!request.mode.empty() && request.mode != "state" && request.mode != "pixels") {
     throw std::invalid_argument("--mode: expected state or pixels, got '" + request.mode + "'");
-  }
-  if (request.physics != sim::Physics::kMuJoCo) {  // a scene the engine cannot simulate fails here, not in a worker
-    std::set<std::string> scenes;
-    for (const auto& t : plan.tasks) scenes.insert(t.scene);
-    for (const std::string& scene : scenes) {
-      if (const auto why = sim::unsupported_by(request.physics, sim::load_scene(scene))) {
-        throw std::invalid_argument("--physics: scene '" + scene + "': " + *why);
-      }
-    }
   }
   for (const fs::path& checkpoint : request.checkpoints) {
     EvalArm arm{checkpoint, policy::read_checkpoint_info(checkpoint), "", std::nullopt};

@@ -12,8 +12,9 @@
 // loss). Every other body (the table, walls, a cabinet) is a kinematic body that follows mjData.
 // The scene's contact exclusions hold in Bullet too. Each cloth composite (a grid of particles,
 // or hinged towel) is a deformable mass-spring soft body whose elements' joints follow its nodes
-// (sim/src/bullet_cloth.h); a pinch of the gripper holds a node as a constraint. The World does
-// not offer cloth scenes under Bullet yet: the towels' sweep is not at MuJoCo's bar.
+// (sim/src/bullet_cloth.h); a pinch of the gripper holds a node as a constraint. The velocities
+// written back are each body's and node's motion over the last few substeps, not Bullet's
+// contact jitter within one.
 
 #include <array>
 #include <memory>
@@ -50,7 +51,8 @@ class BulletPhysics final {
   /// Contact points (touching or penetrating) between two MuJoCo bodies' geoms after the last
   /// step; 0 for a body without collision geoms.
   int contacts(int body_a, int body_b) const;
-  /// Nodes of the cloth soft bodies (one per composite element), and how many a pinch holds.
+  /// Nodes of the cloth soft bodies (one per composite element and one per cell), and how many a
+  /// pinch holds.
   int cloth_nodes() const;
   int pinched_nodes() const;
   /// Fixed-base btMultiBodies: the arm and each drawer.

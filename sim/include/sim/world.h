@@ -76,15 +76,13 @@ struct StartConditions {
 
 /// The physics engine a World steps with. A start is settled by MuJoCo under either, so that a
 /// scene and seed start from the same poses; Bullet takes over from the first step after it
-/// (sim/bullet_physics.h), for scenes without cloth so far.
+/// (sim/bullet_physics.h), cloth included.
 enum class Physics { kMuJoCo, kBullet };
 std::string to_string(Physics physics);
 /// The engine named "mujoco" or "bullet"; nullopt for any other name.
 std::optional<Physics> physics_named(const std::string& name);
 /// "mujoco" or "bullet"; throws InputError naming anything else.
 Physics parse_physics(const std::string& name);
-/// Why `physics` cannot simulate `scene` (naming what it lacks), or nullopt when it can.
-std::optional<std::string> unsupported_by(Physics physics, const Scene& scene);
 
 class BulletPhysics;
 
