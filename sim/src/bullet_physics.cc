@@ -173,7 +173,13 @@ struct BulletPhysics::Impl {
   struct Link {
     int body = -1, joint = -1, actuator = -1;
     btMultiBodyJointMotor* servo = nullptr;
-    btScalar damping = 0;  // of an unactuated joint; the arm's servos are stiff velocity constraints
+    // An actuated slide joint (a finger) is pushed with MuJoCo's own actuator force, kp (target -
+    // q), plus its joint damping. A servo squeezing an object never reaches its target, so it
+    // would push at its force limit, the same force wherever the finger stands: a held object
+    // then drifts sideways between the pads unopposed and tips over (the pepper did). With
+    // MuJoCo's law the grip force and the stiffness that centres the object are MuJoCo's.
+    bool spring = false;
+    btScalar damping = 0;  // of a finger or an unactuated joint; the arm's servos are stiff velocity constraints
   };
   struct Articulation {
     int root = 0;  // the fixed body it hangs from (0: the world)
@@ -372,7 +378,11 @@ struct BulletPhysics::Impl {
             static_cast<btScalar>(m->jnt_range[2 * link.joint + 1])));
         world.addMultiBodyConstraint(constraints.back().get());
       }
-      if (link.actuator >= 0) {
+      if (link.actuator >= 0 && m->jnt_type[link.joint] == mjJNT_SLIDE) {
+        // a finger: MuJoCo's actuator force law rather than a stiff servo (see Link::spring)
+        link.spring = true;
+        link.damping = static_cast<btScalar>(m->dof_damping[m->jnt_dofadr[link.joint]]);
+      } else if (link.actuator >= 0) {
         const auto force = static_cast<btScalar>(m->actuator_forcerange[2 * link.actuator + 1]);
         auto motor = std::make_unique<btMultiBodyJointMotor>(a.body.get(), index, 0, 0, force * dt);
         link.servo = motor.get();
@@ -418,14 +428,32 @@ struct BulletPhysics::Impl {
     for (Articulation& a : articulations) {
       for (std::size_t i = 0; i < a.links.size(); ++i) {
         Link& link = a.links[i];
-        if (link.servo) {
+        const int index = static_cast<int>(i);
+        if (link.spring) {
+          const btScalar q = a.body->getJointPos(index), qdot = a.body->getJointVel(index);
+          a.body->addJointTorque(index, actuator_force(link.actuator, q, qdot, d) - link.damping * qdot);
+        } else if (link.servo) {
           link.servo->setPositionTarget(static_cast<btScalar>(d->ctrl[link.actuator]), kServoPositionGain);
           link.servo->setVelocityTarget(0, kServoVelocityGain);
         } else if (link.damping > 0) {
-          a.body->addJointTorque(static_cast<int>(i), -link.damping * a.body->getJointVel(static_cast<int>(i)));
+          a.body->addJointTorque(index, -link.damping * a.body->getJointVel(index));
         }
       }
     }
+  }
+
+  // the force MuJoCo's actuator u (gain fixed, bias affine, as a position actuator's) applies at
+  // joint position q and velocity qdot: gain ctrl + b0 + b1 q + b2 qdot, within its ranges
+  btScalar actuator_force(int u, btScalar q, btScalar qdot, const mjData* d) const {
+    const mjModel* m = model;
+    mjtNum ctrl = d->ctrl[u];
+    if (m->actuator_ctrllimited[u]) ctrl = std::clamp(ctrl, m->actuator_ctrlrange[2 * u], m->actuator_ctrlrange[2 * u + 1]);
+    const mjtNum* bias = m->actuator_biasprm + mjNBIAS * u;
+    mjtNum force = m->actuator_gainprm[mjNGAIN * u] * ctrl + bias[0] + bias[1] * q + bias[2] * qdot;
+    if (m->actuator_forcelimited[u]) {
+      force = std::clamp(force, m->actuator_forcerange[2 * u], m->actuator_forcerange[2 * u + 1]);
+    }
+    return static_cast<btScalar>(force);
   }
 
   static constexpr btScalar kServoPositionGain = 0.1f, kServoVelocityGain = 1.0f;

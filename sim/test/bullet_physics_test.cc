@@ -94,6 +94,35 @@ TEST(BulletPhysicsTest, TheArmHoldsAgainstGravityAndFollowsItsServoTargets) {
   }
 }
 
+TEST(BulletPhysicsTest, TheFingersCloseAsMuJoCosDoWithItsActuatorForce) {
+  // pushed with MuJoCo's kp (ctrl - q) and their joint damping, the fingers close on MuJoCo's
+  // trajectory (a servo at its force limit was 2.4 and 4.2 mm ahead of it after 10 and 20 ms)
+  // until the joint's closed limit, which MuJoCo's soft limit lets them overshoot by up to a
+  // centimetre and Bullet's holds
+  World mujoco(load_scene("drawer")), bullet_side(load_scene("drawer"));
+  mujoco.reset(3);
+  bullet_side.reset(3);
+  const mjModel* m = mujoco.model();
+  mjData* dm = const_cast<mjData*>(mujoco.data());
+  mjData* db = const_cast<mjData*>(bullet_side.data());
+  const int joint = mj_name2id(m, mjOBJ_JOINT, "left_finger");
+  const int finger = m->jnt_qposadr[joint];
+  ASSERT_NEAR(dm->qpos[finger], m->jnt_range[2 * joint + 1], 1e-3) << "the fingers start open";
+  for (mjData* d : {dm, db}) {
+    d->ctrl[mj_name2id(m, mjOBJ_ACTUATOR, "left_finger")] = 0.005;
+    d->ctrl[mj_name2id(m, mjOBJ_ACTUATOR, "right_finger")] = 0.005;
+  }
+  BulletPhysics bullet(m);
+  bullet.pull(db);
+  for (int ms = 10; ms <= 20; ms += 10) {
+    for (int k = 0; k < 5; ++k) mj_step(m, dm);
+    run_bullet(bullet, bullet_side, 0.010);
+    EXPECT_NEAR(db->qpos[finger], dm->qpos[finger], 2e-3) << "after " << ms << " ms";
+  }
+  run_bullet(bullet, bullet_side, 0.040);
+  EXPECT_NEAR(db->qpos[finger], m->jnt_range[2 * joint], 5e-4) << "closed, at the joint's limit";
+}
+
 TEST(BulletPhysicsTest, ObjectsMuJoCoBroughtToRestStayAtRest) {
   for (std::uint64_t seed : {1, 2, 3}) {
     World world(load_scene("semantic_generalization"));

@@ -5,10 +5,9 @@
 // that may flake; the counts keep CI's sweep of the cloth scenes (up to 2 s an episode) short.
 // Under Bullet, every single-step task of the rigid and drawer scenes is held to the same bar on
 // the same seeds; in the scenes with cloth (an episode takes Bullet 2 to 4 s) the first 10 of
-// them, at 80%, but for the shortfalls named below.
+// them, at 80%.
 
 #include <cstdio>
-#include <map>
 #include <string>
 
 #include <gtest/gtest.h>
@@ -41,28 +40,12 @@ std::vector<TaskCase> single_step_tasks() {
   return cases;
 }
 
-// Tasks below the bar under Bullet, held to what they reach so that they cannot get worse: an
-// open problem of the backend, named in the README's table, not a pass
-struct Shortfall {
-  double bar;
-  const char* why;
-};
-const std::map<std::string, Shortfall> kBulletShortfalls = {
-    {"dependency/move_pepper_bottom_right",
-     {0.70, "the pepper, on the towel, tilts by 35 degrees in the closing grasp (MuJoCo's stays "
-            "upright), wedges between the pads wider than they open, and is lifted off the table again "
-            "after the release (seeds 5, 7 and 9)"}}};
-
 void expect_success_bar(const TaskCase& c, Physics physics) {
   const Scene scene = load_scene(c.scene);
   const Task task = find_task(scene, c.task);
   const bool bullet_cloth = physics == Physics::kBullet && has_cloth(scene);
   const int seeds = task.compositional ? 12 : bullet_cloth ? 10 : 30;
-  double bar = task.compositional || bullet_cloth ? 0.80 : 0.90;
-  if (const auto s = kBulletShortfalls.find(c.scene + "/" + c.task); physics == Physics::kBullet && s != kBulletShortfalls.end()) {
-    bar = s->second.bar;
-    std::printf("known shortfall under Bullet, held at %.0f%%: %s\n", 100 * bar, s->second.why);
-  }
+  const double bar = task.compositional || bullet_cloth ? 0.80 : 0.90;
   WorldOptions options;
   options.physics = physics;
   World world(scene, options);

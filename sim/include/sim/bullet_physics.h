@@ -7,8 +7,9 @@
 // Every body on a free joint (objects, containers) is a Bullet rigid body with a compound of its
 // collision geoms. Bodies on one hinge or slide joint each, hanging from a fixed body, are
 // btMultiBodies on a fixed base: the arm (the subtree of `base_link`), whose joints are driven
-// towards their position actuators' controls (mjData::ctrl) by force-limited joint motors, and
-// each drawer (a prismatic link from the world, with its joint's range, damping and friction
+// towards their position actuators' controls (mjData::ctrl) by force-limited joint motors (the
+// fingers by MuJoCo's own actuator force, kp (ctrl - q) within its range, so a grasp squeezes as
+// hard and holds as centred as MuJoCo's), and each drawer (a prismatic link from the world, with its joint's range, damping and friction
 // loss). Every other body (the table, walls, a cabinet) is a kinematic body that follows mjData.
 // The scene's contact exclusions hold in Bullet too. Each cloth composite (a grid of particles,
 // or hinged towel) is a deformable mass-spring soft body whose elements' joints follow its nodes
