@@ -66,9 +66,12 @@ struct Pad {
   }
 };
 
-btVector3 centre_of(const std::vector<btVector3>& x, int a, int b, int c, int d) {
-  const auto at = [&](int k) { return x[static_cast<std::size_t>(k)]; };
-  return (at(a) + at(b) + at(c) + at(d)) * btScalar(0.25);
+// the mean of value(k) over the four element nodes k around a cell's centre
+template <typename Value>
+btVector3 ring_mean(const std::array<int, 4>& ring, Value value) {
+  btVector3 sum(0, 0, 0);
+  for (int k : ring) sum += value(k);
+  return sum * btScalar(0.25);
 }
 
 Pad pad_of(const btCollisionObject* link) {
@@ -212,7 +215,9 @@ BulletCloth::BulletCloth(const mjModel* m, std::vector<ClothGrid> grids,
     const btScalar element_mass = std::accumulate(mass.begin(), mass.end(), btScalar{0}) / static_cast<btScalar>(n);
     for (int i = 0; i + 1 < grid.rows; ++i) {
       for (int j = 0; j + 1 < grid.cols; ++j) {
-        x.push_back(centre_of(x, node(i, j), node(i + 1, j), node(i + 1, j + 1), node(i, j + 1)));
+        const std::array<int, 4> ring = {node(i, j), node(i + 1, j), node(i + 1, j + 1), node(i, j + 1)};
+        s.centres.push_back(ring);
+        x.push_back(ring_mean(ring, [&](int k) { return x[static_cast<std::size_t>(k)]; }));
         mass.push_back(kCentreMassShare * element_mass);
       }
     }
@@ -221,19 +226,18 @@ BulletCloth::BulletCloth(const mjModel* m, std::vector<ClothGrid> grids,
     for (btScalar& m_k : mass) m_k *= element_mass * static_cast<btScalar>(n) / total;
     s.body = new btSoftBody(&info, static_cast<int>(x.size()), x.data(), mass.data());
     auto link = [&](int a, int b) { s.body->appendLink(a, b); };
-    int centre = n;
+    std::size_t cell = 0;
     for (int i = 0; i < grid.rows; ++i) {
       for (int j = 0; j < grid.cols; ++j) {
         if (i + 1 < grid.rows) link(node(i, j), node(i + 1, j));
         if (j + 1 < grid.cols) link(node(i, j), node(i, j + 1));
         if (i + 1 < grid.rows && j + 1 < grid.cols) {
-          const std::array<int, 4> ring = {node(i, j), node(i + 1, j), node(i + 1, j + 1), node(i, j + 1)};
+          const int centre = n + static_cast<int>(cell);
+          const std::array<int, 4>& ring = s.centres[cell++];
           for (std::size_t k = 0; k < ring.size(); ++k) {
             link(centre, ring[k]);
             s.body->appendFace(centre, ring[k], ring[(k + 1) % ring.size()]);
           }
-          s.centres.push_back(ring);
-          ++centre;
         }
       }
     }
@@ -279,13 +283,8 @@ void BulletCloth::pull(const mjModel* m, const mjData* d) {
     }
     for (std::size_t c = 0; c < s.centres.size(); ++c) {
       btSoftBody::Node& centre = s.body->m_nodes[static_cast<int>(s.grid.bodies.size() + c)];
-      btVector3 x(0, 0, 0), v(0, 0, 0);
-      for (int k : s.centres[c]) {
-        x += s.body->m_nodes[k].m_x * btScalar(0.25);
-        v += s.body->m_nodes[k].m_v * btScalar(0.25);
-      }
-      centre.m_x = centre.m_q = x;
-      centre.m_v = centre.m_vn = v;
+      centre.m_x = centre.m_q = ring_mean(s.centres[c], [&](int k) { return s.body->m_nodes[k].m_x; });
+      centre.m_v = centre.m_vn = ring_mean(s.centres[c], [&](int k) { return s.body->m_nodes[k].m_v; });
       centre.m_f = btVector3(0, 0, 0);
     }
     for (std::size_t k = 0; k < s.pinched.size(); ++k) {
