@@ -14,6 +14,8 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <memory>
+#include <optional>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -259,9 +261,22 @@ std::pair<json, std::string> write_table_files(const fs::path& dir, const std::s
   return {out, svg};
 }
 
+// Fills in each outcome's sub-goals as its episode ended from the episode store the run recorded
+// into: its index holds every episode's last progress, for runs from before rows carried it too.
+void add_sub_goals(std::vector<eval::EpisodeOutcome>& outcomes, const EpisodeIndex& store) {
+  for (eval::EpisodeOutcome& o : outcomes) {
+    if (!o.sub_goals.empty()) continue;
+    const std::optional<EpisodeRow> episode = store.find(o.episode_id);
+    if (!episode) continue;
+    for (const sim::SubGoal& g : episode->summary.progress.sub_goals) o.sub_goals.push_back({g.description, g.met});
+  }
+}
+
+// `store` indexes the run's episodes: their sub-goals go into the table
 void write_tables(const eval::EvalPlan& plan, const std::map<int, eval::EpisodeRow>& rows,
-                  const eval::RunFolder& folder) {
-  const std::vector<eval::EpisodeOutcome> outcomes = eval::outcomes_of(plan, rows);
+                  const eval::RunFolder& folder, const EpisodeIndex& store) {
+  std::vector<eval::EpisodeOutcome> outcomes = eval::outcomes_of(plan, rows);
+  add_sub_goals(outcomes, store);
   auto [out, svg] = write_table_files(
       folder.root, "# station eval " + plan.request.run_id + "\n\n" + run_summary(plan, rows),
       eval::summarise(outcomes),
@@ -361,6 +376,7 @@ int run_eval_merge(int argc, char** argv) {
   const eval::EvalRequest& first = shards.front().plan.request;
   std::map<int, std::string> dir_of;
   std::map<int, eval::EpisodeRow> rows;
+  std::vector<std::unique_ptr<EpisodeIndex>> stores;  // the shards' episode stores
   json merged_shards = json::array();
   for (std::size_t i = 0; i < shards.size(); ++i) {
     const StoredRun& run = shards[i];
@@ -383,6 +399,7 @@ int run_eval_merge(int argc, char** argv) {
       throw std::invalid_argument("eval merge: " + name + " and '" + it->second + "' are the same shard");
     }
     int done = 0;
+    stores.push_back(std::make_unique<EpisodeIndex>(run.folder.episodes()));
     for (const auto& [index, row] : eval::read_rows(run.folder)) {
       if (index < 0 || index >= static_cast<int>(run.plan.episodes.size()) ||
           !eval::in_shard(r, run.plan.episodes[static_cast<std::size_t>(index)].group)) {
@@ -416,7 +433,8 @@ int run_eval_merge(int argc, char** argv) {
     header << "- shard " << shard["shard"].get<int>() << "/" << first.shards << " (run "
            << shard["run_id"].get<std::string>() << "): " << shard["dir"].get<std::string>() << "\n";
   }
-  const std::vector<eval::EpisodeOutcome> outcomes = eval::outcomes_of(plan, rows);
+  std::vector<eval::EpisodeOutcome> outcomes = eval::outcomes_of(plan, rows);
+  for (const auto& store : stores) add_sub_goals(outcomes, *store);
   json extra = {{"request", eval::request_json(plan.request)}, {"episodes", rows.size()},
                 {"shards", merged_shards}, {"checkpoints", checkpoints_json(plan)},
                 {"outcomes", json::array()}};
@@ -555,8 +573,8 @@ int run_eval(int argc, char** argv) {
     }
     throw std::runtime_error(message);
   }
-  write_tables(plan, rows, folder);
   const ReconcileReport indexed = store.reconcile();
+  write_tables(plan, rows, folder, store);
   std::fprintf(stderr,
                "episodes %zu in %s (%d newly indexed): `station serve --recordings %s` replays "
                "and scores them\n",
@@ -578,7 +596,9 @@ int run_eval_table(int argc, char** argv) {
   for (const std::string& dir : dirs) {
     const StoredRun run = read_run(eval::RunFolder{dir}, "--run '" + dir + "'");
     const std::map<int, eval::EpisodeRow> rows = eval::read_rows(run.folder);
-    for (const eval::EpisodeOutcome& o : eval::outcomes_of(run.plan, rows)) {
+    std::vector<eval::EpisodeOutcome> run_outcomes = eval::outcomes_of(run.plan, rows);
+    add_sub_goals(run_outcomes, EpisodeIndex(run.folder.episodes()));
+    for (const eval::EpisodeOutcome& o : run_outcomes) {
       const std::string key = o.scene + ":" + o.task + " " + o.checkpoint + " " + o.conditioning +
                               " seed " + std::to_string(o.seed);
       const auto [it, added] = first_run_of.emplace(key, dir);

@@ -116,10 +116,15 @@ fs::path suite_table_path(const fs::path& store, const std::string& run_id) {
 }
 
 nlohmann::json outcome_json(const EpisodeOutcome& o) {
-  return {{"scene", o.scene},   {"task", o.task},       {"set", o.set},
-          {"method", o.method}, {"checkpoint", o.checkpoint}, {"conditioning", o.conditioning},
-          {"seed", o.seed},     {"success", o.success}, {"partial", o.partial},
-          {"steps", o.steps},   {"episode_id", o.episode_id}};
+  nlohmann::json j = {{"scene", o.scene},   {"task", o.task},       {"set", o.set},
+                      {"method", o.method}, {"checkpoint", o.checkpoint}, {"conditioning", o.conditioning},
+                      {"seed", o.seed},     {"success", o.success}, {"partial", o.partial},
+                      {"steps", o.steps},   {"episode_id", o.episode_id}};
+  if (!o.sub_goals.empty()) {
+    j["sub_goals_met"] = nlohmann::json::array();
+    for (const SubGoalMet& g : o.sub_goals) j["sub_goals_met"].push_back({{"description", g.description}, {"met", g.met}});
+  }
+  return j;
 }
 
 nlohmann::json row_json(const EpisodeRow& row) {
@@ -292,7 +297,7 @@ std::vector<EpisodeOutcome> outcomes_of(const EvalPlan& plan,
     const EvalArm& arm = plan.arms[static_cast<std::size_t>(e.arm)];
     out.push_back({e.task.scene, e.task.task, e.task.set, arm.method, arm.info.id, e.conditioning,
                    e.seed, it->second.success, it->second.partial, it->second.steps,
-                   it->second.episode_id});
+                   it->second.episode_id, {}});
   }
   return out;
 }

@@ -118,6 +118,28 @@ EvalTable summarise(const std::vector<EpisodeOutcome>& outcomes, const std::stri
     tallies[{o.set, o.task, o.method, o.conditioning}].add(o);
     tallies[{o.set, "", o.method, o.conditioning}].add(o);
   }
+  std::map<std::tuple<std::string, std::string, std::string, std::string>, SubGoalCell> sub_goal_tallies;
+  std::map<std::pair<std::string, std::string>, std::vector<std::string>> sub_goals_of_task;
+  for (const EpisodeOutcome& o : outcomes) {
+    if (o.sub_goals.size() < 2) continue;
+    std::vector<std::string> names;
+    for (const SubGoalMet& g : o.sub_goals) names.push_back(g.description);
+    // an episode recorded by another version of the task is not counted with this one's
+    const auto known = sub_goals_of_task.emplace(std::pair(o.set, o.task), names).first;
+    if (known->second != names) continue;
+    SubGoalCell& cell = sub_goal_tallies[{o.set, o.task, o.method, o.conditioning}];
+    if (cell.episodes == 0) {
+      cell = {o.set, o.task, o.method, o.conditioning, names, std::vector<int>(names.size(), 0), 0, 0};
+    }
+    ++cell.episodes;
+    bool any = false;
+    for (std::size_t i = 0; i < names.size(); ++i) {
+      if (!o.sub_goals[i].met) continue;
+      ++cell.met[i];
+      any = true;
+    }
+    cell.none += any ? 0 : 1;
+  }
   for (const std::string& set : sets) {
     for (const auto& [task_set, task] : tasks) {
       if (task_set != set) continue;
@@ -125,6 +147,8 @@ EvalTable summarise(const std::vector<EpisodeOutcome>& outcomes, const std::stri
         for (const std::string& method : table.methods) {
           const auto it = tallies.find({set, task, method, conditioning});
           if (it != tallies.end()) table.tasks.push_back(cell_of(set, task, method, conditioning, it->second));
+          const auto sub = sub_goal_tallies.find({set, task, method, conditioning});
+          if (sub != sub_goal_tallies.end()) table.sub_goals.push_back(sub->second);
         }
       }
     }
@@ -208,6 +232,39 @@ std::string to_markdown(const EvalTable& table) {
     }
     out << "\n\\* p < 0.05\n";
   }
+  for (const std::string& conditioning : table.conditionings) {
+    // rows (set, task, sub-goal number; -1 for none met) in the cells' order
+    std::vector<std::tuple<std::string, std::string, int>> sub_goal_rows;
+    std::map<std::pair<std::string, std::string>, std::vector<std::string>> names;
+    for (const SubGoalCell& c : table.sub_goals) {
+      if (c.conditioning != conditioning || !names.emplace(std::pair(c.set, c.task), c.sub_goals).second) continue;
+      for (int i = 0; i < static_cast<int>(c.sub_goals.size()); ++i) sub_goal_rows.emplace_back(c.set, c.task, i);
+      sub_goal_rows.emplace_back(c.set, c.task, -1);
+    }
+    if (sub_goal_rows.empty()) continue;
+    out << "\n### Sub-goals met at the end, " << conditioning << "\n\n"
+        << "Episodes of each multi-step task that ended with each of its sub-goals met, in the "
+           "task's order, and with none met.\n\n";
+    header("set / task / sub-goal");
+    for (const auto& [set, task, number] : sub_goal_rows) {
+      const std::string name = number < 0 ? std::string("none")
+                                           : std::to_string(number + 1) + ". " +
+                                                 names[{set, task}][static_cast<std::size_t>(number)];
+      out << "| " << set << " / " << task << " / " << name << " |";
+      for (const std::string& m : table.methods) {
+        const auto c = std::find_if(table.sub_goals.begin(), table.sub_goals.end(), [&](const SubGoalCell& s) {
+          return s.set == set && s.task == task && s.method == m && s.conditioning == conditioning;
+        });
+        if (c == table.sub_goals.end()) {
+          out << " – |";
+          continue;
+        }
+        const int count = number < 0 ? c->none : c->met[static_cast<std::size_t>(number)];
+        out << " " << count << "/" << c->episodes << " |";
+      }
+      out << "\n";
+    }
+  }
   return out.str();
 }
 
@@ -226,9 +283,19 @@ json to_json(const EvalTable& table) {
                            {"p_value", c.p_value},
                            {"significant", c.p_value < 0.05}});
   }
+  json sub_goals = json::array();
+  for (const SubGoalCell& c : table.sub_goals) {
+    json each = json::array();
+    for (std::size_t i = 0; i < c.sub_goals.size(); ++i) {
+      each.push_back({{"description", c.sub_goals[i]}, {"met", c.met[i]}});
+    }
+    sub_goals.push_back({{"set", c.set}, {"task", c.task}, {"method", c.method},
+                         {"conditioning", c.conditioning}, {"episodes", c.episodes},
+                         {"none", c.none}, {"sub_goals", each}});
+  }
   return {{"reference", table.reference}, {"methods", table.methods},
           {"conditionings", table.conditionings}, {"tasks", tasks},
-          {"sets", sets}, {"comparisons", comparisons}};
+          {"sets", sets}, {"comparisons", comparisons}, {"sub_goals", sub_goals}};
 }
 
 std::string to_svg(const EvalTable& table) {

@@ -10,6 +10,12 @@
 
 namespace tra::station::eval {
 
+/// One of a task's sub-goals, and whether an episode ended with it met.
+struct SubGoalMet {
+  std::string description;
+  bool met = false;
+};
+
 /// One evaluated episode, as the table counts it.
 struct EpisodeOutcome {
   std::string scene;
@@ -23,6 +29,8 @@ struct EpisodeOutcome {
   double partial = 0;        ///< the task's partial success in [0, 1]
   int steps = 0;
   std::string episode_id;    ///< its recording
+  /// The task's sub-goals in its order, as the episode ended (empty: not known).
+  std::vector<SubGoalMet> sub_goals;
 };
 
 /// Success of one method on one task with one conditioning (or on a whole set: `task` empty).
@@ -42,6 +50,17 @@ struct Comparison {
   double p_value = 1;  ///< two-sided
 };
 
+/// Of one method's episodes of a task of two or more sub-goals with one conditioning: how many
+/// ended with each sub-goal met, and how many with none. It tells which stages of a composite a
+/// policy does (the last only, say) where the success rate is 0 either way.
+struct SubGoalCell {
+  std::string set, task, method, conditioning;
+  std::vector<std::string> sub_goals;  ///< in the task's order
+  std::vector<int> met;                ///< per sub-goal: episodes that ended with it met
+  int none = 0;                        ///< episodes that ended with none met
+  int episodes = 0;                    ///< those whose sub-goals are known
+};
+
 /// The evaluation table in the shape of the paper's: per task, method and conditioning; per set;
 /// and the reference method against each baseline per set.
 struct EvalTable {
@@ -51,15 +70,19 @@ struct EvalTable {
   std::vector<Cell> tasks;                 ///< by set, task (first appearance), conditioning, method
   std::vector<Cell> sets;                  ///< by set, conditioning, method
   std::vector<Comparison> comparisons;     ///< by set, conditioning, baseline
+  std::vector<SubGoalCell> sub_goals;      ///< in the order of `tasks`; multi-step tasks only
 };
 
 /// Counts `outcomes` into the table. Methods without episodes in a set get no cell there;
-/// a comparison needs both methods to have episodes in that set and conditioning.
+/// a comparison needs both methods to have episodes in that set and conditioning. Sub-goal
+/// cells count the outcomes whose sub-goals are known and named as the task's first such
+/// outcome names them.
 EvalTable summarise(const std::vector<EpisodeOutcome>& outcomes,
                     const std::string& reference = "tra");
 
 /// Markdown: one task table per conditioning (methods as columns: successes/episodes, rate,
-/// Wilson 95% interval, mean partial success), the per-set aggregates and the Fisher tests.
+/// Wilson 95% interval, mean partial success), the per-set aggregates, the Fisher tests and,
+/// where any are known, the sub-goals met per multi-step task and conditioning.
 std::string to_markdown(const EvalTable& table);
 /// The same numbers as JSON (rates in [0, 1]).
 nlohmann::json to_json(const EvalTable& table);

@@ -61,7 +61,7 @@ std::vector<EpisodeOutcome> fixed_outcomes() {
     std::uint64_t seed = 1000;
     for (const double p : partials) {
       out.push_back({"scene", task, set, method, method + "-ckpt", conditioning, seed++, p == 1.0,
-                     p, 10, task + "-" + method + "-" + std::to_string(seed)});
+                     p, 10, task + "-" + method + "-" + std::to_string(seed), {}});
     }
   };
   add("A one-step", "open_drawer", "lcbc", "language", {1, 0, 0.5, 0});
@@ -184,7 +184,8 @@ TEST(EvalTableTest, TheJsonHoldsTheSameNumbers) {
        "baseline_result": {"successes": 0, "episodes": 4}, "p_value": 0.4286, "significant": false},
       {"set": "C semantic generalisation", "conditioning": "language", "baseline": "lcbc",
        "reference": {"successes": 1, "episodes": 2},
-       "baseline_result": {"successes": 0, "episodes": 2}, "p_value": 1.0, "significant": false}]
+       "baseline_result": {"successes": 0, "episodes": 2}, "p_value": 1.0, "significant": false}],
+    "sub_goals": []
   })");
   expect_json_near(actual, expected, "table");
 }
@@ -205,15 +206,63 @@ TEST(EvalTableTest, SignificantDifferencesAreMarked) {
   std::vector<EpisodeOutcome> outcomes;
   for (int i = 0; i < 20; ++i) {
     outcomes.push_back({"s", "t", "B task concatenation", "tra", "a", "language",
-                        static_cast<std::uint64_t>(i), i < 16, i < 16 ? 1.0 : 0.0, 5, ""});
+                        static_cast<std::uint64_t>(i), i < 16, i < 16 ? 1.0 : 0.0, 5, "", {}});
     outcomes.push_back({"s", "t", "B task concatenation", "lcbc", "b", "language",
-                        static_cast<std::uint64_t>(i), i < 6, i < 6 ? 1.0 : 0.0, 5, ""});
+                        static_cast<std::uint64_t>(i), i < 6, i < 6 ? 1.0 : 0.0, 5, "", {}});
   }
   const EvalTable table = summarise(outcomes);
   ASSERT_EQ(table.comparisons.size(), 1u);
   EXPECT_NEAR(table.comparisons[0].p_value, 0.003641027, 1e-8);
   EXPECT_NE(to_markdown(table).find("| 16/20 | 6/20 | 0.00364 * |"), std::string::npos)
       << to_markdown(table);
+}
+
+TEST(EvalTableTest, SubGoalsOfMultiStepTasksSayWhichStagesEachMethodDid) {
+  std::vector<EpisodeOutcome> outcomes;
+  std::uint64_t seed = 0;
+  auto add = [&](const std::string& task, const std::string& method, std::vector<SubGoalMet> sub_goals) {
+    bool all = !sub_goals.empty();
+    for (const SubGoalMet& g : sub_goals) all &= g.met;
+    outcomes.push_back({"s", task, "C semantic generalisation", method, method + "-ckpt", "goal", seed++,
+                        all, 0, 5, "", std::move(sub_goals)});
+  };
+  auto plate = [](bool sushi, bool corn) {
+    return std::vector<SubGoalMet>{{"sushi on plate", sushi}, {"corn on plate", corn}};
+  };
+  add("food_on_plate", "tra", plate(false, true));
+  add("food_on_plate", "tra", plate(false, true));
+  add("food_on_plate", "tra", plate(false, false));
+  add("food_on_plate", "tra", plate(true, true));
+  add("food_on_plate", "grif", plate(false, false));
+  add("food_on_plate", "grif", plate(false, true));
+  add("food_on_plate", "grif", {});  // sub-goals not known: counted in success, not here
+  add("food_on_plate", "grif", {{"sushi on plate", true}, {"corn beside plate", true}});  // another version
+  add("put_corn_on_plate", "tra", {{"corn on plate", true}});  // one step: no stages to tell apart
+  const EvalTable table = summarise(outcomes);
+  ASSERT_EQ(table.sub_goals.size(), 2u);
+  EXPECT_EQ(table.sub_goals[0].method, "tra");
+  EXPECT_EQ(table.sub_goals[0].met, (std::vector<int>{1, 3}));
+  EXPECT_EQ(table.sub_goals[0].none, 1);
+  EXPECT_EQ(table.sub_goals[1].episodes, 2);
+  const std::string markdown = to_markdown(table);
+  const std::string expected = R"(
+### Sub-goals met at the end, goal
+
+Episodes of each multi-step task that ended with each of its sub-goals met, in the task's order, and with none met.
+
+| set / task / sub-goal | tra | grif |
+|---|---|---|
+| C semantic generalisation / food_on_plate / 1. sushi on plate | 1/4 | 0/2 |
+| C semantic generalisation / food_on_plate / 2. corn on plate | 3/4 | 1/2 |
+| C semantic generalisation / food_on_plate / none | 1/4 | 1/2 |
+)";
+  ASSERT_GE(markdown.size(), expected.size());
+  EXPECT_EQ(markdown.substr(markdown.size() - expected.size()), expected) << markdown;
+  const json cell = to_json(table)["sub_goals"][1];
+  expect_json_near(cell, json::parse(R"({"set": "C semantic generalisation", "task": "food_on_plate",
+      "method": "grif", "conditioning": "goal", "episodes": 2, "none": 1,
+      "sub_goals": [{"description": "sushi on plate", "met": 0}, {"description": "corn on plate", "met": 1}]})"),
+                   "sub_goals[1]");
 }
 
 }  // namespace

@@ -382,6 +382,14 @@ TEST_F(EvalTest, HqVideoIsRenderedFromTheSubstepsAndTheStoreServesTheRun) {
   const json table = json::parse(kept);
   ASSERT_EQ(table["outcomes"].size(), 1u);
   EXPECT_EQ(table["outcomes"][0]["episode_id"], row.episode_id);
+  // each outcome carries its sub-goals as the episode ended, from the store's index
+  const json& met = table["outcomes"][0]["sub_goals_met"];
+  ASSERT_EQ(met.size(), s.progress.sub_goals.size()) << table["outcomes"][0].dump();
+  ASSERT_FALSE(met.empty());
+  for (std::size_t i = 0; i < met.size(); ++i) {
+    EXPECT_EQ(met[i]["description"], s.progress.sub_goals[i].description);
+    EXPECT_EQ(met[i]["met"], s.progress.sub_goals[i].met);
+  }
 
   // the Episodes page's suite view reads the run from the store
   StationProcess station(STATION_BINARY, {"--recordings", store.string()});
