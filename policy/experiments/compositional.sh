@@ -67,10 +67,13 @@ demos() {  # folder scene episodes-per-task seed-start [flags]
   touch "$out/.done"
 }
 
+# NOISED=0: the clean demonstrations only
+NOISED=${NOISED:-1}
 data() {
   for scene in "${SCENES[@]}"; do
     read -r clean noised <<< "$(per_task "$scene")"
     demos "$scene-state$TAG-clean" "$scene" "$clean" 2000000 --arm-starts "$ARM_STARTS"
+    [ "$NOISED" = 0 ] && continue
     demos "$scene-state$TAG-noised" "$scene" "$noised" 5000000 --noise 0.01 --arm-starts "$ARM_STARTS"
   done
 }
