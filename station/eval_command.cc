@@ -14,7 +14,6 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
-#include <memory>
 #include <optional>
 #include <sstream>
 #include <stdexcept>
@@ -272,6 +271,23 @@ void add_sub_goals(std::vector<eval::EpisodeOutcome>& outcomes, const EpisodeInd
   }
 }
 
+// The same from the store in `dir`. A run copied without its episodes, or a store that cannot be
+// opened, leaves the sub-goals out with a warning: the success counts stand without them.
+void add_sub_goals(std::vector<eval::EpisodeOutcome>& outcomes, const fs::path& dir) {
+  std::error_code error;
+  if (!fs::is_directory(dir, error)) {
+    std::fprintf(stderr, "warning: no episode store at %s: the table counts no sub-goals of its episodes\n",
+                 dir.c_str());
+    return;
+  }
+  try {
+    add_sub_goals(outcomes, EpisodeIndex(dir));
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "warning: the table counts no sub-goals of the episodes in %s: %s\n", dir.c_str(),
+                 e.what());
+  }
+}
+
 // `store` indexes the run's episodes: their sub-goals go into the table
 void write_tables(const eval::EvalPlan& plan, const std::map<int, eval::EpisodeRow>& rows,
                   const eval::RunFolder& folder, const EpisodeIndex& store) {
@@ -376,7 +392,6 @@ int run_eval_merge(int argc, char** argv) {
   const eval::EvalRequest& first = shards.front().plan.request;
   std::map<int, std::string> dir_of;
   std::map<int, eval::EpisodeRow> rows;
-  std::vector<std::unique_ptr<EpisodeIndex>> stores;  // the shards' episode stores
   json merged_shards = json::array();
   for (std::size_t i = 0; i < shards.size(); ++i) {
     const StoredRun& run = shards[i];
@@ -399,7 +414,6 @@ int run_eval_merge(int argc, char** argv) {
       throw std::invalid_argument("eval merge: " + name + " and '" + it->second + "' are the same shard");
     }
     int done = 0;
-    stores.push_back(std::make_unique<EpisodeIndex>(run.folder.episodes()));
     for (const auto& [index, row] : eval::read_rows(run.folder)) {
       if (index < 0 || index >= static_cast<int>(run.plan.episodes.size()) ||
           !eval::in_shard(r, run.plan.episodes[static_cast<std::size_t>(index)].group)) {
@@ -434,7 +448,7 @@ int run_eval_merge(int argc, char** argv) {
            << shard["run_id"].get<std::string>() << "): " << shard["dir"].get<std::string>() << "\n";
   }
   std::vector<eval::EpisodeOutcome> outcomes = eval::outcomes_of(plan, rows);
-  for (const auto& store : stores) add_sub_goals(outcomes, *store);
+  for (const StoredRun& shard : shards) add_sub_goals(outcomes, shard.folder.episodes());
   json extra = {{"request", eval::request_json(plan.request)}, {"episodes", rows.size()},
                 {"shards", merged_shards}, {"checkpoints", checkpoints_json(plan)},
                 {"outcomes", json::array()}};
@@ -597,7 +611,7 @@ int run_eval_table(int argc, char** argv) {
     const StoredRun run = read_run(eval::RunFolder{dir}, "--run '" + dir + "'");
     const std::map<int, eval::EpisodeRow> rows = eval::read_rows(run.folder);
     std::vector<eval::EpisodeOutcome> run_outcomes = eval::outcomes_of(run.plan, rows);
-    add_sub_goals(run_outcomes, EpisodeIndex(run.folder.episodes()));
+    add_sub_goals(run_outcomes, run.folder.episodes());
     for (const eval::EpisodeOutcome& o : run_outcomes) {
       const std::string key = o.scene + ":" + o.task + " " + o.checkpoint + " " + o.conditioning +
                               " seed " + std::to_string(o.seed);

@@ -217,6 +217,19 @@ TEST_F(EvalTest, RunsOfOneCheckpointEachCombineIntoTheTableOfOneRunOfBoth) {
   EXPECT_EQ(combined["runs"].size(), 2u);
   EXPECT_TRUE(fs::exists(*dir_ / "combined" / "chart.svg"));
   EXPECT_NE(output.find("12 of 12 episodes"), std::string::npos) << output;
+  for (const json& o : combined["outcomes"]) {
+    EXPECT_FALSE(o.value("sub_goals_met", json::array()).empty()) << "each run's store gives its sub-goals: " << o.dump();
+  }
+
+  // a run copied without its episodes still counts, without the sub-goals
+  const fs::path bare = *dir_ / "tra-bare";
+  fs::create_directories(bare);
+  fs::copy(*dir_ / "tra-only" / "run.json", bare / "run.json");
+  fs::copy(*dir_ / "tra-only" / "results", bare / "results");
+  const auto [bare_run_status, bare_run_output] = combine("--run " + bare.string() + " --run " + lcbc_only);
+  ASSERT_EQ(bare_run_status, 0) << bare_run_output;
+  EXPECT_NE(bare_run_output.find("no episode store"), std::string::npos) << bare_run_output;
+  EXPECT_EQ(table("combined")["tasks"], both["tasks"]);
 
   // an episode counted twice, or a folder that holds no run, is refused naming it
   const auto [twice_status, twice_output] = combine("--run " + tra_only + " --run " + tra_only);
