@@ -260,8 +260,10 @@ std::pair<json, std::string> write_table_files(const fs::path& dir, const std::s
   return {out, svg};
 }
 
-// Fills in each outcome's sub-goals as its episode ended from the episode store the run recorded
-// into: its index holds every episode's last progress, for runs from before rows carried it too.
+// Fills in the sub-goals, as each episode ended, of the outcomes still without them from the
+// episode store the run recorded into: its index holds every episode's last progress, for runs
+// from before this table counted sub-goals too. Outcomes it does not hold are left as they are,
+// for another shard's store.
 void add_sub_goals(std::vector<eval::EpisodeOutcome>& outcomes, const EpisodeIndex& store) {
   for (eval::EpisodeOutcome& o : outcomes) {
     if (!o.sub_goals.empty()) continue;

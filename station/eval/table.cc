@@ -233,36 +233,35 @@ std::string to_markdown(const EvalTable& table) {
     out << "\n\\* p < 0.05\n";
   }
   for (const std::string& conditioning : table.conditionings) {
-    // rows (set, task, sub-goal number; -1 for none met) in the cells' order
-    std::vector<std::tuple<std::string, std::string, int>> sub_goal_rows;
-    std::map<std::pair<std::string, std::string>, std::vector<std::string>> names;
+    // each task's first cell names its rows: one per sub-goal, then "none"
+    std::vector<const SubGoalCell*> firsts;
     for (const SubGoalCell& c : table.sub_goals) {
-      if (c.conditioning != conditioning || !names.emplace(std::pair(c.set, c.task), c.sub_goals).second) continue;
-      for (int i = 0; i < static_cast<int>(c.sub_goals.size()); ++i) sub_goal_rows.emplace_back(c.set, c.task, i);
-      sub_goal_rows.emplace_back(c.set, c.task, -1);
+      if (c.conditioning == conditioning &&
+          std::none_of(firsts.begin(), firsts.end(), [&](const SubGoalCell* f) { return f->set == c.set && f->task == c.task; })) {
+        firsts.push_back(&c);
+      }
     }
-    if (sub_goal_rows.empty()) continue;
+    if (firsts.empty()) continue;
     out << "\n### Sub-goals met at the end, " << conditioning << "\n\n"
         << "Episodes of each multi-step task that ended with each of its sub-goals met, in the "
            "task's order, and with none met.\n\n";
     header("set / task / sub-goal");
-    for (const auto& [set, task, number] : sub_goal_rows) {
-      const std::string name = number < 0 ? std::string("none")
-                                           : std::to_string(number + 1) + ". " +
-                                                 names[{set, task}][static_cast<std::size_t>(number)];
-      out << "| " << set << " / " << task << " / " << name << " |";
+    const auto row = [&](const SubGoalCell& first, const std::string& name, const auto& count_of) {
+      out << "| " << first.set << " / " << first.task << " / " << name << " |";
       for (const std::string& m : table.methods) {
         const auto c = std::find_if(table.sub_goals.begin(), table.sub_goals.end(), [&](const SubGoalCell& s) {
-          return s.set == set && s.task == task && s.method == m && s.conditioning == conditioning;
+          return s.set == first.set && s.task == first.task && s.method == m && s.conditioning == conditioning;
         });
-        if (c == table.sub_goals.end()) {
-          out << " – |";
-          continue;
-        }
-        const int count = number < 0 ? c->none : c->met[static_cast<std::size_t>(number)];
-        out << " " << count << "/" << c->episodes << " |";
+        out << " " << (c == table.sub_goals.end() ? "–" : std::to_string(count_of(*c)) + "/" + std::to_string(c->episodes))
+            << " |";
       }
       out << "\n";
+    };
+    for (const SubGoalCell* first : firsts) {
+      for (std::size_t i = 0; i < first->sub_goals.size(); ++i) {
+        row(*first, std::to_string(i + 1) + ". " + first->sub_goals[i], [i](const SubGoalCell& c) { return c.met[i]; });
+      }
+      row(*first, "none", [](const SubGoalCell& c) { return c.none; });
     }
   }
   return out.str();
