@@ -173,13 +173,14 @@ nlohmann::ordered_json policy_report(const Args& args, bool quick) {
       static_cast<int>(args.integer("inference-steps", quick ? 30 : 200, 1, 100000));
   o.batch = static_cast<int>(args.integer("batch", 128, 2, 65536));
   o.threads = static_cast<int>(args.integer("threads", 2, 1, 256));
+  o.image_size = static_cast<int>(args.integer("image-size", o.image_size, 16, 1024));
   o.reference = args.text("reference", default_policy_reference().string());
   o.python = args.text("python", o.python.string());
   return bench_policy(o);
 }
 
 constexpr const char* kPolicyFlags[] = {"reference", "python",  "steps",          "rounds",
-                                        "batch",     "threads", "inference-steps"};
+                                        "batch",     "threads", "inference-steps", "image-size"};
 
 }  // namespace
 

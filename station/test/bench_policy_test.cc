@@ -59,6 +59,21 @@ TEST(BenchPolicy, BothSidesTrainTheSameNetworkOnTheSameBatchAndReportTheirRates)
   EXPECT_TRUE(report.at("problems").empty()) << report.at("problems").dump();
 }
 
+// the shipped pixels checkpoint's size: its trunk halves the frame first, on both sides
+TEST(BenchPolicy, TheTrunkForFramesOver64PixelsIsTheSameNetworkInTheReference) {
+  PolicyBenchOptions o = tiny();
+  o.image_size = 128;
+  const nlohmann::json report = bench_policy(o);
+  const nlohmann::json& t = report.at("training").at("pixels");
+  EXPECT_EQ(t.at("image_size").get<int>(), 128);
+  ASSERT_TRUE(t.at("python").is_object()) << "the reference side: " << t.at("python").dump();
+  EXPECT_TRUE(t.at("parameters_match").get<bool>());
+  EXPECT_TRUE(t.at("loss_check").at("match").get<bool>()) << t.at("loss_check").dump();
+  EXPECT_NE(t.at("cpp").at("parameters"),
+            bench_policy(tiny()).at("training").at("pixels").at("cpp").at("parameters"));
+  EXPECT_TRUE(report.at("problems").empty()) << report.at("problems").dump();
+}
+
 TEST(BenchPolicy, AReferenceOfAnotherNetworkIsReportedAsAMismatch) {
   // a stand-in reference that "trains" a network of one tensor of 5 values and gets another loss
   const fs::path script =
