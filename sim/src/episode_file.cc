@@ -53,6 +53,16 @@ std::string hdf5_reason() {
         return 0;
       },
       &reason);
+  // the POSIX driver's text carries a timestamp, a buffer address and byte counts around the
+  // system's own message: keep what failed and why ("file write failed: No space left on device")
+  const std::string marker = "error message = '";
+  const std::size_t message = reason.find(marker);
+  if (message != std::string::npos) {
+    const std::size_t begin = message + marker.size();
+    const std::size_t end = reason.find('\'', begin);
+    const std::string what = reason.substr(0, reason.find(':'));
+    if (end != std::string::npos) reason = what + ": " + reason.substr(begin, end - begin);
+  }
   return reason;
 }
 

@@ -159,7 +159,12 @@ TEST(StoreFullTest, AFullDiskLosesNothingStartsNothingSaysSoAndRecordingResumesW
   };
   watch([&](const json&) { return lost_or_kept(); }, seconds(30));
   EXPECT_TRUE(lost_or_kept()) << "the episode that ran as the disk filled was neither recorded nor reported lost";
-  for (const std::string& f : failures) std::printf("reported: %s\n", f.c_str());
+  for (const std::string& f : failures) {
+    std::printf("reported: %s\n", f.c_str());
+    // one line that says why, not the HDF5 driver's dump of buffers and byte counts
+    EXPECT_EQ(f.find('\n'), std::string::npos) << f;
+    EXPECT_EQ(f.find("buf = 0x"), std::string::npos) << f;
+  }
 
   const json health = json::parse(http_request("127.0.0.1", station.port(), "/api/health").body);
   EXPECT_FALSE(health["storage"]["ok"].get<bool>()) << health.dump();
