@@ -369,16 +369,17 @@ TaskProgress TaskMonitor::update(const World& world) {
   for (std::size_t i = 0; i < holding_since_.size(); ++i) {
     const Predicate& goal = grouped ? root.children[i] : root;
     std::string why_not;
-    if (!goal_holds(goal, world, start_, &why_not)) {
+    const bool holds = goal_holds(goal, world, start_, &why_not);
+    if (!holds) {
       holding_since_[i] = -1;
     } else if (holding_since_[i] < 0) {
       holding_since_[i] = now;
     }
     // in a sequence, a sub-goal counts only if it came about after the one before was reached
-    bool met = holding_since_[i] >= 0;
+    bool met = holds;
     if (ordered && i > 0) met = met && reached_at_[i - 1] >= 0 && holding_since_[i] >= reached_at_[i - 1];
     if (met && reached_at_[i] < 0) reached_at_[i] = now;
-    if (!met && why_not.empty()) why_not = "done out of order";
+    if (holds && !met) why_not = kDoneOutOfOrder;
     progress.sub_goals.push_back({goal.describe(), met, met ? "" : why_not});
   }
   const auto met = std::count_if(progress.sub_goals.begin(), progress.sub_goals.end(),

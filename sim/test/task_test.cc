@@ -396,6 +396,8 @@ TEST_F(DependencySceneTest, ASubGoalPassedOverInTheAirDoesNotCount) {
   EXPECT_FALSE(p.success);
   EXPECT_DOUBLE_EQ(p.partial, 0.0);  // the sushi's step does not count before the corn's
   EXPECT_EQ(p.sub_goals[1].why_not, "done out of order");
+  EXPECT_TRUE(done_out_of_order(p.sub_goals[1]));
+  EXPECT_FALSE(done_out_of_order(p.sub_goals[0])) << "the corn is not on the plate at all";
 }
 
 TEST_F(DependencySceneTest, StepsDoneInTheWrongOrderFail) {
@@ -407,6 +409,7 @@ TEST_F(DependencySceneTest, StepsDoneInTheWrongOrderFail) {
   EXPECT_FALSE(p.success);
   EXPECT_TRUE(p.sub_goals[0].met);
   EXPECT_FALSE(p.sub_goals[1].met);
+  EXPECT_TRUE(done_out_of_order(p.sub_goals[1]));
 }
 
 class ClothSceneTest : public ::testing::Test {

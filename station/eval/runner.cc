@@ -122,7 +122,10 @@ nlohmann::json outcome_json(const EpisodeOutcome& o) {
                       {"steps", o.steps},   {"episode_id", o.episode_id}};
   if (!o.sub_goals.empty()) {
     j["sub_goals_met"] = nlohmann::json::array();
-    for (const SubGoalMet& g : o.sub_goals) j["sub_goals_met"].push_back({{"description", g.description}, {"met", g.met}});
+    for (const SubGoalMet& g : o.sub_goals) {
+      j["sub_goals_met"].push_back(
+          {{"description", g.description}, {"met", g.met}, {"out_of_order", g.out_of_order}});
+    }
   }
   return j;
 }

@@ -129,14 +129,15 @@ EvalTable summarise(const std::vector<EpisodeOutcome>& outcomes, const std::stri
     if (known->second != names) continue;
     SubGoalCell& cell = sub_goal_tallies[{o.set, o.task, o.method, o.conditioning}];
     if (cell.episodes == 0) {
-      cell = {o.set, o.task, o.method, o.conditioning, names, std::vector<int>(names.size(), 0), 0, 0};
+      cell = {o.set, o.task, o.method, o.conditioning, names, std::vector<int>(names.size(), 0),
+              std::vector<int>(names.size(), 0), 0, 0};
     }
     ++cell.episodes;
     bool any = false;
     for (std::size_t i = 0; i < names.size(); ++i) {
-      if (!o.sub_goals[i].met) continue;
-      ++cell.met[i];
-      any = true;
+      cell.met[i] += o.sub_goals[i].met ? 1 : 0;
+      cell.out_of_order[i] += o.sub_goals[i].out_of_order ? 1 : 0;
+      any = any || o.sub_goals[i].met || o.sub_goals[i].out_of_order;
     }
     cell.none += any ? 0 : 1;
   }
@@ -242,26 +243,33 @@ std::string to_markdown(const EvalTable& table) {
       }
     }
     if (firsts.empty()) continue;
-    out << "\n### Sub-goals met at the end, " << conditioning << "\n\n"
+    out << "\n### Sub-goals at the end, " << conditioning << "\n\n"
         << "Episodes of each multi-step task that ended with each of its sub-goals met, in the "
-           "task's order, and with none met.\n\n";
+           "task's order; \"+N out of order\": N more ended with it holding, but done before the "
+           "sub-goal ahead of it; \"none\": episodes that ended with no sub-goal holding.\n\n";
     header("set / task / sub-goal");
+    // count_of gives a cell's text: "met/episodes", and the out-of-order count where there is one
     const auto row = [&](const SubGoalCell& first, const std::string& name, const auto& count_of) {
       out << "| " << first.set << " / " << first.task << " / " << name << " |";
       for (const std::string& m : table.methods) {
         const auto c = std::find_if(table.sub_goals.begin(), table.sub_goals.end(), [&](const SubGoalCell& s) {
           return s.set == first.set && s.task == first.task && s.method == m && s.conditioning == conditioning;
         });
-        out << " " << (c == table.sub_goals.end() ? "–" : std::to_string(count_of(*c)) + "/" + std::to_string(c->episodes))
-            << " |";
+        out << " " << (c == table.sub_goals.end() ? "–" : count_of(*c)) << " |";
       }
       out << "\n";
     };
+    const auto of = [](int count, const SubGoalCell& c) {
+      return std::to_string(count) + "/" + std::to_string(c.episodes);
+    };
     for (const SubGoalCell* first : firsts) {
       for (std::size_t i = 0; i < first->sub_goals.size(); ++i) {
-        row(*first, std::to_string(i + 1) + ". " + first->sub_goals[i], [i](const SubGoalCell& c) { return c.met[i]; });
+        row(*first, std::to_string(i + 1) + ". " + first->sub_goals[i], [&, i](const SubGoalCell& c) {
+          const int late = c.out_of_order[i];
+          return of(c.met[i], c) + (late > 0 ? " (+" + std::to_string(late) + " out of order)" : "");
+        });
       }
-      row(*first, "none", [](const SubGoalCell& c) { return c.none; });
+      row(*first, "none", [&](const SubGoalCell& c) { return of(c.none, c); });
     }
   }
   return out.str();
@@ -286,7 +294,7 @@ json to_json(const EvalTable& table) {
   for (const SubGoalCell& c : table.sub_goals) {
     json each = json::array();
     for (std::size_t i = 0; i < c.sub_goals.size(); ++i) {
-      each.push_back({{"description", c.sub_goals[i]}, {"met", c.met[i]}});
+      each.push_back({{"description", c.sub_goals[i]}, {"met", c.met[i]}, {"out_of_order", c.out_of_order[i]}});
     }
     sub_goals.push_back({{"set", c.set}, {"task", c.task}, {"method", c.method},
                          {"conditioning", c.conditioning}, {"episodes", c.episodes},

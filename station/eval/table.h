@@ -14,6 +14,9 @@ namespace tra::station::eval {
 struct SubGoalMet {
   std::string description;
   bool met = false;
+  /// Not met, but holding at the end: it came about before the sub-goal ahead of it in a sequence
+  /// (sim::done_out_of_order).
+  bool out_of_order = false;
 };
 
 /// One evaluated episode, as the table counts it.
@@ -51,13 +54,15 @@ struct Comparison {
 };
 
 /// Of one method's episodes of a task of two or more sub-goals with one conditioning: how many
-/// ended with each sub-goal met, and how many with none. It tells which stages of a composite a
-/// policy does (the last only, say) where the success rate is 0 either way.
+/// ended with each sub-goal met, how many with it done out of order, and how many with nothing
+/// done. It tells which stages of a composite a policy does (the last only, say) where the
+/// success rate is 0 either way.
 struct SubGoalCell {
   std::string set, task, method, conditioning;
   std::vector<std::string> sub_goals;  ///< in the task's order
   std::vector<int> met;                ///< per sub-goal: episodes that ended with it met
-  int none = 0;                        ///< episodes that ended with none met
+  std::vector<int> out_of_order;       ///< per sub-goal: episodes that ended with it out of order
+  int none = 0;                        ///< episodes that ended with no sub-goal met or out of order
   int episodes = 0;                    ///< those whose sub-goals are known
 };
 
@@ -82,7 +87,8 @@ EvalTable summarise(const std::vector<EpisodeOutcome>& outcomes,
 
 /// Markdown: one task table per conditioning (methods as columns: successes/episodes, rate,
 /// Wilson 95% interval, mean partial success), the per-set aggregates, the Fisher tests and,
-/// where any are known, the sub-goals met per multi-step task and conditioning.
+/// where any are known, the sub-goals met (and done out of order) per multi-step task and
+/// conditioning.
 std::string to_markdown(const EvalTable& table);
 /// The same numbers as JSON (rates in [0, 1]).
 nlohmann::json to_json(const EvalTable& table);

@@ -238,31 +238,52 @@ TEST(EvalTableTest, SubGoalsOfMultiStepTasksSayWhichStagesEachMethodDid) {
   add("food_on_plate", "grif", {});  // sub-goals not known: counted in success, not here
   add("food_on_plate", "grif", {{"sushi on plate", true}, {"corn beside plate", true}});  // another version
   add("put_corn_on_plate", "tra", {{"corn on plate", true}});  // one step: no stages to tell apart
+  // a sequence: the sushi in the pot before the corn is on the plate holds, but out of order
+  auto corn_then_sushi = [&](const std::string& method, bool corn, bool sushi, bool sushi_first) {
+    outcomes.push_back({"d", "corn_plate_then_sushi_pot", "D tasks with dependency", method, method + "-ckpt", "goal",
+                        seed++, corn && sushi, 0, 5, "",
+                        {{"corn on plate", corn}, {"sushi inside pot", sushi, sushi_first}}});
+  };
+  corn_then_sushi("tra", false, false, true);
+  corn_then_sushi("tra", false, false, true);
+  corn_then_sushi("tra", true, true, false);
+  corn_then_sushi("tra", false, false, false);
+  corn_then_sushi("grif", false, false, false);
   const EvalTable table = summarise(outcomes);
-  ASSERT_EQ(table.sub_goals.size(), 2u);
+  ASSERT_EQ(table.sub_goals.size(), 4u);
+  EXPECT_EQ(table.sub_goals[2].task, "corn_plate_then_sushi_pot");
+  EXPECT_EQ(table.sub_goals[2].out_of_order, (std::vector<int>{0, 2}));
+  EXPECT_EQ(table.sub_goals[2].none, 1) << "an episode with a stage done out of order did something";
   EXPECT_EQ(table.sub_goals[0].method, "tra");
   EXPECT_EQ(table.sub_goals[0].met, (std::vector<int>{1, 3}));
   EXPECT_EQ(table.sub_goals[0].none, 1);
   EXPECT_EQ(table.sub_goals[1].episodes, 2);
   const std::string markdown = to_markdown(table);
   const std::string expected = R"(
-### Sub-goals met at the end, goal
+### Sub-goals at the end, goal
 
-Episodes of each multi-step task that ended with each of its sub-goals met, in the task's order, and with none met.
+Episodes of each multi-step task that ended with each of its sub-goals met, in the task's order; "+N out of order": N more ended with it holding, but done before the sub-goal ahead of it; "none": episodes that ended with no sub-goal holding.
 
 | set / task / sub-goal | tra | grif |
 |---|---|---|
 | C semantic generalisation / food_on_plate / 1. sushi on plate | 1/4 | 0/2 |
 | C semantic generalisation / food_on_plate / 2. corn on plate | 3/4 | 1/2 |
 | C semantic generalisation / food_on_plate / none | 1/4 | 1/2 |
+| D tasks with dependency / corn_plate_then_sushi_pot / 1. corn on plate | 1/4 | 0/1 |
+| D tasks with dependency / corn_plate_then_sushi_pot / 2. sushi inside pot | 1/4 (+2 out of order) | 0/1 |
+| D tasks with dependency / corn_plate_then_sushi_pot / none | 1/4 | 1/1 |
 )";
   ASSERT_GE(markdown.size(), expected.size());
   EXPECT_EQ(markdown.substr(markdown.size() - expected.size()), expected) << markdown;
   const json cell = to_json(table)["sub_goals"][1];
   expect_json_near(cell, json::parse(R"({"set": "C semantic generalisation", "task": "food_on_plate",
       "method": "grif", "conditioning": "goal", "episodes": 2, "none": 1,
-      "sub_goals": [{"description": "sushi on plate", "met": 0}, {"description": "corn on plate", "met": 1}]})"),
+      "sub_goals": [{"description": "sushi on plate", "met": 0, "out_of_order": 0},
+                    {"description": "corn on plate", "met": 1, "out_of_order": 0}]})"),
                    "sub_goals[1]");
+  expect_json_near(to_json(table)["sub_goals"][2]["sub_goals"][1],
+                   json::parse(R"({"description": "sushi inside pot", "met": 1, "out_of_order": 2})"),
+                   "sub_goals[2].sub_goals[1]");
 }
 
 }  // namespace

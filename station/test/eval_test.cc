@@ -402,6 +402,7 @@ TEST_F(EvalTest, HqVideoIsRenderedFromTheSubstepsAndTheStoreServesTheRun) {
   for (std::size_t i = 0; i < met.size(); ++i) {
     EXPECT_EQ(met[i]["description"], s.progress.sub_goals[i].description);
     EXPECT_EQ(met[i]["met"], s.progress.sub_goals[i].met);
+    EXPECT_EQ(met[i]["out_of_order"], sim::done_out_of_order(s.progress.sub_goals[i]));
   }
 
   // the Episodes page's suite view reads the run from the store

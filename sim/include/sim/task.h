@@ -147,8 +147,15 @@ struct SubGoal {
   std::string description;
   bool met = false;
   /// When not met: why, as far as the predicate can tell ("sushi is moving"); may be empty.
+  /// kDoneOutOfOrder when it holds but came about before the sub-goal ahead of it in a sequence.
   std::string why_not;
 };
+
+inline constexpr const char* kDoneOutOfOrder = "done out of order";
+
+/// Whether a sub-goal of a sequence holds but does not count, having come about before the one
+/// ahead of it (the last stage of a composite done first, say). Older recordings say so too.
+inline bool done_out_of_order(const SubGoal& g) { return !g.met && g.why_not == kDoneOutOfOrder; }
 
 /// The state of a task at one step: success, the fraction of sub-goals met, and which.
 struct TaskProgress {
