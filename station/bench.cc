@@ -179,7 +179,7 @@ nlohmann::ordered_json policy_report(const Args& args, bool quick) {
   return bench_policy(o);
 }
 
-constexpr const char* kPolicyFlags[] = {"reference", "python",  "steps",          "rounds",
+constexpr const char* kPolicyFlags[] = {"reference", "python",  "steps",           "rounds",
                                         "batch",     "threads", "inference-steps", "image-size"};
 
 }  // namespace

@@ -269,7 +269,8 @@ void add_sub_goals(std::vector<eval::EpisodeOutcome>& outcomes, const EpisodeInd
     if (!o.sub_goals.empty()) continue;
     const std::optional<EpisodeRow> episode = store.find(o.episode_id);
     if (!episode) continue;
-    for (const sim::SubGoal& g : episode->summary.progress.sub_goals) o.sub_goals.push_back({g.description, g.met, sim::done_out_of_order(g)});
+    for (const sim::SubGoal& g : episode->summary.progress.sub_goals)
+      o.sub_goals.push_back({g.description, g.met, sim::done_out_of_order(g)});
   }
 }
 

@@ -129,8 +129,8 @@ EvalTable summarise(const std::vector<EpisodeOutcome>& outcomes, const std::stri
     if (known->second != names) continue;
     SubGoalCell& cell = sub_goal_tallies[{o.set, o.task, o.method, o.conditioning}];
     if (cell.episodes == 0) {
-      cell = {o.set, o.task, o.method, o.conditioning, names, std::vector<int>(names.size(), 0),
-              std::vector<int>(names.size(), 0), 0, 0};
+      const std::vector<int> zeros(names.size(), 0);
+      cell = {o.set, o.task, o.method, o.conditioning, names, zeros, zeros, 0, 0};
     }
     ++cell.episodes;
     bool any = false;
@@ -264,10 +264,12 @@ std::string to_markdown(const EvalTable& table) {
     };
     for (const SubGoalCell* first : firsts) {
       for (std::size_t i = 0; i < first->sub_goals.size(); ++i) {
-        row(*first, std::to_string(i + 1) + ". " + first->sub_goals[i], [&, i](const SubGoalCell& c) {
-          const int late = c.out_of_order[i];
-          return of(c.met[i], c) + (late > 0 ? " (+" + std::to_string(late) + " out of order)" : "");
-        });
+        row(*first, std::to_string(i + 1) + ". " + first->sub_goals[i],
+            [&, i](const SubGoalCell& c) {
+              const int late = c.out_of_order[i];
+              return of(c.met[i], c) +
+                     (late > 0 ? " (+" + std::to_string(late) + " out of order)" : "");
+            });
       }
       row(*first, "none", [&](const SubGoalCell& c) { return of(c.none, c); });
     }
@@ -294,7 +296,9 @@ json to_json(const EvalTable& table) {
   for (const SubGoalCell& c : table.sub_goals) {
     json each = json::array();
     for (std::size_t i = 0; i < c.sub_goals.size(); ++i) {
-      each.push_back({{"description", c.sub_goals[i]}, {"met", c.met[i]}, {"out_of_order", c.out_of_order[i]}});
+      each.push_back({{"description", c.sub_goals[i]},
+                      {"met", c.met[i]},
+                      {"out_of_order", c.out_of_order[i]}});
     }
     sub_goals.push_back({{"set", c.set}, {"task", c.task}, {"method", c.method},
                          {"conditioning", c.conditioning}, {"episodes", c.episodes},

@@ -240,9 +240,18 @@ TEST(EvalTableTest, SubGoalsOfMultiStepTasksSayWhichStagesEachMethodDid) {
   add("put_corn_on_plate", "tra", {{"corn on plate", true}});  // one step: no stages to tell apart
   // a sequence: the sushi in the pot before the corn is on the plate holds, but out of order
   auto corn_then_sushi = [&](const std::string& method, bool corn, bool sushi, bool sushi_first) {
-    outcomes.push_back({"d", "corn_plate_then_sushi_pot", "D tasks with dependency", method, method + "-ckpt", "goal",
-                        seed++, corn && sushi, 0, 5, "",
-                        {{"corn on plate", corn}, {"sushi inside pot", sushi, sushi_first}}});
+    EpisodeOutcome o;
+    o.scene = "d";
+    o.task = "corn_plate_then_sushi_pot";
+    o.set = "D tasks with dependency";
+    o.method = method;
+    o.checkpoint = method + "-ckpt";
+    o.conditioning = "goal";
+    o.seed = seed++;
+    o.success = corn && sushi;
+    o.steps = 5;
+    o.sub_goals = {{"corn on plate", corn}, {"sushi inside pot", sushi, sushi_first}};
+    outcomes.push_back(o);
   };
   corn_then_sushi("tra", false, false, true);
   corn_then_sushi("tra", false, false, true);
@@ -253,7 +262,8 @@ TEST(EvalTableTest, SubGoalsOfMultiStepTasksSayWhichStagesEachMethodDid) {
   ASSERT_EQ(table.sub_goals.size(), 4u);
   EXPECT_EQ(table.sub_goals[2].task, "corn_plate_then_sushi_pot");
   EXPECT_EQ(table.sub_goals[2].out_of_order, (std::vector<int>{0, 2}));
-  EXPECT_EQ(table.sub_goals[2].none, 1) << "an episode with a stage done out of order did something";
+  EXPECT_EQ(table.sub_goals[2].none, 1)
+      << "an episode with a stage done out of order did something";
   EXPECT_EQ(table.sub_goals[0].method, "tra");
   EXPECT_EQ(table.sub_goals[0].met, (std::vector<int>{1, 3}));
   EXPECT_EQ(table.sub_goals[0].none, 1);
@@ -276,14 +286,16 @@ Episodes of each multi-step task that ended with each of its sub-goals met, in t
   ASSERT_GE(markdown.size(), expected.size());
   EXPECT_EQ(markdown.substr(markdown.size() - expected.size()), expected) << markdown;
   const json cell = to_json(table)["sub_goals"][1];
-  expect_json_near(cell, json::parse(R"({"set": "C semantic generalisation", "task": "food_on_plate",
+  expect_json_near(cell,
+                   json::parse(R"({"set": "C semantic generalisation", "task": "food_on_plate",
       "method": "grif", "conditioning": "goal", "episodes": 2, "none": 1,
       "sub_goals": [{"description": "sushi on plate", "met": 0, "out_of_order": 0},
                     {"description": "corn on plate", "met": 1, "out_of_order": 0}]})"),
                    "sub_goals[1]");
-  expect_json_near(to_json(table)["sub_goals"][2]["sub_goals"][1],
-                   json::parse(R"({"description": "sushi inside pot", "met": 1, "out_of_order": 2})"),
-                   "sub_goals[2].sub_goals[1]");
+  expect_json_near(
+      to_json(table)["sub_goals"][2]["sub_goals"][1],
+      json::parse(R"({"description": "sushi inside pot", "met": 1, "out_of_order": 2})"),
+      "sub_goals[2].sub_goals[1]");
 }
 
 }  // namespace
