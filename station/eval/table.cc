@@ -238,7 +238,9 @@ std::string to_markdown(const EvalTable& table) {
     std::vector<const SubGoalCell*> firsts;
     for (const SubGoalCell& c : table.sub_goals) {
       if (c.conditioning == conditioning &&
-          std::none_of(firsts.begin(), firsts.end(), [&](const SubGoalCell* f) { return f->set == c.set && f->task == c.task; })) {
+          std::none_of(firsts.begin(), firsts.end(), [&](const SubGoalCell* f) {
+            return f->set == c.set && f->task == c.task;
+          })) {
         firsts.push_back(&c);
       }
     }
@@ -248,13 +250,15 @@ std::string to_markdown(const EvalTable& table) {
            "task's order; \"+N out of order\": N more ended with it holding, but done before the "
            "sub-goal ahead of it; \"none\": episodes that ended with no sub-goal holding.\n\n";
     header("set / task / sub-goal");
-    // count_of gives a cell's text: "met/episodes", and the out-of-order count where there is one
+    // count_of gives the text of a method's cell in the row, "count/episodes" and any note
     const auto row = [&](const SubGoalCell& first, const std::string& name, const auto& count_of) {
       out << "| " << first.set << " / " << first.task << " / " << name << " |";
       for (const std::string& m : table.methods) {
-        const auto c = std::find_if(table.sub_goals.begin(), table.sub_goals.end(), [&](const SubGoalCell& s) {
-          return s.set == first.set && s.task == first.task && s.method == m && s.conditioning == conditioning;
-        });
+        const auto c =
+            std::find_if(table.sub_goals.begin(), table.sub_goals.end(), [&](const SubGoalCell& s) {
+              return s.set == first.set && s.task == first.task && s.method == m &&
+                     s.conditioning == conditioning;
+            });
         out << " " << (c == table.sub_goals.end() ? "–" : count_of(*c)) << " |";
       }
       out << "\n";
