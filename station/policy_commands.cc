@@ -37,6 +37,14 @@ double real_flag(const Args& args, const std::string& flag, double fallback, dou
   return parse_real_flag(flag, args.text(flag), lo, hi, range.str());
 }
 
+// A logged loss or accuracy, or a dash for a term the method lacks (NaN in TrainStatus)
+std::string term(double value, int decimals) {
+  if (std::isnan(value)) return "-";
+  char text[32];
+  std::snprintf(text, sizeof text, "%.*f", decimals, value);
+  return text;
+}
+
 }  // namespace
 
 int run_train(int argc, char** argv) {
@@ -109,10 +117,11 @@ int run_train(int argc, char** argv) {
     const double eta = rate > 0 ? static_cast<double>(s.steps - s.step) / rate : 0.0;
     char line[512];
     std::snprintf(line, sizeof line,
-                  "step %lld/%lld  loss %.4f  bc %.4f/%.4f  nce %.3f/%.3f  acc %.2f/%.2f  "
-                  "%.0f samples/s  ETA %s",
-                  s.step, s.steps, s.loss, s.bc_language, s.bc_goal, s.nce_temporal, s.nce_task,
-                  s.accuracy_temporal, s.accuracy_task, s.samples_per_s, format_duration(eta).c_str());
+                  "step %lld/%lld  loss %.4f  bc %s/%s  nce %s/%s  acc %s/%s  %.0f samples/s  ETA %s",
+                  s.step, s.steps, s.loss, term(s.bc_language, 4).c_str(), term(s.bc_goal, 4).c_str(),
+                  term(s.nce_temporal, 3).c_str(), term(s.nce_task, 3).c_str(),
+                  term(s.accuracy_temporal, 2).c_str(), term(s.accuracy_task, 2).c_str(),
+                  s.samples_per_s, format_duration(eta).c_str());
     std::fprintf(stderr, terminal ? "\r%s\033[K" : "%s\n", line);
     std::fflush(stderr);
   };

@@ -43,6 +43,10 @@ class EvalTest : public ::testing::Test {
           " --steps 100 --batch 32 --warmup 0 --log-every 50 --threads 1 --out " +
           (*dir_ / (std::string("tiny-") + method + ".pt")).string());
       ASSERT_EQ(status, 0) << output;
+      // the log shows a dash for a term the method lacks (lcbc: both contrastive terms)
+      EXPECT_EQ(output.find("nan"), std::string::npos) << output;
+      EXPECT_EQ(output.find("nce -/-  acc -/-") != std::string::npos, method == std::string("lcbc"))
+          << output;
     }
   }
   static void TearDownTestSuite() {
