@@ -116,12 +116,13 @@ int run_train(int argc, char** argv) {
     const double rate = s.samples_per_s / config.batch;
     const double eta = rate > 0 ? static_cast<double>(s.steps - s.step) / rate : 0.0;
     char line[512];
-    std::snprintf(line, sizeof line,
-                  "step %lld/%lld  loss %.4f  bc %s/%s  nce %s/%s  acc %s/%s  %.0f samples/s  ETA %s",
-                  s.step, s.steps, s.loss, term(s.bc_language, 4).c_str(), term(s.bc_goal, 4).c_str(),
-                  term(s.nce_temporal, 3).c_str(), term(s.nce_task, 3).c_str(),
-                  term(s.accuracy_temporal, 2).c_str(), term(s.accuracy_task, 2).c_str(),
-                  s.samples_per_s, format_duration(eta).c_str());
+    std::snprintf(
+        line, sizeof line,
+        "step %lld/%lld  loss %.4f  bc %s/%s  nce %s/%s  acc %s/%s  %.0f samples/s  ETA %s", s.step,
+        s.steps, s.loss, term(s.bc_language, 4).c_str(), term(s.bc_goal, 4).c_str(),
+        term(s.nce_temporal, 3).c_str(), term(s.nce_task, 3).c_str(),
+        term(s.accuracy_temporal, 2).c_str(), term(s.accuracy_task, 2).c_str(), s.samples_per_s,
+        format_duration(eta).c_str());
     std::fprintf(stderr, terminal ? "\r%s\033[K" : "%s\n", line);
     std::fflush(stderr);
   };
