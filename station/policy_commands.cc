@@ -52,7 +52,7 @@ int run_train(int argc, char** argv) {
             {"method", "mode", "data", "scene", "tasks", "steps", "out", "metrics", "batch",
              "lr", "lr-schedule", "warmup", "alpha", "alpha-task", "gamma", "latent", "hidden", "seed",
              "threads", "per-episode", "checkpoint-every", "log-every", "holdout", "image-size",
-             "weight-decay", "state-noise"},
+             "weight-decay", "state-noise", "holdout-seed"},
             {"resume", "include-failed", "head-features", "film", "head-remaining"});
   policy::TrainConfig config;
   config.method = policy::parse_method(args.text("method", "tra"));
@@ -80,6 +80,9 @@ int run_train(int argc, char** argv) {
       static_cast<int>(args.integer("checkpoint-every", config.checkpoint_every, 1, 1 << 30));
   config.log_every = static_cast<int>(args.integer("log-every", config.log_every, 1, 1 << 30));
   const double holdout = real_flag(args, "holdout", 0.0, 0.0, 0.9);
+  // the split's own seed, so that runs of several training seeds can hold out the same episodes
+  const auto holdout_seed =
+      static_cast<std::uint64_t>(args.integer("holdout-seed", static_cast<long long>(config.seed)));
   const fs::path out = args.text("out");
 
   policy::DatasetFilter filter;
@@ -99,7 +102,7 @@ int run_train(int argc, char** argv) {
   policy::Dataset train_data = all;
   std::optional<policy::Dataset> held_out;
   if (holdout > 0) {
-    auto [kept, held] = all.split(holdout, config.seed);
+    auto [kept, held] = all.split(holdout, holdout_seed);
     train_data = std::move(kept);
     held_out = std::move(held);
     std::fprintf(stderr, "split    %zu episodes to train on, %zu held out\n",

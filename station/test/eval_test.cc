@@ -14,6 +14,8 @@
 
 #include "eval/runner.h"
 #include "index.h"
+#include "policy/checkpoint.h"
+#include "policy/dataset.h"
 #include "sim/episode_file.h"
 #include "sim/image.h"
 #include "station_process.h"
@@ -101,6 +103,22 @@ class EvalTest : public ::testing::Test {
 fs::path* EvalTest::dir_ = nullptr;
 
 const std::string kTwoTasks = "--suite drawer:open_drawer,drawer:close_drawer --seeds 1000-1002";
+
+TEST_F(EvalTest, TrainingRunsOfTwoSeedsHoldOutTheEpisodesOfTheirHoldoutSeed) {
+  const policy::Dataset demos = policy::Dataset::load({*dir_ / "demos"});
+  const std::string split_4 = demos.split(0.5, 4).first.fingerprint();
+  ASSERT_NE(split_4, demos.split(0.5, 2).first.fingerprint()) << "seeds 2 and 4 split alike";
+  for (const char* seed : {"2", "4"}) {
+    const fs::path checkpoint = *dir_ / (std::string("held-") + seed + ".pt");
+    const auto [status, output] =
+        run_command(std::string(STATION_BINARY) + " train --method lcbc --data " +
+                    (*dir_ / "demos").string() + " --holdout 0.5 --holdout-seed 4 --seed " + seed +
+                    " --steps 2 --batch 8 --warmup 0 --threads 1 --out " + checkpoint.string());
+    ASSERT_EQ(status, 0) << output;
+    EXPECT_EQ(policy::read_checkpoint_info(checkpoint).data_fingerprint, split_4)
+        << "training seed " << seed;
+  }
+}
 
 TEST_F(EvalTest, TwoWorkersGiveTheOutcomesOfOneAndRecordEveryEpisode) {
   const std::string flags = kTwoTasks + " --policy " + checkpoint("tiny-tra.pt") + " --policy " +
