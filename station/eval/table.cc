@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <map>
+#include <set>
 #include <sstream>
 #include <tuple>
 
@@ -156,7 +157,16 @@ EvalTable summarise(const std::vector<EpisodeOutcome>& outcomes, const std::stri
     for (const std::string& conditioning : table.conditionings) {
       for (const std::string& method : table.methods) {
         const auto it = tallies.find({set, "", method, conditioning});
-        if (it != tallies.end()) table.sets.push_back(cell_of(set, "", method, conditioning, it->second));
+        if (it == tallies.end()) continue;
+        Cell cell = cell_of(set, "", method, conditioning, it->second);
+        std::set<int> task_episodes;
+        for (const Cell& t : table.tasks) {
+          if (t.set == set && t.method == method && t.conditioning == conditioning) {
+            task_episodes.insert(t.episodes);
+          }
+        }
+        cell.tasks_unequal = task_episodes.size() > 1;
+        table.sets.push_back(cell);
       }
       const auto ours = tallies.find({set, "", reference, conditioning});
       if (ours == tallies.end()) continue;
@@ -213,13 +223,22 @@ std::string to_markdown(const EvalTable& table) {
       rows.emplace_back(c.set, c.conditioning);
     }
   }
+  bool any_unequal = false;
   for (const auto& [set, conditioning] : rows) {
-    out << "| " << set << ", " << conditioning << " |";
+    const bool unequal = std::any_of(table.sets.begin(), table.sets.end(), [&](const Cell& c) {
+      return c.set == set && c.conditioning == conditioning && c.tasks_unequal;
+    });
+    any_unequal = any_unequal || unequal;
+    out << "| " << set << ", " << conditioning << (unequal ? " †" : "") << " |";
     for (const std::string& m : table.methods) {
       const Cell* c = find_cell(table.sets, set, "", m, conditioning);
       out << " " << (c ? rate_text(*c) : "–") << " |";
     }
     out << "\n";
+  }
+  if (any_unequal) {
+    out << "\n† its tasks have unequal episodes: the row and its Fisher tests pool them, each task "
+           "weighted by its episodes.\n";
   }
   if (!table.comparisons.empty()) {
     out << "\n### " << table.reference << " against each baseline (Fisher's exact test, two-sided)\n\n";
@@ -284,7 +303,10 @@ std::string to_markdown(const EvalTable& table) {
 json to_json(const EvalTable& table) {
   json tasks = json::array(), sets = json::array(), comparisons = json::array();
   for (const Cell& c : table.tasks) tasks.push_back(cell_json(c));
-  for (const Cell& c : table.sets) sets.push_back(cell_json(c));
+  for (const Cell& c : table.sets) {
+    sets.push_back(cell_json(c));
+    sets.back()["tasks_unequal"] = c.tasks_unequal;
+  }
   for (const Comparison& c : table.comparisons) {
     comparisons.push_back({{"set", c.set},
                            {"conditioning", c.conditioning},

@@ -43,6 +43,9 @@ struct Cell {
   int successes = 0;
   double mean_partial = 0;
   Interval wilson95;  ///< of the success rate
+  /// A set's cell only: its tasks have unequal episodes (runs of several seed ranges combined),
+  /// so its rate, and the Fisher tests of its set, weigh each task by its episodes.
+  bool tasks_unequal = false;
 };
 
 /// Fisher's exact test of the reference method against a baseline on one set and conditioning.

@@ -162,19 +162,23 @@ TEST(EvalTableTest, TheJsonHoldsTheSameNumbers) {
        "wilson95": [0.0, 0.6576], "mean_partial": 0.0}],
     "sets": [
       {"set": "A one-step", "method": "tra", "conditioning": "language", "episodes": 4,
-       "successes": 3, "success_rate": 0.75, "wilson95": [0.3006, 0.9544], "mean_partial": 0.875},
+       "successes": 3, "success_rate": 0.75, "wilson95": [0.3006, 0.9544], "mean_partial": 0.875,
+       "tasks_unequal": false},
       {"set": "A one-step", "method": "lcbc", "conditioning": "language", "episodes": 4,
-       "successes": 1, "success_rate": 0.25, "wilson95": [0.0456, 0.6994], "mean_partial": 0.375},
+       "successes": 1, "success_rate": 0.25, "wilson95": [0.0456, 0.6994], "mean_partial": 0.375,
+       "tasks_unequal": false},
       {"set": "A one-step", "method": "tra", "conditioning": "goal", "episodes": 4,
-       "successes": 2, "success_rate": 0.5, "wilson95": [0.1500, 0.8500], "mean_partial": 0.5},
+       "successes": 2, "success_rate": 0.5, "wilson95": [0.1500, 0.8500], "mean_partial": 0.5,
+       "tasks_unequal": false},
       {"set": "A one-step", "method": "gcbc", "conditioning": "goal", "episodes": 4,
-       "successes": 0, "success_rate": 0.0, "wilson95": [0.0, 0.4899], "mean_partial": 0.0},
+       "successes": 0, "success_rate": 0.0, "wilson95": [0.0, 0.4899], "mean_partial": 0.0,
+       "tasks_unequal": false},
       {"set": "C semantic generalisation", "method": "tra", "conditioning": "language",
        "episodes": 2, "successes": 1, "success_rate": 0.5, "wilson95": [0.0945, 0.9055],
-       "mean_partial": 0.75},
+       "mean_partial": 0.75, "tasks_unequal": false},
       {"set": "C semantic generalisation", "method": "lcbc", "conditioning": "language",
        "episodes": 2, "successes": 0, "success_rate": 0.0, "wilson95": [0.0, 0.6576],
-       "mean_partial": 0.0}],
+       "mean_partial": 0.0, "tasks_unequal": false}],
     "comparisons": [
       {"set": "A one-step", "conditioning": "language", "baseline": "lcbc",
        "reference": {"successes": 3, "episodes": 4},
@@ -215,6 +219,34 @@ TEST(EvalTableTest, SignificantDifferencesAreMarked) {
   EXPECT_NEAR(table.comparisons[0].p_value, 0.003641027, 1e-8);
   EXPECT_NE(to_markdown(table).find("| 16/20 | 6/20 | 0.00364 * |"), std::string::npos)
       << to_markdown(table);
+}
+
+TEST(EvalTableTest, ASetOfTasksWithUnequalEpisodesIsMarkedAsPooled) {
+  // tra ran 6 seeds of task t and 2 of u (two runs combined), lcbc 2 of each
+  std::vector<EpisodeOutcome> outcomes;
+  auto add = [&](const std::string& task, const std::string& method, int seeds) {
+    for (int i = 0; i < seeds; ++i) {
+      outcomes.push_back({"s", task, "D dependency", method, method, "language",
+                          static_cast<std::uint64_t>(i), i == 0, 0.0, 5, "", {}});
+    }
+  };
+  add("t", "tra", 6);
+  add("u", "tra", 2);
+  add("t", "lcbc", 2);
+  add("u", "lcbc", 2);
+  const EvalTable table = summarise(outcomes);
+  ASSERT_EQ(table.sets.size(), 2u);
+  EXPECT_TRUE(table.sets[0].tasks_unequal) << table.sets[0].method;
+  EXPECT_FALSE(table.sets[1].tasks_unequal) << table.sets[1].method;
+  const std::string markdown = to_markdown(table);
+  EXPECT_NE(markdown.find("| D dependency, language † | 2/8 "), std::string::npos) << markdown;
+  EXPECT_NE(markdown.find("† its tasks have unequal episodes"), std::string::npos) << markdown;
+  EXPECT_EQ(to_json(table)["sets"][0]["tasks_unequal"], true);
+  EXPECT_EQ(to_json(table)["sets"][1]["tasks_unequal"], false);
+
+  outcomes.resize(6);  // tra on t alone: one task, nothing pooled
+  const std::string alone = to_markdown(summarise(outcomes));
+  EXPECT_EQ(alone.find("†"), std::string::npos) << alone;
 }
 
 TEST(EvalTableTest, SubGoalsOfMultiStepTasksSayWhichStagesEachMethodDid) {

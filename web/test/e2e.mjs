@@ -526,6 +526,8 @@ async function run(browser, base, runId) {
   }
   log(`per-task counts: ${counts.map((c) => `${c.key} ${c.count}`).join(", ")}`);
   check((await page.$$("[data-testid=suite-set-row]")).length > 0, "the per-set table has no rows");
+  check((await page.$$("[data-testid=suite-set-unequal]")).length === 0,
+        "a finished run of one seed range marks a set as pooling tasks of unequal episodes");
   const chart = await waitFor("the run's chart to load", () =>
     page.$eval("#suite-chart", (img) => (img.complete && img.naturalWidth > 0
       ? { src: img.getAttribute("src"), width: img.naturalWidth } : null)));

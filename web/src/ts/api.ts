@@ -257,6 +257,11 @@ export interface SuiteCell {
   wilson95: [number, number];
   /** Mean partial success in [0, 1]. */
   mean_partial: number;
+  /**
+   * A set's cell only: its tasks have unequal episodes (an unfinished run, or runs of several
+   * seed ranges combined), so its rate and Fisher test weigh each task by its episodes.
+   */
+  tasks_unequal?: boolean;
 }
 
 /** Fisher's exact test (two-sided) of the reference method against a baseline on one set. */

@@ -325,7 +325,21 @@ export class SuiteView {
           el(
             "tr",
             { "data-testid": "suite-set-row", "data-set": set, "data-conditioning": conditioning },
-            el("th", { scope: "row" }, set),
+            el(
+              "th",
+              { scope: "row" },
+              set,
+              table.sets.some((c) => c.set === set && c.conditioning === conditioning && c.tasks_unequal)
+                ? el(
+                    "span",
+                    {
+                      "data-testid": "suite-set-unequal",
+                      title: "Its tasks have unequal episodes: the row pools them, each task weighted by its episodes",
+                    },
+                    " \u2020",
+                  )
+                : null,
+            ),
             el("th", { scope: "row", class: "sub" }, conditioning),
             ...table.methods.map((m) =>
               this.countCell(table, set, "", m, conditioning, cells.get(cellKey("", set, "", m, conditioning))),
