@@ -29,6 +29,10 @@ int run_serve(int argc, char** argv);
 int run_bench_stream(int argc, char** argv);
 int run_train(int argc, char** argv);
 int run_policy_eval(int argc, char** argv);
+/// `station policy-probe --policy CKPT [--instruction TEXT ...] [--paraphrases] [--json F]`: how
+/// close each multi-step task's instruction (or each sentence given) lies to each training
+/// task's instruction in the policy's language representation xi, as a Markdown table.
+int run_policy_probe(int argc, char** argv);
 /// `station policy-serve CKPT [--host H] [--port P]`: the checkpoint over HTTP (API.md, "Remote
 /// policies"); runs until killed.
 int run_policy_serve(int argc, char** argv);

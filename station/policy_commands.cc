@@ -7,6 +7,7 @@
 #include <map>
 #include <memory>
 #include <optional>
+#include <set>
 #include <sstream>
 
 #include <unistd.h>
@@ -19,6 +20,7 @@
 #include "policy/dataset.h"
 #include "policy/policy.h"
 #include "policy/trainer.h"
+#include "policy/vocabulary.h"
 #include "sim/episode.h"
 #include "sim/expert.h"
 #include "sim/renderer.h"
@@ -342,6 +344,90 @@ int run_policy_eval(int argc, char** argv) {
   if (args.has("json")) {
     nlohmann::json out = {{"checkpoint", info}, {"results", table}};
     std::ofstream(args.text("json")) << out.dump(1) << "\n";
+  }
+  return 0;
+}
+
+int run_policy_probe(int argc, char** argv) {
+  Args args(argc, argv, 2, {"policy", "instruction", "json"}, {"paraphrases"});
+  auto policy = policy::Policy::load(args.text("policy"));
+  const policy::CheckpointInfo& info = policy->info();
+  const sim::Scene scene = sim::load_scene(info.scene);
+  const std::vector<sim::Task> tasks = sim::load_tasks(scene);
+  const auto task_of = [&](const std::string& id) -> const sim::Task& {
+    const auto it = std::find_if(tasks.begin(), tasks.end(), [&](const sim::Task& t) { return t.id == id; });
+    if (it == tasks.end()) {
+      throw std::invalid_argument("checkpoint '" + args.text("policy") + "' names task '" + id +
+                                  "', which scene '" + info.scene + "' no longer has");
+    }
+    return *it;
+  };
+  // the rows: a researcher's sentences, or every multi-step task's instruction (and paraphrases)
+  struct Probe {
+    std::string task, instruction;
+  };
+  std::vector<Probe> probes;
+  for (const std::string& text : args.texts("instruction")) probes.push_back({"", text});
+  if (probes.empty()) {
+    for (const sim::Task& t : tasks) {
+      if (!t.compositional) continue;
+      probes.push_back({t.id, t.instruction});
+      if (args.on("paraphrases")) {
+        for (const std::string& p : t.paraphrases) probes.push_back({t.id, p});
+      }
+    }
+  }
+  if (probes.empty()) {
+    throw std::invalid_argument("scene '" + info.scene +
+                                "' has no multi-step task: give sentences with --instruction");
+  }
+  const auto cosine = [](const std::vector<float>& a, const std::vector<float>& b) {
+    double dot = 0;
+    for (std::size_t i = 0; i < a.size(); ++i) dot += static_cast<double>(a[i]) * b[i];
+    return dot;  // both unit length
+  };
+  std::vector<std::vector<float>> columns;
+  for (const std::string& id : info.tasks) {
+    columns.push_back(policy->instruction_representation(task_of(id).instruction));
+  }
+  const std::set<std::string> known(info.vocabulary.begin(), info.vocabulary.end());
+
+  std::printf("%s (%s): cosine of each instruction's xi to the xi of each training task's "
+              "instruction\n\n| instruction | unknown words |",
+              info.id.c_str(), policy::to_string(info.config.method).c_str());
+  for (const std::string& id : info.tasks) std::printf(" %s |", id.c_str());
+  std::printf(" nearest |\n|---|---|");
+  for (std::size_t i = 0; i < info.tasks.size(); ++i) std::printf("---|");
+  std::printf("---|\n");
+  nlohmann::json rows = nlohmann::json::array();
+  for (const Probe& probe : probes) {
+    std::vector<std::string> unknown;
+    for (const std::string& word : policy::Vocabulary::split(probe.instruction)) {
+      if (!known.count(word)) unknown.push_back(word);
+    }
+    const std::vector<float> xi = policy->instruction_representation(probe.instruction);
+    std::string label = (probe.task.empty() ? "" : probe.task + ": ") + "\"" + probe.instruction + "\"";
+    std::string unknown_text;
+    for (const std::string& word : unknown) unknown_text += (unknown_text.empty() ? "" : ", ") + word;
+    std::printf("| %s | %s |", label.c_str(), unknown.empty() ? "none" : unknown_text.c_str());
+    nlohmann::json row = {{"instruction", probe.instruction}, {"unknown_words", unknown}};
+    if (!probe.task.empty()) row["task"] = probe.task;
+    std::size_t nearest = 0;
+    std::vector<double> similarity;
+    for (std::size_t c = 0; c < columns.size(); ++c) {
+      similarity.push_back(cosine(xi, columns[c]));
+      if (similarity[c] > similarity[nearest]) nearest = c;
+      std::printf(" %.2f |", similarity[c]);
+      row["cosine"][info.tasks[c]] = similarity[c];
+    }
+    std::printf(" %s |\n", info.tasks[nearest].c_str());
+    row["nearest"] = info.tasks[nearest];
+    rows.push_back(row);
+  }
+  if (args.has("json")) {
+    std::ofstream out(args.text("json"));
+    out << nlohmann::json{{"checkpoint", info}, {"probes", rows}}.dump(1) << "\n";
+    if (!out) throw std::invalid_argument("--json '" + args.text("json") + "': cannot write it");
   }
   return 0;
 }

@@ -120,6 +120,33 @@ TEST_F(EvalTest, TrainingRunsOfTwoSeedsHoldOutTheEpisodesOfTheirHoldoutSeed) {
   }
 }
 
+// policy-probe, here for the fixture's trained checkpoints: a training task's own instruction
+// lies on its column, and words the policy never read are named
+TEST_F(EvalTest, PolicyProbePlacesAnInstructionByTheTrainingInstructionsItIsNear) {
+  const fs::path json_file = *dir_ / "probe.json";
+  const auto [status, output] = run_command(
+      std::string(STATION_BINARY) + " policy-probe --policy " + checkpoint("tiny-tra.pt") +
+      " --instruction 'open the drawer' --instruction 'open the zzz drawer' --json " +
+      json_file.string());
+  ASSERT_EQ(status, 0) << output;
+  EXPECT_NE(output.find("| \"open the zzz drawer\" | zzz |"), std::string::npos) << output;
+  std::ifstream in(json_file);
+  const json probe = json::parse(in);
+  ASSERT_EQ(probe.at("probes").size(), 2u) << probe.dump();
+  const json& own = probe["probes"][0];
+  EXPECT_EQ(own.at("nearest"), "open_drawer") << own.dump();
+  EXPECT_NEAR(own.at("cosine").at("open_drawer").get<double>(), 1.0, 1e-5) << own.dump();
+  EXPECT_LT(own.at("cosine").at("close_drawer").get<double>(), 0.9999) << own.dump();
+  EXPECT_TRUE(own.at("unknown_words").empty()) << own.dump();
+  EXPECT_EQ(probe["probes"][1].at("unknown_words"), json::array({"zzz"}));
+
+  const auto [none_status, none_output] = run_command(
+      std::string(STATION_BINARY) + " policy-probe --policy " + checkpoint("tiny-tra.pt"));
+  EXPECT_EQ(none_status, 2) << none_output;
+  EXPECT_NE(none_output.find("scene 'drawer' has no multi-step task"), std::string::npos)
+      << none_output;
+}
+
 TEST_F(EvalTest, TwoWorkersGiveTheOutcomesOfOneAndRecordEveryEpisode) {
   const std::string flags = kTwoTasks + " --policy " + checkpoint("tiny-tra.pt") + " --policy " +
                             checkpoint("tiny-lcbc.pt") + " --video none";

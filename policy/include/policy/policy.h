@@ -76,6 +76,10 @@ class Policy final : public sim::Driver {
   std::vector<float> goal_representation(const sim::World& goal);
   /// phi of the world now, unit length (empty for gcbc and lcbc).
   std::vector<float> state_representation(const sim::World& world);
+  /// xi of an instruction, unit length: the z the head reads when conditioned on it (aligned
+  /// with psi for tra and grif). Throws std::invalid_argument for gcbc, as
+  /// condition_on_instruction does.
+  std::vector<float> instruction_representation(const std::string& instruction);
 
  private:
   struct Impl;

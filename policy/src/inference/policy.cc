@@ -30,6 +30,17 @@ struct Policy::Impl {
 
   bool pixels() const { return checkpoint.info.config.mode == ObservationMode::kPixels; }
 
+  // xi(instruction) as the head reads it
+  torch::Tensor encode(const std::string& instruction) {
+    const CheckpointInfo& info = checkpoint.info;
+    if (!takes_language(info.config.method)) {
+      throw std::invalid_argument("policy '" + info.id + "' (" + to_string(info.config.method) +
+                                  ") takes goals, not instructions");
+    }
+    torch::NoGradGuard no_grad;
+    return checkpoint.model->encode_instruction(pad_tokens({vocabulary.encode(instruction)}));
+  }
+
   Observations observation(const sim::Proprio& proprio, const std::vector<double>& objects) {
     const std::vector<float> row = (*observe)(proprio, objects);
     return checkpoint.model->observe(torch::tensor(row, torch::kFloat).unsqueeze(0));
@@ -103,12 +114,7 @@ void Policy::require_goals() const {
 }
 
 void Policy::condition_on_instruction(const std::string& instruction) {
-  if (!takes_language(info().config.method)) {
-    throw std::invalid_argument("policy '" + info().id + "' (" + to_string(info().config.method) +
-                                ") takes goals, not instructions");
-  }
-  torch::NoGradGuard no_grad;
-  impl_->z = impl_->checkpoint.model->encode_instruction(pad_tokens({impl_->vocabulary.encode(instruction)}));
+  impl_->z = impl_->encode(instruction);
   impl_->conditioning = "language";
 }
 
@@ -214,6 +220,10 @@ std::vector<float> Policy::goal_representation(const sim::World& goal) {
   if (m == Method::kLcbc || m == Method::kGcbc) return {};
   torch::NoGradGuard no_grad;
   return unit_vector(impl_->checkpoint.model->encode_goal(impl_->observation(goal)));
+}
+
+std::vector<float> Policy::instruction_representation(const std::string& instruction) {
+  return unit_vector(impl_->encode(instruction));
 }
 
 std::vector<float> Policy::state_representation(const sim::World& world) {
