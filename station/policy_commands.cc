@@ -355,7 +355,8 @@ int run_policy_probe(int argc, char** argv) {
   const sim::Scene scene = sim::load_scene(info.scene);
   const std::vector<sim::Task> tasks = sim::load_tasks(scene);
   const auto task_of = [&](const std::string& id) -> const sim::Task& {
-    const auto it = std::find_if(tasks.begin(), tasks.end(), [&](const sim::Task& t) { return t.id == id; });
+    const auto it =
+        std::find_if(tasks.begin(), tasks.end(), [&](const sim::Task& t) { return t.id == id; });
     if (it == tasks.end()) {
       throw std::invalid_argument("checkpoint '" + args.text("policy") + "' names task '" + id +
                                   "', which scene '" + info.scene + "' no longer has");
@@ -406,9 +407,12 @@ int run_policy_probe(int argc, char** argv) {
       if (!known.count(word)) unknown.push_back(word);
     }
     const std::vector<float> xi = policy->instruction_representation(probe.instruction);
-    std::string label = (probe.task.empty() ? "" : probe.task + ": ") + "\"" + probe.instruction + "\"";
+    const std::string label =
+        (probe.task.empty() ? "" : probe.task + ": ") + "\"" + probe.instruction + "\"";
     std::string unknown_text;
-    for (const std::string& word : unknown) unknown_text += (unknown_text.empty() ? "" : ", ") + word;
+    for (const std::string& word : unknown) {
+      unknown_text += (unknown_text.empty() ? "" : ", ") + word;
+    }
     std::printf("| %s | %s |", label.c_str(), unknown.empty() ? "none" : unknown_text.c_str());
     nlohmann::json row = {{"instruction", probe.instruction}, {"unknown_words", unknown}};
     if (!probe.task.empty()) row["task"] = probe.task;
