@@ -791,8 +791,6 @@ const json& Server::Impl::scenes() {
       const sim::Scene scene = sim::load_scene(name);
       json objects = json::array();
       for (const sim::SceneObject& o : scene.objects) objects.push_back(o.name);
-      // counted in a statement of its own: as a conditional expression (tasks ? load().size() : 0)
-      // this segfaulted in ~Task at -O3 (GCC 12) once Task grew, for the scene without tasks
       std::size_t tasks = 0;
       if (sim::scene_has_tasks(name)) tasks = sim::load_tasks(scene).size();
       list.push_back({{"name", name}, {"objects", objects}, {"tasks", tasks}});
