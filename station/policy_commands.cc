@@ -140,7 +140,8 @@ int run_train(int argc, char** argv) {
               last.loss, last.samples_per_s, format_duration(last.elapsed_s).c_str());
   if (held_out && !held_out->episodes().empty()) {
     const policy::HeldOutScores scores = policy::held_out_scores(out, *held_out);
-    std::printf("held out: bc %.4f/%.4f (language/goal)", scores.bc_language, scores.bc_goal);
+    std::printf("held out: bc %s/%s (language/goal)", term(scores.bc_language, 4).c_str(),
+                term(scores.bc_goal, 4).c_str());
     // gcbc and lcbc have no aligned encoders to retrieve with
     if (config.method != policy::Method::kGcbc && config.method != policy::Method::kLcbc) {
       std::printf(", temporal retrieval %.2f (chance %.3f), task retrieval %.2f (chance %.2f)",

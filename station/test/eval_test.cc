@@ -115,6 +115,10 @@ TEST_F(EvalTest, TrainingRunsOfTwoSeedsHoldOutTheEpisodesOfTheirHoldoutSeed) {
                     (*dir_ / "demos").string() + " --holdout 0.5 --holdout-seed 4 --seed " + seed +
                     " --steps 2 --batch 8 --warmup 0 --threads 1 --out " + checkpoint.string());
     ASSERT_EQ(status, 0) << output;
+    // lcbc has no goal head: its held-out goal BC is a dash
+    EXPECT_NE(output.find("held out: bc "), std::string::npos) << output;
+    EXPECT_NE(output.find("/- (language/goal)"), std::string::npos) << output;
+    EXPECT_EQ(output.find("nan"), std::string::npos) << output;
     EXPECT_EQ(policy::read_checkpoint_info(checkpoint).data_fingerprint, split_4)
         << "training seed " << seed;
   }
