@@ -1,7 +1,9 @@
 #include "eval/stats.h"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
+#include <cstdint>
 #include <stdexcept>
 #include <string>
 
@@ -48,6 +50,50 @@ double fisher_exact_two_sided(int a, int b, int c, int d) {
     if (px <= bound) p += px;
   }
   return std::min(1.0, p);
+}
+
+double mann_whitney_exact_two_sided(const std::vector<double>& x, const std::vector<double>& y) {
+  const int n = static_cast<int>(x.size()), total = n + static_cast<int>(y.size());
+  if (x.empty() || y.empty() || total > kMannWhitneyMaxValues) {
+    throw std::invalid_argument("mann_whitney_exact_two_sided: samples of " + std::to_string(n) +
+                                " and " + std::to_string(total - n) +
+                                " values (each needs one, both at most " +
+                                std::to_string(kMannWhitneyMaxValues) + " together)");
+  }
+  std::vector<double> pooled = x;
+  pooled.insert(pooled.end(), y.begin(), y.end());
+  // mean ranks, 1-based; doubled so that every rank sum is an integer
+  std::vector<int> doubled_rank(static_cast<std::size_t>(total));
+  for (int i = 0; i < total; ++i) {
+    int below = 0, equal = 0;
+    for (const double v : pooled) {
+      below += v < pooled[static_cast<std::size_t>(i)] ? 1 : 0;
+      equal += v == pooled[static_cast<std::size_t>(i)] ? 1 : 0;
+    }
+    doubled_rank[static_cast<std::size_t>(i)] = 2 * below + equal + 1;
+  }
+  const auto doubled_rank_sum = [&](std::uint32_t members) {
+    int sum = 0;
+    for (int i = 0; i < total; ++i) {
+      if (members >> i & 1u) sum += doubled_rank[static_cast<std::size_t>(i)];
+    }
+    return sum;
+  };
+  // x's rank sum has the null mean n (total + 1) / 2
+  const int doubled_mean = n * (total + 1);
+  const int observed = std::abs(doubled_rank_sum((1u << n) - 1) - doubled_mean);
+  long splits = 0, as_extreme = 0;
+  for (std::uint32_t members = 0; members < (1u << total); ++members) {
+    if (std::popcount(members) != n) continue;
+    ++splits;
+    as_extreme += std::abs(doubled_rank_sum(members) - doubled_mean) >= observed ? 1 : 0;
+  }
+  return static_cast<double>(as_extreme) / static_cast<double>(splits);
+}
+
+double mann_whitney_smallest_p(int n, int m) {
+  if (n < 1 || m < 1) return 1.0;
+  return std::min(1.0, 2.0 * std::exp(-log_choose(n + m, n)));
 }
 
 }  // namespace tra::station::eval

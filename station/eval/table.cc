@@ -90,6 +90,105 @@ json cell_json(const Cell& c) {
   return j;
 }
 
+// Each method's checkpoints per set and conditioning, and the reference against each baseline
+// over them where both have two or more.
+void add_checkpoints(const std::vector<EpisodeOutcome>& outcomes,
+                     const std::vector<std::string>& sets, EvalTable& table) {
+  using Key = std::tuple<std::string, std::string, std::string>;  // set, conditioning, method
+  std::map<Key, std::vector<std::pair<std::string, Tally>>> by_method;
+  for (const EpisodeOutcome& o : outcomes) {
+    auto& checkpoints = by_method[{o.set, o.conditioning, o.method}];
+    auto it = std::find_if(checkpoints.begin(), checkpoints.end(),
+                           [&](const auto& c) { return c.first == o.checkpoint; });
+    if (it == checkpoints.end()) it = checkpoints.insert(checkpoints.end(), {o.checkpoint, {}});
+    it->second.add(o);
+  }
+  const auto rates = [&](const Key& key) {
+    std::vector<double> out;
+    const auto it = by_method.find(key);
+    if (it == by_method.end()) return out;
+    for (const auto& [checkpoint, t] : it->second) {
+      out.push_back(static_cast<double>(t.successes) / t.episodes);
+    }
+    return out;
+  };
+  for (const std::string& set : sets) {
+    for (const std::string& conditioning : table.conditionings) {
+      for (const std::string& method : table.methods) {
+        const auto it = by_method.find({set, conditioning, method});
+        if (it == by_method.end()) continue;
+        for (const auto& [checkpoint, t] : it->second) {
+          table.checkpoints.push_back({set, method, conditioning, checkpoint, t.episodes,
+                                       t.successes});
+        }
+      }
+      const std::vector<double> ours = rates({set, conditioning, table.reference});
+      for (const std::string& method : table.methods) {
+        if (method == table.reference) continue;
+        const std::vector<double> theirs = rates({set, conditioning, method});
+        if (ours.size() < 2 || theirs.size() < 2 ||
+            ours.size() + theirs.size() > static_cast<std::size_t>(kMannWhitneyMaxValues)) {
+          continue;
+        }
+        table.checkpoint_comparisons.push_back(
+            {set, conditioning, method, ours, theirs, mann_whitney_exact_two_sided(ours, theirs),
+             mann_whitney_smallest_p(static_cast<int>(ours.size()),
+                                     static_cast<int>(theirs.size()))});
+      }
+    }
+  }
+}
+
+// Markdown of the checkpoints of methods with two or more in a set, and the tests over them
+void write_checkpoints(const EvalTable& table, std::ostringstream& out) {
+  std::vector<std::tuple<std::string, std::string, std::string>> several;  // set, cond., method
+  for (const CheckpointCell& c : table.checkpoints) {
+    const std::tuple key(c.set, c.conditioning, c.method);
+    const auto count = std::count_if(table.checkpoints.begin(), table.checkpoints.end(),
+                                     [&](const CheckpointCell& d) {
+                                       return std::tuple(d.set, d.conditioning, d.method) == key;
+                                     });
+    if (count > 1 && std::find(several.begin(), several.end(), key) == several.end()) {
+      several.push_back(key);
+    }
+  }
+  if (several.empty()) return;
+  out << "\n### Per checkpoint\n\n"
+         "Successes of each checkpoint (training seed) of the methods with two or more in a "
+         "set.\n\n"
+         "| set, conditioning | method | checkpoints |\n|---|---|---|\n";
+  for (const auto& [set, conditioning, method] : several) {
+    out << "| " << set << ", " << conditioning << " | " << method << " |";
+    const char* separator = " ";
+    for (const CheckpointCell& c : table.checkpoints) {
+      if (c.set != set || c.conditioning != conditioning || c.method != method) continue;
+      out << separator << c.successes << "/" << c.episodes << " (" << c.checkpoint << ")";
+      separator = ", ";
+    }
+    out << " |\n";
+  }
+  if (table.checkpoint_comparisons.empty()) return;
+  const auto percents = [](const std::vector<double>& rates) {
+    std::string text;
+    for (const double r : rates) {
+      text += (text.empty() ? "" : ", ") + std::to_string(percent(r)) + "%";
+    }
+    return text;
+  };
+  out << "\n### " << table.reference
+      << " against each baseline over checkpoints (Mann-Whitney, exact, two-sided)\n\n"
+         "Each checkpoint's success rate is one sample, so the spread between training seeds "
+         "counts; \"smallest p\": the least this test can give with so few checkpoints.\n\n"
+      << "| set | conditioning | baseline | " << table.reference
+      << " | baseline | p | smallest p |\n|---|---|---|---|---|---|---|\n";
+  for (const CheckpointComparison& c : table.checkpoint_comparisons) {
+    out << "| " << c.set << " | " << c.conditioning << " | " << c.baseline << " | "
+        << percents(c.reference_rates) << " | " << percents(c.baseline_rates) << " | "
+        << format("%.3g", c.p_value) << (c.p_value < 0.05 ? " *" : "") << " | "
+        << format("%.3g", c.smallest_p) << " |\n";
+  }
+}
+
 }  // namespace
 
 EvalTable summarise(const std::vector<EpisodeOutcome>& outcomes, const std::string& reference) {
@@ -183,6 +282,7 @@ EvalTable summarise(const std::vector<EpisodeOutcome>& outcomes, const std::stri
       }
     }
   }
+  add_checkpoints(outcomes, sets, table);
   return table;
 }
 
@@ -252,6 +352,7 @@ std::string to_markdown(const EvalTable& table) {
     }
     out << "\n\\* p < 0.05\n";
   }
+  write_checkpoints(table, out);
   for (const std::string& conditioning : table.conditionings) {
     // each task's first cell names its rows: one per sub-goal, then "none"
     std::vector<const SubGoalCell*> firsts;
@@ -330,9 +431,29 @@ json to_json(const EvalTable& table) {
                          {"conditioning", c.conditioning}, {"episodes", c.episodes},
                          {"none", c.none}, {"sub_goals", each}});
   }
+  json per_checkpoint = json::array(), checkpoint_comparisons = json::array();
+  for (const CheckpointCell& c : table.checkpoints) {
+    per_checkpoint.push_back({{"set", c.set},
+                              {"method", c.method},
+                              {"conditioning", c.conditioning},
+                              {"checkpoint", c.checkpoint},
+                              {"episodes", c.episodes},
+                              {"successes", c.successes}});
+  }
+  for (const CheckpointComparison& c : table.checkpoint_comparisons) {
+    checkpoint_comparisons.push_back({{"set", c.set},
+                                      {"conditioning", c.conditioning},
+                                      {"baseline", c.baseline},
+                                      {"reference_rates", c.reference_rates},
+                                      {"baseline_rates", c.baseline_rates},
+                                      {"p_value", c.p_value},
+                                      {"smallest_p", c.smallest_p},
+                                      {"significant", c.p_value < 0.05}});
+  }
   return {{"reference", table.reference}, {"methods", table.methods},
           {"conditionings", table.conditionings}, {"tasks", tasks},
-          {"sets", sets}, {"comparisons", comparisons}, {"sub_goals", sub_goals}};
+          {"sets", sets}, {"comparisons", comparisons}, {"sub_goals", sub_goals},
+          {"per_checkpoint", per_checkpoint}, {"checkpoint_comparisons", checkpoint_comparisons}};
 }
 
 std::string to_svg(const EvalTable& table) {

@@ -56,6 +56,25 @@ struct Comparison {
   double p_value = 1;  ///< two-sided
 };
 
+/// One checkpoint's episodes of one set and conditioning: a training seed's part of a method's
+/// set cell.
+struct CheckpointCell {
+  std::string set, method, conditioning, checkpoint;
+  int episodes = 0;
+  int successes = 0;
+};
+
+/// The reference method against a baseline over their checkpoints (training seeds) on one set and
+/// conditioning: the exact Mann-Whitney test of the checkpoints' success rates. A checkpoint's
+/// episodes are not independent trials of its method, so where training seeds differ this test,
+/// not Fisher's over pooled episodes, says whether the methods do.
+struct CheckpointComparison {
+  std::string set, conditioning, baseline;
+  std::vector<double> reference_rates, baseline_rates;  ///< per checkpoint, in checkpoint order
+  double p_value = 1;     ///< two-sided
+  double smallest_p = 1;  ///< the least the test can give with this many checkpoints
+};
+
 /// Of one method's episodes of a task of two or more sub-goals with one conditioning: how many
 /// ended with each sub-goal met, how many with it done out of order, and how many with nothing
 /// done. It tells which stages of a composite a policy does (the last only, say) where the
@@ -79,19 +98,25 @@ struct EvalTable {
   std::vector<Cell> sets;                  ///< by set, conditioning, method
   std::vector<Comparison> comparisons;     ///< by set, conditioning, baseline
   std::vector<SubGoalCell> sub_goals;      ///< in the order of `tasks`; multi-step tasks only
+  /// by set, conditioning, method, checkpoint (first appearance)
+  std::vector<CheckpointCell> checkpoints;
+  /// by set, conditioning, baseline: where both methods have two or more checkpoints there
+  std::vector<CheckpointComparison> checkpoint_comparisons;
 };
 
 /// Counts `outcomes` into the table. Methods without episodes in a set get no cell there;
 /// a comparison needs both methods to have episodes in that set and conditioning. Sub-goal
 /// cells count the outcomes whose sub-goals are known and named as the task's first such
-/// outcome names them.
+/// outcome names them. Checkpoint comparisons need at most kMannWhitneyMaxValues checkpoints
+/// of the two methods together.
 EvalTable summarise(const std::vector<EpisodeOutcome>& outcomes,
                     const std::string& reference = "tra");
 
 /// Markdown: one task table per conditioning (methods as columns: successes/episodes, rate,
-/// Wilson 95% interval, mean partial success), the per-set aggregates, the Fisher tests and,
-/// where any are known, the sub-goals met (and done out of order) per multi-step task and
-/// conditioning.
+/// Wilson 95% interval, mean partial success), the per-set aggregates, the Fisher tests, where a
+/// method has two or more checkpoints in a set each checkpoint's successes there and the
+/// checkpoint comparisons, and, where any are known, the sub-goals met (and done out of order)
+/// per multi-step task and conditioning.
 std::string to_markdown(const EvalTable& table);
 /// The same numbers as JSON (rates in [0, 1]).
 nlohmann::json to_json(const EvalTable& table);

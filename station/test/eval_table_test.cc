@@ -1,5 +1,6 @@
-// The numbers `station eval` reports: Wilson intervals and Fisher's exact test against published
-// values, and the table of a fixed set of episodes as Markdown, JSON and SVG.
+// The numbers `station eval` reports: Wilson intervals, Fisher's exact test and the Mann-Whitney
+// test against published or exact values, and the table of a fixed set of episodes as Markdown,
+// JSON and SVG.
 
 #include <gtest/gtest.h>
 
@@ -71,6 +72,28 @@ std::vector<EpisodeOutcome> fixed_outcomes() {
   add("C semantic generalisation", "food_on_plate", "tra", "language", {1, 0.5});
   add("C semantic generalisation", "food_on_plate", "lcbc", "language", {0, 0});
   return out;
+}
+
+TEST(MannWhitneyTest, MatchesExactValues) {
+  // SciPy's documented example (Conover): ages of 5 men against 4 women, exact p = 14/126
+  EXPECT_NEAR(mann_whitney_exact_two_sided({19, 22, 16, 29, 24}, {20, 11, 17, 12}), 1.0 / 9.0,
+              1e-12);
+  // samples wholly apart: 2 of the C(8, 4) = 70 splits are as extreme
+  EXPECT_NEAR(mann_whitney_exact_two_sided({1, 2, 3, 4}, {5, 6, 7, 8}), 2.0 / 70.0, 1e-12);
+  // interleaved: rank sum 4 against a mean of 5; 4 of the 6 splits lie as far out
+  EXPECT_NEAR(mann_whitney_exact_two_sided({1, 3}, {2, 4}), 4.0 / 6.0, 1e-12);
+  // ties share their mean rank (round twelve's TRA against AWR, successes of 60 per seed): ranks
+  // 5, 2.5, 6 against 2, 1, 2.5 give 13.5 against a mean of 10.5, and 6 of 20 splits lie as far
+  EXPECT_NEAR(mann_whitney_exact_two_sided({16, 1, 19}, {4, 0, 1}), 6.0 / 20.0, 1e-12);
+  EXPECT_DOUBLE_EQ(mann_whitney_exact_two_sided({16, 1, 19}, {4, 0, 1}),
+                   mann_whitney_exact_two_sided({4, 0, 1}, {16, 1, 19}));
+  EXPECT_DOUBLE_EQ(mann_whitney_exact_two_sided({0, 0}, {0, 0, 0}), 1.0);
+  EXPECT_THROW(mann_whitney_exact_two_sided({}, {1}), std::invalid_argument);
+  EXPECT_THROW(mann_whitney_exact_two_sided(std::vector<double>(12, 0), std::vector<double>(13, 1)),
+               std::invalid_argument);
+  EXPECT_NEAR(mann_whitney_smallest_p(3, 3), 0.1, 1e-12);
+  EXPECT_NEAR(mann_whitney_smallest_p(4, 4), 2.0 / 70.0, 1e-12);
+  EXPECT_DOUBLE_EQ(mann_whitney_smallest_p(1, 1), 1.0);
 }
 
 TEST(EvalTableTest, CountsFixedEpisodesIntoTheExpectedMarkdown) {
@@ -189,7 +212,21 @@ TEST(EvalTableTest, TheJsonHoldsTheSameNumbers) {
       {"set": "C semantic generalisation", "conditioning": "language", "baseline": "lcbc",
        "reference": {"successes": 1, "episodes": 2},
        "baseline_result": {"successes": 0, "episodes": 2}, "p_value": 1.0, "significant": false}],
-    "sub_goals": []
+    "sub_goals": [],
+    "per_checkpoint": [
+      {"set": "A one-step", "method": "tra", "conditioning": "language",
+       "checkpoint": "tra-ckpt", "episodes": 4, "successes": 3},
+      {"set": "A one-step", "method": "lcbc", "conditioning": "language",
+       "checkpoint": "lcbc-ckpt", "episodes": 4, "successes": 1},
+      {"set": "A one-step", "method": "tra", "conditioning": "goal",
+       "checkpoint": "tra-ckpt", "episodes": 4, "successes": 2},
+      {"set": "A one-step", "method": "gcbc", "conditioning": "goal",
+       "checkpoint": "gcbc-ckpt", "episodes": 4, "successes": 0},
+      {"set": "C semantic generalisation", "method": "tra", "conditioning": "language",
+       "checkpoint": "tra-ckpt", "episodes": 2, "successes": 1},
+      {"set": "C semantic generalisation", "method": "lcbc", "conditioning": "language",
+       "checkpoint": "lcbc-ckpt", "episodes": 2, "successes": 0}],
+    "checkpoint_comparisons": []
   })");
   expect_json_near(actual, expected, "table");
 }
@@ -328,6 +365,69 @@ Episodes of each multi-step task that ended with each of its sub-goals met, in t
       to_json(table)["sub_goals"][2]["sub_goals"][1],
       json::parse(R"({"description": "sushi inside pot", "met": 1, "out_of_order": 2})"),
       "sub_goals[2].sub_goals[1]");
+}
+
+TEST(EvalTableTest, MethodsOfSeveralCheckpointsAreComparedOverThemToo) {
+  // round twelve's take_mushroom_out with language, successes of 60 per training seed
+  std::vector<EpisodeOutcome> outcomes;
+  auto add = [&](const std::string& method, const std::string& checkpoint, int successes) {
+    for (int i = 0; i < 60; ++i) {
+      outcomes.push_back({"s", "take_mushroom_out", "D dependency", method, checkpoint,
+                          "language", static_cast<std::uint64_t>(1020 + i), i < successes,
+                          0.0, 5, "", {}});
+    }
+  };
+  add("tra", "tra-s0", 16);
+  add("tra", "tra-s1", 1);
+  add("tra", "tra-s2", 19);
+  add("grif", "grif-s0", 6);
+  add("grif", "grif-s1", 0);
+  add("grif", "grif-s2", 7);
+  add("awr", "awr-s0", 4);  // one checkpoint: in the episode test only
+  const EvalTable table = summarise(outcomes);
+  ASSERT_EQ(table.checkpoints.size(), 7u);
+  EXPECT_EQ(table.checkpoints[1].checkpoint, "tra-s1");
+  EXPECT_EQ(table.checkpoints[1].successes, 1);
+  ASSERT_EQ(table.comparisons.size(), 2u);
+  EXPECT_LT(table.comparisons[0].p_value, 0.001) << "36/180 against 13/180 over episodes";
+  ASSERT_EQ(table.checkpoint_comparisons.size(), 1u) << "awr has one checkpoint";
+  const CheckpointComparison& c = table.checkpoint_comparisons[0];
+  EXPECT_EQ(c.baseline, "grif");
+  EXPECT_EQ(c.reference_rates, (std::vector<double>{16 / 60.0, 1 / 60.0, 19 / 60.0}));
+  // tra's ranks 5, 2, 6 (sum 13 against a mean of 10.5): 8 of the 20 splits lie as far out
+  EXPECT_NEAR(c.p_value, 8.0 / 20.0, 1e-12);
+  EXPECT_NEAR(c.smallest_p, 0.1, 1e-12);
+
+  const std::string markdown = to_markdown(table);
+  const std::string expected = R"(
+### Per checkpoint
+
+Successes of each checkpoint (training seed) of the methods with two or more in a set.
+
+| set, conditioning | method | checkpoints |
+|---|---|---|
+| D dependency, language | tra | 16/60 (tra-s0), 1/60 (tra-s1), 19/60 (tra-s2) |
+| D dependency, language | grif | 6/60 (grif-s0), 0/60 (grif-s1), 7/60 (grif-s2) |
+
+### tra against each baseline over checkpoints (Mann-Whitney, exact, two-sided)
+
+Each checkpoint's success rate is one sample, so the spread between training seeds counts; "smallest p": the least this test can give with so few checkpoints.
+
+| set | conditioning | baseline | tra | baseline | p | smallest p |
+|---|---|---|---|---|---|---|
+| D dependency | language | grif | 27%, 2%, 32% | 10%, 0%, 12% | 0.4 | 0.1 |
+)";
+  ASSERT_GE(markdown.size(), expected.size());
+  EXPECT_EQ(markdown.substr(markdown.size() - expected.size()), expected) << markdown;
+  expect_json_near(to_json(table)["checkpoint_comparisons"][0],
+                   json::parse(R"({"set": "D dependency", "conditioning": "language",
+      "baseline": "grif", "reference_rates": [0.26667, 0.01667, 0.31667],
+      "baseline_rates": [0.1, 0.0, 0.11667], "p_value": 0.4, "smallest_p": 0.1,
+      "significant": false})"),
+                   "checkpoint_comparisons[0]", 1e-4);
+
+  EXPECT_EQ(to_markdown(summarise(fixed_outcomes())).find("Per checkpoint"), std::string::npos)
+      << "one checkpoint a method: no checkpoint tables";
 }
 
 }  // namespace
