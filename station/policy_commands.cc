@@ -370,6 +370,11 @@ int run_policy_probe(int argc, char** argv) {
   };
   std::vector<Probe> probes;
   for (const std::string& text : args.texts("instruction")) probes.push_back({"", text});
+  if (!probes.empty() && args.on("paraphrases")) {
+    throw std::invalid_argument("--paraphrases probes the scene's multi-step tasks, not sentences "
+                                "given with --instruction: give their rephrasings as more "
+                                "--instruction flags");
+  }
   if (probes.empty()) {
     for (const sim::Task& t : tasks) {
       if (!t.compositional) continue;

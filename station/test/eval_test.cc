@@ -149,6 +149,14 @@ TEST_F(EvalTest, PolicyProbePlacesAnInstructionByTheTrainingInstructionsItIsNear
   EXPECT_EQ(none_status, 2) << none_output;
   EXPECT_NE(none_output.find("scene 'drawer' has no multi-step task"), std::string::npos)
       << none_output;
+
+  const auto [both_status, both_output] =
+      run_command(std::string(STATION_BINARY) + " policy-probe --policy " +
+                  checkpoint("tiny-tra.pt") + " --instruction 'open the drawer' --paraphrases");
+  EXPECT_EQ(both_status, 2) << both_output;
+  EXPECT_NE(both_output.find("--paraphrases probes the scene's multi-step tasks"),
+            std::string::npos)
+      << both_output;
 }
 
 TEST_F(EvalTest, TwoWorkersGiveTheOutcomesOfOneAndRecordEveryEpisode) {
