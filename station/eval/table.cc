@@ -141,31 +141,30 @@ void add_checkpoints(const std::vector<EpisodeOutcome>& outcomes,
 
 // Markdown of the checkpoints of methods with two or more in a set, and the tests over them
 void write_checkpoints(const EvalTable& table, std::ostringstream& out) {
-  std::vector<std::tuple<std::string, std::string, std::string>> several;  // set, cond., method
-  for (const CheckpointCell& c : table.checkpoints) {
-    const std::tuple key(c.set, c.conditioning, c.method);
-    const auto count = std::count_if(table.checkpoints.begin(), table.checkpoints.end(),
-                                     [&](const CheckpointCell& d) {
-                                       return std::tuple(d.set, d.conditioning, d.method) == key;
-                                     });
-    if (count > 1 && std::find(several.begin(), several.end(), key) == several.end()) {
-      several.push_back(key);
+  // table.checkpoints holds each (set, conditioning, method) as one run of cells
+  const auto same_row = [](const CheckpointCell& a, const CheckpointCell& b) {
+    return a.set == b.set && a.conditioning == b.conditioning && a.method == b.method;
+  };
+  bool header = false;
+  for (auto first = table.checkpoints.begin(); first != table.checkpoints.end();) {
+    const auto last = std::find_if_not(first, table.checkpoints.end(),
+                                       [&](const CheckpointCell& c) { return same_row(*first, c); });
+    if (last - first > 1) {
+      if (!header) {
+        out << "\n### Per checkpoint\n\n"
+               "Successes of each checkpoint (training seed) of the methods with two or more in "
+               "a set.\n\n"
+               "| set, conditioning | method | checkpoints |\n|---|---|---|\n";
+        header = true;
+      }
+      out << "| " << first->set << ", " << first->conditioning << " | " << first->method << " |";
+      for (auto c = first; c != last; ++c) {
+        out << (c == first ? " " : ", ") << c->successes << "/" << c->episodes << " ("
+            << c->checkpoint << ")";
+      }
+      out << " |\n";
     }
-  }
-  if (several.empty()) return;
-  out << "\n### Per checkpoint\n\n"
-         "Successes of each checkpoint (training seed) of the methods with two or more in a "
-         "set.\n\n"
-         "| set, conditioning | method | checkpoints |\n|---|---|---|\n";
-  for (const auto& [set, conditioning, method] : several) {
-    out << "| " << set << ", " << conditioning << " | " << method << " |";
-    const char* separator = " ";
-    for (const CheckpointCell& c : table.checkpoints) {
-      if (c.set != set || c.conditioning != conditioning || c.method != method) continue;
-      out << separator << c.successes << "/" << c.episodes << " (" << c.checkpoint << ")";
-      separator = ", ";
-    }
-    out << " |\n";
+    first = last;
   }
   if (table.checkpoint_comparisons.empty()) return;
   const auto percents = [](const std::vector<double>& rates) {
