@@ -4,6 +4,8 @@
 #include <cmath>
 #include <cstdio>
 #include <map>
+#include <string>
+#include <utility>
 
 #include "sim/error.h"
 #include "sim/task.h"
@@ -24,6 +26,9 @@ constexpr double kHeapAboveRimM = 0.02;
 constexpr double kOnReachAboveM = 0.06;
 // an object over a cloth may stick out past its outer elements' centres by this much (m)
 constexpr double kClothFootprintPadM = 0.01;
+// a cloth holds an object up through a contact whose normal, from the cloth into the object, is
+// within 60 degrees of straight up: the cloth beneath it, not laid over it
+constexpr double kClothSupportMinNormalZ = 0.5;
 // a folded cloth covers at most its fold's share of the flat area plus this, at least the
 // blintz fold's (four corners in) less this; smaller is a heap, not a fold
 constexpr double kFootprintSlack = 0.1;
@@ -78,6 +83,19 @@ double distance_to_triangle(const Vector2& p, const Vector2& a, const Vector2& b
   if (!(has_negative && has_positive)) return 0.0;
   return std::min({distance_to_segment(p, a, b), distance_to_segment(p, b, c),
                    distance_to_segment(p, c, a)});
+}
+
+// The height over p of the triangle abc (world z, m): its plane's, with the barycentric weights
+// clamped to the triangle so that a point in the pad around it takes its nearest edge's height;
+// the highest corner's for a triangle seen edge on from above.
+double height_over(const Vector2& p, const Vector3& a, const Vector3& b, const Vector3& c) {
+  const Vector2 a2 = a.head<2>(), b2 = b.head<2>(), c2 = c.head<2>();
+  const double area = cross(a2, b2, c2);
+  if (std::abs(area) < 1e-12) return std::max({a.z(), b.z(), c.z()});
+  const double wa = std::max(0.0, cross(b2, c2, p) / area);
+  const double wb = std::max(0.0, cross(c2, a2, p) / area);
+  const double wc = std::max(0.0, cross(a2, b2, p) / area);
+  return (wa * a.z() + wb * b.z() + wc * c.z()) / (wa + wb + wc);
 }
 
 // Evaluates predicates on one world state; caches what it looks up.
@@ -163,6 +181,79 @@ class GoalCheck {
 
   bool released(const std::string& name) { return !touching(geoms_of(name), gripper_geoms_); }
 
+  // how deep (m, > 0 where they overlap) the deepest contact between one of `geoms` and a geom
+  // outside them reaches, and that other geom (-1 if none). MuJoCo 2.2's box-box collider
+  // reports half the overlap, so a floor or the table top is also checked by lowest_along().
+  std::pair<double, int> deepest_penetration(const GeomMask& geoms) const {
+    double deepest = 0.0;
+    int other = -1;
+    for (int i = 0; i < d_->ncon; ++i) {
+      const mjContact& c = d_->contact[i];
+      const bool first = geoms[static_cast<std::size_t>(c.geom1)] != 0;
+      const bool second = geoms[static_cast<std::size_t>(c.geom2)] != 0;
+      if (first == second || -c.dist <= deepest) continue;
+      deepest = -c.dist;
+      other = first ? c.geom2 : c.geom1;
+    }
+    return {deepest, other};
+  }
+
+  // how far along `up` (unit, world frame) the lowest point of the colliding ones of `geoms`
+  // lies (m): with `up` the world's z, the lowest point's height
+  double lowest_along(const GeomMask& geoms, const Vector3& up) const {
+    double lowest = 1e9;
+    for (int g = 0; g < m_->ngeom; ++g) {
+      if (!geoms[static_cast<std::size_t>(g)] ||
+          (m_->geom_contype[g] == 0 && m_->geom_conaffinity[g] == 0)) {
+        continue;
+      }
+      const Eigen::Map<const Eigen::Matrix<mjtNum, 3, 3, Eigen::RowMajor>> rotation(d_->geom_xmat +
+                                                                                    9 * g);
+      const Vector3 u = rotation.transpose() * up;  // `up` in the geom's frame
+      const Vector3 size(m_->geom_size + 3 * g);
+      double below = 0.0;  // how far the geom reaches below its centre along `up`
+      switch (m_->geom_type[g]) {
+        case mjGEOM_SPHERE:
+          below = size.x();
+          break;
+        case mjGEOM_CAPSULE:
+          below = std::abs(u.z()) * size.y() + size.x();
+          break;
+        case mjGEOM_CYLINDER:
+          below =
+              std::abs(u.z()) * size.y() + size.x() * std::sqrt(std::max(0.0, 1 - u.z() * u.z()));
+          break;
+        case mjGEOM_BOX:
+          below = u.cwiseAbs().dot(size);
+          break;
+        case mjGEOM_ELLIPSOID:
+          below = u.cwiseProduct(size).norm();
+          break;
+        default:
+          below = m_->geom_rbound[g];
+          break;  // a mesh: its bounding sphere
+      }
+      lowest = std::min(lowest, Vector3(d_->geom_xpos + 3 * g).dot(up) - below);
+    }
+    return lowest;
+  }
+
+  // fails saying how deep `name` reaches into `into`
+  bool sunk(const std::string& name, const std::string& into, double depth_m) {
+    char by[48];
+    std::snprintf(by, sizeof by, " (by %.1f mm)", 1000 * depth_m);
+    return fail(name + " is sunk into " + into + by);
+  }
+
+  // the scene object a geom belongs to, else the geom's own name (the table, a wall)
+  std::string owner_of(int geom) {
+    for (const auto& o : world_.scene().objects) {
+      if (geoms_of(o.name)[static_cast<std::size_t>(geom)]) return o.name;
+    }
+    const char* name = mj_id2name(m_, mjOBJ_GEOM, geom);
+    return name ? name : "geom " + std::to_string(geom);
+  }
+
   bool at_rest(const std::string& name) const {
     const SceneObject& o = object(name);
     if (o.kind == ObjectKind::kDrawer) {
@@ -214,13 +305,29 @@ class GoalCheck {
     return at_rest(name) ? true : fail(name + " is moving");
   }
 
-  // still and, for a cloth, lying on the table
+  // still and, for a cloth, lying on the table; for a rigid object, sunk into nothing (a state
+  // the physics cannot rest in: pushed into the table top, through a wall or a floor)
   bool settled_object(const std::string& name) {
     if (!still(name)) return false;
-    if (object(name).kind == ObjectKind::kCloth && !lies_on_table(name)) {
-      return fail(not_flat(name));
+    const ObjectKind kind = object(name).kind;
+    if (kind == ObjectKind::kCloth) return lies_on_table(name) ? true : fail(not_flat(name));
+    if (kind == ObjectKind::kDrawer) return true;
+    const GeomMask& geoms = geoms_of(name);
+    if (const auto [depth_m, other] = deepest_penetration(geoms); depth_m > kMaxPenetrationM) {
+      return sunk(name, owner_of(other), depth_m);
+    }
+    if (over_table(object_centre(world_, name))) {
+      const double depth_m = table_top_z_ - lowest_along(geoms, Vector3::UnitZ());
+      if (depth_m > kMaxPenetrationM) return sunk(name, "table", depth_m);
     }
     return true;
+  }
+
+  bool over_table(const Vector3& p) const {
+    if (table_geom_ < 0) return false;
+    const auto t = static_cast<std::size_t>(table_geom_);
+    return std::abs(p.x() - d_->geom_xpos[3 * t]) <= m_->geom_size[3 * t] &&
+           std::abs(p.y() - d_->geom_xpos[3 * t + 1]) <= m_->geom_size[3 * t + 1];
   }
 
   static bool upright(const Eigen::Matrix3d& rotation) {
@@ -246,6 +353,11 @@ class GoalCheck {
       return fail(p.object + " is not inside " + p.target);
     }
     if (!settled || !settled_object(p.object)) return !settled;
+    // not through the floor (its top is the region's bottom face)
+    const Vector3 up = region.rotation.col(2);
+    const double floor_depth_m =
+        (region.center - region.half_size.z() * up).dot(up) - lowest_along(geoms_of(p.object), up);
+    if (floor_depth_m > kMaxPenetrationM) return sunk(p.object, p.target, floor_depth_m);
     // resting on the container's floor or walls, or on something that does
     const GeomMask& container = geoms_of(p.target);
     if (touching(geoms_of(p.object), container)) return true;
@@ -287,25 +399,38 @@ class GoalCheck {
     const SceneObject& cloth = object(p.target);
     const auto points = world_.cloth_points(p.target);
     const int columns = cloth.cloth_count[1];
-    auto at = [&](int r, int c) -> Vector2 { return points[r * columns + c].head<2>(); };
-    // over the cloth as it lies: within (a pad of) one of its cells' triangles
+    auto at = [&](int r, int c) -> const Vector3& { return points[r * columns + c]; };
+    // over the cloth as it lies: within (a pad of) one of its cells' triangles; and the height
+    // of its top layer there, the highest of those triangles (a flap folded over counts)
+    const Vector2 q = centre.head<2>();
     bool over = false;
-    for (int r = 0; r + 1 < cloth.cloth_count[0] && !over; ++r) {
-      for (int c = 0; c + 1 < columns && !over; ++c) {
-        const Vector2 q = centre.head<2>();
-        over = distance_to_triangle(q, at(r, c), at(r + 1, c), at(r + 1, c + 1)) <=
-                   kClothFootprintPadM ||
-               distance_to_triangle(q, at(r, c), at(r + 1, c + 1), at(r, c + 1)) <=
-                   kClothFootprintPadM;
+    double top_layer_z = -1e9;
+    auto consider = [&](const Vector3& a, const Vector3& b, const Vector3& c) {
+      if (distance_to_triangle(q, a.head<2>(), b.head<2>(), c.head<2>()) > kClothFootprintPadM) {
+        return;
+      }
+      over = true;
+      top_layer_z = std::max(top_layer_z, height_over(q, a, b, c));
+    };
+    for (int r = 0; r + 1 < cloth.cloth_count[0]; ++r) {
+      for (int c = 0; c + 1 < columns; ++c) {
+        consider(at(r, c), at(r + 1, c), at(r + 1, c + 1));
+        consider(at(r, c), at(r + 1, c + 1), at(r, c + 1));
       }
     }
     if (!over || centre.z() > highest_z(points) + kOnReachAboveM) {
       return fail(p.object + " is not over " + p.target);
     }
+    if (centre.z() < top_layer_z) return fail(p.object + " is under " + p.target);
     if (!settled || !settled_object(p.object)) return !settled;
-    return touching(geoms_of(p.object), geoms_of(p.target))
-               ? true
-               : fail(p.object + " does not rest on " + p.target);
+    // held up by the cloth: touching it where it lies beneath, not where it lies over the object
+    const GeomMask& cloth_geoms = geoms_of(p.target);
+    const bool held_up = any_contact(geoms_of(p.object), cloth_geoms, [&](const mjContact& c) {
+      // the normal points from geom1 to geom2: turned to point from the cloth into the object
+      const bool cloth_first = cloth_geoms[static_cast<std::size_t>(c.geom1)] != 0;
+      return (cloth_first ? c.frame[2] : -c.frame[2]) >= kClothSupportMinNormalZ;
+    });
+    return held_up ? true : fail(p.object + " does not rest on " + p.target);
   }
 
   bool in_area(const Predicate& p, bool settled) {

@@ -1,8 +1,9 @@
 // The scripted expert's success over many seeds, one test per task: >= 90% on single-step tasks
 // over 30 seeds, >= 80% on compositional tasks over 12 seeds (chained primitives). Success is
-// judged by the settled predicates of version 2 (released, at rest, supported). The expert and
-// the physics are deterministic, so these are fixed seeds a regression shows on, not a sample
-// that may flake; the counts keep CI's sweep of the cloth scenes (up to 2 s an episode) short.
+// judged by the settled predicates of version 3 (released, at rest, supported, sunk into
+// nothing). The expert and the physics are deterministic, so these are fixed seeds a regression
+// shows on, not a sample that may flake; the counts keep CI's sweep of the cloth scenes (up to
+// 2 s an episode) short.
 // Under Bullet, every single-step task of the rigid and drawer scenes is held to the same bar on
 // the same seeds; in the scenes with cloth (an episode takes Bullet 2 to 4 s) the first 10 of
 // them, at 80%.

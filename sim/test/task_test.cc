@@ -205,6 +205,42 @@ TEST_F(SemanticSceneTest, InAreaNeedsTheObjectOnTheTableInTheBox) {
   EXPECT_NE(why.find("corn is not in the area"), std::string::npos) << why;
 }
 
+TEST_F(SemanticSceneTest, AnObjectSunkIntoTheTableIsNotInTheArea) {
+  Predicate p = leaf(Predicate::Type::kInArea, "corn");
+  const Eigen::Vector3d spot = on_table(world_, "corn");
+  p.area = {{spot.x() - 0.04, spot.x() + 0.04}, {spot.y() - 0.04, spot.y() + 0.04}, {-0.1, -0.04}};
+  // its base 7 mm into the table top, still and touching it: the state itself, not one that the
+  // physics would push back out (MuJoCo 2.2's box-box contact reports half that depth)
+  world_.place_object("corn", spot - Eigen::Vector3d(0, 0, 0.008));
+  std::string why;
+  EXPECT_FALSE(holds(world_, p, &why));
+  EXPECT_EQ(why.rfind("corn is sunk into table", 0), 0u) << why;
+  // set down on the top it rests there
+  world_.place_object("corn", spot);
+  settle(world_);
+  EXPECT_TRUE(holds(world_, p, &why)) << why;
+}
+
+TEST_F(SemanticSceneTest, AnObjectThroughTheBowlsWallOrFloorIsNotInIt) {
+  const World::SiteVolume bowl = world_.site_volume("bowl_region");
+  const Eigen::Vector3d floor_top = bowl.center - Eigen::Vector3d(0, 0, bowl.half_size.z());
+  // its middle over the floor 5.8 cm out (the region reaches 7 cm), its end through the wall
+  world_.place_object("sushi", floor_top + Eigen::Vector3d(0.058, 0, 0));
+  ASSERT_TRUE(bowl.contains(object_centre(world_, "sushi"))) << "not a state the region passes";
+  std::string why;
+  EXPECT_FALSE(holds(world_, sushi_in_bowl_, &why));
+  EXPECT_EQ(why.rfind("sushi is sunk into bowl", 0), 0u) << why;
+  // in the middle, its base level with the bowl's underside: the 6 mm floor runs through it
+  world_.place_object("sushi", floor_top - Eigen::Vector3d(0, 0, 0.006));
+  ASSERT_TRUE(bowl.contains(object_centre(world_, "sushi"))) << "not a state the region passes";
+  EXPECT_FALSE(holds(world_, sushi_in_bowl_, &why));
+  EXPECT_EQ(why.rfind("sushi is sunk into bowl", 0), 0u) << why;
+  // dropped into the middle, it rests on the floor
+  world_.place_object("sushi", bowl.center);
+  settle(world_);
+  EXPECT_TRUE(holds(world_, sushi_in_bowl_, &why)) << why;
+}
+
 TEST_F(SemanticSceneTest, DisplacedMeasuresAlongTheDirectionFromTheStart) {
   Predicate p = leaf(Predicate::Type::kDisplaced, "banana");
   p.direction = {0.0, -1.0};
@@ -458,6 +494,36 @@ TEST_F(ClothSceneTest, OnATowelMeansOverItsElementsAsTheyLie) {
   EXPECT_EQ(why, "spoon_a is not over towel_a");
   // on the turned towel's middle it is on the towel
   world_.place_object("spoon_a", world_.object_pose("towel_a").position_m + Eigen::Vector3d(0, 0, 0.01));
+  settle(world_);
+  EXPECT_TRUE(holds(world_, p, &why)) << why;
+}
+
+TEST_F(ClothSceneTest, ASpoonUnderATowelLaidOverItIsNotOnTheTowel) {
+  const Predicate p = leaf(Predicate::Type::kOn, "spoon_a", "towel_a");
+  // the others out of the way along the table's far edge
+  world_.place_object("spoon_b", {0.55, -0.32, -0.079});
+  world_.place_object("plate_a", {0.55, -0.2, -0.079});
+  world_.place_object("plate_b", {0.55, -0.06, -0.079});
+  world_.place_object("towel_b", {0.54, 0.1, -0.073});
+  world_.place_object("cloth", {0.52, 0.32, -0.071});
+  const WorldState towel_flat = world_.save_state();
+  const Eigen::Vector3d spot(0.28, -0.02, -0.08);
+  world_.place_object("spoon_a", spot);
+  // the towel dropped flat onto the spoon from just above its top (1.4 cm high): its middle row
+  // comes to lie along the spoon, the rest drapes down to the table
+  world_.place_object("towel_a", spot + Eigen::Vector3d(0, 0, 0.014 + 0.006 + 0.003));
+  settle(world_);
+  const Eigen::Vector3d spoon = object_centre(world_, "spoon_a");
+  ASSERT_LT(spoon.z(), -0.07) << "the spoon is not on the table";
+  ASSERT_GT(world_.cloth_point("towel_a", 2, 2).z(), spoon.z() + 0.01) << "not covered";
+  std::string why;
+  EXPECT_FALSE(holds(world_, p, &why));
+  EXPECT_EQ(why, "spoon_a is under towel_a");
+  EXPECT_TRUE(holds(world_, group(Predicate::Type::kNot, {p}))) << "under is not even over it";
+  // the towel flat on the table and the spoon laid on top of it: on the towel
+  world_.restore_state(towel_flat);
+  world_.place_object("towel_a", spot + Eigen::Vector3d(0, 0, 0.006));
+  world_.place_object("spoon_a", spot + Eigen::Vector3d(0, 0, 0.012 + 0.001));
   settle(world_);
   EXPECT_TRUE(holds(world_, p, &why)) << why;
 }

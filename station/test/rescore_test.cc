@@ -1,16 +1,17 @@
-#include "rescore.h"
+#include <unistd.h>
+
+#include <gtest/gtest.h>
 
 #include <cstdio>
 #include <fstream>
 #include <sstream>
 
-#include <gtest/gtest.h>
-#include <unistd.h>
-
 #include "index.h"
-#include "station_process.h"
+#include "rescore.h"
 #include "sim/error.h"
 #include "sim/expert.h"
+#include "sim/task.h"
+#include "station_process.h"
 
 namespace tra::station {
 namespace {
@@ -56,11 +57,14 @@ TEST_F(RescoreTest, AnOldRecordingIsRescoredBesideItsRecordedScore) {
 
   std::string output;
   EXPECT_EQ(run_station("rescore --recordings " + dir_.string(), &output), 0) << output;
-  EXPECT_NE(output.find(std::string(kOldEpisode) + "  v1 success 1.00 -> v2 fail 0.00  (changed)"),
+  const std::string today = std::to_string(sim::kPredicateVersion);
+  EXPECT_NE(output.find(std::string(kOldEpisode) + "  v1 success 1.00 -> v" + today +
+                        " fail 0.00  (changed)"),
             std::string::npos)
       << output;
-  EXPECT_NE(output.find("1 rescored with predicate version 2, 1 changed success, 0 failed"),
-            std::string::npos)
+  EXPECT_NE(
+      output.find("1 rescored with predicate version " + today + ", 1 changed success, 0 failed"),
+      std::string::npos)
       << output;
 
   EXPECT_EQ(slurp(file), before) << "the episode file keeps the score it was recorded with";

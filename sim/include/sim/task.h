@@ -28,15 +28,16 @@ struct Area {
 /// is its centre of mass (a cloth's: the centroid of its elements).
 ///
 /// A positive leaf holds only when its configuration holds and the scene is settled: every
-/// object the leaf names is released (no contact with the gripper), at rest (see kRest*) and
-/// supported by its target. Under `not` only the configuration is asked for ("the mushroom is
-/// not inside the drawer" holds while it is carried). See goal_holds().
+/// object the leaf names is released (no contact with the gripper), at rest (see kRest*),
+/// supported by its target and, unless it is a cloth, sunk into nothing (see
+/// kMaxPenetrationM). Under `not` only the configuration is asked for ("the mushroom is not
+/// inside the drawer" holds while it is carried). See goal_holds().
 struct Predicate {
   enum class Type {
     kInside,        ///< object inside `target`'s region (container or drawer) below the rim, the
                     ///< container upright, the object touching it
     kOn,            ///< on `target`: resting on a surface's top face over it, or over a cloth's
-                    ///< elements as they lie now and touching them
+                    ///< elements as they lie now, above its top layer there and held up by it
     kInArea,        ///< object over `area` of the table, resting on the table (or a cloth on it)
     kDrawerOpen,    ///< drawer `object` open by at least `value` x its travel
     kDrawerClosed,  ///< drawer `object` open by at most `value` m
@@ -108,7 +109,9 @@ Task find_task(const Scene& scene, const std::string& id);
 /// The version of the success predicates' semantics, stored with every automatic score.
 /// 1: regions as boxes, no release or rest required, sequences latched. 2: settled goals (released,
 /// at rest, supported), containers by their real shape, cloth as it lies, nothing latched.
-inline constexpr int kPredicateVersion = 2;
+/// 3: a settled object sunk into anything (the table, a container's wall or floor) is not placed;
+/// on a cloth means above its top layer and held up by it, not under it.
+inline constexpr int kPredicateVersion = 3;
 
 /// "At rest": every body of an object slower than these (m/s, rad/s). A drawer's slide, m/s.
 inline constexpr double kRestLinearSpeedMps = 0.02;
@@ -124,6 +127,12 @@ inline constexpr double kClothFlatMaxHeightM = 0.04;
 /// kClothOnTableMaxHeightM: wrinkled against something is fine, lifted or draped is not.
 inline constexpr double kClothRestingHeightM = 0.02;
 inline constexpr double kClothOnTableMaxHeightM = 0.08;
+/// A settled rigid object reaches no deeper than this into anything (m): by the MuJoCo contact
+/// distance of each of its contacts, and by its lowest point below the table top and below the
+/// floor of a container it is inside (MuJoCo 2.2 reports a box-box overlap at half its depth).
+/// Resting contacts sink in a fraction of a millimetre under MuJoCo, up to 2.5 mm under Bullet;
+/// an object pushed into the table top or through a bowl's wall or floor, by its own size.
+inline constexpr double kMaxPenetrationM = 0.004;
 /// A container or surface is upright when its axis is within this angle of vertical (rad).
 inline constexpr double kUprightMaxTiltRad = 0.5;
 
