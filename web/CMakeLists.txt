@@ -61,3 +61,12 @@ add_test(NAME web_e2e
           --station $<TARGET_FILE:station>
           --artifacts ${CMAKE_BINARY_DIR}/web-e2e-artifacts)
 set_tests_properties(web_e2e PROPERTIES LABELS "web;browser" TIMEOUT 480)
+
+# the foreign-page test (issue 31): a page on another origin embeds hostile requests to the real
+# station, frames its UI and opens its WebSocket; the station must answer every one (4xx, JSON),
+# stay up, and not be framed
+add_test(NAME web_foreign_page
+  COMMAND ${TRA_NODE} ${TRA_WEB_SOURCE}/test/foreign_page.mjs
+          --station $<TARGET_FILE:station>
+          --artifacts ${CMAKE_BINARY_DIR}/web-foreign-artifacts)
+set_tests_properties(web_foreign_page PROPERTIES LABELS "web;browser" TIMEOUT 180)

@@ -25,6 +25,8 @@ import os from "node:os";
 import path from "node:path";
 import { chromium } from "playwright-core";
 
+import { CheckFailed, check, checkCount, parseArgs, waitFor } from "./harness.mjs";
+
 const kChromium = "/usr/bin/chromium";
 const kStartTimeoutMs = 90_000;
 const kTask = "open_drawer";
@@ -34,54 +36,16 @@ const kSuiteSeeds = [1000, 1001];
 
 // --- arguments -----------------------------------------------------------------------------
 
-function parseArgs(argv) {
-  const out = {};
-  for (let i = 0; i < argv.length; i++) {
-    const flag = argv[i];
-    if (!flag.startsWith("--")) throw new Error(`unexpected argument '${flag}'`);
-    const value = argv[i + 1];
-    if (value === undefined || value.startsWith("--")) throw new Error(`${flag} needs a value`);
-    out[flag.slice(2)] = value;
-    i++;
-  }
-  return out;
-}
-
 const args = parseArgs(process.argv.slice(2));
 const stationPath = args.station ?? process.env.TRA_STATION;
 const artifacts = path.resolve(process.env.TRA_E2E_ARTIFACTS || args.artifacts || "e2e-artifacts");
 
 // --- checks --------------------------------------------------------------------------------
 
-class CheckFailed extends Error {}
 let stage = "setup";
-let checks = 0;
-
-function check(condition, message) {
-  if (!condition) throw new CheckFailed(message);
-  checks++;
-}
 
 function log(text) {
   console.log(`web_e2e [${stage}] ${text}`);
-}
-
-/** Polls `probe` until it returns a truthy value; fails with `what` (and the last value) on timeout. */
-async function waitFor(what, probe, timeoutMs = 15_000, intervalMs = 100) {
-  const deadline = Date.now() + timeoutMs;
-  let last;
-  for (;;) {
-    last = await probe();
-    if (last && (typeof last !== "object" || last.ok !== false)) {
-      checks++;
-      return last;
-    }
-    if (Date.now() > deadline) {
-      const detail = last && typeof last === "object" ? ` (last: ${JSON.stringify(last)})` : "";
-      throw new CheckFailed(`timed out after ${timeoutMs / 1000} s waiting for ${what}${detail}`);
-    }
-    await new Promise((r) => setTimeout(r, intervalMs));
-  }
 }
 
 // --- the station ---------------------------------------------------------------------------
@@ -653,7 +617,7 @@ async function main() {
     console.error(`web_e2e: artifacts in ${artifacts}; station output:\n${stationLog.split("\n").slice(-25).join("\n")}`);
     process.exit(1);
   }
-  console.log(`web_e2e: all ${checks} checks passed; screenshots in ${artifacts}`);
+  console.log(`web_e2e: all ${checkCount()} checks passed; screenshots in ${artifacts}`);
 }
 
 await main();

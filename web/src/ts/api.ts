@@ -19,6 +19,33 @@ export interface Health {
   storage?: { ok: boolean; free_bytes: number; problem: string | null; last_failure: string | null };
   connections?: number;
   warnings?: string[];
+  /** What opening the recordings found (API.md). */
+  store_opened?: StoreOpened;
+}
+
+/** `store_opened` of `GET /api/health`: how the index was brought in line with the folder. */
+export interface StoreOpened {
+  indexed: number;
+  removed: number;
+  temporaries_deleted: number;
+  unreadable: string[];
+  database_recovered: string | null;
+}
+
+/** What a person should know of how the store was opened, or null when it was unremarkable. */
+export function storeOpenedNotice(opened: StoreOpened | undefined): string | null {
+  if (!opened) return null;
+  const parts: string[] = [];
+  if (opened.database_recovered) {
+    parts.push(`The episode index was rebuilt from the files: ${opened.database_recovered}.`);
+  }
+  if (opened.unreadable.length > 0) {
+    const n = opened.unreadable.length;
+    const shown = opened.unreadable.slice(0, 3).join("; ");
+    const what = n === 1 ? "1 file is not a readable episode" : `${n} files are not readable episodes`;
+    parts.push(`${what}; left out of the index: ${shown}${n > 3 ? "; ..." : ""}`);
+  }
+  return parts.length ? parts.join(" ") : null;
 }
 
 export type Conditioning = "language" | "goal";

@@ -166,3 +166,25 @@ export class EventLog {
     this.add("error", text);
   }
 }
+
+/**
+ * Shows `text` in a dismissable banner (its `[data-message]` and a button), or hides it for
+ * null. Once dismissed it stays hidden for the page's life.
+ */
+export function showNotice(banner: HTMLElement, text: string | null): void {
+  if (!banner.dataset["wired"]) {
+    banner.dataset["wired"] = "1";
+    banner.addEventListener("click", (e) => {
+      if (!(e.target as HTMLElement).closest("button")) return;
+      banner.hidden = true;
+      banner.dataset["dismissed"] = "1";
+    });
+  }
+  if (text === null || banner.dataset["dismissed"]) {
+    banner.hidden = true;
+    return;
+  }
+  const message = banner.querySelector("[data-message]");
+  if (message) message.textContent = text;
+  banner.hidden = false;
+}

@@ -7,6 +7,7 @@ import {
   type EpisodeList,
   type EpisodeStart,
   type EpisodeSummary,
+  type Health,
   type HumanScore,
   type Scene,
   type ScoreLabel,
@@ -18,9 +19,10 @@ import {
   identity,
   postJson,
   query,
+  storeOpenedNotice,
 } from "./api.js";
 import { renderStats } from "./charts.js";
-import { EventLog, byId, el, fillSelect, fmt, fmtPercent, fmtTime } from "./dom.js";
+import { EventLog, byId, el, fillSelect, fmt, fmtPercent, fmtTime, showNotice } from "./dom.js";
 import { Replay } from "./replay.js";
 import { type CellEpisodes, SuiteView, listCellEpisodes } from "./suites.js";
 
@@ -437,7 +439,18 @@ window.addEventListener("unhandledrejection", (e) => {
   log.error(e.reason instanceof Error ? e.reason.message : String(e.reason));
 });
 
+// what opening the store found (unreadable files, a rebuilt index), in a banner
+async function loadStoreNotice(): Promise<void> {
+  try {
+    const health = await getJson<Health>("/api/health");
+    showNotice(byId("store-banner"), storeOpenedNotice(health.store_opened));
+  } catch (e) {
+    log.error((e as Error).message);
+  }
+}
+
 async function main(): Promise<void> {
+  void loadStoreNotice();
   void loadSuites();
   await loadFilterOptions();
   await loadEpisodes();

@@ -24,9 +24,10 @@ import {
   adoptTokenFromUrl,
   identity,
   query,
+  storeOpenedNotice,
 } from "./api.js";
 import { lineChart } from "./charts.js";
-import { EventLog, byId, el, fillSelect, fmt, fmtPercent, isTextEntry } from "./dom.js";
+import { EventLog, byId, el, fillSelect, fmt, fmtPercent, isTextEntry, showNotice } from "./dom.js";
 import { CameraView, parseFrame } from "./frames.js";
 import { Teleop } from "./teleop.js";
 
@@ -486,6 +487,7 @@ async function loadHealth(): Promise<void> {
     if (Number.isFinite(health.uptime_s)) parts.push(`up ${formatUptime(health.uptime_s)}`);
     ui.health.textContent = parts.join(" \u00b7 ");
     if (health.storage) showRecordingProblem(health.storage.ok ? null : health.storage.problem);
+    showNotice(byId("store-banner"), storeOpenedNotice(health.store_opened));
     ui.health.title = `EGL: ${health.egl || "unknown"}\nrecordings: ${health.recordings}`;
     const ids = health.policies ?? (health.policy ? [health.policy] : []);
     if (ids.join("\n") !== state.policies.map((p) => p.id).join("\n")) void loadPolicies();
