@@ -1,9 +1,16 @@
 #include "args.h"
 
+#include <sys/stat.h>
+
 #include <algorithm>
 #include <cctype>
+#include <cerrno>
 #include <charconv>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
 #include <sstream>
 #include <stdexcept>
 
@@ -123,6 +130,47 @@ std::pair<int, int> Args::size(const std::string& flag, std::pair<int, int> fall
   }
   if (!ok) throw std::invalid_argument("--" + flag + ": expected WxH like 256x256, got '" + s + "'");
   return {w, h};
+}
+
+std::string token_of(const Args& args, const std::string& program) {
+  if (args.has("token") && args.has("token-file")) {
+    throw std::invalid_argument("--token and --token-file: give one of them");
+  }
+  const auto checked = [](std::string token, const std::string& from) {
+    while (!token.empty() && std::isspace(static_cast<unsigned char>(token.back())))
+      token.pop_back();
+    while (!token.empty() && std::isspace(static_cast<unsigned char>(token.front())))
+      token.erase(0, 1);
+    if (token.empty()) throw std::invalid_argument(from + ": the token is empty");
+    return token;
+  };
+  if (args.has("token")) {
+    std::fprintf(stderr,
+                 "%s: warning: --token is readable by every local user in the process list; "
+                 "prefer --token-file PATH or TRA_STATION_TOKEN\n",
+                 program.c_str());
+    return checked(args.text("token"), "--token");
+  }
+  if (args.has("token-file")) {
+    const std::string path = args.text("token-file");
+    std::ifstream in(path);
+    std::string line;
+    if (!in || !std::getline(in, line)) {
+      throw std::invalid_argument("--token-file '" + path + "': cannot read a line from it (" +
+                                  std::strerror(errno) + ")");
+    }
+    struct stat info {};
+    if (::stat(path.c_str(), &info) == 0 && (info.st_mode & (S_IRGRP | S_IROTH)) != 0) {
+      std::fprintf(stderr,
+                   "%s: warning: --token-file '%s' is readable by other users: chmod 600 it\n",
+                   program.c_str(), path.c_str());
+    }
+    return checked(line, "--token-file '" + path + "'");
+  }
+  if (const char* env = std::getenv("TRA_STATION_TOKEN"); env != nullptr && *env != 0) {
+    return checked(env, "TRA_STATION_TOKEN");
+  }
+  return "";
 }
 
 }  // namespace tra::station

@@ -47,4 +47,11 @@ class Args final {
   std::set<std::string> switches_;
 };
 
+/// The token a server's control needs, from `--token T` (which every local user can read in the
+/// process list, so a warning says so on stderr), `--token-file PATH` (its first line, trimmed)
+/// or the environment variable TRA_STATION_TOKEN, in that order; empty when none is given.
+/// Throws std::invalid_argument naming the flag for both flags at once, a file that cannot be
+/// read, or an empty token.
+std::string token_of(const Args& args, const std::string& program);
+
 }  // namespace tra::station

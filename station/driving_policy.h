@@ -37,6 +37,12 @@ class DrivingPolicy : public sim::Driver {
   /// policy sees) with the proprio of the goal; by default std::invalid_argument.
   virtual void condition_on_goal_image(const sim::Image& image, const sim::Proprio& proprio);
 
+  /// Asks the call now running on the policy thread, if any, to give up soon: a remote request
+  /// in flight ends with a std::runtime_error saying it was interrupted, and so does every
+  /// later call until the next condition_on_* (a new episode) clears it. Thread-safe, and
+  /// returns at once; a call in this process runs to its end (by default nothing happens).
+  virtual void interrupt() {}
+
   /// phi(s) . z, and phi and psi themselves; NaN and empty without alignment.
   virtual double alignment(const sim::World&) { return std::numeric_limits<double>::quiet_NaN(); }
   virtual std::vector<float> goal_representation(const sim::World&) { return {}; }

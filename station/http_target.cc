@@ -7,6 +7,8 @@
 
 #include <boost/beast/websocket.hpp>
 
+#include "utf8.h"
+
 namespace tra::station {
 
 namespace http = boost::beast::http;
@@ -86,8 +88,7 @@ std::string percent_encode(std::string_view text) {
 
 Target parse_target(std::string_view target) {
   if (!target.starts_with('/')) {
-    fail(http::status::bad_request, "request target '" + std::string(target.substr(0, 80)) +
-                                        "' is not a path");
+    fail(http::status::bad_request, "request target " + quoted_text(target) + " is not a path");
   }
   Target t;
   const std::size_t question = target.find('?');
@@ -128,8 +129,8 @@ int query_int(const Target& t, const std::string& key, int fallback, int lo, int
   const auto [end, error] = std::from_chars(text->data(), text->data() + text->size(), value);
   if (error != std::errc() || end != text->data() + text->size() || value < lo || value > hi) {
     fail(http::status::bad_request, "query '" + key + "': expected a whole number in [" +
-                                        std::to_string(lo) + ", " + std::to_string(hi) +
-                                        "], got '" + *text + "'");
+                                        std::to_string(lo) + ", " + std::to_string(hi) + "], got " +
+                                        quoted_text(*text));
   }
   return value;
 }
@@ -141,19 +142,50 @@ std::filesystem::path static_file_path(const Target& target, std::string_view ra
     // a decoded '/' ("%2F") would make the segment absolute, and `web_dir / "/etc/passwd"` is
     // "/etc/passwd"
     if (s == ".." || s == "." || s.find_first_of(std::string_view("/\\\0", 3)) != std::string::npos) {
-      fail(http::status::bad_request, "invalid path '" + std::string(raw_target.substr(0, 200)) + "'");
+      fail(http::status::bad_request, "invalid path " + quoted_text(raw_target, 200));
     }
     relative /= s;
   }
   return relative.empty() ? std::filesystem::path("index.html") : relative;
 }
 
+std::optional<HttpError> read_failure_answer(boost::beast::error_code error, std::size_t max_body_bytes,
+                                             std::size_t header_limit_bytes,
+                                             std::size_t read_buffer_bytes) {
+  if (error == http::error::body_limit) {
+    return HttpError{http::status::payload_too_large,
+                     "request body larger than " + std::to_string(max_body_bytes) + " bytes"};
+  }
+  if (error == http::error::header_limit) {
+    return HttpError{http::status::request_header_fields_too_large,
+                     "request line and headers larger than " + std::to_string(header_limit_bytes) +
+                         " bytes"};
+  }
+  if (error == http::error::buffer_overflow) {
+    return HttpError{http::status::request_header_fields_too_large,
+                     "a request line, header or chunk line longer than " +
+                         std::to_string(read_buffer_bytes) + " bytes"};
+  }
+  if (error.category() == http::make_error_code(http::error::bad_method).category() &&
+      error != http::error::end_of_stream && error != http::error::partial_message &&
+      error != http::error::need_more && error != http::error::need_buffer) {
+    return HttpError{http::status::bad_request, "malformed request: " + error.message()};
+  }
+  return std::nullopt;
+}
+
+void set_protective_headers(http::response<http::string_body>& response) {
+  response.set(http::field::x_frame_options, "DENY");
+  response.set("Content-Security-Policy", "frame-ancestors 'none'");
+  response.set("X-Content-Type-Options", "nosniff");
+}
+
 std::optional<std::string> request_refusal(const HttpRequest& request, const HostAllowList& hosts,
                                            std::string_view scheme) {
   const std::string_view host = request[http::field::host];
   if (!hosts.allows(host)) {
-    return "Host '" + std::string(host.substr(0, 200)) +
-           "' is not a name of this station (start it with --allow-host NAME to answer to one)";
+    return "Host " + quoted_text(host, 200) +
+           " is not a name of this station (start it with --allow-host NAME to answer to one)";
   }
   if (websocket::is_upgrade(request)) {
     return websocket_origin_refusal(request[http::field::origin], host, scheme);

@@ -63,6 +63,20 @@ int query_int(const Target& t, const std::string& key, int fallback, int lo, int
 /// and below the folder.
 std::filesystem::path static_file_path(const Target& target, std::string_view raw_target);
 
+/// What a server answers a request Beast could not read (`error` from its request parser), or
+/// nullopt when it should just close the connection (the client went away or stalled): 413 past
+/// `max_body_bytes`, 431 for a request line and headers over `header_limit_bytes` or a line (a
+/// header, a chunk's size line) that overflows its read buffer of `read_buffer_bytes`, 400 for
+/// anything else malformed. Shared by `station serve` and `station policy-serve`.
+std::optional<HttpError> read_failure_answer(boost::beast::error_code error, std::size_t max_body_bytes,
+                                             std::size_t header_limit_bytes,
+                                             std::size_t read_buffer_bytes);
+
+/// Sets what every response carries: no other page may frame it (X-Frame-Options: DENY,
+/// Content-Security-Policy: frame-ancestors 'none'), and no browser may guess another type
+/// (X-Content-Type-Options: nosniff).
+void set_protective_headers(boost::beast::http::response<boost::beast::http::string_body>& response);
+
 /// Why the station refuses a request before handling it (403), or nullopt: a Host it does not
 /// answer to, a cross-site write, or a WebSocket upgrade from a foreign page (request_guard.h).
 std::optional<std::string> request_refusal(const HttpRequest& request, const HostAllowList& hosts,

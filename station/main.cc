@@ -38,12 +38,12 @@ const std::map<std::string, Command>& commands() {
       {"train", {run_train, "train a policy on recorded demos: --method tra|grif|gcbc|lcbc|awr [--mode state|pixels] --data DIR --steps N --out CKPT [--resume] [--holdout F [--holdout-seed N]]"}},
       {"policy-eval", {run_policy_eval, "a policy's success on single-step tasks from unseen seeds: --policy CKPT [--conditioning language|goal|both] [--seeds N] [--video DIR] [--staged-starts [--staged-by-expert [--random-placement]]] [--expert-stages K]"}},
       {"policy-probe", {run_policy_probe, "which training instructions a policy's language representation puts each multi-step instruction near (cosine of xi): --policy CKPT [--instruction TEXT ... | --paraphrases] [--json F]"}},
-      {"policy-serve", {run_policy_serve, "a checkpoint over HTTP for remote stations and scripts: CKPT [--host 127.0.0.1] [--port 8000]; POST /act (OpenVLA), POST /reset + /query (Octo), GET /info"}},
+      {"policy-serve", {run_policy_serve, "a checkpoint over HTTP for remote stations and scripts: CKPT [--host 127.0.0.1] [--port 8000] [--token-file F]; POST /act (OpenVLA), POST /reset + /query (Octo), GET /info"}},
       {"eval", {run_eval, "an evaluation suite in worker processes, every episode recorded, the paper's table with Wilson intervals and Fisher tests: --suite compositional|one-step|training|SCENE:TASK,... --policy CKPT... [--remote-policy openvla|octo:http://HOST:PORT[,name=N]]... --out DIR [--conditioning language|goal|both] [--seeds A-B | --episodes-per-task N] [--workers W] [--instructions task|paraphrases|FILE] [--goal-images FILE] [--video policy|hq|none] [--recordings STORE] [--shard I/N] [--run-id ID] [--resume]; `station eval merge DIR... --out DIR` merges the shards of a run into its table"}},
       {"dds-echo", {run_dds_echo, "print a station's DDS topic as JSON lines: TOPIC (rt/joint_states, rt/ee_pose, rt/camera/over_shoulder/image_raw, rt/camera/wrist/image_raw, rt/station/episode_events) [--count N] [--timeout S] [--dds-domain N] [--dds-interface lo|NAME|any]"}},
       {"dds-send", {run_dds_send, "publish commands to a station over DDS: rt/cmd_vel '{\"linear\": {\"x\": 0.05}}' | rt/gripper_command '{\"data\": 0}' [--count N (0: until killed)] [--rate HZ] [--wait S] [--dds-domain N] [--dds-interface ...]"}},
       {"eval-table", {run_eval_table, "one table of several eval runs, each episode counted once: --run DIR [--run DIR ...] --out DIR"}},
-      {"serve", {run_serve, "the live station: [--scene S] [--port P] [--token T] [--recordings DIR] [--policy CKPT]... [--remote-policy openvla|octo:http://HOST:PORT[,name=N]]..."}},
+      {"serve", {run_serve, "the live station: [--scene S] [--port P] [--token-file F] [--recordings DIR] [--policy CKPT]... [--remote-policy openvla|octo:http://HOST:PORT[,name=N]]..."}},
   };
   return table;
 }

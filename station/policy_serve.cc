@@ -3,6 +3,7 @@
 // drive with it over HTTP: OpenVLA's POST /act, Octo-style POST /reset + POST /query, GET /info.
 
 #include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <map>
@@ -16,12 +17,17 @@
 #include <nlohmann/json.hpp>
 
 #include "args.h"
+#include "busy_connection.h"
 #include "commands.h"
+#include "connection_limits.h"
+#include "http_target.h"
 #include "policy/policy.h"
 #include "remote_policy.h"
+#include "request_guard.h"
 #include "sim/object_state.h"
 #include "sim/scene.h"
 #include "sim/world.h"
+#include "utf8.h"
 
 namespace tra::station {
 namespace {
@@ -162,11 +168,18 @@ class Served {
   }
   static std::vector<double> numbers_field(const json& body, const char* name) {
     if (!body.contains(name)) throw BadRequest(std::string("'") + name + "' is missing");
+    std::vector<double> values;
     try {
-      return numbers_of(body[name]);
+      values = numbers_of(body[name]);
     } catch (const std::invalid_argument& e) {
       throw BadRequest(std::string("'") + name + "': " + e.what());
     }
+    for (std::size_t i = 0; i < values.size(); ++i) {
+      if (!std::isfinite(values[i])) {
+        throw BadRequest(std::string("'") + name + "'[" + std::to_string(i) + "] is not finite");
+      }
+    }
+    return values;
   }
   static sim::Proprio proprio_field(const json& body) {
     const std::vector<double> values = numbers_field(body, "proprio");
@@ -195,21 +208,60 @@ class Served {
   std::uint64_t clock_ = 0;
 };
 
-http::response<http::string_body> answer(Served& served, const http::request<http::string_body>& request) {
-  http::response<http::string_body> response{http::status::ok, request.version()};
+using Request = http::request<http::string_body>;
+using Response = http::response<http::string_body>;
+
+// How policy-serve guards itself, as `station serve` does (request_guard.h): the Host names it
+// answers, the token, and its limits.
+struct Guard {
+  HostAllowList hosts;
+  TokenGate token;
+  ConnectionCounts connections;
+  std::size_t max_body_bytes = 16 * 1024 * 1024;
+};
+
+constexpr std::size_t kHeaderLimitBytes = 16 * 1024;
+// a client's bytes waiting to be parsed, so that no line grows without end
+constexpr std::size_t kReadBufferBytes = 2 * kHeaderLimitBytes;
+constexpr auto kHeaderTimeout = std::chrono::seconds(10);
+constexpr auto kBodyTimeout = std::chrono::seconds(30);
+constexpr auto kIdleTimeout = std::chrono::seconds(60);
+
+Response answer(Served& served, Guard& guard, const Request& request, const std::string& peer) {
+  Response response{http::status::ok, request.version()};
   response.set(http::field::content_type, "application/json");
+  response.set(http::field::cache_control, "no-store");
+  set_protective_headers(response);
   response.keep_alive(request.keep_alive());
   const auto reply = [&](http::status status, const json& body) {
     response.result(status);
-    response.body() = body.dump();
+    response.body() = json_text(body);
     response.prepare_payload();
     return response;
   };
   const std::string target(request.target());
   try {
+    if (const auto why = request_refusal(request, guard.hosts, "http")) {
+      return reply(http::status::forbidden, {{"error", *why}});
+    }
+    using Kind = TokenGate::Verdict::Kind;
+    const TokenGate::Verdict verdict =
+        guard.token.check_bearer(peer, request[http::field::authorization]);
+    if (verdict.kind == Kind::kBackedOff) {
+      return reply(http::status::too_many_requests,
+                   {{"error", TokenGate::refusal_message(verdict, peer)}});
+    }
+    if (verdict.kind != Kind::kRight) {
+      response.set(http::field::www_authenticate, "Bearer");
+      return reply(http::status::unauthorized,
+                   {{"error", std::string("this policy server needs its token (Authorization: Bearer T)") +
+                                  (verdict.kind == Kind::kWrong ? ": wrong token" : "")}});
+    }
     if (target == "/info" && request.method() == http::verb::get) return reply(http::status::ok, served.info());
     if (target != "/act" && target != "/reset" && target != "/query") {
-      return reply(http::status::not_found, {{"error", "no endpoint " + target + " (POST /act, /reset, /query; GET /info)"}});
+      return reply(http::status::not_found,
+                   {{"error", "no endpoint " + quoted_text(target) +
+                                  " (POST /act, /reset, /query; GET /info)"}});
     }
     if (request.method() != http::verb::post) {
       return reply(http::status::method_not_allowed, {{"error", target + " takes POST"}});
@@ -223,36 +275,99 @@ http::response<http::string_body> answer(Served& served, const http::request<htt
     return reply(http::status::bad_request, {{"error", e.what()}});
   } catch (const std::exception& e) {
     return reply(http::status::internal_server_error, {{"error", e.what()}});
+  } catch (...) {
+    return reply(http::status::internal_server_error,
+                 {{"error", "the request failed with an unknown exception"}});
   }
 }
 
-// one client connection: requests answered in turn, each read within 30 s
+// one client connection: requests answered in turn, each within the time-outs, its read buffer
+// and body bounded; counted against the connection limits while it is open
 class Connection : public std::enable_shared_from_this<Connection> {
  public:
-  Connection(tcp::socket socket, Served& served) : stream_(std::move(socket)), served_(served) {}
-  void read() {
-    request_ = {};
-    stream_.expires_after(std::chrono::seconds(30));
-    http::async_read(stream_, buffer_, request_, [self = shared_from_this()](beast::error_code error, std::size_t) {
-      if (error) return;
-      auto response = std::make_shared<http::response<http::string_body>>(answer(self->served_, self->request_));
-      http::async_write(self->stream_, *response, [self, response](beast::error_code e, std::size_t) {
-        if (!e && response->keep_alive()) self->read();
-      });
-    });
+  Connection(tcp::socket socket, Served& served, Guard& guard, ConnectionCounts::Slot slot,
+             std::string peer)
+      : stream_(std::move(socket)),
+        served_(served),
+        guard_(guard),
+        slot_(std::move(slot)),
+        peer_(std::move(peer)) {}
+
+  void read(bool first = true) {
+    parser_.emplace();
+    parser_->body_limit(guard_.max_body_bytes);
+    parser_->header_limit(kHeaderLimitBytes);
+    stream_.expires_after(first ? kHeaderTimeout : kIdleTimeout);
+    http::async_read_header(
+        stream_, buffer_, *parser_,
+        [self = shared_from_this()](beast::error_code error, std::size_t) {
+          if (error) return self->failed(error);
+          self->stream_.expires_after(kBodyTimeout);
+          http::async_read(self->stream_, self->buffer_, *self->parser_,
+                           [self](beast::error_code e, std::size_t) {
+                             if (e) return self->failed(e);
+                             const Request request = self->parser_->release();
+                             self->write(answer(self->served_, self->guard_, request, self->peer_));
+                           });
+        });
   }
 
  private:
+  // a request too large or malformed gets its 4xx; a client that went away or stalled, nothing
+  void failed(beast::error_code error) {
+    const auto refusal =
+        read_failure_answer(error, guard_.max_body_bytes, kHeaderLimitBytes, kReadBufferBytes);
+    if (!refusal) return;
+    Response response{refusal->status, 11};
+    response.set(http::field::content_type, "application/json");
+    set_protective_headers(response);
+    response.keep_alive(false);
+    response.body() = json_text({{"error", refusal->message}});
+    response.prepare_payload();
+    write(std::move(response));
+  }
+
+  void write(Response response) {
+    auto shared = std::make_shared<Response>(std::move(response));
+    stream_.expires_after(kBodyTimeout);
+    http::async_write(stream_, *shared,
+                      [self = shared_from_this(), shared](beast::error_code e, std::size_t) {
+                        if (!e && shared->keep_alive()) return self->read(false);
+                        beast::error_code ignored;
+                        self->stream_.socket().shutdown(tcp::socket::shutdown_send, ignored);
+                      });
+  }
+
   beast::tcp_stream stream_;
   Served& served_;
-  beast::flat_buffer buffer_;
-  http::request<http::string_body> request_;
+  Guard& guard_;
+  ConnectionCounts::Slot slot_;
+  std::string peer_;
+  beast::flat_buffer buffer_{kReadBufferBytes};
+  std::optional<http::request_parser<http::string_body>> parser_;
 };
 
-void accept(tcp::acceptor& acceptor, Served& served) {
+void accept(tcp::acceptor& acceptor, asio::steady_timer& backoff, Served& served, Guard& guard) {
   acceptor.async_accept([&](beast::error_code error, tcp::socket socket) {
-    if (!error) std::make_shared<Connection>(std::move(socket), served)->read();
-    accept(acceptor, served);
+    if (!error) {
+      std::string peer = peer_address(socket);
+      ConnectionCounts::Admission admission = guard.connections.admit(peer);
+      if (admission.slot) {
+        std::make_shared<Connection>(std::move(socket), served, guard, std::move(*admission.slot),
+                                     std::move(peer))
+            ->read();
+      } else {
+        std::make_shared<BusyConnection<beast::tcp_stream>>(beast::tcp_stream(std::move(socket)),
+                                                            "policy-serve is " + admission.refusal)
+            ->start();
+      }
+    }
+    if (out_of_descriptors(error)) {
+      backoff.expires_after(std::chrono::milliseconds(100));
+      backoff.async_wait([&](beast::error_code) { accept(acceptor, backoff, served, guard); });
+      return;
+    }
+    accept(acceptor, backoff, served, guard);
   });
 }
 
@@ -260,17 +375,49 @@ void accept(tcp::acceptor& acceptor, Served& served) {
 
 int run_policy_serve(int argc, char** argv) {
   if (argc < 3 || std::string(argv[2]).rfind("--", 0) == 0) {
-    throw std::invalid_argument("name a checkpoint: station policy-serve CKPT [--host H] [--port P]");
+    throw std::invalid_argument(
+        "name a checkpoint: station policy-serve CKPT [--host H] [--port P] [--token-file F] "
+        "[--allow-host NAME] [--max-connections N] [--max-connections-per-address N] [--no-token]");
   }
   const std::string checkpoint = argv[2];
-  Args args(argc, argv, 3, {"host", "port"});
-  policy::set_torch_threads(1);
-  Served served(checkpoint);
-  asio::io_context io{1};
+  Args args(argc, argv, 3,
+            {"host", "port", "token", "token-file", "allow-host", "max-connections",
+             "max-connections-per-address", "max-body-mb"},
+            {"no-token"});
   const std::string host = args.text("host", "127.0.0.1");
   boost::system::error_code error;
   const auto address = asio::ip::make_address(host, error);
   if (error) throw std::invalid_argument("--host: '" + host + "' is not an IP address");
+  const std::string token = token_of(args, "policy-serve");
+  if (args.on("no-token") && !token.empty()) {
+    throw std::invalid_argument(
+        "--no-token and --token (or --token-file, TRA_STATION_TOKEN): give one of them");
+  }
+  // off loopback anyone who reaches the port could drive with it: a token, or an explicit no
+  if (!address.is_loopback() && token.empty() && !args.on("no-token")) {
+    throw std::invalid_argument(
+        "--host " + host +
+        " is off loopback: give a token (--token-file PATH or "
+        "TRA_STATION_TOKEN), or --no-token to serve anyone who can reach the port");
+  }
+  for (const std::string& name : args.texts("allow-host")) {
+    if (!host_name_of(name) || name.find(':') != std::string::npos) {
+      throw std::invalid_argument("--allow-host: '" + name + "' is not a host name");
+    }
+  }
+  const int max_connections = static_cast<int>(args.integer("max-connections", 64, 1, 1 << 20));
+  Guard guard{HostAllowList(host, args.texts("allow-host"), machine_host_name()), TokenGate(token),
+              ConnectionCounts(max_connections, static_cast<int>(args.integer(
+                                                    "max-connections-per-address",
+                                                    std::min(max_connections, 16), 1, 1 << 20)))};
+  if (args.has("max-body-mb")) {
+    guard.max_body_bytes =
+        static_cast<std::size_t>(1e6 * parse_real_flag("max-body-mb", args.text("max-body-mb"),
+                                                       0.01, 4096, "megabytes in [0.01, 4096]"));
+  }
+  policy::set_torch_threads(1);
+  Served served(checkpoint);
+  asio::io_context io{1};
   tcp::acceptor acceptor(io);
   const tcp::endpoint endpoint(address, static_cast<unsigned short>(args.integer("port", 8000, 0, 65535)));
   acceptor.open(endpoint.protocol());
@@ -281,15 +428,31 @@ int run_policy_serve(int argc, char** argv) {
                              std::to_string(endpoint.port()) + ": " + error.message());
   }
   acceptor.listen();
+  if (!address.is_loopback() && token.empty()) {
+    std::fprintf(stderr,
+                 "policy-serve: warning: listening on %s without a token (--no-token): anyone "
+                 "who can reach the port may drive with this policy\n",
+                 host.c_str());
+  }
   const json info = served.info();
-  std::printf("policy-serve %s (%s, %s, scene %s) listening on http://%s:%u: POST /act, /reset, /query; GET /info\n",
-              info["id"].get<std::string>().c_str(), info["method"].get<std::string>().c_str(),
-              info["mode"].get<std::string>().c_str(), info["scene"].get<std::string>().c_str(),
-              host.c_str(), acceptor.local_endpoint().port());
+  std::printf(
+      "policy-serve %s (%s, %s, scene %s) listening on http://%s:%u: POST /act, /reset, /query; "
+      "GET /info%s\n",
+      info["id"].get<std::string>().c_str(), info["method"].get<std::string>().c_str(),
+      info["mode"].get<std::string>().c_str(), info["scene"].get<std::string>().c_str(),
+      host.c_str(), acceptor.local_endpoint().port(), token.empty() ? "" : " (token required)");
   std::fflush(stdout);
-  accept(acceptor, served);
-  io.run();
-  return 0;
+  asio::steady_timer backoff(io);
+  accept(acceptor, backoff, served, guard);
+  // a handler that throws loses its own connection, never the server
+  for (;;) {
+    try {
+      io.run();
+      return 0;
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "policy-serve: a handler failed (%s); serving on\n", e.what());
+    }
+  }
 }
 
 }  // namespace tra::station

@@ -40,7 +40,12 @@ struct Recorder::Impl {
         queue.pop_front();
         ++writing;
       }
-      write(episode.first, episode.second);
+      try {
+        write(episode.first, episode.second);
+      } catch (const std::exception& e) {
+        // a callback that throws (an event that cannot be sent) costs its message, not the thread
+        std::fprintf(stderr, "station: recorder: %s\n", e.what());
+      }
       std::lock_guard lock(mutex);
       --writing;
     }

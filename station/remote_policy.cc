@@ -1,18 +1,21 @@
 #include "remote_policy.h"
 
+#include <unistd.h>
+
 #include <algorithm>
 #include <atomic>
 #include <cctype>
 #include <cmath>
 #include <cstring>
+#include <fstream>
+#include <map>
 #include <optional>
 #include <stdexcept>
 #include <thread>
 
-#include <unistd.h>
-
 #include "args.h"
 #include "sim/object_state.h"
+#include "utf8.h"
 #include "ws_client.h"
 
 namespace tra::station {
@@ -20,49 +23,8 @@ namespace {
 
 using nlohmann::json;
 
-constexpr char kBase64[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-
-std::string base64_encode(const std::uint8_t* data, std::size_t size) {
-  std::string out;
-  out.reserve((size + 2) / 3 * 4);
-  for (std::size_t i = 0; i < size; i += 3) {
-    const std::uint32_t n = (std::uint32_t{data[i]} << 16) |
-                            (i + 1 < size ? std::uint32_t{data[i + 1]} << 8 : 0u) |
-                            (i + 2 < size ? std::uint32_t{data[i + 2]} : 0u);
-    out.push_back(kBase64[(n >> 18) & 63]);
-    out.push_back(kBase64[(n >> 12) & 63]);
-    out.push_back(i + 1 < size ? kBase64[(n >> 6) & 63] : '=');
-    out.push_back(i + 2 < size ? kBase64[n & 63] : '=');
-  }
-  return out;
-}
-
-std::vector<std::uint8_t> base64_decode(const std::string& text) {
-  std::vector<std::uint8_t> out;
-  std::uint32_t bits = 0;
-  int count = 0;
-  for (const char c : text) {
-    if (c == '=' || std::isspace(static_cast<unsigned char>(c))) continue;
-    const char* at = std::find(kBase64, kBase64 + 64, c);
-    if (at == kBase64 + 64) throw std::invalid_argument("not base64 (a '" + std::string(1, c) + "')");
-    bits = (bits << 6) | static_cast<std::uint32_t>(at - kBase64);
-    if (++count == 4) {
-      out.push_back(static_cast<std::uint8_t>(bits >> 16));
-      out.push_back(static_cast<std::uint8_t>(bits >> 8));
-      out.push_back(static_cast<std::uint8_t>(bits));
-      bits = 0;
-      count = 0;
-    }
-  }
-  if (count == 1) throw std::invalid_argument("not base64 (a stray character at the end)");
-  if (count >= 2) out.push_back(static_cast<std::uint8_t>(bits >> (count == 2 ? 4 : 10)));
-  if (count == 3) out.push_back(static_cast<std::uint8_t>(bits >> 2));
-  return out;
-}
-
-std::string excerpt(const std::string& text) {
-  return text.size() > 200 ? text.substr(0, 200) + "..." : text;
-}
+// an action, or an image a server sends back, is far smaller
+constexpr std::size_t kMaxAnswerBytes = 64 * 1024 * 1024;
 
 class RemotePolicy final : public DrivingPolicy {
  public:
@@ -99,7 +61,10 @@ class RemotePolicy final : public DrivingPolicy {
 
   std::string name() const override { return "remote:" + options_.name; }
 
+  void interrupt() override { interrupted_ = true; }
+
   void condition_on_instruction(const std::string& instruction) override {
+    interrupted_ = false;
     instruction_ = instruction;
     step_ = 0;
     if (options_.protocol == "octo") post("/reset", {{"instruction", instruction}});
@@ -110,6 +75,7 @@ class RemotePolicy final : public DrivingPolicy {
       throw std::invalid_argument("remote policy '" + options_.name + "' (" + options_.protocol +
                                   ") takes instructions, not goals");
     }
+    interrupted_ = false;
     instruction_.clear();
     step_ = 0;
     json body = observation(goal);
@@ -122,6 +88,7 @@ class RemotePolicy final : public DrivingPolicy {
       throw std::invalid_argument("remote policy '" + options_.name + "' (" + options_.protocol +
                                   ") takes instructions, not goals");
     }
+    interrupted_ = false;
     instruction_.clear();
     step_ = 0;
     post("/reset", {{"goal", {{"image", numpy_image(image)},
@@ -134,25 +101,13 @@ class RemotePolicy final : public DrivingPolicy {
     if (!instruction_.empty()) body["instruction"] = instruction_;
     const json answer = post(options_.protocol == "octo" ? "/query" : "/act", body);
     ++step_;
-    const json& action_json = answer.is_object() && answer.contains("action") ? answer["action"] : answer;
-    std::vector<double> values;
-    try {
-      values = numbers_of(action_json);
-    } catch (const std::invalid_argument& e) {
-      throw std::runtime_error(where() + " answered what is not an action (" + e.what() +
-                               "): " + excerpt(answer.dump()));
-    }
-    if (values.size() != 7) {
-      throw std::runtime_error(where() + " answered an action of " + std::to_string(values.size()) +
-                               " numbers, not 7 (dx dy dz droll dpitch dyaw gripper): " +
-                               excerpt(answer.dump()));
-    }
     sim::Action action{};
-    std::copy(values.begin(), values.end(), action.begin());
-    if (const int bad = sim::first_non_finite(action); bad >= 0) {
-      throw std::runtime_error(where() + " answered an action whose component " +
-                               std::to_string(bad) + " is not finite");
+    try {
+      action = action_of_answer(answer);
+    } catch (const std::invalid_argument& e) {
+      throw std::runtime_error(where() + " answered " + e.what());
     }
+    // a motion past the limits is clipped to them, as a robot's controller would
     return sim::clamp_motion(action, world.options().action_limits);
   }
 
@@ -161,6 +116,11 @@ class RemotePolicy final : public DrivingPolicy {
     return "http://" + options_.host + ":" + std::to_string(options_.port) + options_.base + endpoint;
   }
   std::string where() const { return "remote policy '" + options_.name + "' (" + url("") + ")"; }
+  std::map<std::string, std::string> headers() const {
+    std::map<std::string, std::string> h = {{"Content-Type", "application/json"}};
+    if (!options_.token.empty()) h["Authorization"] = "Bearer " + options_.token;
+    return h;
+  }
 
   // what the server is sent of a world: its over_shoulder frame, proprio and object state
   json observation(const sim::World& world) {
@@ -184,26 +144,30 @@ class RemotePolicy final : public DrivingPolicy {
     std::string failure;
     for (int attempt = 0; attempt <= options_.retries; ++attempt) {
       if (attempt > 0) std::this_thread::sleep_for(std::chrono::milliseconds(100 * attempt));
+      if (interrupted_)
+        throw std::runtime_error(where() + ": " + endpoint + " interrupted (the episode ended)");
       HttpResult result;
       try {
         result = http_request(options_.host, options_.port, options_.base + endpoint, "POST", text,
-                              {{"Content-Type", "application/json"}}, options_.timeout);
+                              headers(), options_.timeout, &interrupted_, kMaxAnswerBytes);
       } catch (const std::exception& e) {
+        if (interrupted_)
+          throw std::runtime_error(where() + ": " + endpoint + " interrupted (the episode ended)");
         failure = e.what();
         continue;
       }
       if (result.status >= 500) {
-        failure = "HTTP " + std::to_string(result.status) + ": " + excerpt(result.body);
+        failure = "HTTP " + std::to_string(result.status) + ": " + shown(result.body);
         continue;
       }
       if (result.status != 200) {
         throw std::runtime_error(where() + " answered " + endpoint + " with HTTP " +
-                                 std::to_string(result.status) + ": " + excerpt(result.body));
+                                 std::to_string(result.status) + ": " + shown(result.body));
       }
       const json answer = json::parse(result.body, nullptr, false);
       if (answer.is_discarded()) {
         throw std::runtime_error(where() + " answered " + endpoint + " with what is not JSON: " +
-                                 excerpt(result.body));
+                                 shown(result.body));
       }
       return answer;
     }
@@ -219,6 +183,7 @@ class RemotePolicy final : public DrivingPolicy {
   const mjModel* rendered_model_ = nullptr;
   std::string instruction_;
   int step_ = 0;
+  std::atomic<bool> interrupted_{false};
 };
 
 }  // namespace
@@ -226,7 +191,10 @@ class RemotePolicy final : public DrivingPolicy {
 std::optional<bool> keeps_sessions(const RemotePolicyOptions& options) {
   HttpResult result;
   try {
-    result = http_request(options.host, options.port, options.base + "/info", "GET", "", {}, options.timeout);
+    std::map<std::string, std::string> headers;
+    if (!options.token.empty()) headers["Authorization"] = "Bearer " + options.token;
+    result = http_request(options.host, options.port, options.base + "/info", "GET", "", headers,
+                          options.timeout, nullptr, kMaxAnswerBytes);
   } catch (const std::exception&) {
     return std::nullopt;
   }
@@ -239,7 +207,8 @@ RemotePolicyOptions parse_remote_policy(const std::string& spec) {
   const auto fail = [&](const std::string& why) {
     return std::invalid_argument("--remote-policy '" + spec + "': " + why +
                                  " (expected PROTOCOL:http://HOST[:PORT][/BASE][,name=N]"
-                                 "[,timeout=SECONDS][,retries=R][,image=SIDE], PROTOCOL openvla or octo)");
+                                 "[,timeout=SECONDS][,retries=R][,image=SIDE][,token-file=PATH], "
+                                 "PROTOCOL openvla or octo)");
   };
   RemotePolicyOptions o;
   std::vector<std::string> parts = split_list(spec, ',');
@@ -290,6 +259,14 @@ RemotePolicyOptions parse_remote_policy(const std::string& spec) {
     } else if (key == "retries") {
       o.retries = static_cast<int>(parse_real_flag("remote-policy retries", value, 0, 10, "0 to 10"));
       if (std::to_string(o.retries) != value) throw fail("retries '" + value + "' must be a whole number");
+    } else if (key == "token-file") {
+      std::ifstream in(value);
+      std::string line;
+      if (!in || !std::getline(in, line)) throw fail("token-file '" + value + "' cannot be read");
+      while (!line.empty() && std::isspace(static_cast<unsigned char>(line.back())))
+        line.pop_back();
+      if (line.empty()) throw fail("token-file '" + value + "' holds no token");
+      o.token = line;
     } else if (key == "image") {
       o.image_size = static_cast<int>(parse_real_flag("remote-policy image", value, 16, 1024, "16 to 1024 pixels"));
     } else {
@@ -302,82 +279,6 @@ RemotePolicyOptions parse_remote_policy(const std::string& spec) {
 std::unique_ptr<DrivingPolicy> remote_policy(const RemotePolicyOptions& options,
                                              const sim::RendererOptions& renderer) {
   return std::make_unique<RemotePolicy>(options, renderer);
-}
-
-json numpy_image(const sim::Image& image) {
-  return {{"__numpy__", base64_encode(image.rgb.data(), image.rgb.size())},
-          {"dtype", "|u1"},
-          {"shape", {image.height, image.width, 3}}};
-}
-
-namespace {
-
-// a json_numpy array's bytes, dtype and shape, checked against each other
-struct NumpyArray {
-  std::vector<std::uint8_t> bytes;
-  std::string dtype;
-  std::vector<long long> shape;
-  long long elements = 1;
-};
-
-NumpyArray numpy_of(const json& array) {
-  if (!array.is_object() || !array.contains("__numpy__") || !array["__numpy__"].is_string() ||
-      !array.contains("dtype") || !array["dtype"].is_string() || !array.contains("shape") ||
-      !array["shape"].is_array()) {
-    throw std::invalid_argument("expected a json_numpy array {\"__numpy__\", \"dtype\", \"shape\"}");
-  }
-  NumpyArray a;
-  a.dtype = array["dtype"].get<std::string>();
-  for (const json& d : array["shape"]) {
-    if (!d.is_number_integer() || d.get<long long>() < 0) throw std::invalid_argument("a shape of whole numbers");
-    a.shape.push_back(d.get<long long>());
-    a.elements *= a.shape.back();
-  }
-  a.bytes = base64_decode(array["__numpy__"].get<std::string>());
-  return a;
-}
-
-}  // namespace
-
-sim::Image image_of_numpy(const json& array) {
-  const NumpyArray a = numpy_of(array);
-  if (a.dtype != "|u1" && a.dtype != "uint8") throw std::invalid_argument("an image of dtype |u1, not " + a.dtype);
-  if (a.shape.size() != 3 || a.shape[2] != 3 || a.shape[0] < 1 || a.shape[1] < 1 ||
-      a.shape[0] > 4096 || a.shape[1] > 4096) {
-    throw std::invalid_argument("an image of shape [H, W, 3] (at most 4096 a side)");
-  }
-  if (static_cast<long long>(a.bytes.size()) != a.elements) {
-    throw std::invalid_argument("an image of " + std::to_string(a.elements) + " bytes, not " +
-                                std::to_string(a.bytes.size()));
-  }
-  return {static_cast<int>(a.shape[1]), static_cast<int>(a.shape[0]), a.bytes};
-}
-
-std::vector<double> numbers_of(const json& value) {
-  std::vector<double> out;
-  if (value.is_array()) {
-    for (const json& v : value) {
-      if (!v.is_number()) throw std::invalid_argument("a list of numbers");
-      out.push_back(v.get<double>());
-    }
-    return out;
-  }
-  const NumpyArray a = numpy_of(value);
-  const auto read = [&](std::size_t width, auto convert) {
-    if (a.bytes.size() != static_cast<std::size_t>(a.elements) * width) {
-      throw std::invalid_argument("an array of " + std::to_string(a.elements) + " " + a.dtype +
-                                  " values, not " + std::to_string(a.bytes.size()) + " bytes");
-    }
-    for (long long i = 0; i < a.elements; ++i) out.push_back(convert(a.bytes.data() + i * width));
-  };
-  if (a.dtype == "<f4" || a.dtype == "float32") {
-    read(4, [](const std::uint8_t* p) { float f; std::memcpy(&f, p, 4); return static_cast<double>(f); });
-  } else if (a.dtype == "<f8" || a.dtype == "float64") {
-    read(8, [](const std::uint8_t* p) { double d; std::memcpy(&d, p, 8); return d; });
-  } else {
-    throw std::invalid_argument("an action of dtype <f4 or <f8, not " + a.dtype);
-  }
-  return out;
 }
 
 }  // namespace tra::station

@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "driving_policy.h"
+#include "remote_protocol.h"
 #include "sim/image.h"
 #include "sim/renderer.h"
 
@@ -29,15 +30,20 @@ struct RemotePolicyOptions {
   std::chrono::milliseconds timeout{10000};  ///< per request
   int retries = 2;       ///< tries after the first when a request fails or times out
   int image_size = 128;  ///< side of the over_shoulder frame it is sent
+  /// Sent as `Authorization: Bearer TOKEN` when not empty (a `policy-serve --token-file`).
+  std::string token;
 };
 
-/// Parses `PROTOCOL:http://HOST[:PORT][/BASE][,name=N][,timeout=SECONDS][,retries=R][,image=SIDE]`
-/// (station serve --remote-policy). Throws std::invalid_argument naming what is wrong.
+/// Parses `PROTOCOL:http://HOST[:PORT][/BASE][,name=N][,timeout=SECONDS][,retries=R][,image=SIDE]
+/// [,token-file=PATH]` (station serve --remote-policy; the token is the file's first line).
+/// Throws std::invalid_argument naming what is wrong.
 RemotePolicyOptions parse_remote_policy(const std::string& spec);
 
-/// A policy served elsewhere. Every request has the options' time-out and retries; a server
-/// that does not answer, answers an HTTP error or something that is not a 7-D action of finite
-/// numbers is a std::runtime_error naming the server and what it did, which ends the episode.
+/// A policy served elsewhere. Every request has the options' time-out (connecting included) and
+/// retries, and interrupt() ends one in flight within about 20 ms; a server that does not
+/// answer, answers an HTTP error or something that is not a 7-D action of finite numbers is a
+/// std::runtime_error naming the server and what it did, which ends the episode. An action's
+/// motion is clipped to the world's limits; a gripper command outside [0, 1] is such an error.
 /// Its driver name is "remote:<name>".
 std::unique_ptr<DrivingPolicy> remote_policy(const RemotePolicyOptions& options,
                                              const sim::RendererOptions& renderer = {});
@@ -47,14 +53,5 @@ std::unique_ptr<DrivingPolicy> remote_policy(const RemotePolicyOptions& options,
 /// answers /info without saying so, or answers it with an error; nullopt when it cannot be
 /// reached. Clients that share a server without sessions condition each other's episodes.
 std::optional<bool> keeps_sessions(const RemotePolicyOptions& options);
-
-/// numpy arrays as json_numpy writes them (what OpenVLA's deploy.py reads and answers):
-/// {"__numpy__": base64 of the bytes, "dtype": "|u1" or "<f4" / "<f8", "shape": [...]}.
-nlohmann::json numpy_image(const sim::Image& image);
-/// An RGB uint8 image of [H, W, 3]; throws std::invalid_argument naming what is wrong.
-sim::Image image_of_numpy(const nlohmann::json& array);
-/// A list of numbers, or a json_numpy float or int array, as doubles; throws
-/// std::invalid_argument naming what is wrong.
-std::vector<double> numbers_of(const nlohmann::json& value);
 
 }  // namespace tra::station

@@ -6,6 +6,9 @@
 #include <algorithm>
 #include <array>
 #include <cctype>
+#include <cstdio>
+
+#include "utf8.h"
 
 namespace tra::station {
 namespace {
@@ -95,8 +98,8 @@ std::optional<std::string> foreign_origin(std::string_view origin, std::string_v
   if (origin.empty()) return std::nullopt;
   const std::string own = lower(scheme) + "://" + lower(trimmed(host_header));
   if (lower(trimmed(origin)) == own) return std::nullopt;
-  return std::string(what) + " from origin '" + std::string(origin) +
-         "', which is not this station's ('" + own + "')";
+  return std::string(what) + " from origin " + quoted_text(origin, 200) +
+         ", which is not this station's (" + quoted_text(own, 200) + ")";
 }
 
 }  // namespace
@@ -107,8 +110,8 @@ std::optional<std::string> cross_site_refusal(std::string_view method, std::stri
   if (method == "GET" || method == "HEAD" || method == "OPTIONS") return std::nullopt;
   const std::string media = lower(trimmed(content_type.substr(0, content_type.find(';'))));
   if (media != "application/json") {
-    return std::string(method) + " needs Content-Type: application/json, not '" +
-           std::string(content_type) + "'";
+    return std::string(method) + " needs Content-Type: application/json, not " +
+           quoted_text(content_type);
   }
   return foreign_origin(origin, host_header, scheme, (std::string(method) + " request").c_str());
 }
@@ -117,6 +120,61 @@ std::optional<std::string> websocket_origin_refusal(std::string_view origin,
                                                     std::string_view host_header,
                                                     std::string_view scheme) {
   return foreign_origin(origin, host_header, scheme, "WebSocket");
+}
+
+bool constant_time_equal(std::string_view a, std::string_view b) {
+  unsigned char difference = a.size() == b.size() ? 0 : 1;
+  const std::size_t n = std::max(a.size(), b.size());
+  for (std::size_t i = 0; i < n; ++i) {
+    const unsigned char x = i < a.size() ? static_cast<unsigned char>(a[i]) : 0;
+    const unsigned char y = i < b.size() ? static_cast<unsigned char>(b[i]) : 0;
+    difference |= static_cast<unsigned char>(x ^ y);
+  }
+  return difference == 0;
+}
+
+TokenGate::TokenGate(std::string token, int free_tries)
+    : token_(std::move(token)), free_tries_(free_tries) {}
+
+TokenGate::Verdict TokenGate::check(const std::string& address, std::string_view presented,
+                                    Clock::time_point now) {
+  if (token_.empty()) return {};
+  std::lock_guard lock(mutex_);
+  Record& record = records_[address];
+  if (now < record.blocked_until) {
+    return {Verdict::Kind::kBackedOff,
+            std::chrono::duration<double>(record.blocked_until - now).count()};
+  }
+  if (constant_time_equal(presented, token_)) {
+    records_.erase(address);
+    return {};
+  }
+  ++record.wrong;
+  if (record.wrong >= free_tries_) {
+    const int doublings = std::min(record.wrong - free_tries_, 6);
+    record.blocked_until =
+        now + std::min(std::chrono::seconds(1 << doublings), std::chrono::seconds(60));
+  }
+  // an attacker cycling addresses cannot grow the map without end
+  if (records_.size() > 4096) records_.erase(records_.begin());
+  return {Verdict::Kind::kWrong, 0};
+}
+
+TokenGate::Verdict TokenGate::check_bearer(const std::string& address,
+                                           std::string_view authorization_header) {
+  if (!required()) return {};
+  if (!authorization_header.starts_with("Bearer ")) return {Verdict::Kind::kMissing, 0};
+  authorization_header.remove_prefix(7);
+  return check(address, authorization_header);
+}
+
+std::string TokenGate::refusal_message(const Verdict& verdict, const std::string& address) {
+  if (verdict.kind == Verdict::Kind::kBackedOff) {
+    char seconds[32];
+    std::snprintf(seconds, sizeof seconds, "%.1f", verdict.retry_after_s);
+    return "too many wrong tokens from " + address + ": try again in " + seconds + " s";
+  }
+  return "wrong token";
 }
 
 }  // namespace tra::station

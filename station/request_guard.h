@@ -3,6 +3,9 @@
 // the checks a state-changing request must pass (against cross-site writes from a browser).
 // Pure functions of header values, so that the server, its tests and the fuzzer share them.
 
+#include <chrono>
+#include <map>
+#include <mutex>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -56,5 +59,46 @@ std::optional<std::string> cross_site_refusal(std::string_view method, std::stri
 std::optional<std::string> websocket_origin_refusal(std::string_view origin,
                                                     std::string_view host_header,
                                                     std::string_view scheme);
+
+/// The station's token, compared in constant time, with a back-off against guessing: after
+/// `free_tries` wrong tokens from one remote address, each further check from it within the
+/// back-off is refused unchecked, and each wrong one doubles the back-off (1 s, 2 s, ... up to
+/// 60 s). A right token clears the address's count. Thread-safe.
+class TokenGate {
+ public:
+  using Clock = std::chrono::steady_clock;
+  /// An empty `token`: none is required, and every check is right.
+  explicit TokenGate(std::string token, int free_tries = 5);
+
+  bool required() const { return !token_.empty(); }
+
+  struct Verdict {
+    /// kMissing: no `Bearer` token at all (check_bearer), which is not counted as a guess
+    enum class Kind { kRight, kMissing, kWrong, kBackedOff } kind = Kind::kRight;
+    /// with kBackedOff: how long until this address may try again, seconds
+    double retry_after_s = 0;
+  };
+  /// Whether `presented` (from `address`) is the token, at `now`.
+  Verdict check(const std::string& address, std::string_view presented,
+                Clock::time_point now = Clock::now());
+  /// check() of the token an HTTP `Authorization: Bearer TOKEN` header carries; kMissing (and
+  /// nothing counted) for a header that carries none.
+  Verdict check_bearer(const std::string& address, std::string_view authorization_header);
+  /// The message a refused client gets, naming the verdict.
+  static std::string refusal_message(const Verdict& verdict, const std::string& address);
+
+ private:
+  struct Record {
+    int wrong = 0;
+    Clock::time_point blocked_until{};
+  };
+  std::string token_;
+  int free_tries_;
+  std::mutex mutex_;
+  std::map<std::string, Record> records_;
+};
+
+/// Whether two strings are equal, in time that depends on their lengths only.
+bool constant_time_equal(std::string_view a, std::string_view b);
 
 }  // namespace tra::station

@@ -21,12 +21,13 @@
 #include "policy/config.h"
 #include "policy/policy.h"
 #include "recorder.h"
+#include "remote_policy.h"
 #include "request_guard.h"
 #include "server.h"
-#include "store_health.h"
-#include "remote_policy.h"
 #include "session.h"
 #include "sim/video.h"
+#include "store_health.h"
+#include "utf8.h"
 
 namespace tra::station {
 
@@ -73,6 +74,29 @@ PolicyList load_policies(const std::vector<std::string>& paths, const std::strin
   return policies;
 }
 
+// --stall-after teleop=S,expert=S,policy=S,physics=S: the watchdog's limits, each optional
+SessionOptions::Watchdog parse_stall_flag(const std::string& text) {
+  SessionOptions::Watchdog w;
+  for (const std::string& item : split_list(text)) {
+    const auto eq = item.find('=');
+    const std::string key = item.substr(0, eq);
+    double* limit = key == "teleop"    ? &w.teleop_s
+                    : key == "expert"  ? &w.expert_s
+                    : key == "policy"  ? &w.policy_s
+                    : key == "physics" ? &w.physics_step_s
+                                       : nullptr;
+    if (!limit || eq == std::string::npos) {
+      throw std::invalid_argument(
+          "--stall-after: expected DRIVER=SECONDS items (teleop, expert, "
+          "policy, physics), got '" +
+          item + "'");
+    }
+    *limit = parse_real_flag("stall-after " + key, item.substr(eq + 1), 0.0, 86400.0,
+                             "seconds in [0, 86400] (0: never)");
+  }
+  return w;
+}
+
 bool is_loopback(const std::string& host) {
   boost::system::error_code error;
   const auto address = boost::asio::ip::make_address(host, error);
@@ -107,10 +131,36 @@ PolicyListing listing_of(const DrivingPolicy& loaded) {
 
 int run_serve(int argc, char** argv) {
   Args args(argc, argv, 2,
-            {"scene", "host", "port", "token", "recordings", "policy", "remote-policy", "stream-size", "fps",
-             "speed", "physics", "autorun", "egl", "seed", "video", "allow-host", "header-timeout",
-             "body-timeout", "idle-timeout", "ws-timeout", "max-connections", "min-free-mb", "tls-cert", "tls-key",
-             "dds-domain", "dds-interface", "dds-image-hz"},
+            {"scene",
+             "host",
+             "port",
+             "token",
+             "token-file",
+             "recordings",
+             "policy",
+             "remote-policy",
+             "stream-size",
+             "fps",
+             "speed",
+             "physics",
+             "autorun",
+             "egl",
+             "seed",
+             "video",
+             "allow-host",
+             "header-timeout",
+             "body-timeout",
+             "idle-timeout",
+             "ws-timeout",
+             "max-connections",
+             "max-connections-per-address",
+             "min-free-mb",
+             "tls-cert",
+             "tls-key",
+             "dds-domain",
+             "dds-interface",
+             "dds-image-hz",
+             "stall-after"},
             {"stream-shadows", "no-token", "dds"});
   for (const char* flag : {"dds-domain", "dds-interface", "dds-image-hz"}) {
     if (args.has(flag) && !args.on("dds")) {
@@ -121,6 +171,9 @@ int run_serve(int argc, char** argv) {
   if (!autorun.empty() && autorun != "expert") {
     throw std::invalid_argument("--autorun: expected 'expert', got '" + autorun + "'");
   }
+  const SessionOptions::Watchdog watchdog = args.has("stall-after")
+                                                ? parse_stall_flag(args.text("stall-after"))
+                                                : SessionOptions::Watchdog{};
   const std::string video = args.text("video", "hq");
   if (video != "hq" && video != "policy") {
     throw std::invalid_argument("--video: expected hq or policy, got '" + video + "'");
@@ -171,11 +224,12 @@ int run_serve(int argc, char** argv) {
   session_options.first_seed = static_cast<std::uint64_t>(args.integer("seed", 0));
   session_options.renderer = renderer;
   session_options.video = video;
+  session_options.watchdog = watchdog;
 
   ServerOptions server_options;
   server_options.host = args.text("host", "127.0.0.1");
   server_options.port = static_cast<std::uint16_t>(args.integer("port", 8080, 0, 65535));
-  server_options.token = args.text("token", "");
+  server_options.token = token_of(args, "station");
   server_options.allowed_hosts = args.texts("allow-host");
   server_options.tls_cert = args.text("tls-cert", "");
   server_options.tls_key = args.text("tls-key", "");
@@ -195,8 +249,13 @@ int run_serve(int argc, char** argv) {
   server_options.websocket_timeout = seconds_flag("ws-timeout", server_options.websocket_timeout);
   server_options.max_connections = static_cast<int>(
       args.integer("max-connections", server_options.max_connections, 1, 1 << 20));
+  server_options.max_connections_per_address = static_cast<int>(args.integer(
+      "max-connections-per-address",
+      std::min(server_options.max_connections, server_options.max_connections_per_address), 1,
+      1 << 20));
   if (args.on("no-token") && !server_options.token.empty()) {
-    throw std::invalid_argument("--no-token and --token: give one of them");
+    throw std::invalid_argument(
+        "--no-token and --token (or --token-file, TRA_STATION_TOKEN): give one of them");
   }
   const bool off_loopback = !is_loopback(server_options.host);
   // off loopback, control needs a token unless the operator opts out in so many words
@@ -220,26 +279,40 @@ int run_serve(int argc, char** argv) {
                     {"events", c.event_readers}};
     return d;
   };
+  // what opening the store found, said in the log, in /api/health and on the page's banner
+  const ReconcileReport& opened = index.opened_report();
+  nlohmann::json store_opened = {
+      {"indexed", opened.indexed},
+      {"removed", opened.removed},
+      {"temporaries_deleted", opened.temporaries_deleted},
+      {"unreadable", opened.unreadable},
+      {"database_recovered", opened.database_recovered.empty()
+                                 ? nlohmann::json(nullptr)
+                                 : nlohmann::json(opened.database_recovered)}};
   const auto describe = [&] {
     return nlohmann::json{
-        {"uptime_s", std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count()},
+        {"uptime_s",
+         std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count()},
         {"scene", session ? session->scene() : session_options.scene},
-        {"stream", {{"width", view_options.width}, {"height", view_options.height},
-                    {"fps", view_options.max_fps}}},
+        {"stream",
+         {{"width", view_options.width},
+          {"height", view_options.height},
+          {"fps", view_options.max_fps}}},
         {"limits", {{"max_translation_m", 0.05}, {"max_rotation_rad", 0.25}}},
         {"egl", live_view ? live_view->egl_description() : ""},
         {"policy", policy_ids.empty() ? nlohmann::json(nullptr) : policy_ids.front()},
         {"policies", policy_ids},
         {"storage", store.check()},
-        {"video_codec", video_codec.empty() ? nlohmann::json(nullptr) : nlohmann::json(video_codec)},
+        {"store_opened", store_opened},
+        {"video_codec",
+         video_codec.empty() ? nlohmann::json(nullptr) : nlohmann::json(video_codec)},
         {"dds", dds_description_now()}};
   };
-  Server server(server_options,
-                ServerServices{index, goals,
-                               [&](SessionCommand c) {
-                                 if (session) session->submit(std::move(c));
-                               },
-                               describe, std::move(policy_listings)});
+  Server server(server_options, ServerServices{index, goals,
+                                               [&](SessionCommand c) {
+                                                 return session && session->submit(std::move(c));
+                                               },
+                                               describe, std::move(policy_listings)});
   LiveView view(
       view_options,
       [&](std::size_t slot, std::shared_ptr<const std::string> frame) {
@@ -278,17 +351,15 @@ int run_serve(int argc, char** argv) {
   Recorder recorder(
       index,
       [&](const sim::EpisodeSummary& s) {
-        server.send_event(0, nlohmann::json{{"type", "recorded"},
-                                            {"id", s.id},
-                                            {"task", s.task},
-                                            {"driver", s.driver},
-                                            {"success", s.progress.success}}
-                                 .dump());
+        server.send_event(0, json_text(nlohmann::json{{"type", "recorded"},
+                                                      {"id", s.id},
+                                                      {"task", s.task},
+                                                      {"driver", s.driver},
+                                                      {"success", s.progress.success}}));
       },
       [&](const std::string& message) {
-        server.send_event(0, nlohmann::json{{"type", "error"}, {"message", message},
-                                            {"command", nullptr}}
-                                 .dump());
+        server.send_event(0, json_text(nlohmann::json{
+                                 {"type", "error"}, {"message", message}, {"command", nullptr}}));
       },
       &store);
   Session live_session(
@@ -302,10 +373,19 @@ int run_serve(int argc, char** argv) {
       std::move(policies));
   session = &live_session;
 
-  const ReconcileReport& opened = index.opened_report();
-  std::printf("station: recordings in %s (%zu episodes; %d added, %d temporaries removed)\n",
-              index.dir().c_str(), index.list().size(), opened.indexed,
-              opened.temporaries_deleted);
+  std::printf(
+      "station: recordings in %s (%zu episodes; %d added, %d rows of missing files "
+      "removed, %d temporaries removed)\n",
+      index.dir().c_str(), index.list().size(), opened.indexed, opened.removed,
+      opened.temporaries_deleted);
+  if (!opened.database_recovered.empty()) {
+    std::fprintf(stderr, "station: warning: the index was rebuilt from the episode files: %s\n",
+                 opened.database_recovered.c_str());
+  }
+  for (const std::string& problem : opened.unreadable) {
+    std::fprintf(stderr, "station: warning: not an episode, left out of the index: %s\n",
+                 problem.c_str());
+  }
   if (video_codec.empty()) {
     std::fprintf(stderr, "station: warning: OpenCV here writes neither H.264 nor VP8: episodes are "
                          "recorded without videos\n");

@@ -22,18 +22,21 @@
 #include <boost/beast/websocket.hpp>
 #include <boost/beast/websocket/ssl.hpp>
 
+#include "busy_connection.h"
 #include "clock.h"
+#include "connection_limits.h"
 #include "eval/runner.h"
+#include "http_target.h"
 #include "jpeg.h"
 #include "live_view.h"
-#include "http_target.h"
 #include "request_guard.h"
-#include "ws_command.h"
-#include "sim/error.h"
 #include "sim/episode_start_json.h"
+#include "sim/error.h"
 #include "sim/progress_json.h"
 #include "sim/scene.h"
 #include "sim/task.h"
+#include "utf8.h"
+#include "ws_command.h"
 
 namespace tra::station {
 
@@ -56,7 +59,7 @@ Response json_response(const Request& request, http::status status, const json& 
   response.set(http::field::content_type, "application/json");
   response.set(http::field::cache_control, "no-store");
   response.keep_alive(request.keep_alive());
-  response.body() = body.dump();
+  response.body() = json_text(body);
   response.prepare_payload();
   return response;
 }
@@ -185,6 +188,11 @@ json task_json(const sim::Task& t, const sim::World* world) {
           {"sub_goals", sub_goals}};
 }
 
+// a JSON event as a viewer's queue holds it
+std::shared_ptr<const std::string> event_text(const json& event) {
+  return std::make_shared<const std::string>(json_text(event));
+}
+
 bool is_scene_name(std::string_view name) {
   if (name.empty() || name.size() > 64) return false;
   return std::all_of(name.begin(), name.end(), [](char c) {
@@ -200,6 +208,7 @@ class Viewer {
   int id() const { return id_; }
   bool authorized = false;
   std::string name;
+  std::string address;  ///< the remote address ("local" for a viewer inside the process)
 
   virtual void queue_text(std::shared_ptr<const std::string> text) = 0;
   /// Queues a frame in its camera's slot, replacing an unsent one.
@@ -223,23 +232,14 @@ class LocalViewer final : public Viewer {
   std::function<void(std::shared_ptr<const std::string>)> on_text_;
 };
 
-// One open connection counted against ServerOptions::max_connections, from its acceptance to
-// its close; moves from the HTTP connection to the viewer it upgrades to.
-class ConnectionSlot {
- public:
-  explicit ConnectionSlot(std::atomic<int>& open) : open_(&open) { ++*open_; }
-  ConnectionSlot(ConnectionSlot&& other) noexcept : open_(std::exchange(other.open_, nullptr)) {}
-  ConnectionSlot& operator=(ConnectionSlot&&) = delete;
-  ~ConnectionSlot() {
-    if (open_) --*open_;
-  }
-
- private:
-  std::atomic<int>* open_;
-};
+using ConnectionSlot = ConnectionCounts::Slot;
 
 // a client message this many times the limit closes its connection (status 1009)
 constexpr std::size_t kHardLimitFactor = 16;
+// a request's line and headers together; a client's bytes waiting to be parsed (a header, a
+// chunk's size line with its extensions) may fill twice that, so that no line grows without end
+constexpr std::size_t kHeaderLimitBytes = 16 * 1024;
+constexpr std::size_t kReadBufferBytes = 2 * kHeaderLimitBytes;
 
 }  // namespace
 
@@ -248,12 +248,16 @@ struct Server::Impl {
   ServerServices services;
   HostAllowList hosts;
   std::optional<asio::ssl::context> tls;  // with --tls-cert and --tls-key
+  // before the io_context: the handlers it destroys when it goes release their slots here
+  ConnectionCounts connections{options.max_connections, options.max_connections_per_address};
+  TokenGate token_gate{options.token};
   asio::io_context io{1};
-  // slow requests (HDF5 reads, goal rendering) run here so the network thread never waits
-  asio::thread_pool workers{1};
+  // API requests run here so the network thread never waits; two, so that one slow request
+  // (a locked index) does not hold up the rest
+  asio::thread_pool workers{2};
   tcp::acceptor acceptor{io};
+  asio::steady_timer accept_backoff{io};
   std::atomic<int> viewers{0};
-  std::atomic<int> connections{0};  // open HTTP and WebSocket connections
   std::map<int, std::weak_ptr<Viewer>> live;  // network thread only
   std::atomic<int> next_viewer{1};
   std::map<int, std::shared_ptr<LocalViewer>> local_viewers;
@@ -280,16 +284,25 @@ struct Server::Impl {
   void handle_command(const std::shared_ptr<Viewer>& viewer, const std::string& text);
   void deliver(int viewer, std::shared_ptr<const std::string> json_text);
 
-  // returns the response, or nullopt for a slow request that a worker must answer
+  // returns the response, or nullopt for an API request that a worker must answer
   std::optional<Response> handle_http(const Request& request);
-  Response handle_api(const Request& request, const Target& target);
+  Response handle_api(const Request& request, const Target& target, const std::string& peer);
   Response suites_response(const Request& request, const std::vector<std::string>& segments);
   const json& scenes();
   const json& tasks_of(const std::string& scene);
-  bool authorized(const Request& request) const {
-    if (options.token.empty()) return true;
-    const auto header = request[http::field::authorization];
-    return header == "Bearer " + options.token;
+  // throws HttpError 403 (no or a wrong token) or 429 (too many wrong ones from `peer`) unless
+  // the request carries the token as `Authorization: Bearer TOKEN`
+  void require_token(const Request& request, const std::string& peer, const std::string& what) {
+    using Kind = TokenGate::Verdict::Kind;
+    const TokenGate::Verdict verdict =
+        token_gate.check_bearer(peer, request[http::field::authorization]);
+    if (verdict.kind == Kind::kBackedOff) {
+      fail(http::status::too_many_requests, TokenGate::refusal_message(verdict, peer));
+    }
+    if (verdict.kind != Kind::kRight) {
+      fail(http::status::forbidden, what + " needs the station's token (Authorization: Bearer T)" +
+                                        (verdict.kind == Kind::kWrong ? ": wrong token" : ""));
+    }
   }
 };
 
@@ -298,8 +311,10 @@ namespace {
 template <class NextLayer>
 class WsViewer final : public Viewer, public std::enable_shared_from_this<WsViewer<NextLayer>> {
  public:
-  WsViewer(NextLayer next, Server::Impl& server, int id, ConnectionSlot slot)
-      : Viewer(id), ws_(std::move(next)), server_(server), slot_(std::move(slot)) {}
+  WsViewer(NextLayer next, Server::Impl& server, int id, ConnectionSlot slot, std::string peer)
+      : Viewer(id), ws_(std::move(next)), server_(server), slot_(std::move(slot)) {
+    address = std::move(peer);
+  }
 
   void start(Request request) {
     upgrade_request_ = std::move(request);
@@ -345,20 +360,18 @@ class WsViewer final : public Viewer, public std::enable_shared_from_this<WsView
       const std::string text = beast::buffers_to_string(self->buffer_.data());
       self->buffer_.consume(size);
       if (size > self->server_.options.max_message_bytes) {
-        self->queue_text(std::make_shared<const std::string>(
+        self->queue_text(event_text(
             json{{"type", "error"},
                  {"message", "message of " + std::to_string(size) + " bytes is larger than " +
                                  std::to_string(self->server_.options.max_message_bytes) +
                                  " bytes; ignored"},
-                 {"command", nullptr}}
-                .dump()));
+                 {"command", nullptr}}));
       } else if (self->ws_.got_text()) {
         self->server_.handle_command(self, text);
       } else {
-        self->queue_text(std::make_shared<const std::string>(
-            json{{"type", "error"}, {"message", "commands are JSON text messages, not binary"},
-                 {"command", nullptr}}
-                .dump()));
+        self->queue_text(event_text(json{{"type", "error"},
+                                         {"message", "commands are JSON text messages, not binary"},
+                                         {"command", nullptr}}));
       }
       self->read();
     });
@@ -412,8 +425,11 @@ constexpr bool kIsTls = std::is_same_v<Stream, TlsStream>;
 template <class Stream>
 class HttpConnection final : public std::enable_shared_from_this<HttpConnection<Stream>> {
  public:
-  HttpConnection(Stream stream, Server::Impl& server)
-      : stream_(std::move(stream)), server_(server), slot_(server.connections) {}
+  HttpConnection(Stream stream, Server::Impl& server, ConnectionSlot slot, std::string peer)
+      : stream_(std::move(stream)),
+        server_(server),
+        slot_(std::move(slot)),
+        peer_(std::move(peer)) {}
 
   // the first request of a connection (after the TLS handshake): its headers are due within
   // the header time-out of the connection's opening
@@ -446,7 +462,7 @@ class HttpConnection final : public std::enable_shared_from_this<HttpConnection<
   void read_header() {
     parser_.emplace();
     parser_->body_limit(server_.options.max_message_bytes);
-    parser_->header_limit(16 * 1024);
+    parser_->header_limit(kHeaderLimitBytes);
     beast::get_lowest_layer(stream_).expires_after(server_.options.header_timeout);
     http::async_read_header(stream_, buffer_, *parser_,
                             [self = this->shared_from_this()](beast::error_code error, std::size_t) {
@@ -463,15 +479,14 @@ class HttpConnection final : public std::enable_shared_from_this<HttpConnection<
  private:
   void on_read(beast::error_code error) {
     if (error == http::error::end_of_stream) return shutdown();
-    if (error == http::error::body_limit) {
+    if (error) {
+      const auto answer = read_failure_answer(error, server_.options.max_message_bytes,
+                                              kHeaderLimitBytes, kReadBufferBytes);
+      if (!answer) return shutdown();
+      buffer_.clear();  // what is left of a malformed or oversized request is not read
       Request request;
-      return reply(json_response(request, http::status::payload_too_large,
-                                 {{"error", "request body larger than " +
-                                                std::to_string(server_.options.max_message_bytes) +
-                                                " bytes"}}),
-                   true);
+      return reply(json_response(request, answer->status, {{"error", answer->message}}), true);
     }
-    if (error) return shutdown();
     Request request = parser_->release();
     if (const auto why = server_.refusal(request)) {
       return reply(json_response(request, http::status::forbidden, {{"error", *why}}), true);
@@ -487,6 +502,9 @@ class HttpConnection final : public std::enable_shared_from_this<HttpConnection<
       response = json_response(request, http::status::bad_request, {{"error", e.what()}});
     } catch (const std::exception& e) {
       response = json_response(request, http::status::internal_server_error, {{"error", e.what()}});
+    } catch (...) {
+      response = json_response(request, http::status::internal_server_error,
+                               {{"error", "the request failed with an unknown exception"}});
     }
     reply(std::move(*response), !request.keep_alive());
   }
@@ -497,13 +515,16 @@ class HttpConnection final : public std::enable_shared_from_this<HttpConnection<
       Response response;
       try {
         const Target target = parse_target(request.target());
-        response = self->server_.handle_api(request, target);
+        response = self->server_.handle_api(request, target, self->peer_);
       } catch (const HttpError& e) {
         response = json_response(request, e.status, {{"error", e.message}});
       } catch (const sim::InputError& e) {
-        response = json_response(request, http::status::not_found, {{"error", e.what()}});
+        response = json_response(request, http::status::bad_request, {{"error", e.what()}});
       } catch (const std::exception& e) {
         response = json_response(request, http::status::internal_server_error, {{"error", e.what()}});
+      } catch (...) {
+        response = json_response(request, http::status::internal_server_error,
+                                 {{"error", "the request failed with an unknown exception"}});
       }
       asio::post(self->stream_.get_executor(),
                  [self, response = std::move(response), close = !request.keep_alive()]() mutable {
@@ -514,18 +535,20 @@ class HttpConnection final : public std::enable_shared_from_this<HttpConnection<
 
   void upgrade(Request request) {
     if (request.target() != "/ws") {
-      return reply(json_response(request, http::status::not_found,
-                                 {{"error", "the WebSocket is at /ws, not " +
-                                                std::string(request.target())}}),
-                   true);
+      return reply(
+          json_response(request, http::status::not_found,
+                        {{"error", "the WebSocket is at /ws, not " + shown(request.target())}}),
+          true);
     }
     beast::get_lowest_layer(stream_).expires_never();
-    auto viewer = std::make_shared<WsViewer<Stream>>(std::move(stream_), server_,
-                                                     server_.next_viewer++, std::move(slot_));
+    auto viewer = std::make_shared<WsViewer<Stream>>(
+        std::move(stream_), server_, server_.next_viewer++, std::move(slot_), peer_);
     viewer->start(std::move(request));
   }
 
   void reply(Response response, bool close) {
+    set_protective_headers(response);
+    if (close) response.keep_alive(false);  // says Connection: close, as it will
     auto shared = std::make_shared<Response>(std::move(response));
     http::async_write(stream_, *shared,
                       [self = this->shared_from_this(), shared, close](beast::error_code error, std::size_t) {
@@ -552,66 +575,24 @@ class HttpConnection final : public std::enable_shared_from_this<HttpConnection<
   Stream stream_;
   Server::Impl& server_;
   ConnectionSlot slot_;
-  beast::flat_buffer buffer_;
+  std::string peer_;
+  beast::flat_buffer buffer_{kReadBufferBytes};
   std::optional<http::request_parser<http::string_body>> parser_;
-};
-
-// a connection past the limit: 503, then a short drain of what the client sent (so that closing
-// does not reset the connection before the client has read the answer), then close
-template <class Stream>
-class BusyConnection final : public std::enable_shared_from_this<BusyConnection<Stream>> {
- public:
-  BusyConnection(Stream stream, int limit) : stream_(std::move(stream)) {
-    const std::string body = json{{"error", "the station is at its limit of " + std::to_string(limit) +
-                                                " open connections; try again later"}}
-                                 .dump();
-    answer_ = "HTTP/1.1 503 Service Unavailable\r\nContent-Type: application/json\r\n"
-              "Cache-Control: no-store\r\nRetry-After: 5\r\nConnection: close\r\n"
-              "Content-Length: " + std::to_string(body.size()) + "\r\n\r\n" + body;
-  }
-  void start() {
-    beast::get_lowest_layer(stream_).expires_after(std::chrono::seconds(2));
-    if constexpr (kIsTls<Stream>) {
-      stream_.async_handshake(asio::ssl::stream_base::server,
-                              [self = this->shared_from_this()](beast::error_code error) {
-                                if (!error) self->answer();
-                              });
-    } else {
-      answer();
-    }
-  }
-
- private:
-  void answer() {
-    asio::async_write(stream_, asio::buffer(answer_),
-                      [self = this->shared_from_this()](beast::error_code error, std::size_t) {
-                        if (error) return;
-                        beast::error_code ignored;
-                        beast::get_lowest_layer(self->stream_)
-                            .socket()
-                            .shutdown(tcp::socket::shutdown_send, ignored);
-                        self->drain();
-                      });
-  }
-
-  void drain() {
-    stream_.async_read_some(asio::buffer(scratch_), [self = this->shared_from_this()](
-                                                         beast::error_code error, std::size_t) {
-      if (!error) self->drain();
-    });
-  }
-  Stream stream_;
-  std::string answer_;
-  std::array<char, 1024> scratch_{};
 };
 
 // a new connection's handler: requests, or past the connection limit the 503
 template <class Stream>
 void open_connection(Stream stream, Server::Impl& server) {
-  if (server.connections.load() >= server.options.max_connections) {
-    std::make_shared<BusyConnection<Stream>>(std::move(stream), server.options.max_connections)->start();
+  std::string peer = peer_address(beast::get_lowest_layer(stream).socket());
+  ConnectionCounts::Admission admission = server.connections.admit(peer);
+  if (!admission.slot) {
+    std::make_shared<BusyConnection<Stream>>(std::move(stream),
+                                             "the station is " + admission.refusal)
+        ->start();
   } else {
-    std::make_shared<HttpConnection<Stream>>(std::move(stream), server)->start();
+    std::make_shared<HttpConnection<Stream>>(std::move(stream), server, std::move(*admission.slot),
+                                             std::move(peer))
+        ->start();
   }
 }
 
@@ -624,7 +605,15 @@ void Server::Impl::accept() {
     } else if (!error) {
       open_connection(beast::tcp_stream(std::move(socket)), *this);
     }
-    if (acceptor.is_open()) accept();
+    if (!acceptor.is_open()) return;
+    if (out_of_descriptors(error)) {
+      accept_backoff.expires_after(std::chrono::milliseconds(100));
+      accept_backoff.async_wait([this](beast::error_code) {
+        if (acceptor.is_open()) accept();
+      });
+      return;
+    }
+    accept();
   });
 }
 
@@ -636,12 +625,11 @@ void Server::Impl::on_viewer_joined(const std::shared_ptr<Viewer>& viewer) {
   welcome["type"] = "welcome";
   welcome["viewer"] = viewer->id();
   welcome["token_required"] = !options.token.empty();
-  viewer->queue_text(std::make_shared<const std::string>(welcome.dump()));
-  viewer->queue_text(std::make_shared<const std::string>(
-      json{{"type", "control"},
-           {"holder", control_holder ? json(control_holder) : json(nullptr)},
-           {"you", control_holder == viewer->id()}}
-          .dump()));
+  viewer->queue_text(event_text(welcome));
+  viewer->queue_text(
+      event_text(json{{"type", "control"},
+                      {"holder", control_holder ? json(control_holder) : json(nullptr)},
+                      {"you", control_holder == viewer->id()}}));
 }
 
 void Server::Impl::on_viewer_left(int id) {
@@ -660,11 +648,10 @@ void Server::Impl::on_viewer_left(int id) {
 void Server::Impl::broadcast_control() {
   for (const auto& [id, weak] : live) {
     if (auto viewer = weak.lock()) {
-      viewer->queue_text(std::make_shared<const std::string>(
-          json{{"type", "control"},
-               {"holder", control_holder ? json(control_holder) : json(nullptr)},
-               {"you", control_holder == id}}
-              .dump()));
+      viewer->queue_text(
+          event_text(json{{"type", "control"},
+                          {"holder", control_holder ? json(control_holder) : json(nullptr)},
+                          {"you", control_holder == id}}));
     }
   }
 }
@@ -681,8 +668,8 @@ void Server::Impl::deliver(int viewer, std::shared_ptr<const std::string> text) 
 
 void Server::Impl::handle_command(const std::shared_ptr<Viewer>& viewer, const std::string& text) {
   const auto error = [&](const std::string& message, const json& command) {
-    viewer->queue_text(std::make_shared<const std::string>(
-        json{{"type", "error"}, {"message", message}, {"command", command}}.dump()));
+    viewer->queue_text(
+        event_text(json{{"type", "error"}, {"message", message}, {"command", command}}));
   };
   CommandCheck check = check_command(text);
   if (check.kind == CommandCheck::Kind::kInvalid) return error(check.error, nullptr);
@@ -690,20 +677,26 @@ void Server::Impl::handle_command(const std::shared_ptr<Viewer>& viewer, const s
   json& message = check.message;
   const std::string& type = check.type;
   if (check.kind == CommandCheck::Kind::kPing) {
-    viewer->queue_text(std::make_shared<const std::string>(
-        json{{"type", "pong"}, {"t", message.value("t", json(nullptr))}, {"server_ms", wall_clock_ms()}}
-            .dump()));
+    viewer->queue_text(event_text(json{{"type", "pong"},
+                                       {"t", message.value("t", json(nullptr))},
+                                       {"server_ms", wall_clock_ms()}}));
     return;
   }
   if (check.kind == CommandCheck::Kind::kHello) {
     if (message.contains("name") && message["name"].is_string()) {
-      viewer->name = message["name"].get<std::string>().substr(0, 64);
+      viewer->name = utf8_excerpt(message["name"].get<std::string>(), 64);
     }
-    if (!options.token.empty()) {
-      const bool right = message.contains("token") && message["token"].is_string() &&
-                         message["token"].get<std::string>() == options.token;
-      viewer->authorized = right;
-      if (!right) return error("wrong token: this viewer may watch but not control", type);
+    if (token_gate.required()) {
+      const std::string presented = message.contains("token") && message["token"].is_string()
+                                        ? message["token"].get<std::string>()
+                                        : std::string();
+      const TokenGate::Verdict verdict = token_gate.check(viewer->address, presented);
+      viewer->authorized = verdict.kind == TokenGate::Verdict::Kind::kRight;
+      if (verdict.kind == TokenGate::Verdict::Kind::kBackedOff) {
+        return error(TokenGate::refusal_message(verdict, viewer->address), type);
+      }
+      if (!viewer->authorized)
+        return error("wrong token: this viewer may watch but not control", type);
     }
     return;
   }
@@ -727,7 +720,10 @@ void Server::Impl::handle_command(const std::shared_ptr<Viewer>& viewer, const s
     broadcast_control();
   }
   if (type == "take_control") return;
-  services.submit(SessionCommand{viewer->id(), std::move(message)});
+  if (!services.submit(SessionCommand{viewer->id(), std::move(message)})) {
+    error("the station is busy: too many commands wait for the simulation; this one was dropped",
+          type);
+  }
 }
 
 // /api/suites: the store's `station eval` runs, newest first, from the tables eval keeps in it;
@@ -765,8 +761,8 @@ Response Server::Impl::suites_response(const Request& request, const std::vector
   }
   const std::string& id = s[2];
   if (!sim::is_valid_episode_id(id)) {
-    fail(http::status::bad_request, "invalid run id '" + id.substr(0, 80) +
-                                        "': ids are 1-64 characters of A-Z a-z 0-9 _ -");
+    fail(http::status::bad_request,
+         "invalid run id " + quoted_text(id) + ": ids are 1-64 characters of A-Z a-z 0-9 _ -");
   }
   const fs::path table = eval::suite_table_path(store, id);
   if (s.size() == 4 && s[3] == "chart.svg") {
@@ -805,7 +801,8 @@ const json& Server::Impl::tasks_of(const std::string& scene_name) {
     std::lock_guard lock(catalogue_mutex);
     if (const auto it = tasks_catalogue.find(scene_name); it != tasks_catalogue.end()) return it->second;
   }
-  if (!is_scene_name(scene_name)) fail(http::status::bad_request, "invalid scene name '" + scene_name + "'");
+  if (!is_scene_name(scene_name))
+    fail(http::status::bad_request, "invalid scene name " + quoted_text(scene_name));
   const auto names = sim::list_scenes();
   if (std::find(names.begin(), names.end(), scene_name) == names.end()) {
     fail(http::status::not_found, "no scene '" + scene_name + "'");
@@ -824,22 +821,16 @@ const json& Server::Impl::tasks_of(const std::string& scene_name) {
 
 std::optional<Response> Server::Impl::handle_http(const Request& request) {
   const Target target = parse_target(request.target());
-  if (!target.segments.empty() && target.segments[0] == "api") {
-    // episode files and goal renders can be slow: a worker answers those
-    const bool slow = target.segments.size() >= 3 && request.method() == http::verb::get &&
-                      (target.segments[1] == "episodes" || target.segments[1] == "goals" ||
-                       target.segments[1] == "policies");
-    // suites re-index the store, which another process may have recorded into
-    if (slow || (target.segments.size() >= 2 && target.segments[1] == "suites")) return std::nullopt;
-    return handle_api(request, target);
-  }
+  // the API reads the store, episode files and scenes, any of which can be slow (a locked
+  // index, a cold disk): a worker answers it, so the network thread never waits
+  if (!target.segments.empty() && target.segments[0] == "api") return std::nullopt;
   if (request.method() != http::verb::get && request.method() != http::verb::head) {
     fail(http::status::method_not_allowed, "only GET is served outside /api");
   }
   const fs::path file = options.web_dir / static_file_path(target, request.target());
   const auto body = read_file(file);
   if (!body || fs::is_directory(file)) {
-    fail(http::status::not_found, "no such page '" + std::string(request.target()) + "'" +
+    fail(http::status::not_found, "no such page " + quoted_text(request.target()) +
                                       (fs::exists(options.web_dir / "index.html")
                                            ? ""
                                            : " (the web UI is not built: run `make`)"));
@@ -847,18 +838,19 @@ std::optional<Response> Server::Impl::handle_http(const Request& request) {
   return bytes_response(request, content_type_of(file), *body, false);
 }
 
-Response Server::Impl::handle_api(const Request& request, const Target& target) {
+Response Server::Impl::handle_api(const Request& request, const Target& target,
+                                  const std::string& peer) {
   const auto& s = target.segments;
   const bool get = request.method() == http::verb::get;
   const auto require_get = [&] {
-    if (!get) fail(http::status::method_not_allowed, "use GET for " + std::string(request.target()));
+    if (!get) fail(http::status::method_not_allowed, "use GET for " + shown(request.target()));
   };
   if (s.size() == 2 && s[1] == "health") {
     require_get();
     json health = services.describe();
     health["ok"] = true;
     health["viewers"] = viewers.load();
-    health["connections"] = connections.load();
+    health["connections"] = connections.open();
     health["token_required"] = !options.token.empty();
     health["warnings"] = json::array();
     if (options.open_off_loopback) {
@@ -939,7 +931,8 @@ Response Server::Impl::handle_api(const Request& request, const Target& target) 
     filter.kind = query_value(target, "kind");
     if (const auto success = query_value(target, "success")) {
       if (*success != "true" && *success != "false") {
-        fail(http::status::bad_request, "query 'success': expected true or false, got '" + *success + "'");
+        fail(http::status::bad_request,
+             "query 'success': expected true or false, got " + quoted_text(*success));
       }
       filter.success = *success == "true";
     }
@@ -947,7 +940,8 @@ Response Server::Impl::handle_api(const Request& request, const Target& target) 
     filter.suite_run = query_value(target, "suite_run");
     filter.physics = query_value(target, "physics");
     if (filter.physics && !sim::physics_named(*filter.physics)) {
-      fail(http::status::bad_request, "query 'physics': expected mujoco or bullet, got '" + *filter.physics + "'");
+      fail(http::status::bad_request,
+           "query 'physics': expected mujoco or bullet, got " + quoted_text(*filter.physics));
     }
     filter.limit = query_int(target, "limit", 200, 1, 1000);
     filter.offset = query_int(target, "offset", 0, 0, 1 << 30);
@@ -958,13 +952,11 @@ Response Server::Impl::handle_api(const Request& request, const Target& target) 
   if (s.size() >= 3 && s[1] == "episodes") {
     const std::string& id = s[2];
     if (!sim::is_valid_episode_id(id)) {
-      fail(http::status::bad_request, "invalid episode id '" + id.substr(0, 80) +
-                                          "': ids are 1-64 characters of A-Z a-z 0-9 _ -");
+      fail(http::status::bad_request, "invalid episode id " + quoted_text(id) +
+                                          ": ids are 1-64 characters of A-Z a-z 0-9 _ -");
     }
     const bool scoring = s.size() == 4 && s[3] == "scores";
-    if (scoring && !authorized(request)) {
-      fail(http::status::forbidden, "scoring needs the station's token (Authorization: Bearer T)");
-    }
+    if (scoring) require_token(request, peer, "scoring");
     const auto row = services.index.find(id);
     if (!row) fail(http::status::not_found, "no episode '" + id + "'");
     if (scoring) {
@@ -1031,7 +1023,7 @@ Response Server::Impl::handle_api(const Request& request, const Target& target) 
       }
       fail(http::status::not_found, "episode '" + id + "' has no video");
     }
-    fail(http::status::not_found, "no such episode resource '" + std::string(request.target()) + "'");
+    fail(http::status::not_found, "no such episode resource " + quoted_text(request.target()));
   }
   if (s.size() == 2 && s[1] == "policies") {
     require_get();
@@ -1052,11 +1044,11 @@ Response Server::Impl::handle_api(const Request& request, const Target& target) 
     const auto listing = std::find_if(services.policies.begin(), services.policies.end(),
                                       [&](const PolicyListing& p) { return p.id == s[2]; });
     if (listing == services.policies.end()) {
-      fail(http::status::not_found, "no policy '" + s[2] + "' is loaded");
+      fail(http::status::not_found, "no policy " + quoted_text(s[2]) + " is loaded");
     }
     std::ifstream in(listing->metrics);
     if (listing->metrics.empty() || !in) {
-      fail(http::status::not_found, "policy '" + s[2] + "' has no training metrics (" +
+      fail(http::status::not_found, "policy " + quoted_text(s[2]) + " has no training metrics (" +
                                         listing->metrics.string() + ")");
     }
     json lines = json::array();
@@ -1083,7 +1075,7 @@ Response Server::Impl::handle_api(const Request& request, const Target& target) 
     }
     return json_response(request, http::status::ok, list);
   }
-  fail(http::status::not_found, "no API endpoint '" + std::string(request.target()) + "'");
+  fail(http::status::not_found, "no API endpoint " + quoted_text(request.target()));
 }
 
 Server::Server(ServerOptions options, ServerServices services)
@@ -1140,7 +1132,17 @@ void Server::run(bool handle_signals) {
     signals.emplace(impl_->io, SIGINT, SIGTERM);
     signals->async_wait([this](beast::error_code, int) { stop(); });
   }
-  impl_->io.run();
+  // a handler that throws loses its own connection, never the station: the loop serves on
+  for (;;) {
+    try {
+      impl_->io.run();
+      return;
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "station: a network handler failed (%s); serving on\n", e.what());
+    } catch (...) {
+      std::fprintf(stderr, "station: a network handler failed; serving on\n");
+    }
+  }
 }
 
 void Server::stop() {
@@ -1176,6 +1178,7 @@ int Server::join_local_viewer(std::string name,
   asio::post(impl_->io, [this, id, name = std::move(name), on_text = std::move(on_text)]() mutable {
     auto viewer = std::make_shared<LocalViewer>(id, std::move(on_text));
     viewer->name = std::move(name);
+    viewer->address = "local";
     impl_->local_viewers[id] = viewer;
     impl_->on_viewer_joined(viewer);
     viewer->authorized = true;

@@ -43,6 +43,9 @@ struct ServerOptions {
   std::chrono::milliseconds websocket_timeout{30'000};
   /// Open connections (HTTP and WebSocket together); one more gets 503 and is closed.
   int max_connections = 256;
+  /// Open connections from one remote address; one more from it gets 503 and is closed, so
+  /// that one client cannot hold every slot.
+  int max_connections_per_address = 64;
   /// With both: HTTPS and WSS on the port, from this PEM certificate chain and private key.
   std::filesystem::path tls_cert, tls_key;
 };
@@ -62,7 +65,8 @@ struct PolicyListing {
 struct ServerServices {
   EpisodeIndex& index;
   GoalGallery& goals;
-  std::function<void(SessionCommand)> submit;
+  /// Queues a command for the session; false when it is refused (the queue is full).
+  std::function<bool(SessionCommand)> submit;
   /// Extra fields for /api/health and the WebSocket `welcome` (scene, stream, policy, ...).
   std::function<nlohmann::json()> describe;
   std::vector<PolicyListing> policies;

@@ -15,10 +15,9 @@
 
 #include "clock.h"
 #include "goal_gallery.h"
+#include "policy/config.h"
 #include "policy_thread.h"
 #include "review_video.h"
-#include "ws_command.h"
-#include "policy/config.h"
 #include "sim/error.h"
 #include "sim/expert.h"
 #include "sim/object_state.h"
@@ -26,6 +25,8 @@
 #include "sim/scene.h"
 #include "sim/task.h"
 #include "sim/world.h"
+#include "utf8.h"
+#include "ws_command.h"
 
 namespace tra::station {
 
@@ -41,12 +42,13 @@ constexpr auto kTeleopFresh = std::chrono::milliseconds(300);
 constexpr auto kStatusPeriod = std::chrono::milliseconds(200);
 // while idle the live view still gets the state this often, for viewers that just joined
 constexpr auto kIdleSnapshotPeriod = std::chrono::milliseconds(500);
+// commands waiting for the simulation thread; past it a command is refused, not queued
+constexpr std::size_t kMaxQueuedCommands = 256;
 
 std::string error_event(const std::string& message, const std::string& command) {
-  return json{{"type", "error"},
-              {"message", message},
-              {"command", command.empty() ? json(nullptr) : json(command)}}
-      .dump();
+  return json_text(json{{"type", "error"},
+                        {"message", message},
+                        {"command", command.empty() ? json(nullptr) : json(command)}});
 }
 
 std::vector<std::uint8_t> sub_goal_flags(const sim::TaskProgress& progress) {
@@ -144,6 +146,9 @@ class PolicyDriver final {
 
   // the step the policy thread is inferring, if any
   std::optional<std::future<PolicyStep>> pending;
+  // what conditions the policy for this episode; it runs on the policy thread just before the
+  // first step, so that a remote server's /reset never holds the simulation thread
+  std::function<void(DrivingPolicy&, std::optional<sim::World>& policy_world)> prepare;
 
   void record(const PolicyStep& step) {
     last_inference_ms_ = step.inference_ms;
@@ -254,6 +259,7 @@ struct Session::Impl {
     std::unique_ptr<ReviewVideoCapture> review;  // the hq video, rendered as it runs
     std::unique_ptr<PolicyDriver> policy;  // when a policy drives (then `driver` is null)
     std::uint64_t policy_ticket = 0;       // the number of the step it waits for
+    Clock::time_point last_step_at;        // its start, then its last control step (watchdog)
     bool driven() const { return driver || policy; }
   };
   std::optional<Episode> episode;
@@ -327,19 +333,51 @@ struct Session::Impl {
         if (stopping) break;
         batch.swap(commands);
       }
-      for (SessionCommand& command : batch) handle(command);
       try {
+        for (SessionCommand& command : batch) handle(command);
         advance();
+        check_watchdog();
+        const auto now = Clock::now();
+        if (now - last_snapshot > kIdleSnapshotPeriod) publish_snapshot();
+        if (now - last_status > kStatusPeriod) send_status();
       } catch (const std::exception& e) {
-        // nothing the operator sends may stop the loop; say what happened and carry on
-        events(0, error_event(e.what(), ""));
+        // nothing the operator sends may stop the loop: a driven episode ends with the error
+        // recorded (it would fail again at every step), and the loop carries on
+        if (episode && episode->driven()) {
+          fail_episode("the station failed: " + std::string(e.what()));
+        } else {
+          events(0, error_event(e.what(), ""));
+        }
         std::this_thread::sleep_for(std::chrono::milliseconds(200));
       }
-      const auto now = Clock::now();
-      if (now - last_snapshot > kIdleSnapshotPeriod) publish_snapshot();
-      if (now - last_status > kStatusPeriod) send_status();
     }
     if (episode) end_episode("stopped");
+  }
+
+  // ends the running episode as `error`, with the message recorded and sent to every viewer
+  void fail_episode(const std::string& message, const std::string& reason = "error") {
+    events(0, error_event(message, ""));
+    episode->record.summary.error = message;
+    end_episode(reason);
+  }
+
+  double stall_limit_s(const Episode& e) const {
+    const SessionOptions::Watchdog& w = options.watchdog;
+    if (e.driver_kind == "teleop") return w.teleop_s;
+    if (e.driver_kind == "expert") return w.expert_s;
+    return w.policy_s;
+  }
+
+  // an episode with no control step for its driver's limit ends as `stalled`, recorded
+  void check_watchdog() {
+    if (!episode) return;
+    const double limit = stall_limit_s(*episode);
+    const double idle = std::chrono::duration<double>(Clock::now() - episode->last_step_at).count();
+    if (limit <= 0 || idle < limit) return;
+    char text[160];
+    std::snprintf(text, sizeof text, "stalled: no control step for %.1f s (the %s limit is %.1f s)",
+                  idle, episode->driver_kind.c_str(), limit);
+    fail_episode(text, "stalled");
   }
 
   bool teleop_fresh() const {
@@ -364,10 +402,7 @@ struct Session::Impl {
         action = episode->driver->act(*world);
       } catch (const std::exception& e) {
         // a driver that fails ends its episode, not the session
-        const std::string message = "the " + episode->driver_kind + " failed: " + e.what();
-        events(0, error_event(message, ""));
-        episode->record.summary.error = message;
-        return end_episode("error");
+        return fail_episode("the " + episode->driver_kind + " failed: " + e.what());
       }
       if (episode->driver->finished()) return end_episode("finished");
       control_step(action);
@@ -383,10 +418,12 @@ struct Session::Impl {
     PolicyDriver& driver = *episode->policy;
     if (!driver.pending) {
       episode->policy_ticket = ++policy_steps_submitted;
-      driver.pending = policy_thread.submit(
-          [this, &policy = driver.policy(), gallery = driver.gallery(),
-           state = world->save_state(), scene = world->scene().name] {
+      driver.pending =
+          policy_thread.submit([this, &policy = driver.policy(), gallery = driver.gallery(),
+                                prepare = std::exchange(driver.prepare, nullptr),
+                                state = world->save_state(), scene = world->scene().name] {
             const FinishedStepNotice notice{*this};
+            if (prepare) prepare(policy, policy_world);
             if (!policy_world || policy_world->scene().name != scene) {
               policy_world.reset();
               policy_world.emplace(sim::load_scene(scene));
@@ -401,16 +438,16 @@ struct Session::Impl {
       if (policy_steps_done < episode->policy_ticket) return;
     }
     PolicyStep step;
-    try {
-      step = driver.pending->get();  // finished, or within microseconds of it
-    } catch (const std::exception& e) {
-      // a policy that fails (a non-finite action) ends its episode, not the session
-      const std::string message = "the policy failed: " + std::string(e.what());
-      events(0, error_event(message, ""));
-      episode->record.summary.error = message;
-      return end_episode("error");
-    }
+    // taken out first, so that whatever happens next no stale future is asked twice
+    std::future<PolicyStep> finished = std::move(*driver.pending);
     driver.pending.reset();
+    try {
+      step = finished.get();  // finished, or within microseconds of it
+    } catch (const std::exception& e) {
+      // a policy that fails (a non-finite action, a server that hangs) ends its episode, not the
+      // session
+      return fail_episode("the policy failed: " + std::string(e.what()));
+    }
     driver.record(step);
     control_step(step.action);
   }
@@ -427,12 +464,30 @@ struct Session::Impl {
     }
   };
 
+  // a physics step that overran the watchdog's limit, thrown between substeps
+  struct SlowPhysics : std::runtime_error {
+    using std::runtime_error::runtime_error;
+  };
+
   void control_step(const sim::Action& action) {
     const auto step_start = Clock::now();
     const double dt = world->model()->opt.timestep;
+    const double physics_limit_s = options.watchdog.physics_step_s;
     try {
       world->step(action, [&](int substep) {
         if (episode && episode->review) episode->review->after_substep(*world, substep);
+        // the wall time beyond what pacing to real time accounts for
+        const double paced_s = options.speed > 0 ? substep * dt / options.speed : 0.0;
+        const double spent_s =
+            std::chrono::duration<double>(Clock::now() - step_start).count() - paced_s;
+        if (physics_limit_s > 0 && spent_s > physics_limit_s) {
+          char text[160];
+          std::snprintf(text, sizeof text,
+                        "stalled: a control step's physics took over %.1f s by substep %d (the "
+                        "physics limit is %.1f s)",
+                        spent_s, substep, physics_limit_s);
+          throw SlowPhysics(text);
+        }
         if (substep % kSubstepsPerSnapshot != 0) return;
         if (options.speed > 0) {
           std::this_thread::sleep_until(
@@ -441,12 +496,18 @@ struct Session::Impl {
         }
         publish_snapshot();
       });
-    } catch (const sim::SimulationError& e) {
-      events(0, error_event(e.what(), ""));
+    } catch (const std::exception& e) {
+      // a diverging or stalled simulation, or an action the world refuses: the episode ends
+      // with the error recorded, and a world stopped mid-step starts over
+      const bool stalled = dynamic_cast<const SlowPhysics*>(&e) != nullptr;
+      const bool refused = dynamic_cast<const sim::InputError*>(&e) != nullptr;
       if (episode) {
-        episode->record.summary.error = e.what();
-        end_episode("error");
+        fail_episode(refused ? "the action was refused: " + std::string(e.what()) : e.what(),
+                     stalled ? "stalled" : "error");
+      } else {
+        events(0, error_event(e.what(), ""));
       }
+      if (refused) return;  // refused before anything moved
       world->reset(seed, task().start);
       reset_live_monitor();
       return;
@@ -456,6 +517,7 @@ struct Session::Impl {
     if (!episode) return;
 
     Episode& e = *episode;
+    e.last_step_at = Clock::now();
     e.progress = e.monitor->update(*world);
     sim::EpisodeRecord& r = e.record;
     r.actions.push_back(action);
@@ -543,7 +605,7 @@ struct Session::Impl {
           {"goal", episode->record.goal_image.has_value()},
           {"policy", episode->policy ? episode->policy->telemetry() : json(nullptr)}};
     }
-    events(0, status.dump());
+    events(0, json_text(status));
   }
 
   // --- episodes ---------------------------------------------------------------------------
@@ -574,6 +636,7 @@ struct Session::Impl {
     e.seed = seed;
     e.step_limit = task().step_limit;
     e.started = Clock::now();
+    e.last_step_at = e.started;
     sim::EpisodeSummary& s = e.record.summary;
     const auto started_at = std::chrono::system_clock::now();
     s.id = sim::make_episode_id(started_at, world->scene().name, task().id, seed);
@@ -604,7 +667,7 @@ struct Session::Impl {
         {"checkpoint", e.policy ? json(s.checkpoint) : json(nullptr)},
         {"conditioning", e.policy ? json(e.policy->conditioning()) : json(nullptr)},
         {"goal_task", has_goal_task ? json(e.policy->goal_task()) : json(nullptr)}};
-    const std::string started_event = started_json.dump();
+    const std::string started_event = json_text(started_json);
     if (options.video == "hq") {
       e.review = std::make_unique<ReviewVideoCapture>(ReviewVideoOptions{}, renderer_for_observations(),
                                                       *world);
@@ -620,24 +683,26 @@ struct Session::Impl {
   void end_episode(const std::string& reason) {
     Episode e = std::move(*episode);
     episode.reset();
+    // a call still running for it (a remote request that hangs) gives up, so that the policy
+    // thread is free for the next episode; its answer, if any, is dropped with the future
+    if (e.policy && e.policy->pending) e.policy->policy().interrupt();
     teleop_active = false;
     sim::EpisodeSummary& s = e.record.summary;
     s.steps = static_cast<int>(e.record.actions.size());
     s.progress = e.progress;
     s.wall_s = std::chrono::duration<double>(Clock::now() - e.started).count();
     const bool saved = reason != "discarded";
-    events(0, json{{"type", "episode_ended"},
-                   {"reason", reason},
-                   {"saved", saved},
-                   {"id", saved ? json(s.id) : json(nullptr)},
-                   {"driver", s.driver},
-                   {"task", s.task},
-                   {"success", s.progress.success},
-                   {"partial", s.progress.partial},
-                   {"steps", s.steps},
-                   {"error", s.error ? json(*s.error) : json(nullptr)},
-                   {"policy", e.policy ? e.policy->summary() : json(nullptr)}}
-                  .dump());
+    events(0, json_text(json{{"type", "episode_ended"},
+                             {"reason", reason},
+                             {"saved", saved},
+                             {"id", saved ? json(s.id) : json(nullptr)},
+                             {"driver", s.driver},
+                             {"task", s.task},
+                             {"success", s.progress.success},
+                             {"partial", s.progress.partial},
+                             {"steps", s.steps},
+                             {"error", s.error ? json(*s.error) : json(nullptr)},
+                             {"policy", e.policy ? e.policy->summary() : json(nullptr)}}));
     if (saved) recorder.submit(std::move(e.record), e.review ? e.review->take() : EpisodeVideo{});
     live_progress_stale = true;
   }
@@ -686,6 +751,8 @@ struct Session::Impl {
     // validate everything before anything changes
     std::optional<std::size_t> next_task;
     if (scene == world->scene().name && !task_id.empty()) next_task = find_task_index(task_id);
+    // a client names one of the station's scenes, never a manifest path of its choosing
+    if (scene != world->scene().name) require_listed_scene(scene);
     if (episode) end_episode(episode->driver_kind == "teleop" ? "discarded" : "stopped");
     if (scene != world->scene().name) {
       load_scene(scene);
@@ -698,6 +765,14 @@ struct Session::Impl {
     reset_live_monitor();
     publish_snapshot();
     send_status();
+  }
+
+  static void require_listed_scene(const std::string& name) {
+    const std::vector<std::string> names = sim::list_scenes();
+    if (std::find(names.begin(), names.end(), name) != names.end()) return;
+    std::string known;
+    for (const std::string& n : names) known += (known.empty() ? "" : ", ") + n;
+    throw sim::InputError("no scene " + quoted_text(name) + " (scenes: " + known + ")");
   }
 
   std::size_t find_task_index(const std::string& id) const {
@@ -864,11 +939,11 @@ struct Session::Impl {
     }
 
     // goal states from the live seed: the conditioning's, and every task's for the gallery
-    // goal nearest phi(s) (only policies with phi)
-    const bool has_phi =
-        !policy_thread.run([&] { return chosen.state_representation(*world); }).empty();
+    // goal nearest phi(s) (only policies with phi, all of them in this process)
+    const bool has_phi = info.alignment;
     std::vector<GoalRepresentation> gallery;
     std::optional<sim::Image> goal_image;
+    std::function<void(DrivingPolicy&, std::optional<sim::World>&)> condition;
     std::vector<std::size_t> order;
     if (conditioning == "goal") order.push_back(episode_task);
     for (std::size_t i = 0; has_phi && i < tasks.size(); ++i) {
@@ -882,7 +957,16 @@ struct Session::Impl {
                                 "': the scripted expert found no goal state from seed " +
                                 std::to_string(seed) + ": " + *reached.error);
         }
-        policy_thread.run([&] { chosen.condition_on_goal(*scratch); });
+        // the goal world is copied for the policy thread, where the conditioning runs later
+        condition = [goal = scratch->save_state(), scene = world->scene().name](
+                        DrivingPolicy& policy, std::optional<sim::World>& goal_world) {
+          if (!goal_world || goal_world->scene().name != scene) {
+            goal_world.reset();
+            goal_world.emplace(sim::load_scene(scene));
+          }
+          goal_world->restore_state(goal);
+          policy.condition_on_goal(*goal_world);
+        };
         goal_image = render_scratch();
       }
       if (has_phi && !reached.error) {
@@ -891,7 +975,9 @@ struct Session::Impl {
       }
     }
     if (conditioning == "language") {
-      policy_thread.run([&] { chosen.condition_on_instruction(instruction); });
+      condition = [instruction](DrivingPolicy& policy, std::optional<sim::World>&) {
+        policy.condition_on_instruction(instruction);
+      };
     }
 
     if (episode_task != task_index) {
@@ -904,10 +990,10 @@ struct Session::Impl {
       }
       reset_live_monitor();
     }
-    start_episode(
-        "policy", instruction, std::move(goal_image),
-        std::make_unique<PolicyDriver>(
-            chosen, conditioning, conditioning == "goal" ? goal_task_id : "", std::move(gallery)));
+    auto driver = std::make_unique<PolicyDriver>(
+        chosen, conditioning, conditioning == "goal" ? goal_task_id : "", std::move(gallery));
+    driver->prepare = std::move(condition);
+    start_episode("policy", instruction, std::move(goal_image), std::move(driver));
   }
 
   void demo_command(const std::string& type) {
@@ -944,12 +1030,26 @@ Session::~Session() {
   impl_->thread.join();
 }
 
-void Session::submit(SessionCommand command) {
+bool Session::submit(SessionCommand command) {
   {
     std::lock_guard lock(impl_->mutex);
-    impl_->commands.push_back(std::move(command));
+    std::deque<SessionCommand>& queue = impl_->commands;
+    const auto is_teleop = [](const SessionCommand& c) {
+      return c.message.is_object() && c.message.value("type", "") == "teleop";
+    };
+    // a teleop command replaces one still queued from the same viewer: only the newest of a
+    // batch would act anyway
+    if (is_teleop(command) && !queue.empty() && is_teleop(queue.back()) &&
+        queue.back().viewer == command.viewer) {
+      queue.back() = std::move(command);
+    } else if (queue.size() >= kMaxQueuedCommands) {
+      return false;
+    } else {
+      queue.push_back(std::move(command));
+    }
   }
   impl_->wake.notify_one();
+  return true;
 }
 
 std::string Session::scene() const {

@@ -36,6 +36,13 @@ struct SessionOptions {
   sim::RendererOptions renderer;
   /// The engine the scene is simulated with; a scene it cannot simulate is refused when loaded.
   sim::Physics physics = sim::Physics::kMuJoCo;
+  /// When a running episode counts as stalled and ends with reason `stalled`, recorded: no
+  /// control step for the driver's limit (an idle teleop demo, a policy that never answers),
+  /// or one control step whose physics takes longer than `physics_step_s` beyond pacing.
+  /// Seconds; 0 turns a limit off.
+  struct Watchdog {
+    double teleop_s = 300, expert_s = 30, policy_s = 120, physics_step_s = 10;
+  } watchdog;
 };
 
 /// A command from a viewer: the parsed JSON message of API.md's "client to server" section.
@@ -63,11 +70,14 @@ using PolicyList = std::vector<std::unique_ptr<DrivingPolicy>>;
 /// (teleop, reset, start and stop episodes), steps in real time (or faster, see speed), publishes
 /// snapshots to the live view about every 20 ms of simulated time, reports status at 5 Hz, and
 /// hands every finished episode to the recorder. Errors in a command become an `error` event to
-/// the viewer that sent it; a diverging simulation ends the episode and resets the world.
+/// the viewer that sent it; a diverging simulation, an action the world refuses and an episode
+/// the watchdog finds stalled end the episode, recorded with the error.
 /// A policy episode runs one of `policies` on a policy thread of its own (PolicyThread), one
 /// inference per control step on a copy of the state the step starts from, while this thread
 /// keeps serving commands and the live view; a policy that throws ends its episode with the
-/// error recorded, and the session carries on.
+/// error recorded, and the session carries on. A policy's conditioning runs there too, and an
+/// episode that ends while its policy is in a call interrupts it (DrivingPolicy::interrupt), so
+/// no remote server can hold the simulation thread.
 /// Not copyable; the destructor stops the thread (a running episode is recorded as stopped).
 class Session final {
  public:
@@ -80,8 +90,10 @@ class Session final {
   Session(const Session&) = delete;
   Session& operator=(const Session&) = delete;
 
-  /// Queues a command; returns at once. Commands run in the order submitted.
-  void submit(SessionCommand command);
+  /// Queues a command and returns at once; commands run in the order submitted. A teleop
+  /// command replaces a teleop command of the same viewer still waiting. False, and nothing
+  /// queued, when 256 commands wait already (the simulation thread is behind).
+  [[nodiscard]] bool submit(SessionCommand command);
   /// The scene now loaded.
   std::string scene() const;
   /// Episodes started since the session began.

@@ -80,7 +80,8 @@ StoreHealth::Status StoreHealth::probe() {
                 " an episode needs (--min-free-mb)";
     return s;
   }
-  if (!last_failure_.empty() && s.free_bytes < free_at_failure_ + min_free_bytes_) {
+  if (!last_failure_.empty() && failure_was_space_ &&
+      s.free_bytes < free_at_failure_ + min_free_bytes_) {
     s.ok = false;
     s.problem = "the last episode could not be written (" + last_failure_ +
                 "), and no room has been made since";
@@ -89,7 +90,11 @@ StoreHealth::Status StoreHealth::probe() {
   if (const std::string error = test_write(dir_); !error.empty()) {
     s.ok = false;
     s.problem = error;
+    return s;
   }
+  // a failure with room to spare (a locked index, a passing I/O error) does not block
+  // recording for good: once the folder takes a write again, episodes may start, and the last
+  // failure stays in the status until one is recorded
   return s;
 }
 
@@ -97,6 +102,10 @@ void StoreHealth::record_failure(const std::string& message) {
   std::lock_guard lock(mutex_);
   last_failure_ = message;
   free_at_failure_ = free_bytes_of(dir_).value_or(0);
+  // with less than twice the floor free, the disk filling up is the likely cause
+  failure_was_space_ = free_at_failure_ < 2 * min_free_bytes_ ||
+                       message.find("No space left") != std::string::npos ||
+                       message.find("Disk quota") != std::string::npos;
   cached_.reset();
 }
 

@@ -15,9 +15,11 @@ namespace tra::station {
 
 /// The recordings folder's state: its free space (statvfs) against a floor, a small test write
 /// (which a read-only or broken store fails), and the last episode that could not be written.
-/// After a failed write the store stays unhealthy until an episode is written again or the free
-/// space has grown by the floor since the failure (someone made room). A check is cached for a
-/// second. Thread-safe.
+/// After a write that failed for lack of space (under twice the floor free, or ENOSPC/EDQUOT in
+/// its message) the store stays unhealthy until an episode is written again or the free space
+/// has grown by the floor since the failure (someone made room); after any other failure (a
+/// locked index) it is healthy again as soon as the test write succeeds, with the failure kept
+/// in `last_failure` until an episode is recorded. A check is cached for a second. Thread-safe.
 class StoreHealth {
  public:
   struct Status {
@@ -50,6 +52,7 @@ class StoreHealth {
   std::chrono::steady_clock::time_point checked_at_;
   std::string last_failure_;
   std::uintmax_t free_at_failure_ = 0;
+  bool failure_was_space_ = false;
 };
 
 void to_json(nlohmann::json& j, const StoreHealth::Status& s);

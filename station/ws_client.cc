@@ -167,15 +167,53 @@ FrameMessage parse_frame_message(const std::string& message) {
 HttpResult http_request(const std::string& host, std::uint16_t port, const std::string& target,
                         const std::string& method, const std::string& body,
                         const std::map<std::string, std::string>& headers,
-                        std::chrono::milliseconds timeout) {
+                        std::chrono::milliseconds timeout, const std::atomic<bool>* cancelled,
+                        std::size_t max_body_bytes) {
+  const std::string where = "http://" + host + ":" + std::to_string(port);
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
   asio::io_context io;
   tcp::socket socket(io);
+  bool done = false;
+  beast::error_code error;
+  // runs the exchange's handlers until it is done, the deadline passes or it is cancelled; in
+  // the last two cases cancels what is pending and says why
+  const auto wait = [&](const std::string& what) {
+    io.restart();
+    while (!done) {
+      if (cancelled && cancelled->load()) {
+        beast::error_code ignored;
+        socket.close(ignored);
+        io.restart();
+        io.run_for(std::chrono::milliseconds(50));
+        throw std::runtime_error(what + ": interrupted");
+      }
+      const auto now = std::chrono::steady_clock::now();
+      if (now >= deadline) {
+        beast::error_code ignored;
+        socket.close(ignored);
+        io.restart();
+        io.run_for(std::chrono::milliseconds(50));
+        throw std::runtime_error(what + ": no response within " + std::to_string(timeout.count()) +
+                                 " ms");
+      }
+      io.run_one_until(std::min(deadline, now + std::chrono::milliseconds(20)));
+    }
+  };
+
+  tcp::resolver::results_type endpoints;
   try {
     tcp::resolver resolver(io);
-    asio::connect(socket, resolver.resolve(host, std::to_string(port)));
+    endpoints = resolver.resolve(host, std::to_string(port));
   } catch (const std::exception& e) {
-    throw std::runtime_error("cannot reach http://" + host + ":" + std::to_string(port) + ": " + e.what());
+    throw std::runtime_error("cannot reach " + where + ": " + e.what());
   }
+  asio::async_connect(socket, endpoints, [&](beast::error_code e, const tcp::endpoint&) {
+    error = e;
+    done = true;
+  });
+  wait("cannot reach " + where + " (connecting)");
+  if (error) throw std::runtime_error("cannot reach " + where + ": " + error.message());
+
   http::request<http::string_body> request{http::string_to_verb(method), target, 11};
   request.set(http::field::host, host + ":" + std::to_string(port));
   for (const auto& [name, value] : headers) request.set(name, value);
@@ -184,11 +222,10 @@ HttpResult http_request(const std::string& host, std::uint16_t port, const std::
   }
   request.body() = body;
   request.prepare_payload();
-  bool done = false;
-  beast::error_code error;
+  done = false;
   beast::flat_buffer buffer;
   http::response_parser<http::string_body> parser;
-  parser.body_limit(256 * 1024 * 1024);
+  parser.body_limit(max_body_bytes);
   http::async_write(socket, request, [&](beast::error_code e, std::size_t) {
     if (e) {
       error = e;
@@ -200,10 +237,7 @@ HttpResult http_request(const std::string& host, std::uint16_t port, const std::
       done = true;
     });
   });
-  if (!run_until(io, done, timeout, socket)) {
-    throw std::runtime_error(method + " " + target + ": no response within " +
-                             std::to_string(timeout.count()) + " ms");
-  }
+  wait(method + " " + target);
   if (error) throw std::runtime_error(method + " " + target + ": " + error.message());
   const auto& response = parser.get();
   HttpResult result{static_cast<int>(response.result_int()),

@@ -1,11 +1,13 @@
 #pragma once
 
+#include <atomic>
 #include <chrono>
+#include <cstddef>
 #include <cstdint>
 #include <functional>
+#include <map>
 #include <memory>
 #include <optional>
-#include <map>
 #include <string>
 
 #include <nlohmann/json.hpp>
@@ -68,11 +70,16 @@ struct HttpResult {
 };
 
 /// One HTTP/1.1 request (GET unless `method` says otherwise) with extra headers (e.g.
-/// Authorization, Range) and a timeout; throws std::runtime_error when the station cannot be
-/// reached.
+/// Authorization, Range). `timeout` bounds the whole exchange, connecting included (a server
+/// whose accept queue is full does not hold it longer); `cancelled`, when given, is polled
+/// every 20 ms and ends the request early once it holds. Throws std::runtime_error naming what
+/// happened when the server cannot be reached, does not answer in time or the request was
+/// cancelled; an answer larger than `max_body_bytes` is an error too.
 HttpResult http_request(const std::string& host, std::uint16_t port, const std::string& target,
                         const std::string& method = "GET", const std::string& body = "",
                         const std::map<std::string, std::string>& headers = {},
-                        std::chrono::milliseconds timeout = std::chrono::seconds(30));
+                        std::chrono::milliseconds timeout = std::chrono::seconds(30),
+                        const std::atomic<bool>* cancelled = nullptr,
+                        std::size_t max_body_bytes = 256 * 1024 * 1024);
 
 }  // namespace tra::station

@@ -5,6 +5,7 @@
 #include <set>
 
 #include "sim/error.h"
+#include "utf8.h"
 
 namespace tra::station {
 
@@ -14,7 +15,7 @@ CommandCheck check_command(std::string_view text) {
   CommandCheck check;
   check.message = json::parse(text, nullptr, false);
   if (check.message.is_discarded()) {
-    check.error = "malformed JSON: " + std::string(text.substr(0, 80));
+    check.error = "malformed JSON: " + utf8_excerpt(text, 80);
     return check;
   }
   if (!check.message.is_object() || !check.message.contains("type") || !check.message["type"].is_string()) {
@@ -33,7 +34,7 @@ CommandCheck check_command(std::string_view text) {
     check.kind = CommandCheck::Kind::kControl;
   } else {
     check.kind = CommandCheck::Kind::kUnknown;
-    check.error = "unknown command '" + check.type.substr(0, 80) + "'";
+    check.error = "unknown command " + quoted_text(check.type);
   }
   return check;
 }

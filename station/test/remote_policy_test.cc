@@ -3,12 +3,21 @@
 // bit for bit), and servers that hang, answer garbage or die mid-episode, each ending its
 // episode with an error that names it, the episode recorded and the station serving on.
 
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
 #include <gtest/gtest.h>
 
 #include <atomic>
 #include <chrono>
 #include <filesystem>
+#include <fstream>
 #include <functional>
+#include <iterator>
+#include <map>
+#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -39,7 +48,9 @@ using std::chrono::milliseconds;
 using std::chrono::seconds;
 
 // A policy server that misbehaves on /query and /act (it answers /reset): "hang" never answers,
-// "garbage" answers HTML, "short" an action of two numbers.
+// "garbage" answers HTML, "short" an action of two numbers, "gripper" and "huge" a gripper of
+// 2.0 and 1e308, "overflow" a json_numpy array whose size wraps round to 0 bytes, "cut" a page
+// whose 200th byte falls inside a character; "reset-hang" hangs on /reset too.
 class BadServer {
  public:
   explicit BadServer(std::string mode) : mode_(std::move(mode)), acceptor_(io_, {asio::ip::make_address("127.0.0.1"), 0}) {
@@ -75,14 +86,24 @@ class BadServer {
     if (error) return;
     http::response<http::string_body> response{http::status::ok, 11};
     response.set(http::field::content_type, "application/json");
-    if (request.target() == "/reset") {
+    if (request.target() == "/reset" && mode_ != "reset-hang") {
       response.body() = R"({"ok": true})";
-    } else if (mode_ == "hang") {
+    } else if (mode_ == "hang" || mode_ == "reset-hang") {
       while (!stopping_) std::this_thread::sleep_for(milliseconds(50));
       return;
     } else if (mode_ == "garbage") {
       response.set(http::field::content_type, "text/html");
       response.body() = "<html>502 upstream</html>";
+    } else if (mode_ == "gripper") {
+      response.body() = R"({"action": [0.01, 0, 0, 0, 0, 0, 2.0]})";
+    } else if (mode_ == "huge") {
+      response.body() = R"({"action": [0.01, 0, 0, 0, 0, 0, 1e308]})";
+    } else if (mode_ == "cut") {
+      response.set(http::field::content_type, "text/html");
+      response.body() = std::string(199, 'a') + "\xC3\xA9\xC3\xA9 upstream";
+    } else if (mode_ == "overflow") {
+      response.body() =
+          R"({"action": {"__numpy__": "", "dtype": "<f4", "shape": [2305843009213693952]}})";
     } else {
       response.body() = R"({"action": [0.1, 0.2]})";
     }
@@ -283,6 +304,256 @@ TEST_F(RemotePolicyTest, AServerThatHangsAnswersGarbageOrDiesEndsTheEpisodeRecor
     EXPECT_EQ(http_request("127.0.0.1", station.port(), "/api/health").status, 200);
     EXPECT_TRUE(station.alive());
   }
+}
+
+// A listening socket that never accepts, its accept queue full: a connect to it is never
+// answered (the kernel drops the SYN), as with a server that is overloaded or wedged.
+class FullAcceptQueue {
+ public:
+  FullAcceptQueue() : fd_(::socket(AF_INET, SOCK_STREAM, 0)) {
+    sockaddr_in address{};
+    address.sin_family = AF_INET;
+    address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    socklen_t length = sizeof address;
+    EXPECT_EQ(::bind(fd_, reinterpret_cast<sockaddr*>(&address), sizeof address), 0);
+    EXPECT_EQ(::listen(fd_, 0), 0);
+    EXPECT_EQ(::getsockname(fd_, reinterpret_cast<sockaddr*>(&address), &length), 0);
+    port_ = ntohs(address.sin_port);
+    // fill the queue: these complete their handshakes and are never accepted
+    for (int i = 0; i < 4; ++i) {
+      const int c = ::socket(AF_INET, SOCK_STREAM | SOCK_NONBLOCK, 0);
+      ::connect(c, reinterpret_cast<sockaddr*>(&address), sizeof address);
+      fillers_.push_back(c);
+    }
+    std::this_thread::sleep_for(milliseconds(200));
+  }
+  ~FullAcceptQueue() {
+    for (const int c : fillers_) ::close(c);
+    ::close(fd_);
+  }
+  std::uint16_t port() const { return port_; }
+
+ private:
+  int fd_;
+  std::uint16_t port_ = 0;
+  std::vector<int> fillers_;
+};
+
+// binary frames a viewer gets in `seconds`
+int frames_in(WsClient& ws, double seconds_) {
+  int frames = 0;
+  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds_);
+  while (std::chrono::steady_clock::now() < end) {
+    const auto m = ws.read(milliseconds(200));
+    if (m && m->binary) ++frames;
+  }
+  return frames;
+}
+
+TEST_F(RemotePolicyTest, OutOfRangeAndOverflowingAnswersEndTheEpisodeWithAClearError) {
+  BadServer gripper("gripper"), huge("huge"), overflow("overflow"), cut("cut");
+  const auto spec = [](std::uint16_t port, const char* name) {
+    return "octo:http://127.0.0.1:" + std::to_string(port) + ",name=" + name +
+           ",timeout=2,retries=0";
+  };
+  const fs::path recordings = *dir_ / "range-recordings";
+  StationProcess station(
+      STATION_BINARY,
+      {"--scene", "drawer", "--recordings", recordings.string(), "--stream-size", "160x120",
+       "--remote-policy", spec(gripper.port(), "gripper"), "--remote-policy",
+       spec(huge.port(), "huge"), "--remote-policy", spec(overflow.port(), "overflow"),
+       "--remote-policy", spec(cut.port(), "cut")});
+  WsClient ws("127.0.0.1", station.port());
+  for (const auto& [name, wanted] : std::vector<std::pair<std::string, std::string>>{
+           {"gripper", "answered a gripper command of 2.0, outside [0, 1]"},
+           {"huge", "answered a gripper command of 1e+308, outside [0, 1]"},
+           {"overflow", "an array of at most 67108864 elements"},
+           // an excerpt cut inside a character is recorded as it is, not as a future's error
+           {"cut", "answered /query with what is not JSON: " + std::string(199, 'a') + "..."}}) {
+    ws.send_json(
+        {{"type", "start"}, {"driver", "policy"}, {"policy", name}, {"conditioning", "language"}});
+    ASSERT_TRUE(wait(ws, "episode_started", seconds(20))) << name;
+    const auto ended = wait(ws, "episode_ended", seconds(20));
+    ASSERT_TRUE(ended) << name << ": the episode never ended";
+    EXPECT_EQ((*ended)["reason"], "error") << ended->dump();
+    EXPECT_NE((*ended)["error"].get<std::string>().find(wanted), std::string::npos)
+        << ended->dump();
+    ASSERT_TRUE(wait(ws, "recorded", seconds(30))) << name << ": not recorded";
+    EXPECT_TRUE(station.alive());
+  }
+}
+
+TEST_F(RemotePolicyTest,
+       StopIsAnsweredAtOnceWhileAServerHangsOrCannotBeReachedAndViewersKeepTheirFrames) {
+  BadServer hangs("hang"), reset_hangs("reset-hang");
+  FullAcceptQueue full;
+  const auto spec = [](const char* protocol, std::uint16_t port, const char* name,
+                       const char* timeout) {
+    return std::string(protocol) + ":http://127.0.0.1:" + std::to_string(port) + ",name=" + name +
+           ",timeout=" + timeout + ",retries=2";
+  };
+  const fs::path recordings = *dir_ / "stop-recordings";
+  StationProcess station(
+      STATION_BINARY,
+      {"--scene", "drawer", "--recordings", recordings.string(), "--stream-size", "160x120",
+       "--fps", "10", "--remote-policy", spec("openvla", hangs.port(), "hangs", "30"),
+       "--remote-policy", spec("octo", reset_hangs.port(), "reset-hangs", "30"), "--remote-policy",
+       spec("openvla", full.port(), "full", "30"), "--remote-policy",
+       spec("openvla", full.port(), "full-short", "1")});
+  WsClient ws("127.0.0.1", station.port());
+  frames_in(ws, 1.0);  // the stream settles
+  for (const char* name : {"hangs", "reset-hangs", "full", "hangs"}) {
+    ws.send_json(
+        {{"type", "start"}, {"driver", "policy"}, {"policy", name}, {"conditioning", "language"}});
+    ASSERT_TRUE(wait(ws, "episode_started", seconds(5)))
+        << name << ": the start waited on the server";
+    // a world waiting for its policy is republished every 500 ms; a frozen thread sends none
+    const int frames = frames_in(ws, 2.0);
+    EXPECT_GE(frames, 3) << name << ": the live view froze while the server hung";
+    const auto asked = std::chrono::steady_clock::now();
+    ws.send_json({{"type", "stop"}});
+    const auto ended = wait(ws, "episode_ended", seconds(5));
+    const double answered_s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - asked).count();
+    ASSERT_TRUE(ended) << name << ": stop was not answered";
+    EXPECT_LT(answered_s, 1.0) << name;
+    EXPECT_EQ((*ended)["reason"], "stopped") << ended->dump();
+  }
+  // with a short time-out, the unreachable server ends the episode by itself, saying why
+  ws.send_json({{"type", "start"},
+                {"driver", "policy"},
+                {"policy", "full-short"},
+                {"conditioning", "language"}});
+  ASSERT_TRUE(wait(ws, "episode_started", seconds(5)));
+  const auto ended = wait(ws, "episode_ended", seconds(20));
+  ASSERT_TRUE(ended) << "the unreachable server's episode never ended";
+  EXPECT_EQ((*ended)["reason"], "error");
+  EXPECT_NE((*ended)["error"].get<std::string>().find("(connecting): no response within 1000 ms"),
+            std::string::npos)
+      << ended->dump();
+  EXPECT_TRUE(station.alive());
+}
+
+TEST_F(RemotePolicyTest, PolicyServeRefusesOverflowingArraysCrossSiteRequestsAndWrongTokens) {
+  const fs::path token = *dir_ / "serve-token";
+  std::ofstream(token) << "t0ken\n";
+  fs::permissions(token, fs::perms::owner_read | fs::perms::owner_write);
+  StationProcess server(STATION_BINARY, {"--token-file", token.string()},
+                        {"policy-serve", checkpoint()});
+  const auto post = [&](const std::string& target, const std::string& body,
+                        std::map<std::string, std::string> headers) {
+    return http_request("127.0.0.1", server.port(), target, "POST", body, headers);
+  };
+  const std::map<std::string, std::string> authorised = {{"Authorization", "Bearer t0ken"},
+                                                         {"Content-Type", "application/json"}};
+  ASSERT_EQ(post("/reset", R"({"instruction": "open the drawer"})", authorised).status, 200);
+  for (const std::string shape : {"[2305843009213693952]", "[4294967296, 4294967296, 4]", "[-1]",
+                                  "[18446744073709551615]", "[1,1,1,1,1,1,1,1,1]"}) {
+    const std::string array = R"({"__numpy__": "", "dtype": "<f4", "shape": )" + shape + "}";
+    const HttpResult r =
+        post("/query", R"({"proprio": )" + array + R"(, "object_state": [0]})", authorised);
+    EXPECT_EQ(r.status, 400) << shape << ": " << r.body;
+    const HttpResult image = post(
+        "/query",
+        R"({"proprio": [0,0,0,0,0,0,1], "object_state": [0], "image": {"__numpy__": "", "dtype": "|u1", "shape": )" +
+            shape + "}}",
+        authorised);
+    EXPECT_LT(image.status, 500) << shape << ": " << image.body;
+    ASSERT_TRUE(server.alive()) << shape;
+  }
+  EXPECT_THROW(
+      numbers_of(json{{"__numpy__", ""}, {"dtype", "<f4"}, {"shape", {2305843009213693952LL}}}),
+      std::invalid_argument);
+  EXPECT_THROW(image_of_numpy(
+                   json{{"__numpy__", ""}, {"dtype", "|u1"}, {"shape", {1LL << 31, 1LL << 31, 3}}}),
+               std::invalid_argument);
+
+  // the station's guards: a cross-site text/plain reset, a foreign Host, no or a wrong token
+  const HttpResult cross_site = post("/reset", R"({"instruction": "x"})",
+                                     {{"Authorization", "Bearer t0ken"},
+                                      {"Content-Type", "text/plain"},
+                                      {"Origin", "http://evil.example"}});
+  EXPECT_EQ(cross_site.status, 403) << cross_site.body;
+  const HttpResult rebound = post("/reset", R"({"instruction": "x"})",
+                                  {{"Authorization", "Bearer t0ken"},
+                                   {"Content-Type", "application/json"},
+                                   {"Host", "evil.example"}});
+  EXPECT_EQ(rebound.status, 403) << rebound.body;
+  const HttpResult anonymous = http_request("127.0.0.1", server.port(), "/info");
+  EXPECT_EQ(anonymous.status, 401) << anonymous.body;
+  EXPECT_EQ(anonymous.headers.at("x-frame-options"), "DENY");
+  EXPECT_EQ(http_request("127.0.0.1", server.port(), "/info", "GET", "",
+                         {{"Authorization", "Bearer t0ken"}})
+                .status,
+            200);
+  const HttpResult bad_bytes = http_request("127.0.0.1", server.port(), "/%FF\xC3", "GET", "",
+                                            {{"Authorization", "Bearer t0ken"}});
+  EXPECT_EQ(bad_bytes.status, 404) << bad_bytes.body;
+  EXPECT_FALSE(json::parse(bad_bytes.body, nullptr, false).is_discarded()) << bad_bytes.body;
+  // off loopback it needs a token or an explicit --no-token
+  const auto [status, output] = run_command(std::string(STATION_BINARY) + " policy-serve " +
+                                            checkpoint() + " --host 0.0.0.0 --port 0");
+  EXPECT_EQ(status, 2) << output;
+  EXPECT_NE(output.find("is off loopback: give a token"), std::string::npos) << output;
+
+  // and the station drives with it through the token file
+  const fs::path recordings = *dir_ / "token-recordings";
+  StationProcess station(STATION_BINARY,
+                         {"--scene", "drawer", "--recordings", recordings.string(), "--stream-size",
+                          "160x120", "--remote-policy",
+                          "openvla:http://127.0.0.1:" + std::to_string(server.port()) +
+                              ",name=guarded,token-file=" + token.string()});
+  WsClient ws("127.0.0.1", station.port());
+  ws.send_json({{"type", "reset"}, {"task", "open_drawer"}, {"seed", 7}});
+  ws.send_json({{"type", "start"},
+                {"driver", "policy"},
+                {"policy", "guarded"},
+                {"conditioning", "language"}});
+  ASSERT_TRUE(wait(ws, "episode_started", seconds(20)));
+  const auto status_event = ws.wait_event_until(
+      "status",
+      [](const json& e) { return !e["episode"].is_null() && e["episode"]["step"].get<int>() >= 3; },
+      seconds(30));
+  EXPECT_TRUE(status_event) << "the guarded server's actions did not drive the arm";
+}
+
+TEST_F(RemotePolicyTest, PolicyServeOutOfDescriptorsWaitsRatherThanSpinsAndLimitsConnections) {
+  StationProcess server(
+      "/bin/sh", {"--max-connections", "100000", "--max-connections-per-address", "100000"},
+      {"-c", "ulimit -n 64 && exec \"$0\" \"$@\"", STATION_BINARY, "policy-serve", checkpoint()});
+  std::vector<int> held;
+  sockaddr_in address{};
+  address.sin_family = AF_INET;
+  address.sin_port = htons(server.port());
+  address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  for (int i = 0; i < 150; ++i) {
+    const int c = ::socket(AF_INET, SOCK_STREAM, 0);
+    if (c < 0 || ::connect(c, reinterpret_cast<sockaddr*>(&address), sizeof address) != 0) break;
+    held.push_back(c);
+  }
+  std::this_thread::sleep_for(seconds(1));
+  const double before = cpu_seconds(server.pid());
+  std::this_thread::sleep_for(seconds(3));
+  const double used = cpu_seconds(server.pid()) - before;
+  std::printf("policy-serve CPU with %zu connections past its descriptor limit: %.2f s in 3 s\n",
+              held.size(), used);
+  EXPECT_LT(used, 1.0) << "the accept loop spins at the descriptor limit";
+  for (const int c : held) ::close(c);
+
+  // and past its connection limit per address a client gets 503 at once
+  StationProcess limited(STATION_BINARY, {"--max-connections-per-address", "2"},
+                         {"policy-serve", checkpoint()});
+  std::vector<int> two;
+  address.sin_port = htons(limited.port());
+  for (int i = 0; i < 2; ++i) {
+    two.push_back(::socket(AF_INET, SOCK_STREAM, 0));
+    ASSERT_EQ(::connect(two.back(), reinterpret_cast<sockaddr*>(&address), sizeof address), 0);
+  }
+  std::this_thread::sleep_for(milliseconds(300));
+  const HttpResult busy = http_request("127.0.0.1", limited.port(), "/info");
+  EXPECT_EQ(busy.status, 503) << busy.body;
+  EXPECT_NE(busy.body.find("2 open connections from 127.0.0.1"), std::string::npos) << busy.body;
+  for (const int c : two) ::close(c);
 }
 
 TEST_F(RemotePolicyTest, EvalOfAPolicyServeServerGivesItsCheckpointsOutcomesAndAFailingServerFailsItsEpisodes) {

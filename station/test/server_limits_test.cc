@@ -1,12 +1,6 @@
 // The station's time-outs and its connection limit, against a real `station serve` on loopback
 // with raw TCP clients that misbehave as slowloris clients and dead peers do.
 
-#include <arpa/inet.h>
-#include <netinet/in.h>
-#include <poll.h>
-#include <sys/socket.h>
-#include <unistd.h>
-
 #include <gtest/gtest.h>
 
 #include <chrono>
@@ -19,6 +13,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "raw_client.h"
 #include "station_process.h"
 #include "ws_client.h"
 
@@ -27,52 +22,6 @@ namespace {
 
 using nlohmann::json;
 using Clock = std::chrono::steady_clock;
-
-// a raw TCP connection to the station on loopback; closed when it goes
-class RawClient {
- public:
-  explicit RawClient(std::uint16_t port) : fd_(::socket(AF_INET, SOCK_STREAM, 0)) {
-    sockaddr_in address{};
-    address.sin_family = AF_INET;
-    address.sin_port = htons(port);
-    address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-    if (fd_ < 0 || ::connect(fd_, reinterpret_cast<sockaddr*>(&address), sizeof address) != 0) {
-      throw std::runtime_error("cannot connect to port " + std::to_string(port));
-    }
-  }
-  ~RawClient() {
-    if (fd_ >= 0) ::close(fd_);
-  }
-  RawClient(const RawClient&) = delete;
-  RawClient& operator=(const RawClient&) = delete;
-  RawClient(RawClient&& other) noexcept : fd_(std::exchange(other.fd_, -1)) {}
-
-  void send(const std::string& bytes) const {
-    ASSERT_EQ(::send(fd_, bytes.data(), bytes.size(), MSG_NOSIGNAL), static_cast<ssize_t>(bytes.size()));
-  }
-  // what the station sent until it closed the connection, or nullopt when it was still open at
-  // `limit`; `closed_after` receives the seconds it took
-  std::optional<std::string> read_until_closed(double limit_s, double* closed_after = nullptr) const {
-    const auto start = Clock::now();
-    std::string received;
-    char buffer[4096];
-    while (true) {
-      const double elapsed = std::chrono::duration<double>(Clock::now() - start).count();
-      if (elapsed > limit_s) return std::nullopt;
-      pollfd p{fd_, POLLIN, 0};
-      if (::poll(&p, 1, 50) <= 0) continue;
-      const ssize_t n = ::recv(fd_, buffer, sizeof buffer, 0);
-      if (n <= 0) {
-        if (closed_after) *closed_after = std::chrono::duration<double>(Clock::now() - start).count();
-        return received;
-      }
-      received.append(buffer, static_cast<std::size_t>(n));
-    }
-  }
-
- private:
-  int fd_;
-};
 
 std::string request_for(std::uint16_t port, const std::string& target) {
   return "GET " + target + " HTTP/1.1\r\nHost: 127.0.0.1:" + std::to_string(port) + "\r\n\r\n";
@@ -96,10 +45,11 @@ int frames_in(WsClient& viewer, double seconds) {
 
 TEST(ServerLimitsTest, HalfOpenSilentAndIdleConnectionsAreClosedAtTheirTimeouts) {
   const auto recordings = fresh_dir("server-timeouts");
-  StationProcess station(STATION_BINARY,
-                         {"--scene", "drawer", "--recordings", recordings.string(), "--stream-size",
-                          "160x120", "--header-timeout", "1", "--body-timeout", "1.5",
-                          "--idle-timeout", "3", "--max-connections", "1000"});
+  StationProcess station(
+      STATION_BINARY,
+      {"--scene", "drawer", "--recordings", recordings.string(), "--stream-size", "160x120",
+       "--header-timeout", "1", "--body-timeout", "1.5", "--idle-timeout", "3", "--max-connections",
+       "1000", "--max-connections-per-address", "1000"});
   const std::uint16_t port = station.port();
 
   // slowloris: many connections with half a request line each, all closed at the header time-out
