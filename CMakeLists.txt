@@ -42,6 +42,31 @@ find_package(GTest REQUIRED)
 find_package(benchmark REQUIRED)
 include(GoogleTest)
 
+# One gtest binary per test source, named after the file; a *_slow_test.cc carries the `slow`
+# label beside LABEL. LIBRARIES link (with gtest_main), INCLUDES and SYSTEM_INCLUDES are private
+# include folders, DEFINITIONS compile definitions, DEPENDS targets built first (the binaries a
+# test runs).
+function(tra_gtests)
+  cmake_parse_arguments(T "" "LABEL" "SOURCES;LIBRARIES;INCLUDES;SYSTEM_INCLUDES;DEFINITIONS;DEPENDS" ${ARGN})
+  foreach(test_source ${T_SOURCES})
+    get_filename_component(test_name ${test_source} NAME_WE)
+    add_executable(${test_name} ${test_source})
+    target_compile_options(${test_name} PRIVATE ${TRA_WARNINGS})
+    target_include_directories(${test_name} PRIVATE ${T_INCLUDES})
+    target_include_directories(${test_name} SYSTEM PRIVATE ${T_SYSTEM_INCLUDES})
+    target_compile_definitions(${test_name} PRIVATE ${T_DEFINITIONS})
+    target_link_libraries(${test_name} PRIVATE ${T_LIBRARIES} GTest::gtest_main)
+    if(T_DEPENDS)
+      add_dependencies(${test_name} ${T_DEPENDS})
+    endif()
+    set(test_labels ${T_LABEL})
+    if(test_name MATCHES "_slow_test$")
+      list(APPEND test_labels slow)
+    endif()
+    gtest_discover_tests(${test_name} PROPERTIES LABELS "${test_labels}" DISCOVERY_TIMEOUT 60)
+  endforeach()
+endfunction()
+
 add_subdirectory(sim)
 add_subdirectory(policy)
 add_subdirectory(station)

@@ -7,7 +7,7 @@ CTEST_ARGS ?=
 # the other thread (84 against 1,963 training samples/s measured by `station bench --policy`)
 export OMP_WAIT_POLICY ?= passive
 
-.PHONY: deps configure build run test check bench fuzz clean default-policy
+.PHONY: deps configure build station run test check bench fuzz clean default-policy
 
 deps:
 	@bash .ci/install-deps
@@ -15,12 +15,17 @@ deps:
 configure: deps
 	@cmake -S . -B $(BUILD_DIR) -DCMAKE_BUILD_TYPE=Release >/dev/null
 
+# everything: the station, its tests and benchmarks
 build: configure
 	@cmake --build $(BUILD_DIR) -j $(JOBS)
 
+# what `make run` runs and nothing more: the station binary and the web UI it serves
+station: configure
+	@cmake --build $(BUILD_DIR) -j $(JOBS) --target station web
+
 # the main job: the live station on the default scene with its TRA policy; open the URL it prints
 PORT ?= 8080
-run: build
+run: station
 	@$(BUILD_DIR)/station/station serve --scene drawer --port $(PORT) --recordings recordings \
 	  --policy policy/checkpoints/tra-drawer.pt
 
@@ -55,8 +60,7 @@ FUZZ_SECONDS ?= 600
 fuzz: deps
 	@BUILD=$(CURDIR)/build-fuzz fuzz/run.sh $(FUZZ_SECONDS)
 
-bench: build
-	@$(BUILD_DIR)/tests/bench/sim_bench --benchmark_format=json --benchmark_out=$(BUILD_DIR)/sim_bench.json
+bench: station
 	@$(BUILD_DIR)/station/station bench
 	@$(BUILD_DIR)/station/station bench-stream
 	@$(BUILD_DIR)/station/station bench --eval

@@ -25,8 +25,8 @@ foreach(target http_request_fuzz ws_command_fuzz policy_serve_request_fuzz remot
   target_link_options(${target} PRIVATE ${FUZZ_FLAGS})
   target_link_libraries(${target} PRIVATE nlohmann_json::nlohmann_json)
 endforeach()
-target_sources(http_request_fuzz PRIVATE ${STATION}/http_target.cc ${STATION}/request_guard.cc ${STATION}/utf8.cc)
-target_sources(ws_command_fuzz PRIVATE ${STATION}/ws_command.cc ${STATION}/request_guard.cc ${STATION}/utf8.cc)
-target_sources(policy_serve_request_fuzz PRIVATE ${STATION}/http_target.cc ${STATION}/request_guard.cc
-               ${STATION}/connection_limits.cc ${STATION}/remote_protocol.cc ${STATION}/utf8.cc)
-target_sources(remote_answer_fuzz PRIVATE ${STATION}/remote_protocol.cc ${STATION}/utf8.cc)
+target_sources(http_request_fuzz PRIVATE ${STATION}/net/http_target.cc ${STATION}/net/request_guard.cc ${STATION}/base/utf8.cc)
+target_sources(ws_command_fuzz PRIVATE ${STATION}/live/ws_command.cc ${STATION}/net/request_guard.cc ${STATION}/base/utf8.cc)
+target_sources(policy_serve_request_fuzz PRIVATE ${STATION}/net/http_target.cc ${STATION}/net/request_guard.cc
+               ${STATION}/net/connection_limits.cc ${STATION}/policies/remote_protocol.cc ${STATION}/base/utf8.cc)
+target_sources(remote_answer_fuzz PRIVATE ${STATION}/policies/remote_protocol.cc ${STATION}/base/utf8.cc)

@@ -12,7 +12,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "utf8.h"
+#include "base/utf8.h"
 
 namespace tra::fuzz {
 

@@ -16,7 +16,7 @@
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
 
-#include "http_target.h"
+#include "net/http_target.h"
 
 namespace tra::fuzz {
 

@@ -20,11 +20,11 @@
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
 
+#include "base/utf8.h"
 #include "fuzz_checks.h"
 #include "http_read.h"
-#include "http_target.h"
-#include "request_guard.h"
-#include "utf8.h"
+#include "net/http_target.h"
+#include "net/request_guard.h"
 
 namespace http = boost::beast::http;
 using namespace tra::station;

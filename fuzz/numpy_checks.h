@@ -10,7 +10,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "remote_protocol.h"
+#include "policies/remote_protocol.h"
 
 namespace tra::fuzz {
 

@@ -24,14 +24,14 @@
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
 
-#include "connection_limits.h"
+#include "base/utf8.h"
 #include "fuzz_checks.h"
 #include "http_read.h"
-#include "http_target.h"
+#include "net/connection_limits.h"
+#include "net/http_target.h"
+#include "net/request_guard.h"
 #include "numpy_checks.h"
-#include "remote_protocol.h"
-#include "request_guard.h"
-#include "utf8.h"
+#include "policies/remote_protocol.h"
 
 namespace http = boost::beast::http;
 using namespace tra::station;

@@ -1,4 +1,4 @@
-// The body a remote policy server answers the station with (API.md, "Remote policies"), any
+// The body a remote policy server answers the station with (docs/api.md, "Remote policies"), any
 // bytes: parsed as remote_policy.cc parses it, then read as an action (action_of_answer) as an
 // OpenVLA /act answer (A or {"action": A}) and as an Octo /query answer ({"action": A}, the
 // parsed value nested), and as numbers (numbers_of) and an image (image_of_numpy) itself and in
@@ -19,10 +19,10 @@
 #include <string>
 #include <string_view>
 
+#include "base/utf8.h"
 #include "fuzz_checks.h"
 #include "numpy_checks.h"
-#include "remote_protocol.h"
-#include "utf8.h"
+#include "policies/remote_protocol.h"
 
 using namespace tra::station;
 using nlohmann::json;

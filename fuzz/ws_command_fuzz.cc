@@ -16,11 +16,11 @@
 #include <string>
 #include <string_view>
 
+#include "base/utf8.h"
 #include "fuzz_checks.h"
-#include "request_guard.h"
-#include "sim/error.h"
-#include "utf8.h"
-#include "ws_command.h"
+#include "live/ws_command.h"
+#include "net/request_guard.h"
+#include "sim/base/error.h"
 
 using namespace tra::station;
 using tra::fuzz::check_error_event;

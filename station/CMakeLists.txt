@@ -1,9 +1,8 @@
-# station: the `station` executable and its library (CLI commands, HTTP/WebSocket server,
-# sessions, recorder and episode index, replay).
-file(GLOB TRA_STATION_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc
-                                                 ${CMAKE_CURRENT_SOURCE_DIR}/eval/*.cc
-                                                 ${CMAKE_CURRENT_SOURCE_DIR}/dds/*.cc)
-list(REMOVE_ITEM TRA_STATION_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/main.cc)
+# station: the `station` executable and its library, in rooms by role (README.md beside this
+# file): every sub-folder's sources make one library; cli/main.cc is the executable.
+file(GLOB TRA_STATION_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*/*.cc)
+list(FILTER TRA_STATION_SOURCES EXCLUDE REGEX "/test/")
+list(REMOVE_ITEM TRA_STATION_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/cli/main.cc)
 # the ROS 2 message types of the DDS bridge, compiled by idlc into C (ros2_messages.h, ...)
 idlc_generate(TARGET tra_dds_idl
               FILES ${CMAKE_CURRENT_SOURCE_DIR}/dds/idl/ros2_messages.idl
@@ -27,31 +26,18 @@ target_link_libraries(tra_station
   PUBLIC tra_sim tra_policy nlohmann_json::nlohmann_json Threads::Threads tra_dds_types
   PRIVATE SQLite::SQLite3 OpenSSL::SSL OpenSSL::Crypto ${OpenCV_LIBS})
 
-add_executable(station main.cc)
+add_executable(station cli/main.cc)
 target_compile_options(station PRIVATE ${TRA_WARNINGS})
 target_link_libraries(station PRIVATE tra_station)
 
-# one gtest binary per station/test/*_test.cc; *_slow_test.cc carry the `slow` label
 file(GLOB TRA_STATION_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test/*_test.cc)
-foreach(test_source ${TRA_STATION_TESTS})
-  get_filename_component(test_name ${test_source} NAME_WE)
-  add_executable(${test_name} ${test_source})
-  target_compile_options(${test_name} PRIVATE ${TRA_WARNINGS})
-  target_include_directories(${test_name} SYSTEM PRIVATE ${Boost_INCLUDE_DIRS} ${OpenCV_INCLUDE_DIRS})
-  target_compile_definitions(${test_name} PRIVATE STATION_BINARY="$<TARGET_FILE:station>"
-                                                  TRA_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/test/data"
-                                                  TRA_SLURM_DIR="${CMAKE_CURRENT_SOURCE_DIR}/slurm"
-                                                  BOOST_BEAST_USE_STD_STRING_VIEW)
-  target_link_libraries(${test_name} PRIVATE tra_station GTest::gtest_main SQLite::SQLite3
-                                             OpenSSL::SSL OpenSSL::Crypto ${OpenCV_LIBS})
-  add_dependencies(${test_name} station)
-  if(test_name MATCHES "_slow_test$")
-    set(test_labels "slow;station")
-  else()
-    set(test_labels "station")
-  endif()
-  gtest_discover_tests(${test_name} PROPERTIES LABELS "${test_labels}" DISCOVERY_TIMEOUT 60)
-endforeach()
+tra_gtests(SOURCES ${TRA_STATION_TESTS} LABEL station DEPENDS station
+           LIBRARIES tra_station SQLite::SQLite3 OpenSSL::SSL OpenSSL::Crypto ${OpenCV_LIBS}
+           SYSTEM_INCLUDES ${Boost_INCLUDE_DIRS} ${OpenCV_INCLUDE_DIRS}
+           DEFINITIONS STATION_BINARY="$<TARGET_FILE:station>"
+                       TRA_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/test/data"
+                       TRA_SLURM_DIR="${CMAKE_CURRENT_SOURCE_DIR}/slurm"
+                       BOOST_BEAST_USE_STD_STRING_VIEW)
 
 # the command line, run as a user runs it: good commands do their job, bad ones say what is wrong
 function(station_cli_test name expected)
@@ -81,6 +67,17 @@ station_cli_test(demos_compositional_in_tasks "--tasks: task 'everything_in_bowl
   "${STATION} demos --scene semantic_generalization --tasks put_corn_in_bowl,everything_in_bowl --out ${CLI_OUT}/x 2>&1; echo exit=$?")
 station_cli_test(demos_unknown_task_in_tasks "--tasks: scene 'drawer': unknown task 'fly'.*exit=2"
   "${STATION} demos --scene drawer --tasks open_drawer,fly --out ${CLI_OUT}/x 2>&1; echo exit=$?")
+station_cli_test(demos_task_takes_one "--task: one task id, got 'open_drawer,close_drawer' \\(--tasks takes a list\\).*exit=2"
+  "${STATION} demos --scene drawer --task open_drawer,close_drawer --out ${CLI_OUT}/x 2>&1; echo exit=$?")
+# `train --tasks` reads its list as `demos --tasks` does (base/task_list.h)
+station_cli_test(train_task_listed_twice "--tasks: task 'open_drawer' is listed twice.*exit=2"
+  "${STATION} train --data ${CLI_OUT}/none --out ${CLI_OUT}/x.pt --tasks open_drawer,open_drawer 2>&1; echo exit=$?")
+station_cli_test(train_training_needs_a_scene "--tasks training: the training set is a scene's; give --scene.*exit=2"
+  "${STATION} train --data ${CLI_OUT}/none --out ${CLI_OUT}/x.pt --tasks training 2>&1; echo exit=$?")
+station_cli_test(train_unknown_task_of_scene "--tasks: scene 'drawer': unknown task 'fly'.*exit=2"
+  "${STATION} train --data ${CLI_OUT}/none --out ${CLI_OUT}/x.pt --scene drawer --tasks open_drawer,fly 2>&1; echo exit=$?")
+station_cli_test(train_compositional_task "--tasks: task 'everything_in_bowl' is compositional.*exit=2"
+  "${STATION} train --data ${CLI_OUT}/none --out ${CLI_OUT}/x.pt --scene semantic_generalization --tasks everything_in_bowl 2>&1; echo exit=$?")
 station_cli_test(demos_task_and_tasks "--task and --tasks: give one of them.*exit=2"
   "${STATION} demos --scene drawer --task open_drawer --tasks training --out ${CLI_OUT}/x 2>&1; echo exit=$?")
 station_cli_test(demos_zero_workers "--workers: 0 is outside \\[1, 256\\].*exit=2"

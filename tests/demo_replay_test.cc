@@ -3,13 +3,14 @@
 
 #include <unistd.h>
 
-#include <cstdlib>
 #include <filesystem>
+#include <string>
 
 #include <gtest/gtest.h>
 
-#include "sim/episode_file.h"
-#include "sim/task.h"
+#include "base/station_process.h"
+#include "sim/episodes/episode_file.h"
+#include "sim/tasks/task.h"
 
 namespace tra {
 namespace {
@@ -17,10 +18,10 @@ namespace {
 TEST(DemoReplay, EpisodesWrittenByTheStationReplayExactly) {
   const auto dir = std::filesystem::temp_directory_path() / ("tra_demos_" + std::to_string(::getpid()));
   std::filesystem::remove_all(dir);
-  const std::string command = std::string(STATION_BINARY) +
-                              " demos --scene semantic_generalization --task put_corn_in_bowl"
-                              " --episodes 2 --seed-start 7 --out " + dir.string() + " > /dev/null";
-  ASSERT_EQ(std::system(command.c_str()), 0) << command;
+  const auto [status, output] = station::run_command(
+      std::string(STATION_BINARY) + " demos --scene semantic_generalization --task put_corn_in_bowl"
+      " --episodes 2 --seed-start 7 --out " + dir.string());
+  ASSERT_EQ(status, 0) << output;
 
   const sim::Scene scene = sim::load_scene("semantic_generalization");
   const sim::Task task = sim::find_task(scene, "put_corn_in_bowl");

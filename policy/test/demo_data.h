@@ -8,12 +8,12 @@
 #include <string>
 #include <vector>
 
-#include "sim/episode.h"
-#include "sim/episode_file.h"
-#include "sim/expert.h"
-#include "sim/object_state.h"
-#include "sim/renderer.h"
-#include "sim/task.h"
+#include "sim/episodes/episode.h"
+#include "sim/episodes/episode_file.h"
+#include "sim/episodes/object_state.h"
+#include "sim/render/renderer.h"
+#include "sim/tasks/expert.h"
+#include "sim/tasks/task.h"
 
 namespace tra::policy::test {
 

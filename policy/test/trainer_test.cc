@@ -14,7 +14,7 @@
 #include "models/model.h"
 #include "policy/observation.h"
 #include "policy/policy.h"
-#include "sim/renderer.h"
+#include "sim/render/renderer.h"
 #include "trainer/checkpoint_file.h"
 
 namespace tra::policy {

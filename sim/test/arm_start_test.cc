@@ -6,10 +6,10 @@
 
 #include <map>
 
-#include "sim/episode.h"
-#include "sim/error.h"
-#include "sim/expert.h"
-#include "sim/staged_start.h"
+#include "sim/base/error.h"
+#include "sim/episodes/episode.h"
+#include "sim/tasks/expert.h"
+#include "sim/tasks/staged_start.h"
 
 namespace tra::sim {
 namespace {

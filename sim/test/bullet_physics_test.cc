@@ -3,7 +3,7 @@
 // (the shapes, frames, masses and contacts carried over correctly); the cloth composites as soft
 // bodies; replays bit-exact within the engine.
 
-#include "sim/bullet_physics.h"
+#include "sim/physics/bullet_physics.h"
 
 #include <gtest/gtest.h>
 
@@ -17,13 +17,14 @@
 #include <string>
 #include <vector>
 
-#include "bullet_cloth.h"
+#include "physics/bullet_cloth.h"
 
-#include "sim/error.h"
-#include "sim/expert.h"
-#include "sim/task.h"
-#include "sim/scene.h"
-#include "sim/world.h"
+#include "sim/base/error.h"
+#include "sim/episodes/episode.h"
+#include "sim/physics/world.h"
+#include "sim/scene/scene.h"
+#include "sim/tasks/expert.h"
+#include "sim/tasks/task.h"
 
 namespace tra::sim {
 namespace {

@@ -1,4 +1,4 @@
-#include "sim/episode_file.h"
+#include "sim/episodes/episode_file.h"
 
 #include <hdf5.h>
 #include <unistd.h>
@@ -13,7 +13,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
-#include "sim/error.h"
+#include "sim/base/error.h"
 
 namespace tra::sim {
 namespace {

@@ -1,10 +1,10 @@
-#include "sim/episode.h"
+#include "sim/episodes/episode.h"
 
 #include <gtest/gtest.h>
 
-#include "sim/error.h"
-#include "sim/expert.h"
-#include "sim/staged_start.h"
+#include "sim/base/error.h"
+#include "sim/tasks/expert.h"
+#include "sim/tasks/staged_start.h"
 
 #include "staged_by_expert.h"
 

@@ -13,8 +13,9 @@
 
 #include <gtest/gtest.h>
 
-#include "sim/expert.h"
-#include "sim/task.h"
+#include "sim/episodes/episode.h"
+#include "sim/tasks/expert.h"
+#include "sim/tasks/task.h"
 
 #include "task_case.h"
 

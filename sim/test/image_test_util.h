@@ -5,7 +5,7 @@
 #include <cstddef>
 #include <cstdint>
 
-#include "sim/image.h"
+#include "sim/render/image.h"
 
 namespace tra::sim::test {
 

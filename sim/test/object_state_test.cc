@@ -1,8 +1,8 @@
-#include "sim/object_state.h"
+#include "sim/episodes/object_state.h"
 
 #include <gtest/gtest.h>
 
-#include "sim/task.h"
+#include "sim/tasks/task.h"
 
 namespace tra::sim {
 namespace {

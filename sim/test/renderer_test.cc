@@ -1,4 +1,4 @@
-#include "sim/renderer.h"
+#include "sim/render/renderer.h"
 
 #include <gtest/gtest.h>
 
@@ -19,8 +19,8 @@
 #include <thread>
 #include <vector>
 
-#include "sim/error.h"
-#include "sim/image.h"
+#include "sim/base/error.h"
+#include "sim/render/image.h"
 
 namespace tra::sim {
 namespace {

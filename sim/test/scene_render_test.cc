@@ -21,10 +21,10 @@
 #include <string>
 #include <vector>
 
-#include "sim/image.h"
-#include "sim/renderer.h"
-#include "sim/scene.h"
-#include "sim/world.h"
+#include "sim/physics/world.h"
+#include "sim/render/image.h"
+#include "sim/render/renderer.h"
+#include "sim/scene/scene.h"
 
 namespace tra::sim {
 namespace {

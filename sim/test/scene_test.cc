@@ -1,4 +1,4 @@
-#include "sim/scene.h"
+#include "sim/scene/scene.h"
 
 #include <cmath>
 #include <fstream>
@@ -6,10 +6,10 @@
 
 #include <gtest/gtest.h>
 
-#include "sim/error.h"
-#include "sim/expert.h"
-#include "sim/task.h"
-#include "sim/world.h"
+#include "sim/base/error.h"
+#include "sim/physics/world.h"
+#include "sim/tasks/expert.h"
+#include "sim/tasks/task.h"
 
 namespace tra::sim {
 namespace {

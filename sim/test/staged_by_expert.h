@@ -3,8 +3,8 @@
 // The start the scripted expert stages for an episode of `task` from `seed`
 // (EpisodeOptions::staged_by_expert), then one step of the task's own expert.
 
-#include "sim/episode.h"
-#include "sim/expert.h"
+#include "sim/episodes/episode.h"
+#include "sim/tasks/expert.h"
 
 namespace tra::sim::test {
 

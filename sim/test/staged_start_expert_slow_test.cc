@@ -8,8 +8,8 @@
 
 #include <cstdio>
 
-#include "sim/expert.h"
-#include "sim/staged_start.h"
+#include "sim/tasks/expert.h"
+#include "sim/tasks/staged_start.h"
 
 #include "task_case.h"
 

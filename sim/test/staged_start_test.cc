@@ -1,7 +1,7 @@
 // Staged starts (sim/staged_start.h): other objects already where the scene's other single-step
 // tasks leave them, the episode's own task still to do; off, every start is what it was.
 
-#include "sim/staged_start.h"
+#include "sim/tasks/staged_start.h"
 
 #include <gtest/gtest.h>
 #include <unistd.h>
@@ -11,9 +11,9 @@
 #include <map>
 #include <set>
 
-#include "sim/episode.h"
-#include "sim/error.h"
-#include "sim/task.h"
+#include "sim/base/error.h"
+#include "sim/episodes/episode.h"
+#include "sim/tasks/task.h"
 
 #include "staged_by_expert.h"
 

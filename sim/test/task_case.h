@@ -9,7 +9,7 @@
 
 #include <gtest/gtest.h>
 
-#include "sim/scene.h"
+#include "sim/scene/scene.h"
 
 namespace tra::sim::test {
 

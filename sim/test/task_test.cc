@@ -1,13 +1,13 @@
-#include "sim/task.h"
+#include "sim/tasks/task.h"
 
 #include <cmath>
 #include <fstream>
 
 #include <gtest/gtest.h>
 
-#include "sim/error.h"
-#include "sim/expert.h"
-#include "sim/world.h"
+#include "sim/base/error.h"
+#include "sim/physics/world.h"
+#include "sim/tasks/expert.h"
 
 namespace tra::sim {
 namespace {

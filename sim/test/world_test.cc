@@ -1,10 +1,10 @@
-#include "sim/world.h"
+#include "sim/physics/world.h"
 
 #include <cmath>
 
 #include <gtest/gtest.h>
 
-#include "sim/error.h"
+#include "sim/base/error.h"
 
 namespace tra::sim {
 namespace {

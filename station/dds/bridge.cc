@@ -12,7 +12,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "sim/world.h"
+#include "sim/physics/world.h"
 
 #include "dds/messages.h"
 

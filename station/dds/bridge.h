@@ -6,8 +6,8 @@
 #include <string>
 
 #include "dds/entities.h"
-#include "live_view.h"
-#include "sim/renderer.h"
+#include "live/live_view.h"
+#include "sim/render/renderer.h"
 
 namespace tra::station::dds {
 
@@ -29,7 +29,7 @@ struct BridgeOptions {
   std::chrono::milliseconds command_hold{1000};
 };
 
-/// How the bridge reaches the station: `command` hands a WebSocket command (API.md's client
+/// How the bridge reaches the station: `command` hands a WebSocket command (docs/api.md's client
 /// messages, as JSON text) to the server as the bridge's own viewer, so that the control lock and
 /// every check of a browser's commands apply to DDS peers too.
 struct BridgeLinks {

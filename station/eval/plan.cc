@@ -7,9 +7,9 @@
 #include <stdexcept>
 
 #include "policy/config.h"
-#include "sim/error.h"
-#include "sim/image.h"
-#include "sim/scene.h"
+#include "sim/base/error.h"
+#include "sim/render/image.h"
+#include "sim/scene/scene.h"
 
 namespace tra::station::eval {
 

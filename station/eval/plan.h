@@ -10,9 +10,9 @@
 #include <nlohmann/json.hpp>
 
 #include "eval/suite.h"
+#include "policies/remote_policy.h"
 #include "policy/checkpoint.h"
-#include "remote_policy.h"
-#include "sim/world.h"
+#include "sim/physics/world.h"
 
 namespace tra::station::eval {
 

@@ -7,18 +7,19 @@
 #include <optional>
 #include <stdexcept>
 
-#include "driving_policy.h"
-#include "expert_recording.h"
-#include "remote_policy.h"
-#include "review_video.h"
+#include "policies/driving_policy.h"
+#include "policies/remote_policy.h"
 #include "policy/policy.h"
-#include "sim/episode_file.h"
-#include "sim/error.h"
-#include "sim/expert.h"
-#include "sim/image.h"
-#include "sim/scene.h"
-#include "sim/task.h"
-#include "sim/world.h"
+#include "sim/base/error.h"
+#include "sim/episodes/episode.h"
+#include "sim/episodes/episode_file.h"
+#include "sim/physics/world.h"
+#include "sim/render/image.h"
+#include "sim/scene/scene.h"
+#include "sim/tasks/expert.h"
+#include "sim/tasks/task.h"
+#include "store/expert_recording.h"
+#include "store/review_video.h"
 
 namespace tra::station::eval {
 

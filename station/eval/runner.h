@@ -10,7 +10,7 @@
 
 #include "eval/plan.h"
 #include "eval/table.h"
-#include "sim/renderer.h"
+#include "sim/render/renderer.h"
 
 namespace tra::station::eval {
 

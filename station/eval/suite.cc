@@ -2,9 +2,9 @@
 
 #include <algorithm>
 
-#include "sim/error.h"
-#include "sim/scene.h"
-#include "sim/task.h"
+#include "sim/base/error.h"
+#include "sim/scene/scene.h"
+#include "sim/tasks/task.h"
 
 namespace tra::station::eval {
 

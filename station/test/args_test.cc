@@ -6,8 +6,8 @@
 #include <string>
 #include <vector>
 
-#include "args.h"
-#include "station_process.h"
+#include "base/args.h"
+#include "base/station_process.h"
 
 namespace tra::station {
 namespace {

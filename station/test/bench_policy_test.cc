@@ -1,7 +1,7 @@
 // `station bench --policy` in a tiny configuration: both sides train the same network, and a
 // reference that does not is reported as a mismatch.
 
-#include "bench_policy.h"
+#include "bench/bench_policy.h"
 
 #include <gtest/gtest.h>
 #include <unistd.h>

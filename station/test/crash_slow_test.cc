@@ -12,9 +12,9 @@
 #include <string>
 #include <thread>
 
-#include "index.h"
-#include "sim/episode_file.h"
-#include "station_process.h"
+#include "base/station_process.h"
+#include "sim/episodes/episode_file.h"
+#include "store/index.h"
 
 namespace tra::station {
 namespace {

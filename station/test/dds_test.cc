@@ -28,8 +28,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "station_process.h"
-#include "ws_client.h"
+#include "base/station_process.h"
+#include "net/ws_client.h"
 
 extern char** environ;
 

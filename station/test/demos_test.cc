@@ -1,4 +1,4 @@
-#include "demos.h"
+#include "cli/demos.h"
 
 #include <gtest/gtest.h>
 #include <unistd.h>
@@ -9,10 +9,10 @@
 #include <set>
 #include <utility>
 
-#include "expert_recording.h"
-#include "sim/expert.h"
-#include "sim/staged_start.h"
-#include "sim/task.h"
+#include "sim/tasks/expert.h"
+#include "sim/tasks/staged_start.h"
+#include "sim/tasks/task.h"
+#include "store/expert_recording.h"
 
 namespace tra::station {
 namespace {

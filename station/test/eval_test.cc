@@ -12,16 +12,16 @@
 
 #include <nlohmann/json.hpp>
 
+#include "base/station_process.h"
 #include "eval/runner.h"
-#include "index.h"
+#include "net/ws_client.h"
 #include "policy/checkpoint.h"
 #include "policy/dataset.h"
-#include "sim/episode_file.h"
-#include "sim/image.h"
-#include "station_process.h"
+#include "sim/episodes/episode_file.h"
+#include "sim/render/image.h"
+#include "store/index.h"
 #include "test/decoded_video.h"
 #include "test/eval_rows.h"
-#include "ws_client.h"
 
 namespace tra::station {
 namespace {

@@ -1,14 +1,14 @@
-#include "goal_gallery.h"
+#include "live/goal_gallery.h"
 
 #include <cstdlib>
 #include <fstream>
 
 #include <gtest/gtest.h>
 
-#include "sim/error.h"
-#include "sim/image.h"
-#include "sim/scene.h"
-#include "station_process.h"
+#include "base/station_process.h"
+#include "sim/base/error.h"
+#include "sim/render/image.h"
+#include "sim/scene/scene.h"
 
 namespace tra::station {
 namespace {

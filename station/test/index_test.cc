@@ -1,4 +1,4 @@
-#include "index.h"
+#include "store/index.h"
 
 #include <unistd.h>
 
@@ -10,7 +10,7 @@
 #include <gtest/gtest.h>
 #include <sqlite3.h>
 
-#include "sim/error.h"
+#include "sim/base/error.h"
 
 namespace tra::station {
 namespace {

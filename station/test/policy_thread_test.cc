@@ -1,7 +1,7 @@
 // The policy thread of `station serve`: calls run one at a time, in order, on one thread that
 // is not the caller's; results and exceptions come back through futures.
 
-#include "policy_thread.h"
+#include "live/policy_thread.h"
 
 #include <gtest/gtest.h>
 

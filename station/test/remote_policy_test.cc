@@ -26,15 +26,16 @@
 #include <boost/beast.hpp>
 #include <nlohmann/json.hpp>
 
+#include "base/station_process.h"
 #include "eval/runner.h"
 #include "eval_rows.h"
+#include "net/ws_client.h"
+#include "policies/remote_policy.h"
 #include "policy/policy.h"
-#include "remote_policy.h"
-#include "sim/episode_file.h"
-#include "sim/expert.h"
-#include "sim/object_state.h"
-#include "station_process.h"
-#include "ws_client.h"
+#include "sim/episodes/episode.h"
+#include "sim/episodes/episode_file.h"
+#include "sim/episodes/object_state.h"
+#include "sim/tasks/expert.h"
 
 namespace tra::station {
 namespace {

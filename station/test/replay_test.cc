@@ -1,9 +1,10 @@
-#include "replay.h"
+#include "store/replay.h"
 
 #include <gtest/gtest.h>
 
-#include "sim/error.h"
-#include "sim/expert.h"
+#include "sim/base/error.h"
+#include "sim/episodes/episode.h"
+#include "sim/tasks/expert.h"
 
 namespace tra::station {
 namespace {

@@ -6,12 +6,12 @@
 #include <fstream>
 #include <sstream>
 
-#include "index.h"
-#include "rescore.h"
-#include "sim/error.h"
-#include "sim/expert.h"
-#include "sim/task.h"
-#include "station_process.h"
+#include "base/station_process.h"
+#include "sim/base/error.h"
+#include "sim/tasks/expert.h"
+#include "sim/tasks/task.h"
+#include "store/index.h"
+#include "store/rescore.h"
 
 namespace tra::station {
 namespace {

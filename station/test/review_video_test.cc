@@ -9,13 +9,13 @@
 #include <stdexcept>
 #include <string>
 
-#include "expert_recording.h"
-#include "review_video.h"
-#include "sim/renderer.h"
-#include "sim/scene.h"
-#include "sim/task.h"
-#include "sim/world.h"
-#include "station_process.h"
+#include "base/station_process.h"
+#include "sim/physics/world.h"
+#include "sim/render/renderer.h"
+#include "sim/scene/scene.h"
+#include "sim/tasks/task.h"
+#include "store/expert_recording.h"
+#include "store/review_video.h"
 #include "test/decoded_video.h"
 
 namespace tra::station {

@@ -23,12 +23,12 @@
 
 #include <nlohmann/json.hpp>
 
+#include "base/station_process.h"
+#include "net/ws_client.h"
 #include "policy/policy.h"
-#include "sim/episode_file.h"
-#include "sim/scene.h"
-#include "sim/world.h"
-#include "station_process.h"
-#include "ws_client.h"
+#include "sim/episodes/episode_file.h"
+#include "sim/physics/world.h"
+#include "sim/scene/scene.h"
 
 namespace tra::station {
 namespace {

@@ -11,9 +11,9 @@
 
 #include <nlohmann/json.hpp>
 
-#include "request_guard.h"
-#include "station_process.h"
-#include "ws_client.h"
+#include "base/station_process.h"
+#include "net/request_guard.h"
+#include "net/ws_client.h"
 
 namespace tra::station {
 namespace {

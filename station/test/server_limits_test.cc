@@ -13,9 +13,9 @@
 
 #include <nlohmann/json.hpp>
 
+#include "base/station_process.h"
+#include "net/ws_client.h"
 #include "raw_client.h"
-#include "station_process.h"
-#include "ws_client.h"
 
 namespace tra::station {
 namespace {

@@ -17,14 +17,14 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "clock.h"
-#include "sim/renderer.h"
-#include "sim/scene.h"
-#include "sim/task.h"
-#include "sim/world.h"
-#include "station_process.h"
+#include "base/clock.h"
+#include "base/station_process.h"
+#include "net/ws_client.h"
+#include "sim/physics/world.h"
+#include "sim/render/renderer.h"
+#include "sim/scene/scene.h"
+#include "sim/tasks/task.h"
 #include "test/decoded_video.h"
-#include "ws_client.h"
 
 namespace tra::station {
 namespace {

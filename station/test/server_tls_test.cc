@@ -15,8 +15,8 @@
 #include <boost/beast/websocket/ssl.hpp>
 #include <nlohmann/json.hpp>
 
-#include "station_process.h"
-#include "ws_client.h"
+#include "base/station_process.h"
+#include "net/ws_client.h"
 
 namespace tra::station {
 namespace {

@@ -16,8 +16,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "base/station_process.h"
 #include "eval/runner.h"
-#include "station_process.h"
 #include "test/eval_rows.h"
 
 namespace tra::station {

@@ -25,9 +25,9 @@
 
 #include <nlohmann/json.hpp>
 
-#include "sim/episode_file.h"
-#include "station_process.h"
-#include "ws_client.h"
+#include "base/station_process.h"
+#include "net/ws_client.h"
+#include "sim/episodes/episode_file.h"
 
 namespace tra::station {
 namespace {

@@ -4,10 +4,10 @@
 #include <string>
 #include <vector>
 
-#include "sim/image.h"
-#include "sim/object_state.h"
-#include "sim/scene.h"
-#include "sim/world.h"
+#include "sim/episodes/object_state.h"
+#include "sim/physics/world.h"
+#include "sim/render/image.h"
+#include "sim/scene/scene.h"
 
 namespace tra::policy {
 

@@ -6,8 +6,8 @@
 #include <vector>
 
 #include "policy/checkpoint.h"
-#include "sim/episode.h"
-#include "sim/world.h"
+#include "sim/episodes/episode.h"
+#include "sim/physics/world.h"
 
 namespace tra::policy {
 

@@ -13,8 +13,8 @@
 #include "policy/observation.h"
 #include "policy/policy.h"
 #include "policy/vocabulary.h"
-#include "sim/renderer.h"
-#include "sim/scene.h"
+#include "sim/render/renderer.h"
+#include "sim/scene/scene.h"
 #include "trainer/checkpoint_file.h"
 #include "trainer/tensors.h"
 

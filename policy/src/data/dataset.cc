@@ -9,11 +9,11 @@
 #include <set>
 #include <stdexcept>
 
-#include "sim/episode_file.h"
-#include "sim/error.h"
-#include "sim/object_state.h"
-#include "sim/task.h"
-#include "sim/world.h"
+#include "sim/base/error.h"
+#include "sim/episodes/episode_file.h"
+#include "sim/episodes/object_state.h"
+#include "sim/physics/world.h"
+#include "sim/tasks/task.h"
 
 namespace tra::policy {
 namespace {

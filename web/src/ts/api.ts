@@ -1,4 +1,4 @@
-// The station's REST and WebSocket contract (station/API.md) as TypeScript types, and the
+// The station's REST and WebSocket contract (docs/api.md) as TypeScript types, and the
 // small fetch layer every page shares.
 
 /** `GET /api/health`. */
@@ -15,11 +15,11 @@ export interface Health {
   /** Ids of every loaded checkpoint, in --policy order. */
   policies: string[];
   recordings: string;
-  /** Whether the recordings folder can take another episode (API.md). */
+  /** Whether the recordings folder can take another episode (docs/api.md). */
   storage?: { ok: boolean; free_bytes: number; problem: string | null; last_failure: string | null };
   connections?: number;
   warnings?: string[];
-  /** What opening the recordings found (API.md). */
+  /** What opening the recordings found (docs/api.md). */
   store_opened?: StoreOpened;
 }
 

@@ -37,7 +37,7 @@ const kKeyAxes: Record<string, [number, number, number, number]> = {
   KeyE: [0, 0, 0, -1],
 };
 
-/** Commands resend period while input is held, ms (API.md: every 100 ms). */
+/** Commands resend period while input is held, ms (docs/api.md: every 100 ms). */
 export const kTeleopPeriodMs = 100;
 /** After a gripper toggle, keep stepping this long so the fingers get to move, ms. */
 const kGripperSettleMs = 1200;
