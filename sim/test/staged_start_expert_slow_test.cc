@@ -8,6 +8,7 @@
 
 #include <cstdio>
 
+#include "sim/episodes/episode.h"
 #include "sim/tasks/expert.h"
 #include "sim/tasks/staged_start.h"
 

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include "sim/base/error.h"
+#include "sim/episodes/episode.h"
 #include "sim/physics/world.h"
 #include "sim/tasks/expert.h"
 

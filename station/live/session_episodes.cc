@@ -7,6 +7,7 @@
 
 #include "base/utf8.h"
 #include "sim/base/error.h"
+#include "sim/episodes/episode.h"
 #include "sim/tasks/expert.h"
 
 namespace tra::station {

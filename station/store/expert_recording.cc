@@ -6,6 +6,7 @@
 #include <random>
 #include <stdexcept>
 
+#include "sim/episodes/episode.h"
 #include "sim/episodes/object_state.h"
 #include "sim/tasks/expert.h"
 

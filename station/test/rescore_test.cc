@@ -8,6 +8,7 @@
 
 #include "base/station_process.h"
 #include "sim/base/error.h"
+#include "sim/episodes/episode.h"
 #include "sim/tasks/expert.h"
 #include "sim/tasks/task.h"
 #include "store/index.h"
