@@ -42,8 +42,8 @@ find_package(GTest REQUIRED)
 find_package(benchmark REQUIRED)
 include(GoogleTest)
 
-# One gtest binary per test source, named after the file; a *_slow_test.cc carries the `slow`
-# label beside LABEL. LIBRARIES link (with gtest_main), INCLUDES and SYSTEM_INCLUDES are private
+# One gtest binary per test source, named after the file, its tests labelled LABEL, or `slow`
+# for a *_slow_test.cc. LIBRARIES link (with gtest_main), INCLUDES and SYSTEM_INCLUDES are private
 # include folders, DEFINITIONS compile definitions, DEPENDS targets built first (the binaries a
 # test runs).
 function(tra_gtests)
@@ -59,9 +59,12 @@ function(tra_gtests)
     if(T_DEPENDS)
       add_dependencies(${test_name} ${T_DEPENDS})
     endif()
-    set(test_labels ${T_LABEL})
+    # one label: gtest_discover_tests passes a list on as separate words, so a second would be
+    # lost (`make check` leaves out `slow`; `ctest -L sim` runs sim's fast tests)
     if(test_name MATCHES "_slow_test$")
-      list(APPEND test_labels slow)
+      set(test_labels slow)
+    else()
+      set(test_labels ${T_LABEL})
     endif()
     gtest_discover_tests(${test_name} PROPERTIES LABELS "${test_labels}" DISCOVERY_TIMEOUT 60)
   endforeach()
