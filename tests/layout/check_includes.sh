@@ -41,37 +41,44 @@ for room in "${!below[@]}"; do
   closure "$room"
 done
 
-# the room a file lives in; empty for tests, which may include anything
+# The room a file lives in, into `found`: empty for tests, which may include anything, and "?"
+# for a file of no room. (These two set a variable rather than print, so that the check runs
+# without a process per include.)
 room_of_file() {
-  local rel=$1
+  local rel=$1 rest
+  found=
   case $rel in
     */test/*|tests/*|fuzz/*) ;;
-    station/*/*) echo "station/$(cut -d/ -f2 <<<"$rel")" ;;
-    sim/include/sim/*/*|sim/src/*/*) echo "sim/$(cut -d/ -f4 <<<"${rel/#sim\/src\//sim/src/x/}" )" ;;
-    policy/*) echo policy ;;
-    *) echo "?" ;;
+    station/*/*) rest=${rel#station/}; found=station/${rest%%/*} ;;
+    sim/include/sim/*/*) rest=${rel#sim/include/sim/}; found=sim/${rest%%/*} ;;
+    sim/src/*/*) rest=${rel#sim/src/}; found=sim/${rest%%/*} ;;
+    policy/*) found=policy ;;
+    *) found="?" ;;
   esac
 }
 
-# the room an include names, as the file's include path finds it; empty for what is not ours
+# The room an include names as the file's include path finds it, into `found`: empty for what is
+# not ours (the standard library, generated headers).
 room_of_include() {
-  local rel=$1 name=$2 first=${2%%/*}
-  if [[ -e $root/$(dirname "$rel")/$name ]]; then room_of_file "$(dirname "$rel")/$name"; return; fi
+  local rel=$1 name=$2 first=${2%%/*} dir=${1%/*} rest
+  found=
+  if [[ -e $root/$dir/$name ]]; then room_of_file "$dir/$name"; return; fi
   case $name in
-    sim/*/*) echo "sim/$(cut -d/ -f2 <<<"$name")"; return ;;
-    policy/*) echo policy; return ;;
+    sim/*/*) rest=${name#sim/}; found=sim/${rest%%/*}; return ;;
+    policy/*) found=policy; return ;;
   esac
   case $rel in
-    station/*) [[ -d $root/station/$first && $name == */* ]] && echo "station/$first" ;;
-    sim/*) [[ -d $root/sim/src/$first && $name == */* ]] && echo "sim/$first" ;;
-    policy/*) echo policy ;;
+    station/*) [[ -d $root/station/$first && $name == */* ]] && found=station/$first ;;
+    sim/*) [[ -d $root/sim/src/$first && $name == */* ]] && found=sim/$first ;;
+    policy/*) found=policy ;;
   esac
   return 0
 }
 
 failures=0 files=0 includes=0
 while IFS= read -r rel; do
-  room=$(room_of_file "$rel")
+  room_of_file "$rel"
+  room=$found
   [[ -z $room ]] && continue
   if [[ $room == "?" || ! -v below[$room] ]]; then
     echo "$rel: its room '${room}' has no line in $map"; failures=$((failures + 1)); continue
@@ -79,7 +86,8 @@ while IFS= read -r rel; do
   files=$((files + 1))
   while IFS=: read -r lineno name; do
     includes=$((includes + 1))
-    target=$(room_of_include "$rel" "$name")
+    room_of_include "$rel" "$name"
+    target=$found
     [[ -z $target || $target == "$room" ]] && continue
     if [[ ${allowed[$room]} != *" $target "* ]]; then
       echo "$rel:$lineno: includes \"$name\" of $target, which does not lie below $room (it may include: ${below[$room]:-nothing})"
