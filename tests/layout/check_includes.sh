@@ -52,7 +52,8 @@ room_of_file() {
     station/*/*) rest=${rel#station/}; found=station/${rest%%/*} ;;
     sim/include/sim/*/*) rest=${rel#sim/include/sim/}; found=sim/${rest%%/*} ;;
     sim/src/*/*) rest=${rel#sim/src/}; found=sim/${rest%%/*} ;;
-    policy/*) found=policy ;;
+    policy/src/*/*) rest=${rel#policy/src/}; found=policy/${rest%%/*} ;;
+    policy/include/policy/*) found=policy ;;
     *) found="?" ;;
   esac
 }
@@ -70,7 +71,7 @@ room_of_include() {
   case $rel in
     station/*) [[ -d $root/station/$first && $name == */* ]] && found=station/$first ;;
     sim/*) [[ -d $root/sim/src/$first && $name == */* ]] && found=sim/$first ;;
-    policy/*) found=policy ;;
+    policy/*) [[ -d $root/policy/src/$first && $name == */* ]] && found=policy/$first ;;
   esac
   return 0
 }

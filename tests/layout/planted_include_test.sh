@@ -29,5 +29,6 @@ plant station/dds/bridge.cc bench/bench.h               # sideways: dds and benc
 plant sim/src/physics/world.cc sim/tasks/expert.h      # up, within sim
 plant sim/include/sim/render/image.h sim/tasks/task.h   # sideways, between sim's rooms
 plant sim/src/tasks/expert.cc policy/policy.h          # up: sim knows nothing of policy/
+plant policy/src/models/model.cc trainer/tensors.h     # up, within policy/
 "$here/check_includes.sh" "$copy" >/dev/null || { echo "FAIL: the copy does not pass once restored"; exit 1; }
 echo "every planted include was caught"
