@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <random>
+#include <string>
 
 #include <gtest/gtest.h>
 
@@ -132,6 +133,38 @@ TEST(GeometricOffset, HasTheMeanOneOverOneMinusGamma) {
     EXPECT_NEAR(sum / kDraws, 1.0 / (1.0 - gamma), 0.02 / (1.0 - gamma)) << gamma;
     EXPECT_EQ(smallest, 1);
   }
+}
+
+
+// Each episode's share, worked by hand: T = 1 makes every positive the last state; T = 4 with
+// gamma 0.5 gives (1 + 0.5 + 0.25 + 0.125) / 4 = 0.46875. The sampler's draws agree.
+TEST(PositivesAtLastState, TheSamplerDrawsTheExpectedShare) {
+  auto episode = [](int steps) {
+    DatasetEpisode e;
+    e.id = "e" + std::to_string(steps);
+    e.task = "t";
+    e.steps = steps;
+    e.observations.assign(static_cast<std::size_t>(steps + 1) * 2, 0.0f);
+    e.actions.assign(static_cast<std::size_t>(steps) * 7, 0.0f);
+    e.instructions = {0};
+    return e;
+  };
+  const Dataset one("s", 2, {episode(1)}, {"t"}, {"do it"});
+  EXPECT_DOUBLE_EQ(expected_share_of_positives_at_last_state(one, 0.5), 1.0);
+  const Dataset four("s", 2, {episode(4)}, {"t"}, {"do it"});
+  EXPECT_DOUBLE_EQ(expected_share_of_positives_at_last_state(four, 0.5), 0.46875);
+  const Dataset both("s", 2, {episode(1), episode(4), episode(0)}, {"t"}, {"do it"});
+  const double expected = (1.0 + 0.46875) / 2;  // the empty episode is never drawn
+  EXPECT_DOUBLE_EQ(expected_share_of_positives_at_last_state(both, 0.5), expected);
+
+  BatchSampler sampler(both, {/*batch_size=*/256, /*gamma=*/0.5, /*per_episode=*/1, /*seed=*/3});
+  long long at_last = 0, rows = 0;
+  for (int i = 0; i < 200; ++i) {
+    const Batch b = sampler.next();
+    at_last += b.positives_at_last_state;
+    rows += b.size;
+  }
+  EXPECT_NEAR(static_cast<double>(at_last) / static_cast<double>(rows), expected, 0.01);
 }
 
 }  // namespace

@@ -117,6 +117,14 @@ int run_train(int argc, char** argv) {
                  train_data.episodes().size(), held_out->episodes().size());
   }
 
+  // what the temporal term can learn from these pairs (issue 33): a positive at the last state
+  // says only which task it is, and single-step demonstrations hold no pair across two stages
+  std::fprintf(stderr,
+               "pairs    %.0f%% of the temporal positives are their episode's last state (gamma "
+               "%g); every pair lies within one single-step demonstration: none spans two stages\n",
+               100 * policy::expected_share_of_positives_at_last_state(train_data, config.gamma),
+               config.gamma);
+
   policy::TrainOptions options;
   options.checkpoint = out;
   options.resume = args.on("resume");

@@ -151,7 +151,16 @@ struct Batch {
   std::vector<std::uint8_t> images, next_images, future_images, goal_images;
   std::vector<int> instructions;         ///< into Dataset::instructions()
   std::vector<int> episodes, tasks, times, offsets;
+  /// rows whose temporal positive is their episode's last state (t + k clipped to T, or reaching
+  /// it): what the temporal term then learns is mostly which task it is
+  int positives_at_last_state = 0;
 };
+
+/// The share of BatchSampler's temporal positives that are their episode's last state, as
+/// expected over its draws: episodes of at least one step drawn uniformly, t uniform in [0, T),
+/// k ~ Geom(1 - gamma) on {1, 2, ...}, so (1 - gamma^T) / ((1 - gamma) T) per episode. 0 for a
+/// dataset without such episodes.
+double expected_share_of_positives_at_last_state(const Dataset& data, double gamma);
 
 /// Draws batches from a dataset, reproducibly for a seed.
 class BatchSampler final {

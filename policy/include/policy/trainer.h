@@ -17,6 +17,8 @@ struct TrainStatus {
   double learning_rate = 0;
   double samples_per_s = 0;
   double elapsed_s = 0;
+  /// the share of the log window's temporal positives that were their episode's last state
+  double positives_at_last_state = 0;
 };
 
 struct TrainOptions {

@@ -415,8 +415,21 @@ Batch BatchSampler::next() {
     b.tasks.push_back(e.task_index);
     b.times.push_back(t);
     b.offsets.push_back(future - t);
+    if (future == e.steps) ++b.positives_at_last_state;
   }
   return b;
+}
+
+double expected_share_of_positives_at_last_state(const Dataset& data, double gamma) {
+  double sum = 0;
+  int episodes = 0;
+  for (const DatasetEpisode& e : data.episodes()) {
+    if (e.steps < 1) continue;
+    // P(t + k >= T) = gamma^(T - 1 - t), averaged over t in [0, T)
+    sum += (1 - std::pow(gamma, e.steps)) / ((1 - gamma) * e.steps);
+    ++episodes;
+  }
+  return episodes > 0 ? sum / episodes : 0.0;
 }
 
 }  // namespace tra::policy

@@ -152,7 +152,7 @@ TrainStatus train(const TrainConfig& config, const Dataset& data, const TrainOpt
   status.step = start;
   const auto began = Clock::now();
   auto window_start = began;
-  long long window_steps = 0;
+  long long window_steps = 0, window_at_last_state = 0;
   for (long long step = start; step < config.steps; ++step) {
     const double warmup = config.warmup_steps > 0
                               ? std::min(1.0, static_cast<double>(step + 1) / config.warmup_steps)
@@ -165,7 +165,9 @@ TrainStatus train(const TrainConfig& config, const Dataset& data, const TrainOpt
     for (auto& group : optimizer.param_groups()) {
       group.options().set_lr(learning_rate);
     }
-    const TensorBatch batch = tensors.of(sampler.next(), *model, /*augmented=*/true);
+    const Batch drawn = sampler.next();
+    window_at_last_state += drawn.positives_at_last_state;
+    const TensorBatch batch = tensors.of(drawn, *model, /*augmented=*/true);
     const LossTerms terms = method_loss(model, batch);
     optimizer.zero_grad();
     terms.total.backward();
@@ -188,8 +190,11 @@ TrainStatus train(const TrainConfig& config, const Dataset& data, const TrainOpt
       status.learning_rate = learning_rate;
       status.samples_per_s = window_s > 0 ? window_steps * config.batch / window_s : 0.0;
       status.elapsed_s = std::chrono::duration<double>(now - began).count();
+      status.positives_at_last_state =
+          static_cast<double>(window_at_last_state) / static_cast<double>(window_steps * config.batch);
       window_start = now;
       window_steps = 0;
+      window_at_last_state = 0;
       if (!std::isfinite(status.loss)) {
         throw std::runtime_error("training diverged at step " + std::to_string(status.step) +
                                  ": the loss is " + std::to_string(status.loss));
@@ -198,7 +203,8 @@ TrainStatus train(const TrainConfig& config, const Dataset& data, const TrainOpt
         nlohmann::json line = {{"step", status.step}, {"loss", status.loss},
                                {"learning_rate", status.learning_rate},
                                {"samples_per_s", status.samples_per_s},
-                               {"elapsed_s", status.elapsed_s}};
+                               {"elapsed_s", status.elapsed_s},
+                               {"positives_at_last_state", status.positives_at_last_state}};
         auto put = [&](const char* key, double v) {
           if (std::isfinite(v)) line[key] = v;
         };
