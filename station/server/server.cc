@@ -61,6 +61,23 @@ void require_get(const Request& request) {
 
 namespace {
 
+// The JSON error answer to `request` for the exception being handled (call it in a catch): an
+// HttpError's status and message, 400 for bad scene or task input, 500 for anything else.
+Response failure_response(const Request& request) {
+  try {
+    throw;
+  } catch (const HttpError& e) {
+    return json_response(request, e.status, {{"error", e.message}});
+  } catch (const sim::InputError& e) {
+    return json_response(request, http::status::bad_request, {{"error", e.what()}});
+  } catch (const std::exception& e) {
+    return json_response(request, http::status::internal_server_error, {{"error", e.what()}});
+  } catch (...) {
+    return json_response(request, http::status::internal_server_error,
+                         {{"error", "the request failed with an unknown exception"}});
+  }
+}
+
 // a JSON event as a viewer's queue holds it
 std::shared_ptr<const std::string> event_text(const json& event) {
   return std::make_shared<const std::string>(json_text(event));
@@ -360,15 +377,8 @@ class HttpConnection final : public std::enable_shared_from_this<HttpConnection<
     try {
       response = server_.handle_http(request);
       if (!response) return defer(std::move(request));
-    } catch (const HttpError& e) {
-      response = json_response(request, e.status, {{"error", e.message}});
-    } catch (const sim::InputError& e) {
-      response = json_response(request, http::status::bad_request, {{"error", e.what()}});
-    } catch (const std::exception& e) {
-      response = json_response(request, http::status::internal_server_error, {{"error", e.what()}});
     } catch (...) {
-      response = json_response(request, http::status::internal_server_error,
-                               {{"error", "the request failed with an unknown exception"}});
+      response = failure_response(request);
     }
     reply(std::move(*response), !request.keep_alive());
   }
@@ -380,15 +390,8 @@ class HttpConnection final : public std::enable_shared_from_this<HttpConnection<
       try {
         const Target target = parse_target(request.target());
         response = self->server_.handle_api(request, target, self->peer_);
-      } catch (const HttpError& e) {
-        response = json_response(request, e.status, {{"error", e.message}});
-      } catch (const sim::InputError& e) {
-        response = json_response(request, http::status::bad_request, {{"error", e.what()}});
-      } catch (const std::exception& e) {
-        response = json_response(request, http::status::internal_server_error, {{"error", e.what()}});
       } catch (...) {
-        response = json_response(request, http::status::internal_server_error,
-                                 {{"error", "the request failed with an unknown exception"}});
+        response = failure_response(request);
       }
       asio::post(self->stream_.get_executor(),
                  [self, response = std::move(response), close = !request.keep_alive()]() mutable {
