@@ -19,13 +19,13 @@
 // episodes, and the comparison of two checkpoints (the run's tra as A and B) shows each task's
 // counts with a difference of 0. The station is always killed.
 
-import { execFile, spawn } from "node:child_process";
+import { execFile } from "node:child_process";
 import fs from "node:fs";
 import os from "node:os";
 import path from "node:path";
 import { chromium } from "playwright-core";
 
-import { CheckFailed, check, checkCount, parseArgs, waitFor } from "./harness.mjs";
+import { CheckFailed, StationProcess, check, checkCount, parseArgs, waitFor } from "./harness.mjs";
 
 const kChromium = "/usr/bin/chromium";
 const kStartTimeoutMs = 90_000;
@@ -50,8 +50,7 @@ function log(text) {
 
 // --- the station ---------------------------------------------------------------------------
 
-let station = null;
-let stationLog = "";
+const station = new StationProcess(stationPath, log);
 let recordings = null;
 let checkpointDir = null;
 
@@ -97,60 +96,8 @@ async function evalCheckpoint(checkpoint) {
 }
 
 function startStation(checkpoint) {
-  const argv = ["serve", "--scene", "drawer", "--port", "0", "--recordings", recordings,
-                "--stream-size", "320x240", "--policy", checkpoint];
-  log(`starting ${stationPath} ${argv.join(" ")}`);
-  station = spawn(stationPath, argv, { stdio: ["ignore", "pipe", "pipe"] });
-  return new Promise((resolve, reject) => {
-    let stdout = "";
-    const timer = setTimeout(
-      () => reject(new CheckFailed(`station printed no 'listening on' line within ${kStartTimeoutMs / 1000} s`)),
-      kStartTimeoutMs,
-    );
-    station.stdout.on("data", (chunk) => {
-      const text = chunk.toString();
-      stationLog += text;
-      stdout += text;
-      const match = stdout.match(/station: listening on (http:\/\/[^\s]+)/);
-      if (match) {
-        clearTimeout(timer);
-        resolve(match[1].replace(/\/$/, ""));
-      }
-    });
-    station.stderr.on("data", (chunk) => {
-      stationLog += chunk.toString();
-    });
-    station.on("error", (e) => {
-      clearTimeout(timer);
-      reject(new CheckFailed(`station could not start: ${e.message}`));
-    });
-    station.on("exit", (code, signal) => {
-      clearTimeout(timer);
-      reject(new CheckFailed(`station exited (${signal ?? `code ${code}`}) before listening`));
-    });
-  });
-}
-
-async function stopStation() {
-  if (!station || station.exitCode !== null || station.signalCode !== null) return;
-  const exited = new Promise((r) => station.once("exit", r));
-  station.kill("SIGTERM");
-  const timeout = new Promise((r) => setTimeout(() => r("timeout"), 5000));
-  if ((await Promise.race([exited, timeout])) === "timeout") {
-    station.kill("SIGKILL");
-    await exited;
-  }
-}
-
-// the station must die with this process whatever happens
-process.on("exit", () => {
-  if (station && station.exitCode === null && station.signalCode === null) station.kill("SIGKILL");
-});
-for (const signal of ["SIGINT", "SIGTERM"]) {
-  process.on(signal, () => {
-    if (station) station.kill("SIGKILL");
-    process.exit(130);
-  });
+  return station.start(["serve", "--scene", "drawer", "--port", "0", "--recordings", recordings,
+                        "--stream-size", "320x240", "--policy", checkpoint], kStartTimeoutMs);
 }
 
 // --- page probes ---------------------------------------------------------------------------
@@ -606,15 +553,15 @@ async function main() {
     }
   } finally {
     if (browser) await browser.close().catch(() => {});
-    await stopStation();
-    fs.writeFileSync(path.join(artifacts, "station.log"), stationLog);
+    await station.stop();
+    fs.writeFileSync(path.join(artifacts, "station.log"), station.output);
     if (recordings && !process.env.TRA_E2E_KEEP) fs.rmSync(recordings, { recursive: true, force: true });
     if (checkpointDir && !process.env.TRA_E2E_KEEP) fs.rmSync(checkpointDir, { recursive: true, force: true });
   }
   if (failed) {
     const what = failed instanceof CheckFailed ? failed.message : failed.stack ?? String(failed);
     console.error(`web_e2e: FAILED at '${stage}': ${what}`);
-    console.error(`web_e2e: artifacts in ${artifacts}; station output:\n${stationLog.split("\n").slice(-25).join("\n")}`);
+    console.error(`web_e2e: artifacts in ${artifacts}; station output:\n${station.output.split("\n").slice(-25).join("\n")}`);
     process.exit(1);
   }
   console.log(`web_e2e: all ${checkCount()} checks passed; screenshots in ${artifacts}`);

@@ -30,14 +30,13 @@
 //     corruption), and at the end it stops cleanly on SIGTERM (exit code 0 within 5 s).
 // The station and the foreign server are always stopped.
 
-import { spawn } from "node:child_process";
 import fs from "node:fs";
 import http from "node:http";
 import os from "node:os";
 import path from "node:path";
 import { chromium } from "playwright-core";
 
-import { CheckFailed, check, checkCount, parseArgs, waitFor } from "./harness.mjs";
+import { CheckFailed, StationProcess, check, checkCount, parseArgs, waitFor } from "./harness.mjs";
 
 const kChromium = "/usr/bin/chromium";
 const kStartTimeoutMs = 90_000;
@@ -77,72 +76,12 @@ function log(text) {
 
 // --- the station ---------------------------------------------------------------------------
 
-let station = null;
-let stationLog = "";
 let recordings = null;
+const station = new StationProcess(stationPath, log);
 
 function startStation() {
-  const argv = ["serve", "--scene", "drawer", "--port", "0", "--recordings", recordings,
-                "--stream-size", "160x120"];
-  log(`starting ${stationPath} ${argv.join(" ")}`);
-  station = spawn(stationPath, argv, { stdio: ["ignore", "pipe", "pipe"] });
-  return new Promise((resolve, reject) => {
-    let stdout = "";
-    const timer = setTimeout(
-      () => reject(new CheckFailed(`station printed no 'listening on' line within ${kStartTimeoutMs / 1000} s`)),
-      kStartTimeoutMs,
-    );
-    station.stdout.on("data", (chunk) => {
-      const text = chunk.toString();
-      stationLog += text;
-      stdout += text;
-      const match = stdout.match(/station: listening on (http:\/\/[^\s]+)/);
-      if (match) {
-        clearTimeout(timer);
-        resolve(match[1].replace(/\/$/, ""));
-      }
-    });
-    station.stderr.on("data", (chunk) => {
-      stationLog += chunk.toString();
-    });
-    station.on("error", (e) => {
-      clearTimeout(timer);
-      reject(new CheckFailed(`station could not start: ${e.message}`));
-    });
-    station.on("exit", (code, signal) => {
-      clearTimeout(timer);
-      stationLog += `\n[station exited: ${signal ?? `code ${code}`}]\n`;
-      reject(new CheckFailed(`station exited (${signal ?? `code ${code}`}) before listening`));
-    });
-  });
-}
-
-function stationRunning() {
-  return station && station.exitCode === null && station.signalCode === null;
-}
-
-/** SIGTERM, then SIGKILL after 5 s; how the station ended ("code 0" for a clean stop). */
-async function stopStation() {
-  if (!stationRunning()) return null;
-  const exited = new Promise((r) => station.once("exit", (code, signal) => r(signal ?? `code ${code}`)));
-  station.kill("SIGTERM");
-  const timeout = new Promise((r) => setTimeout(() => r("timeout"), 5000));
-  const ended = await Promise.race([exited, timeout]);
-  if (ended !== "timeout") return ended;
-  station.kill("SIGKILL");
-  await exited;
-  return "no exit within 5 s of SIGTERM (killed)";
-}
-
-// the station must die with this process whatever happens
-process.on("exit", () => {
-  if (stationRunning()) station.kill("SIGKILL");
-});
-for (const signal of ["SIGINT", "SIGTERM"]) {
-  process.on(signal, () => {
-    if (station) station.kill("SIGKILL");
-    process.exit(130);
-  });
+  return station.start(["serve", "--scene", "drawer", "--port", "0", "--recordings", recordings,
+                        "--stream-size", "160x120"], kStartTimeoutMs);
 }
 
 const kCrashSigns = [/terminate called/i, /\bAborted\b/, /Segmentation fault/i, /type_error/,
@@ -150,10 +89,10 @@ const kCrashSigns = [/terminate called/i, /\bAborted\b/, /Segmentation fault/i, 
                      /double free|corrupted|malloc|free\(\)/];
 
 function checkNoCrashInLog(when) {
-  check(stationRunning(), `the station is not running ${when} (${station?.signalCode ?? `code ${station?.exitCode}`}):\n` +
-                          stationLog.split("\n").slice(-25).join("\n"));
+  check(station.running, `the station is not running ${when} (${station.ending}):\n` +
+                         station.output.split("\n").slice(-25).join("\n"));
   for (const sign of kCrashSigns) {
-    const line = stationLog.split("\n").find((l) => sign.test(l));
+    const line = station.output.split("\n").find((l) => sign.test(l));
     check(!line, `the station's output ${when} shows a crash (${sign}): ${line}`);
   }
 }
@@ -576,20 +515,20 @@ async function main() {
   } finally {
     if (browser) await browser.close().catch(() => {});
     if (foreign) await new Promise((r) => foreign.close(r));
-    const ended = await stopStation();
-    fs.writeFileSync(path.join(artifacts, "station.log"), stationLog);
+    const ended = await station.stop();
+    fs.writeFileSync(path.join(artifacts, "station.log"), station.output);
     // a station that served the whole scenario must also stop cleanly on SIGTERM
     if (!failed && ended !== "code 0") {
       stage = "stop";
       failed = new CheckFailed(`the station did not stop cleanly on SIGTERM: ${ended}; its output:\n` +
-                               stationLog.split("\n").slice(-6).join("\n"));
+                               station.output.split("\n").slice(-6).join("\n"));
     }
     if (recordings && !process.env.TRA_E2E_KEEP) fs.rmSync(recordings, { recursive: true, force: true });
   }
   if (failed) {
     const what = failed instanceof CheckFailed ? failed.message : failed.stack ?? String(failed);
     console.error(`web_foreign_page: FAILED at '${stage}': ${what}`);
-    console.error(`web_foreign_page: artifacts in ${artifacts}; station output:\n${stationLog.split("\n").slice(-25).join("\n")}`);
+    console.error(`web_foreign_page: artifacts in ${artifacts}; station output:\n${station.output.split("\n").slice(-25).join("\n")}`);
     process.exit(1);
   }
   console.log(`web_foreign_page: all ${checkCount()} checks passed; screenshots in ${artifacts}`);

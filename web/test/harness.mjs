@@ -1,5 +1,8 @@
-// What the browser tests share: their command line and their checks, each counted, so that a
-// test ends by saying how many held. A failed check is a CheckFailed naming what was expected.
+// What the browser tests share: their command line, their checks, each counted, so that a test
+// ends by saying how many held (a failed check is a CheckFailed naming what was expected), and the
+// station they run.
+
+import { spawn } from "node:child_process";
 
 /** `--name value` pairs as {name: value}; throws for a stray word or a flag without a value. */
 export function parseArgs(argv) {
@@ -45,5 +48,87 @@ export async function waitFor(what, probe, timeoutMs = 15_000, intervalMs = 100)
       throw new CheckFailed(`timed out after ${timeoutMs / 1000} s waiting for ${what}${detail}`);
     }
     await new Promise((r) => setTimeout(r, intervalMs));
+  }
+}
+
+/**
+ * The real `station` as a child process, its stdout and stderr kept (`output`), killed with this
+ * process whatever happens. `log` says what it starts.
+ */
+export class StationProcess {
+  constructor(binary, log = () => {}) {
+    this.binary = binary;
+    this.log = log;
+    this.child = null;
+    this.output = "";
+    process.on("exit", () => {
+      if (this.running) this.child.kill("SIGKILL");
+    });
+    for (const signal of ["SIGINT", "SIGTERM"]) {
+      process.on(signal, () => {
+        if (this.child) this.child.kill("SIGKILL");
+        process.exit(130);
+      });
+    }
+  }
+
+  get running() {
+    return this.child !== null && this.child.exitCode === null && this.child.signalCode === null;
+  }
+
+  /** How it ended ("code 0", "SIGKILL"), or "running". */
+  get ending() {
+    if (this.running) return "running";
+    return this.child?.signalCode ?? `code ${this.child?.exitCode}`;
+  }
+
+  /** Runs `binary ...argv`; resolves to its base URL once it prints its 'listening on' line. */
+  start(argv, timeoutMs = 90_000) {
+    this.log(`starting ${this.binary} ${argv.join(" ")}`);
+    const child = spawn(this.binary, argv, { stdio: ["ignore", "pipe", "pipe"] });
+    this.child = child;
+    return new Promise((resolve, reject) => {
+      let stdout = "";
+      const timer = setTimeout(
+        () => reject(new CheckFailed(`station printed no 'listening on' line within ${timeoutMs / 1000} s`)),
+        timeoutMs,
+      );
+      child.stdout.on("data", (chunk) => {
+        const text = chunk.toString();
+        this.output += text;
+        stdout += text;
+        const match = stdout.match(/station: listening on (http:\/\/[^\s]+)/);
+        if (match) {
+          clearTimeout(timer);
+          resolve(match[1].replace(/\/$/, ""));
+        }
+      });
+      child.stderr.on("data", (chunk) => {
+        this.output += chunk.toString();
+      });
+      child.on("error", (e) => {
+        clearTimeout(timer);
+        reject(new CheckFailed(`station could not start: ${e.message}`));
+      });
+      child.on("exit", (code, signal) => {
+        clearTimeout(timer);
+        this.output += `\n[station exited: ${signal ?? `code ${code}`}]\n`;
+        reject(new CheckFailed(`station exited (${signal ?? `code ${code}`}) before listening`));
+      });
+    });
+  }
+
+  /** SIGTERM, then SIGKILL after 5 s; how it ended ("code 0" for a clean stop), null if it was not running. */
+  async stop() {
+    if (!this.running) return null;
+    const child = this.child;
+    const exited = new Promise((r) => child.once("exit", (code, signal) => r(signal ?? `code ${code}`)));
+    child.kill("SIGTERM");
+    const timeout = new Promise((r) => setTimeout(() => r("timeout"), 5000));
+    const ended = await Promise.race([exited, timeout]);
+    if (ended !== "timeout") return ended;
+    child.kill("SIGKILL");
+    await exited;
+    return "no exit within 5 s of SIGTERM (killed)";
   }
 }
