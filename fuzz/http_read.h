@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cstddef>
+#include <cstdlib>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -81,6 +82,25 @@ class ConnectionReader {
 
   /// The bytes read from the client and not yet parsed (the most the buffer ever holds).
   std::size_t buffered() const { return buffer_.size(); }
+
+  /// Reads up to `max_requests` requests as the server does on one keep-alive connection: each
+  /// goes to `on_request`, until one does not keep the connection alive or a read fails; a failed
+  /// read's answer message (none where the server just closes) goes to `on_failure`. Aborts when
+  /// the buffer ever holds more than its limit.
+  template <typename OnRequest, typename OnFailure>
+  void read_requests(int max_requests, OnRequest on_request, OnFailure on_failure) {
+    for (int i = 0; i < max_requests; ++i) {
+      station::HttpRequest request;
+      const error_code error = next(request);
+      if (buffered() > buffer_limit_) std::abort();
+      if (error) {
+        if (const auto answer = failure_answer(error)) on_failure(answer->message);
+        return;
+      }
+      on_request(request);
+      if (!request.keep_alive()) return;
+    }
+  }
 
  private:
   std::string_view input_;

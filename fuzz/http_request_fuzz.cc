@@ -76,16 +76,17 @@ void check_token(std::string_view authorization, const std::string& peer) {
   static TokenGate::Clock::time_point now{};
   now += std::chrono::milliseconds(250);
   const std::string what = "scoring";
-  if (!authorization.starts_with("Bearer ")) {
-    check_error_answer(what + " needs the station's token (Authorization: Bearer T)");
-    return;
-  }
-  const std::string_view presented = authorization.substr(7);
+  const bool bearer = authorization.starts_with("Bearer ");
+  const std::string_view presented = bearer ? authorization.substr(7) : std::string_view{};
   if (constant_time_equal(presented, "s3cret") != (presented == "s3cret")) std::abort();
-  const TokenGate::Verdict verdict = gate.check(peer, presented, now);
+  const TokenGate::Verdict verdict = gate.check_bearer(peer, authorization, now);
   switch (verdict.kind) {
     case TokenGate::Verdict::Kind::kRight:
-      if (presented != "s3cret") std::abort();
+      if (!bearer || presented != "s3cret") std::abort();
+      break;
+    case TokenGate::Verdict::Kind::kMissing:
+      if (bearer) std::abort();
+      check_error_answer(what + " needs the station's token (Authorization: Bearer T)");
       break;
     case TokenGate::Verdict::Kind::kBackedOff:
       if (!(verdict.retry_after_s > 0 && verdict.retry_after_s <= 60)) std::abort();
@@ -199,16 +200,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   // that varies with the input, so that Beast's parser is also fed in pieces
   tra::fuzz::ConnectionReader reader(bytes, kHeaderLimitBytes, kMaxMessageBytes, kReadBufferBytes,
                                      std::size_t{64} << (size % 7));
-  for (int i = 0; i < kMaxRequestsPerInput; ++i) {
-    HttpRequest request;
-    const boost::beast::error_code error = reader.next(request);
-    if (reader.buffered() > kReadBufferBytes) std::abort();
-    if (error) {
-      if (const auto answer = reader.failure_answer(error)) check_error_answer(answer->message);
-      break;
-    }
-    check_request(request, hosts);
-    if (!request.keep_alive()) break;
-  }
+  reader.read_requests(
+      kMaxRequestsPerInput, [&](const HttpRequest& request) { check_request(request, hosts); },
+      check_error_answer);
   return 0;
 }

@@ -127,18 +127,18 @@ void check_request(const HttpRequest& request, const HostAllowList& hosts, const
   static TokenGate gate("s3cret", 5);
   static TokenGate::Clock::time_point now{};
   now += std::chrono::milliseconds(250);
-  std::string_view header = request[http::field::authorization];
+  const std::string_view header = request[http::field::authorization];
   const bool bearer = header.starts_with("Bearer ");
-  if (bearer) header.remove_prefix(7);
-  const TokenGate::Verdict verdict =
-      bearer ? gate.check(peer, header, now) : TokenGate::Verdict{TokenGate::Verdict::Kind::kWrong, 0};
-  if (verdict.kind == TokenGate::Verdict::Kind::kRight && header != "s3cret") std::abort();
-  if (verdict.kind == TokenGate::Verdict::Kind::kBackedOff) {
+  const TokenGate::Verdict verdict = gate.check_bearer(peer, header, now);
+  using Kind = TokenGate::Verdict::Kind;
+  if (verdict.kind == Kind::kRight && header != "Bearer s3cret") std::abort();
+  if ((verdict.kind == Kind::kMissing) == bearer) std::abort();
+  if (verdict.kind == Kind::kBackedOff) {
     if (!(verdict.retry_after_s > 0 && verdict.retry_after_s <= 60)) std::abort();
     check_error_answer(TokenGate::refusal_message(verdict, peer));
-  } else if (verdict.kind == TokenGate::Verdict::Kind::kWrong) {
+  } else if (verdict.kind != Kind::kRight) {
     check_error_answer(std::string("this policy server needs its token (Authorization: Bearer T)") +
-                       (bearer ? ": wrong token" : ""));
+                       (verdict.kind == Kind::kWrong ? ": wrong token" : ""));
   }
   const std::string target(request.target());
   if (target != "/act" && target != "/reset" && target != "/query") {
@@ -158,14 +158,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     std::vector<ConnectionCounts::Slot> slots;
     tra::fuzz::ConnectionReader reader(bytes, kHeaderLimitBytes, kMaxBodyBytes, kReadBufferBytes,
                                        std::size_t{64} << (size % 7));
-    for (int i = 0; i < kMaxRequestsPerInput; ++i) {
-      HttpRequest request;
-      const boost::beast::error_code error = reader.next(request);
-      if (reader.buffered() > kReadBufferBytes) std::abort();
-      if (error) {
-        if (const auto answer = reader.failure_answer(error)) check_error_answer(answer->message);
-        break;
-      }
+    reader.read_requests(kMaxRequestsPerInput, [&](const HttpRequest& request) {
       // each request as the first of a connection of its own, from the address it names
       const std::string_view named = request["X-Fuzz-Peer"];
       const std::string peer = named.empty() ? "127.0.0.1" : std::string(named);
@@ -178,8 +171,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         check_busy_answer(admission.refusal);
       }
       check_request(request, hosts, peer);
-      if (!request.keep_alive()) break;
-    }
+    }, check_error_answer);
   }
   if (counts.open() != 0) std::abort();
   return 0;

@@ -161,11 +161,12 @@ TokenGate::Verdict TokenGate::check(const std::string& address, std::string_view
 }
 
 TokenGate::Verdict TokenGate::check_bearer(const std::string& address,
-                                           std::string_view authorization_header) {
+                                           std::string_view authorization_header,
+                                           Clock::time_point now) {
   if (!required()) return {};
   if (!authorization_header.starts_with("Bearer ")) return {Verdict::Kind::kMissing, 0};
   authorization_header.remove_prefix(7);
-  return check(address, authorization_header);
+  return check(address, authorization_header, now);
 }
 
 std::string TokenGate::refusal_message(const Verdict& verdict, const std::string& address) {

@@ -83,7 +83,8 @@ class TokenGate {
                 Clock::time_point now = Clock::now());
   /// check() of the token an HTTP `Authorization: Bearer TOKEN` header carries; kMissing (and
   /// nothing counted) for a header that carries none.
-  Verdict check_bearer(const std::string& address, std::string_view authorization_header);
+  Verdict check_bearer(const std::string& address, std::string_view authorization_header,
+                       Clock::time_point now = Clock::now());
   /// The message a refused client gets, naming the verdict.
   static std::string refusal_message(const Verdict& verdict, const std::string& address);
 
