@@ -11,7 +11,6 @@
 #include <memory>
 #include <mutex>
 #include <map>
-#include <set>
 #include <stdexcept>
 #include <thread>
 
