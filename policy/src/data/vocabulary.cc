@@ -2,6 +2,8 @@
 
 #include <cctype>
 
+#include "policy/lexicon.h"
+
 namespace tra::policy {
 
 Vocabulary::Vocabulary() = default;
@@ -48,6 +50,28 @@ std::vector<std::int64_t> Vocabulary::encode(const std::string& text) const {
   for (const auto& w : split(text)) {
     const auto it = ids_.find(w);
     ids.push_back(it == ids_.end() ? kUnknown : it->second);
+  }
+  if (ids.empty()) ids.push_back(kUnknown);
+  return ids;
+}
+
+std::string Vocabulary::stand_in(const std::string& word, const Lexicon* lexicon) const {
+  if (ids_.count(word) > 0) return word;
+  // a letter or two ("a", "u") is a WordNet entry far from what a person meant by it
+  constexpr std::size_t kShortest = 3;
+  if (lexicon == nullptr || word.size() < kShortest) return {};
+  for (const auto& related : lexicon->related(word)) {
+    if (ids_.count(related) > 0) return related;
+  }
+  return {};
+}
+
+std::vector<std::int64_t> Vocabulary::encode(const std::string& text,
+                                             const Lexicon* lexicon) const {
+  std::vector<std::int64_t> ids;
+  for (const auto& w : split(text)) {
+    const std::string known = stand_in(w, lexicon);
+    ids.push_back(known.empty() ? kUnknown : ids_.at(known));
   }
   if (ids.empty()) ids.push_back(kUnknown);
   return ids;
