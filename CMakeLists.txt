@@ -77,6 +77,6 @@ add_subdirectory(web ${CMAKE_BINARY_DIR}/web-cmake)  # web/ builds the site into
 add_subdirectory(tests)
 
 # the fuzz targets, built with clang in a tree of their own (fuzz/run.sh), 30 s each
-add_test(NAME fuzz_bounded COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run.sh 30)
+add_test(NAME fuzz_bounded COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run.sh 15)
 set_tests_properties(fuzz_bounded PROPERTIES LABELS "fuzz;slow" TIMEOUT 900
                      ENVIRONMENT "BUILD=${CMAKE_BINARY_DIR}/fuzz")

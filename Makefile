@@ -55,7 +55,7 @@ default-policy: build
 	@$(BUILD_DIR)/station/station policy-eval --policy policy/checkpoints/tra-drawer.pt \
 	  --conditioning both --seeds 50 --json policy/checkpoints/tra-drawer.eval.json
 
-# the libFuzzer targets (fuzz/), built with clang, FUZZ_SECONDS each (`make test` runs them 30 s each)
+# the libFuzzer targets (fuzz/), built with clang, FUZZ_SECONDS each (`make test` runs them 15 s each)
 FUZZ_SECONDS ?= 600
 fuzz: deps
 	@BUILD=$(CURDIR)/build-fuzz fuzz/run.sh $(FUZZ_SECONDS)

@@ -2,7 +2,7 @@
 # Builds the fuzz targets with clang (in BUILD, default build-fuzz) and runs each for SECONDS,
 # from the seeds plus what earlier runs kept (BUILD/corpus); prints the inputs each ran and fails
 # on a crash, a leak, a hang or a UBSan report (the input is kept in BUILD/findings).
-#   fuzz/run.sh 30        # the bounded run of `make test`
+#   fuzz/run.sh 15        # the bounded run of `make test`
 #   fuzz/run.sh 600       # `make fuzz`
 # RUNS=N runs each target for N inputs instead (SECONDS then bounds nothing but is still read);
 # TARGETS="a b" runs only those.

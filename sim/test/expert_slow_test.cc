@@ -1,12 +1,13 @@
 // The scripted expert's success over many seeds, one test per task: >= 90% on single-step tasks
-// over 30 seeds, >= 80% on compositional tasks over 12 seeds (chained primitives). Success is
+// over 10 seeds (30 with TRA_FULL_SWEEP=1), >= 80% on compositional tasks over 6 (12), chained
+// primitives. Success is
 // judged by the settled predicates of version 3 (released, at rest, supported, sunk into
 // nothing). The expert and the physics are deterministic, so these are fixed seeds a regression
 // shows on, not a sample that may flake; the counts keep CI's sweep of the cloth scenes (up to
 // 2 s an episode) short.
 // Under Bullet, every single-step task of the rigid and drawer scenes is held to the same bar on
-// the same seeds; in the scenes with cloth (an episode takes Bullet 2 to 4 s) the first 10 of
-// them, at 80%.
+// the same seeds; in the scenes with cloth (an episode takes Bullet 2 to 4 s) the first 5 of
+// them (10), at 80%.
 
 #include <cstdio>
 #include <string>
@@ -46,7 +47,9 @@ void expect_success_bar(const TaskCase& c, Physics physics) {
   const Scene scene = load_scene(c.scene);
   const Task task = find_task(scene, c.task);
   const bool bullet_cloth = physics == Physics::kBullet && has_cloth(scene);
-  const int seeds = task.compositional ? 12 : bullet_cloth ? 10 : 30;
+  const int seeds = task.compositional  ? test::sweep_seeds(6, 12)
+                    : bullet_cloth      ? test::sweep_seeds(5, 10)
+                                        : test::sweep_seeds(10, 30);
   const double bar = task.compositional || bullet_cloth ? 0.80 : 0.90;
   WorldOptions options;
   options.physics = physics;

@@ -4,6 +4,7 @@
 // scene.
 
 #include <algorithm>
+#include <cstdlib>
 #include <ostream>
 #include <string>
 
@@ -30,6 +31,14 @@ inline std::string task_case_name(const ::testing::TestParamInfo<TaskCase>& para
 inline bool has_cloth(const Scene& scene) {
   return std::any_of(scene.objects.begin(), scene.objects.end(),
                      [](const SceneObject& o) { return o.kind == ObjectKind::kCloth; });
+}
+
+/// The seeds a per-task expert sweep runs: `ci` by default, `full` when TRA_FULL_SWEEP=1 (the
+/// sweep to run after changing the expert, the predicates or the physics; about 3x as long).
+/// Both are the first seeds from 0, so the CI sweep is a fixed subset of the full one.
+inline int sweep_seeds(int ci, int full) {
+  const char* value = std::getenv("TRA_FULL_SWEEP");
+  return value != nullptr && std::string(value) == "1" ? full : ci;
 }
 
 }  // namespace tra::sim::test
