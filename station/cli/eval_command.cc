@@ -25,6 +25,7 @@
 
 #include "base/args.h"
 #include "base/clock.h"
+#include "base/inference_flags.h"
 #include "cli/commands.h"
 #include "eval/plan.h"
 #include "eval/runner.h"
@@ -209,7 +210,7 @@ std::string run_summary(const eval::EvalPlan& plan, const std::map<int, eval::Ep
         << r.shards << " = " << r.shard << ", of " << plan.groups << ")\n";
   }
   out
-      << "- instructions: " << r.instructions << "\n"
+      << "- instructions: " << r.instructions << " (read: " << describe(r.inference) << ")\n"
       << "- goals: " << (r.goal_images.empty() ? "the scripted expert's end states" : r.goal_images)
       << "\n- checkpoints:\n";
   for (const eval::EvalArm& arm : plan.arms) {
@@ -467,10 +468,11 @@ int run_eval_merge(int argc, char** argv) {
 int run_eval(int argc, char** argv) {
   if (argc > 2 && std::string(argv[2]) == "merge") return run_eval_merge(argc, argv);
   Args args(argc, argv, 2,
-            {"suite", "policy", "remote-policy", "conditioning", "episodes-per-task", "seeds", "workers",
-             "out", "instructions", "mode", "video", "worker", "recordings", "goal-images", "shard",
-             "run-id", "physics"},
-            {"resume"});
+            with_inference({"suite", "policy", "remote-policy", "conditioning", "episodes-per-task",
+                            "seeds", "workers", "out", "instructions", "mode", "video", "worker",
+                            "recordings", "goal-images", "shard", "run-id", "physics"},
+                           kInferenceFlags),
+            with_inference({"resume"}, kInferenceSwitches));
   if (!args.has("out")) throw std::invalid_argument("--out DIR: where the run's episodes and tables go");
   eval::RunFolder folder{args.text("out")};
   if (args.has("worker")) return run_eval_worker(args, folder);
@@ -482,7 +484,11 @@ int run_eval(int argc, char** argv) {
   eval::EvalPlan plan;
   if (args.on("resume")) {
     for (const char* flag : {"suite", "policy", "remote-policy", "conditioning", "episodes-per-task", "seeds",
-                             "instructions", "mode", "recordings", "goal-images", "shard", "run-id", "physics"}) {
+                             "instructions", "mode", "recordings", "goal-images", "shard", "run-id", "physics",
+                             "clause-steps", "plain", "no-wordnet", "no-chain"}) {
+      if (args.on(flag)) {
+        throw std::invalid_argument(std::string("--resume goes on with the run's own request; drop --") + flag);
+      }
       if (args.has(flag)) {
         throw std::invalid_argument(std::string("--resume goes on with the run's own request; drop --") + flag);
       }
@@ -516,6 +522,7 @@ int run_eval(int argc, char** argv) {
     request.mode = args.text("mode", "");
     request.goal_images = args.text("goal-images", "");
     request.physics = sim::parse_physics(args.text("physics", "mujoco"));
+    request.inference = inference_options(args);
     plan = eval::make_plan(request);
     if (args.has("recordings")) folder.recordings = fs::absolute(args.text("recordings"));
   }

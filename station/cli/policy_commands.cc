@@ -14,6 +14,7 @@
 
 #include "base/args.h"
 #include "base/clock.h"
+#include "base/inference_flags.h"
 #include "base/task_list.h"
 #include "cli/commands.h"
 #include "policy/checkpoint.h"
@@ -221,11 +222,14 @@ void write_trace_step(std::ofstream& out, const sim::World& world, const sim::Ac
 // from the same seed. Headless; `station eval` (issue 10) will build the full suite on it.
 int run_policy_eval(int argc, char** argv) {
   Args args(argc, argv, 2,
-            {"policy", "tasks", "seeds", "seed-start", "conditioning", "json", "video", "threads",
-             "trace", "expert-stages"},
-            {"staged-starts", "staged-by-expert", "random-placement"});
+            with_inference({"policy", "tasks", "seeds", "seed-start", "conditioning", "json", "video",
+                            "threads", "trace", "expert-stages", "instruction"},
+                           kInferenceFlags),
+            with_inference({"staged-starts", "staged-by-expert", "random-placement"},
+                           kInferenceSwitches));
   const fs::path checkpoint = args.text("policy");
-  auto policy = policy::Policy::load(checkpoint);
+  const policy::InferenceOptions reading = inference_options(args);
+  auto policy = policy::Policy::load(checkpoint, "", reading);
   const policy::CheckpointInfo& info = policy->info();
   const sim::Scene scene = sim::load_scene(info.scene);
   const std::vector<std::string> eval_task_ids =
@@ -273,6 +277,7 @@ int run_policy_eval(int argc, char** argv) {
   sim::World world(scene);
   std::unique_ptr<sim::Renderer> renderer;
   nlohmann::json table = nlohmann::json::array();
+  std::printf("reading instructions: %s\n", describe(reading).c_str());
   std::printf("%-28s %-9s %8s %8s %7s  %s\n", "task", "cond", "success", "partial", "steps",
               "failures (pick and place: never lifted / lifted; stalled at the end)");
   for (const sim::Task& task : tasks) {
@@ -295,7 +300,8 @@ int run_policy_eval(int argc, char** argv) {
           sim::run_expert_episode(world, task, seed, /*record=*/false, start);
           policy->condition_on_goal(world);
         } else {
-          policy->condition_on_instruction(task.instruction);
+          // --instruction: a sentence of one's own for every task, scored by each task's predicate
+          policy->condition_on_instruction(args.text("instruction", task.instruction));
         }
         sim::EpisodeOptions options = start;
         options.record = false;
@@ -311,7 +317,8 @@ int run_policy_eval(int argc, char** argv) {
           if (!filmed) return;
           frames.push_back(renderer->render(w.data(), "over_shoulder", 320, 240));
           captions.push_back("step " + std::to_string(w.step_index()) +
-                             (p.success ? "  success" : ""));
+                             (p.success ? "  success" : "") +
+                             (policy->chain() ? "  " + policy->acting_on() : std::string()));
         };
         sim::HandoverDriver driver(task, expert_stages, *policy);
         const sim::EpisodeResult e = sim::run_episode(world, task, driver, seed, options);
@@ -324,9 +331,13 @@ int run_policy_eval(int argc, char** argv) {
           video.close();
           sim::write_png(sim::episode_sheet(frames, captions), (*video_dir / (stem + "-sheet.png")).string());
         }
-        episodes.push_back({{"seed", seed}, {"success", e.progress.success},
-                            {"partial", e.progress.partial}, {"steps", e.steps},
-                            {"staged_tasks", e.staged_tasks}});
+        nlohmann::json episode = {{"seed", seed}, {"success", e.progress.success},
+                                  {"partial", e.progress.partial}, {"steps", e.steps},
+                                  {"staged_tasks", e.staged_tasks}};
+        if (const policy::ClauseChainer* chain = policy->chain()) {
+          episode["plan"] = plan_json(*chain);
+        }
+        episodes.push_back(std::move(episode));
         successes += e.progress.success ? 1 : 0;
         if (!e.progress.success) {
           failed.push_back(first_seed + i);
@@ -358,7 +369,9 @@ int run_policy_eval(int argc, char** argv) {
     }
   }
   if (args.has("json")) {
-    nlohmann::json out = {{"checkpoint", info}, {"results", table}};
+    nlohmann::json out = {{"checkpoint", info},
+                          {"inference", inference_json(reading)},
+                          {"results", table}};
     std::ofstream(args.text("json")) << out.dump(1) << "\n";
   }
   return 0;

@@ -6,6 +6,7 @@
 #include <map>
 #include <stdexcept>
 
+#include "base/inference_flags.h"
 #include "policy/config.h"
 #include "sim/base/error.h"
 #include "sim/render/image.h"
@@ -269,7 +270,8 @@ nlohmann::json request_json(const EvalRequest& request) {
           {"mode", request.mode},
           {"shard", request.shard},
           {"shards", request.shards},
-          {"physics", sim::to_string(request.physics)}};
+          {"physics", sim::to_string(request.physics)},
+          {"inference", inference_json(request.inference)}};
 }
 
 EvalRequest request_from_json(const nlohmann::json& j) {
@@ -290,6 +292,7 @@ EvalRequest request_from_json(const nlohmann::json& j) {
     r.shard = j.value("shard", 0);
     r.shards = j.value("shards", 1);
     r.physics = sim::parse_physics(j.value("physics", std::string("mujoco")));  // absent before it
+    r.inference = inference_from_json(j.value("inference", nlohmann::json()));
   } catch (const sim::InputError& e) {
     throw std::invalid_argument(std::string("the run's request: ") + e.what());
   } catch (const nlohmann::json::exception& e) {

@@ -12,6 +12,7 @@
 #include "eval/suite.h"
 #include "policies/remote_policy.h"
 #include "policy/checkpoint.h"
+#include "policy/policy.h"
 #include "sim/physics/world.h"
 
 namespace tra::station::eval {
@@ -53,6 +54,9 @@ struct EvalRequest {
   int shards = 1;
   /// The engine every episode (and every expert goal) is simulated with.
   sim::Physics physics = sim::Physics::kMuJoCo;
+  /// How the checkpoints read their instructions (WordNet, chaining); plain in runs recorded
+  /// before it was stored.
+  policy::InferenceOptions inference;
 };
 
 /// Whether the request's shard runs `group` of its plan.

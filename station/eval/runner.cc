@@ -198,7 +198,8 @@ void run_worker(const EvalPlan& plan, const RunFolder& folder, int worker, int w
     auto& policy = policies[e.arm];
     if (!policy) {
       policy = arm.remote ? remote_policy(*arm.remote, options.renderer)
-                          : local_policy(policy::Policy::load(arm.checkpoint, arm.info.scene));
+                          : local_policy(policy::Policy::load(arm.checkpoint, arm.info.scene,
+                                                                   plan.request.inference));
     }
     StopsOnFailure driver(*policy);
 

@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "policy/chainer.h"
 #include "policy/checkpoint.h"
 #include "sim/episodes/episode.h"
 #include "sim/physics/world.h"
@@ -17,6 +18,20 @@ struct Observations;  // the model's input (policy/src/models/model.h)
 /// on one; training sets its own).
 void set_torch_threads(int threads);
 
+/// How a policy reads what it is told. The defaults are what a shipped checkpoint runs with;
+/// both off is the method as trained (plain TRA).
+struct InferenceOptions {
+  /// An instruction word it never trained on reads as the nearest trained one through WordNet
+  /// (Vocabulary::encode with a Lexicon); off, such a word is the unknown token.
+  bool wordnet = true;
+  /// A composite instruction ("X and then Y", "the food items") is split into the scene's
+  /// clauses (InstructionPlanner) and carried out one clause at a time (ClauseChainer), moving
+  /// on by the policy's own representations. Needs phi and psi (tra, grif, awr); gcbc and lcbc
+  /// take the instruction whole.
+  bool chain = true;
+  ChainOptions chain_options;
+};
+
 /// A trained policy driving the arm: loaded from a checkpoint, conditioned on an instruction
 /// (xi) or a goal (psi), it chooses each control step's action. Not thread-safe; one per
 /// thread. Movable, not copyable.
@@ -27,16 +42,25 @@ class Policy final : public sim::Driver {
   /// renderer of its own. Throws std::invalid_argument naming the file and what does not fit,
   /// or why a pixels policy cannot render.
   static std::unique_ptr<Policy> load(const std::filesystem::path& checkpoint,
-                                      const std::string& scene = "");
+                                      const std::string& scene = "",
+                                      const InferenceOptions& options = {});
   ~Policy() override;
   Policy(const Policy&) = delete;
   Policy& operator=(const Policy&) = delete;
 
   const CheckpointInfo& info() const;
+  const InferenceOptions& options() const;
 
-  /// Conditions on an instruction; words unseen in training map to the unknown token. Throws
+  /// Conditions on an instruction: words unseen in training read as InferenceOptions::wordnet
+  /// says, and a composite one is chained (chain() then says how far it has got). Throws
   /// std::invalid_argument for a method without language (gcbc).
   void condition_on_instruction(const std::string& instruction);
+  /// The chained plan of the instruction conditioned on, as act() has carried it out so far;
+  /// nullptr for a goal, a single clause, or chaining off.
+  const ClauseChainer* chain() const;
+  /// The instruction the head reads now: the clause being carried out when chained, else the
+  /// instruction itself ("" when conditioned on a goal).
+  const std::string& acting_on() const;
   /// Conditions on a goal state (state mode): the proprio and object state of the goal.
   /// Throws std::invalid_argument for a method without goals (lcbc), a pixels policy (which
   /// needs the goal's image: the overload of a World) or an object state not of the

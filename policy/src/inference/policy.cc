@@ -3,14 +3,18 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <map>
 #include <stdexcept>
 
 #include <torch/torch.h>
 
+#include "policy/instruction_plan.h"
+#include "policy/lexicon.h"
 #include "policy/observation.h"
 #include "policy/vocabulary.h"
 #include "sim/render/renderer.h"
 #include "sim/scene/scene.h"
+#include "sim/tasks/task.h"
 #include "trainer/checkpoint_file.h"
 #include "trainer/tensors.h"
 
@@ -18,9 +22,25 @@ namespace tra::policy {
 
 void set_torch_threads(int threads) { torch::set_num_threads(std::max(1, threads)); }
 
+namespace {
+torch::Tensor unit_rows(const torch::Tensor& rows) {
+  namespace F = torch::nn::functional;
+  return F::normalize(rows, F::NormalizeFuncOptions().dim(1));
+}
+}  // namespace
+
 struct Policy::Impl {
   LoadedCheckpoint checkpoint;
+  InferenceOptions options;
   Vocabulary vocabulary;
+  const Lexicon* lexicon = nullptr;  // with InferenceOptions::wordnet, where WordNet opens
+  // chaining: the scene's planner, its training instructions, the plan under way
+  std::unique_ptr<InstructionPlanner> planner;
+  std::vector<std::string> training_instructions;
+  std::unique_ptr<ClauseChainer> chainer;
+  std::string acting_on;
+  int steps = 0;  // act() calls since the conditioning
+  std::map<std::string, torch::Tensor> unit_xi;  // xi(text), unit length, by text
   std::unique_ptr<StateObservation> observe;  // state mode
   // pixels mode: a world of the scene that takes each observed state, and its camera
   std::unique_ptr<sim::World> view;
@@ -38,7 +58,60 @@ struct Policy::Impl {
                                   ") takes goals, not instructions");
     }
     torch::NoGradGuard no_grad;
-    return checkpoint.model->encode_instruction(pad_tokens({vocabulary.encode(instruction)}));
+    return checkpoint.model->encode_instruction(pad_tokens({vocabulary.encode(instruction, lexicon)}));
+  }
+
+  const torch::Tensor& unit_instruction(const std::string& text) {
+    auto it = unit_xi.find(text);
+    if (it == unit_xi.end()) it = unit_xi.emplace(text, unit_rows(encode(text))).first;
+    return it->second;
+  }
+
+  bool has_representations() const {
+    const Method m = checkpoint.info.config.method;
+    return m != Method::kGcbc && m != Method::kLcbc;
+  }
+
+  // The critic a chained plan asks about the state now: phi(s) . xi(c) and psi(s) . xi(c).
+  class Critic final : public ClauseCritic {
+   public:
+    // the proprio's gripper opening (0 closed, 1 open) above which nothing is held
+    static constexpr double kOpenHand = 0.95;  // holding the mushroom, it reads 0.80
+    Critic(Impl& impl, const Observations& s, const sim::Proprio& proprio)
+        : impl_(impl), s_(s), open_(proprio[6] >= kOpenHand) {}
+    bool hand_open() override { return open_; }
+    std::vector<double> reachability(const std::vector<std::string>& clauses) override {
+      if (!phi_.defined()) phi_ = unit_rows(impl_.checkpoint.model->encode_state(s_).code);
+      return scores(phi_, clauses);
+    }
+    std::vector<double> outcome(const std::vector<std::string>& sentences) override {
+      if (!psi_.defined()) psi_ = unit_rows(impl_.checkpoint.model->encode_goal(s_));
+      return scores(psi_, sentences);
+    }
+
+   private:
+    std::vector<double> scores(const torch::Tensor& code, const std::vector<std::string>& texts) {
+      std::vector<double> out;
+      for (const auto& t : texts) out.push_back((code * impl_.unit_instruction(t)).sum().item<double>());
+      return out;
+    }
+    Impl& impl_;
+    const Observations& s_;
+    bool open_;
+    torch::Tensor phi_, psi_;
+  };
+
+  // before each action: the chained plan moves on where its critic says so
+  void advance_plan(const Observations& s, const sim::Proprio& proprio) {
+    if (chainer) {
+      Critic critic(*this, s, proprio);
+      const std::string& clause = chainer->step(steps, critic);
+      if (chainer->switched()) {
+        z = encode(clause);
+        acting_on = clause;
+      }
+    }
+    ++steps;
   }
 
   Observations observation(const sim::Proprio& proprio, const std::vector<double>& objects) {
@@ -67,9 +140,11 @@ struct Policy::Impl {
 Policy::Policy(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 Policy::~Policy() = default;
 
-std::unique_ptr<Policy> Policy::load(const std::filesystem::path& path, const std::string& scene) {
+std::unique_ptr<Policy> Policy::load(const std::filesystem::path& path, const std::string& scene,
+                                     const InferenceOptions& options) {
   auto impl = std::make_unique<Impl>();
   impl->checkpoint = load_checkpoint(path);
+  impl->options = options;
   const CheckpointInfo& info = impl->checkpoint.info;
   if (!scene.empty() && info.scene != scene) {
     throw std::invalid_argument("checkpoint '" + path.string() + "' was trained on scene '" +
@@ -100,10 +175,23 @@ std::unique_ptr<Policy> Policy::load(const std::filesystem::path& path, const st
     }
   }
   impl->vocabulary = Vocabulary::from_words(info.vocabulary);
+  if (options.wordnet) impl->lexicon = Lexicon::wordnet();  // without WordNet: plain words
+  if (options.chain && impl->has_representations() && sim::scene_has_tasks(info.scene)) {
+    const std::vector<sim::Task> tasks = sim::load_tasks(trained_on);
+    impl->planner = std::make_unique<InstructionPlanner>(trained_on, tasks, impl->lexicon);
+    for (const auto& t : tasks) {
+      if (std::find(info.tasks.begin(), info.tasks.end(), t.id) != info.tasks.end()) {
+        impl->training_instructions.push_back(t.instruction);
+      }
+    }
+  }
   return std::unique_ptr<Policy>(new Policy(std::move(impl)));
 }
 
 const CheckpointInfo& Policy::info() const { return impl_->checkpoint.info; }
+const InferenceOptions& Policy::options() const { return impl_->options; }
+const ClauseChainer* Policy::chain() const { return impl_->chainer.get(); }
+const std::string& Policy::acting_on() const { return impl_->acting_on; }
 const std::string& Policy::conditioning() const { return impl_->conditioning; }
 
 void Policy::require_goals() const {
@@ -116,6 +204,16 @@ void Policy::require_goals() const {
 void Policy::condition_on_instruction(const std::string& instruction) {
   impl_->z = impl_->encode(instruction);
   impl_->conditioning = "language";
+  impl_->acting_on = instruction;
+  impl_->steps = 0;
+  impl_->chainer.reset();
+  if (impl_->planner) {
+    InstructionPlan plan = impl_->planner->plan(instruction);
+    if (plan.composite()) {
+      impl_->chainer = std::make_unique<ClauseChainer>(std::move(plan), impl_->training_instructions,
+                                                       impl_->options.chain_options);
+    }
+  }
 }
 
 void Policy::condition_on_goal(const sim::Proprio& proprio, const std::vector<double>& objects) {
@@ -127,6 +225,9 @@ void Policy::condition_on_goal(const sim::Proprio& proprio, const std::vector<do
   torch::NoGradGuard no_grad;
   impl_->z = impl_->checkpoint.model->encode_goal(impl_->observation(proprio, objects));
   impl_->conditioning = "goal";
+  impl_->chainer.reset();
+  impl_->acting_on.clear();
+  impl_->steps = 0;
 }
 
 void Policy::condition_on_goal(const sim::World& goal) {
@@ -134,6 +235,9 @@ void Policy::condition_on_goal(const sim::World& goal) {
   torch::NoGradGuard no_grad;
   impl_->z = impl_->checkpoint.model->encode_goal(impl_->observation(goal));
   impl_->conditioning = "goal";
+  impl_->chainer.reset();
+  impl_->acting_on.clear();
+  impl_->steps = 0;
 }
 
 void Policy::condition_on_goal_image(const sim::Image& image, const sim::Proprio& proprio) {
@@ -152,6 +256,9 @@ void Policy::condition_on_goal_image(const sim::Image& image, const sim::Proprio
   torch::NoGradGuard no_grad;
   impl_->z = impl_->checkpoint.model->encode_goal(impl_->observation(image, proprio));
   impl_->conditioning = "goal";
+  impl_->chainer.reset();
+  impl_->acting_on.clear();
+  impl_->steps = 0;
 }
 
 sim::Action Policy::act(const sim::World& world) {
@@ -159,7 +266,9 @@ sim::Action Policy::act(const sim::World& world) {
     throw std::runtime_error("policy '" + info().id + "': no instruction or goal to act on");
   }
   torch::NoGradGuard no_grad;
-  return act_on(impl_->observation(world), world.options().action_limits);
+  const Observations s = impl_->observation(world);
+  impl_->advance_plan(s, world.proprio());
+  return act_on(s, world.options().action_limits);
 }
 
 sim::Action Policy::act(const sim::Proprio& proprio, const std::vector<double>& object_state,
@@ -177,9 +286,13 @@ sim::Action Policy::act(const sim::Proprio& proprio, const std::vector<double>& 
                                                std::to_string(frame->height)
                                          : std::string(", and none was given")));
     }
-    return act_on(impl_->observation(*frame, proprio), limits);
+    const Observations s = impl_->observation(*frame, proprio);
+    impl_->advance_plan(s, proprio);
+    return act_on(s, limits);
   }
-  return act_on(impl_->observation(proprio, object_state), limits);
+  const Observations s = impl_->observation(proprio, object_state);
+  impl_->advance_plan(s, proprio);
+  return act_on(s, limits);
 }
 
 sim::Action Policy::act_on(const Observations& s, const sim::ActionLimits& limits) {
