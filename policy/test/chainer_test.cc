@@ -128,6 +128,15 @@ TEST(ClauseChainer, RankingFirstWithoutRisingIsNotDone) {
   EXPECT_EQ(chainer.events()[1].reason, "step limit");
 }
 
+TEST(ClauseChainer, AClearLeadCountsWithoutARise) {
+  CurveCritic critic;  // the outcome looked half done from the start and leads by 0.3
+  critic.outcome_at = [](int, const std::string& s) { return s == "open the drawer" ? 0.7 : 0.4; };
+  ClauseChainer chainer(plan_of({{"open the drawer"}, {"close the drawer"}}), kRivals);
+  const auto acted = run(chainer, critic, 8);
+  EXPECT_EQ(acted[4], "open the drawer");
+  EXPECT_EQ(acted[5], "close the drawer");  // its minimum steps, the streak long since met
+}
+
 TEST(ClauseChainer, StopsAtAClausesStepLimitAndThenStaysOnTheLast) {
   CurveCritic critic;  // nothing ever looks done
   critic.outcome_at = [](int, const std::string& s) { return s == "close the drawer" ? 1.0 : 0.0; };

@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include "base/args.h"
+#include "base/inference_flags.h"
 #include "base/utf8.h"
 #include "cli/commands.h"
 #include "dds/bridge.h"
@@ -49,13 +50,14 @@ std::filesystem::path web_dir() {
 
 // Every --policy checkpoint, loaded for `scene`; one that does not load is an
 // std::invalid_argument naming the file (exit 2), before anything listens.
-PolicyList load_policies(const std::vector<std::string>& paths, const std::string& scene) {
+PolicyList load_policies(const std::vector<std::string>& paths, const std::string& scene,
+                         const policy::InferenceOptions& reading) {
   PolicyList policies;
   std::set<std::string> ids;
   for (const std::string& path : paths) {
     std::unique_ptr<DrivingPolicy> loaded;
     try {
-      loaded = local_policy(policy::Policy::load(path, scene));
+      loaded = local_policy(policy::Policy::load(path, scene, reading));
     } catch (const std::exception& e) {
       const std::string what = e.what();
       // the policy library names the file; say it where it does not
@@ -160,8 +162,9 @@ int run_serve(int argc, char** argv) {
              "dds-domain",
              "dds-interface",
              "dds-image-hz",
-             "stall-after"},
-            {"stream-shadows", "no-token", "dds"});
+             "stall-after",
+             "clause-steps"},
+            with_inference({"stream-shadows", "no-token", "dds"}, kInferenceSwitches));
   for (const char* flag : {"dds-domain", "dds-interface", "dds-image-hz"}) {
     if (args.has(flag) && !args.on("dds")) {
       throw std::invalid_argument(std::string("--") + flag + ": only with --dds");
@@ -179,7 +182,8 @@ int run_serve(int argc, char** argv) {
     throw std::invalid_argument("--video: expected hq or policy, got '" + video + "'");
   }
   // checkpoints first: a bad one stops the station before it touches the recordings
-  PolicyList policies = load_policies(args.texts("policy"), args.text("scene", "drawer"));
+  PolicyList policies =
+      load_policies(args.texts("policy"), args.text("scene", "drawer"), inference_options(args));
   sim::RendererOptions renderer;
   if (args.has("egl")) renderer.egl_platform = sim::parse_egl_platform(args.text("egl"));
   for (const std::string& spec : args.texts("remote-policy")) {

@@ -245,6 +245,7 @@ void run_worker(const EvalPlan& plan, const RunFolder& folder, int worker, int w
     s.checkpoint = arm.info.id;
     s.conditioning = e.conditioning;
     s.suite_run = plan.request.run_id;
+    if (const nlohmann::json chained = policy->plan(); !chained.is_null()) s.plan = chained.dump();
     if (e.conditioning == "goal" && (researchers_goal || goal_image)) {
       record.goal_image = researchers_goal ? researchers_goal : goal_image;
       s.has_goal_image = true;

@@ -54,6 +54,7 @@ PolicyStep infer_step(DrivingPolicy& policy, const std::vector<GoalRepresentatio
   const auto began = Clock::now();
   step.action = policy.act(world);
   step.inference_ms = milliseconds_since(began);
+  step.plan = policy.plan();
   const auto telemetry_began = Clock::now();
   step.alignment = policy.alignment(world);
   if (!gallery.empty()) {
@@ -87,6 +88,7 @@ void PolicyDriver::record(const PolicyStep& step) {
     nearest_similarity_ = step.nearest_similarity;
   }
   last_telemetry_ms_ = step.telemetry_ms;
+  plan_ = step.plan;
 }
 
 json PolicyDriver::telemetry() const {
@@ -103,7 +105,8 @@ json PolicyDriver::telemetry() const {
           {"alignment", alignment},
           {"nearest_goal", nearest_goal_.empty() ? json(nullptr) : json(nearest_goal_)},
           {"nearest_goal_similarity", finite_or_null(nearest_similarity_)},
-          {"gallery_goals", gallery_->size()}};
+          {"gallery_goals", gallery_->size()},
+          {"plan", plan_}};
 }
 
 json PolicyDriver::summary() const {
@@ -112,7 +115,8 @@ json PolicyDriver::summary() const {
           {"goal_task", goal_task_.empty() ? json(nullptr) : json(goal_task_)},
           {"inferences", inferences_},
           {"mean_inference_ms", inferences_ ? json(mean_inference_ms()) : json(nullptr)},
-          {"max_inference_ms", inferences_ ? json(max_inference_ms_) : json(nullptr)}};
+          {"max_inference_ms", inferences_ ? json(max_inference_ms_) : json(nullptr)},
+          {"plan", plan_}};
 }
 
 // counts a policy-thread step as done when it ends, thrown or not, and wakes the loop

@@ -34,6 +34,7 @@ struct PolicyStep {
   double alignment = std::numeric_limits<double>::quiet_NaN();
   std::string nearest_goal;
   double nearest_similarity = std::numeric_limits<double>::quiet_NaN();
+  nlohmann::json plan;  // a chained plan as it stands after this step; null when none
 };
 
 // A loaded policy driving one episode, as the simulation thread sees it: what it was conditioned
@@ -66,6 +67,8 @@ class PolicyDriver final {
   nlohmann::json telemetry() const;
   // what episode_ended says of the policy
   nlohmann::json summary() const;
+  // the chained plan as of the last step (null when the instruction is carried out whole)
+  const nlohmann::json& plan() const { return plan_; }
 
  private:
   double mean_inference_ms() const { return total_inference_ms_ / std::max(1, inferences_); }
@@ -75,6 +78,7 @@ class PolicyDriver final {
   std::shared_ptr<const std::vector<GoalRepresentation>> gallery_;
   std::vector<double> alignment_;
   std::string nearest_goal_;
+  nlohmann::json plan_;
   double nearest_similarity_ = std::numeric_limits<double>::quiet_NaN();
   double last_inference_ms_ = 0, total_inference_ms_ = 0, max_inference_ms_ = 0;
   double last_telemetry_ms_ = 0;

@@ -101,6 +101,7 @@ void Session::Impl::end_episode(const std::string& reason) {
   s.steps = static_cast<int>(e.record.actions.size());
   s.progress = e.progress;
   s.wall_s = std::chrono::duration<double>(Clock::now() - e.started).count();
+  if (e.policy && !e.policy->plan().is_null()) s.plan = e.policy->plan().dump();
   const bool saved = reason != "discarded";
   events(0, json_text(json{{"type", "episode_ended"},
                            {"reason", reason},

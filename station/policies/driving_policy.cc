@@ -2,6 +2,7 @@
 
 #include <stdexcept>
 
+#include "base/inference_flags.h"
 #include "policy/config.h"
 
 namespace tra::station {
@@ -55,6 +56,10 @@ class LocalPolicy final : public DrivingPolicy {
   }
   std::vector<float> state_representation(const sim::World& world) override {
     return policy_->state_representation(world);
+  }
+  nlohmann::json plan() const override {
+    const policy::ClauseChainer* chain = policy_->chain();
+    return chain ? plan_json(*chain) : nlohmann::json(nullptr);
   }
 
  private:

@@ -47,6 +47,10 @@ class DrivingPolicy : public sim::Driver {
   virtual double alignment(const sim::World&) { return std::numeric_limits<double>::quiet_NaN(); }
   virtual std::vector<float> goal_representation(const sim::World&) { return {}; }
   virtual std::vector<float> state_representation(const sim::World&) { return {}; }
+
+  /// The chained plan of the instruction conditioned on, as carried out so far
+  /// (base/inference_flags.h's plan_json); null when there is none.
+  virtual nlohmann::json plan() const { return nullptr; }
 };
 
 /// A checkpoint loaded in this process as a DrivingPolicy.

@@ -145,6 +145,7 @@ Response episode_response(ApiContext& api, const Request& request, const Target&
     j["rewards"] = sim::episode_rewards(record);
     j["sub_goals_met"] = record.sub_goals_met;
     j["step_wall_s"] = record.step_wall_s;
+    j["plan"] = record.summary.plan.empty() ? json(nullptr) : json::parse(record.summary.plan);
     json scores = json::array();
     for (const HumanScore& h : api.services.index.human_scores(id)) scores.push_back(human_json(h));
     j["human_scores"] = scores;

@@ -170,7 +170,7 @@ class ServePolicyTest : public ::testing::Test {
     station_ = new StationProcess(
         STATION_BINARY,
         {"--scene", "drawer", "--recordings", (*dir_ / "recordings").string(), "--stream-size",
-         "160x120", "--speed", "4", "--policy", (*dir_ / "tiny-tra.pt").string(), "--policy",
+         "160x120", "--speed", "4", "--clause-steps", "10", "--policy", (*dir_ / "tiny-tra.pt").string(), "--policy",
          (*dir_ / "tiny-lcbc.pt").string(), "--policy", (*dir_ / "tiny-nan.pt").string()});
   }
   static void TearDownTestSuite() {
@@ -461,6 +461,65 @@ TEST_F(ServePolicyTest, LanguageAndGoalConditionedEpisodesAreRecorded) {
             200);
   // every policy episode is filed under `policy` too
   EXPECT_GE(get_json("/api/episodes?driver=policy")["count"].get<int>(), 2);
+}
+
+TEST_F(ServePolicyTest, ACompositeSentenceIsCarriedOutClauseByClauseAndThePlanIsRecorded) {
+  auto ws = connect();
+  ws->send_json({{"type", "reset"}, {"task", "open_drawer"}, {"seed", 33}});
+  wait_status(*ws, [](const json& s) { return s["seed"] == 33 && s["mode"] == "idle"; });
+  const std::string sentence = "open the drawer and then close the drawer";
+  ws->send_json({{"type", "start"},
+                 {"driver", "policy"},
+                 {"policy", "tiny-tra"},
+                 {"conditioning", "language"},
+                 {"instruction", sentence}});
+  const Watched w = watch_episode(*ws);
+  ASSERT_TRUE(w.recorded.is_object()) << "the episode was not recorded";
+  ASSERT_FALSE(w.policy_statuses.empty());
+  // the plan as the viewers saw it: both clauses, the first begun at step 0, and (the station
+  // runs with --clause-steps 10, and the tiny policy does little) a switch by step 10
+  json last_plan;
+  int first_switch_seen = -1;
+  for (const json& status : w.policy_statuses) {
+    if (status["episode"]["policy"]["inference_ms"].is_null()) continue;  // before the first step
+    const json& plan = status["episode"]["policy"]["plan"];
+    ASSERT_TRUE(plan.is_object()) << status.dump();
+    if (first_switch_seen < 0 && plan["events"].size() >= 2) {
+      first_switch_seen = status["episode"]["step"].get<int>();
+    }
+    last_plan = plan;
+  }
+  EXPECT_EQ(last_plan["instruction"], sentence);
+  EXPECT_EQ(last_plan["stages"], json::parse(R"([["open the drawer"], ["close the drawer"]])"));
+  const json& events = last_plan["events"];
+  ASSERT_GE(events.size(), 2u) << last_plan.dump();
+  EXPECT_EQ(events[0]["reason"], "start");
+  EXPECT_EQ(events[0]["step"], 0);
+  EXPECT_EQ(events[0]["text"], "open the drawer");
+  EXPECT_EQ(events[1]["left"], "open the drawer");
+  EXPECT_EQ(events[1]["text"], "close the drawer");
+  EXPECT_LE(events[1]["step"].get<int>(), 10);
+  EXPECT_TRUE(events[1]["reason"] == "done" || events[1]["reason"] == "step limit");
+  EXPECT_GE(first_switch_seen, 0) << "no status carried the switch";
+  // the episode's file and the API keep the plan as it ended
+  const std::string id = w.recorded["id"];
+  const sim::EpisodeSummary recorded =
+      sim::read_episode_summary(*dir_ / "recordings" / (id + ".h5"));
+  ASSERT_FALSE(recorded.plan.empty());
+  EXPECT_EQ(json::parse(recorded.plan)["events"], w.ended["policy"]["plan"]["events"]);
+  EXPECT_EQ(get_json("/api/episodes/" + id)["plan"]["stages"], last_plan["stages"]);
+  // a single-step sentence carries no plan
+  ws->send_json({{"type", "reset"}, {"task", "open_drawer"}, {"seed", 34}});
+  wait_status(*ws, [](const json& s) { return s["seed"] == 34 && s["mode"] == "idle"; });
+  ws->send_json({{"type", "start"},
+                 {"driver", "policy"},
+                 {"policy", "tiny-tra"},
+                 {"conditioning", "language"},
+                 {"instruction", "open the drawer"}});
+  const Watched single = watch_episode(*ws);
+  ASSERT_TRUE(single.recorded.is_object());
+  EXPECT_TRUE(single.ended["policy"]["plan"].is_null()) << single.ended.dump();
+  ws->send_json({{"type", "release_control"}});
 }
 
 TEST_F(ServePolicyTest, TheApiShowsTheRecordedConditioningOrForOlderFilesTheGoalImages) {

@@ -97,7 +97,8 @@ async function evalCheckpoint(checkpoint) {
 
 function startStation(checkpoint) {
   return station.start(["serve", "--scene", "drawer", "--port", "0", "--recordings", recordings,
-                        "--stream-size", "320x240", "--policy", checkpoint], kStartTimeoutMs);
+                        "--stream-size", "320x240", "--clause-steps", "10", "--policy", checkpoint],
+                       kStartTimeoutMs);
 }
 
 // --- page probes ---------------------------------------------------------------------------
@@ -322,6 +323,28 @@ async function run(browser, base, runId) {
         "the policy panel does not keep the last episode after it ended");
   await expectNoErrorBanner(page);
   await screenshot(page, "06-policy-ended");
+
+  stage = "composite instruction";
+  // split into two clauses, carried out one after the other; the station runs with
+  // --clause-steps 10, so the second clause is under way by step 10 even if the first never ends
+  await page.fill("#instruction", "open the drawer and then close the drawer");
+  await waitFor("Start enabled", () => page.isEnabled("#start"));
+  await page.click("#start");
+  await waitFor("the plan's two clauses shown", () =>
+    page.getAttribute("#policy-plan", "data-clauses").then((n) => n === "2"), 30_000, 200);
+  await waitFor("the first clause under way", () =>
+    page.getAttribute("#policy-plan", "data-current").then((c) => c === "open the drawer"), 30_000, 100);
+  await waitFor("the plan moved on to the second clause", () =>
+    page.getAttribute("#policy-plan", "data-current").then((c) => c === "close the drawer"), 60_000, 200);
+  const ended = await page.$$eval("#policy-plan li", (items) =>
+    items.map((li) => `${li.dataset.status}: ${li.textContent}`));
+  check(ended.length === 2 && /^(done|step limit): /.test(ended[0]) && /^now: /.test(ended[1]),
+        `the plan does not show the first clause ended and the second under way: ${ended.join(" | ")}`);
+  log(`plan: ${ended.join(" | ")}`);
+  await screenshot(page, "06b-policy-plan");
+  await waitFor("the composite episode to end", () =>
+    page.getAttribute("#episode-info", "data-driver").then((d) => d === ""), 90_000, 250);
+  await expectNoErrorBanner(page);
   await page.check("#driver-teleop");
   check(pageErrors.length === 0, `the live page logged errors: ${pageErrors.join(" | ")}`);
 

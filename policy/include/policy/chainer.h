@@ -24,12 +24,15 @@ class ClauseCritic {
 
 struct ChainOptions {
   /// A clause is done when its outcome ranks first among its rivals this many steps in a row,
-  /// having risen by at least `min_rise` since the clause began (a state can rank first for a
+  /// by at least `min_margin` or having risen by at least `min_rise` since the clause began
+  /// (the semantic scene's banana on the plate leads its rivals by 0.3 where its rise is less,
+  /// the state having looked like it from the start; and a state can rank first for a
   /// clause merely by looking like its start: the drawer open before "put the mushroom in the
   /// drawer"; carried out, the cosine rises by 0.37 to 0.40 in the drawer checkpoint under the
   /// expert, and by at most 0.14 while the arm only approaches the mushroom)...
   int done_streak = 3;
   double min_rise = 0.3;
+  double min_margin = 0.15;
   /// ...and not before it has been acted on this many steps.
   int min_clause_steps = 5;
   /// A clause still not done after this many steps is left for the next one.

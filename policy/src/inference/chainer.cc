@@ -73,7 +73,8 @@ const std::string& ClauseChainer::step(int step, ClauseCritic& critic) {
     has_baseline_ = true;
   }
   const bool risen = scores.front() - baseline_ >= options_.min_rise;
-  streak_ = margin > 0 && risen && critic.hand_open() ? streak_ + 1 : 0;
+  const bool clear = margin >= options_.min_margin;
+  streak_ = margin > 0 && (risen || clear) && critic.hand_open() ? streak_ + 1 : 0;
 
   const int ran = step - started_at_;
   if (streak_ >= options_.done_streak && ran >= options_.min_clause_steps) {

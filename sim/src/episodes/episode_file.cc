@@ -328,6 +328,7 @@ void write_summary_attributes(const FileContext& ctx, hid_t demo, const EpisodeS
   write_text_attribute(ctx, demo, "conditioning", s.conditioning);
   write_text_attribute(ctx, demo, "kind", s.kind);
   if (!s.suite_run.empty()) write_text_attribute(ctx, demo, "suite_run", s.suite_run);
+  if (!s.plan.empty()) write_text_attribute(ctx, demo, "plan", s.plan);
   write_attribute(ctx, demo, "seed", s.seed);
   write_text_attribute(ctx, demo, "started_at", s.started_at);
   write_attribute(ctx, demo, "wall_s", s.wall_s);
@@ -606,6 +607,10 @@ EpisodeSummary read_summary(const FileContext& ctx, hid_t demo) {
     if (!is_valid_episode_id(s.suite_run)) {
       ctx.fail("attribute 'suite_run' = '" + s.suite_run + "' is not a valid run id");
     }
+  }
+  if (H5Aexists(demo, "plan") > 0) {
+    s.plan = read_text_attribute(ctx, demo, "plan");
+    if (!nlohmann::json::accept(s.plan)) ctx.fail("attribute 'plan' is not JSON");
   }
   s.seed = read_attribute<std::uint64_t>(ctx, demo, "seed");
   s.started_at = read_text_attribute(ctx, demo, "started_at");

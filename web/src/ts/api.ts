@@ -403,6 +403,25 @@ export interface PolicyTelemetry {
   nearest_goal: string | null;
   nearest_goal_similarity: number | null;
   gallery_goals: number;
+  /** A composite instruction carried out clause by clause; null when read whole. */
+  plan: ChainedPlan | null;
+}
+
+/** One switch of a chained plan: from `left` to `text` (clause -1: none left) before `step`. */
+export interface PlanEvent {
+  step: number;
+  clause: number;
+  text: string;
+  reason: "start" | "done" | "step limit";
+  left: string;
+  score: number;
+}
+
+/** The clauses of a composite instruction (stages in order, a stage's clauses in any order). */
+export interface ChainedPlan {
+  instruction: string;
+  stages: string[][];
+  events: PlanEvent[];
 }
 
 export interface LiveEpisode {

@@ -11,7 +11,9 @@ import {
   type Goal,
   type GoalRef,
   type Health,
+  type ChainedPlan,
   type MetricsLine,
+  type PlanEvent,
   type PolicyInfo,
   type PolicyTelemetry,
   type Scene,
@@ -63,6 +65,7 @@ const ui = {
   policyConditioning: byId("policy-conditioning"),
   policyInference: byId("policy-inference"),
   policyNearest: byId("policy-nearest"),
+  policyPlan: byId("policy-plan"),
   alignmentChart: byId("alignment-chart"),
   trainingChart: byId("training-chart"),
   trainingOf: byId("training-of"),
@@ -600,6 +603,39 @@ async function loadTrainingCurve(): Promise<void> {
   );
 }
 
+/** A chained plan: every clause, which is under way, and when and why each one ended. */
+function renderPlan(plan: ChainedPlan | null): void {
+  const key = plan ? `${plan.instruction}:${plan.events.length}` : "";
+  if (ui.policyPlan.dataset["key"] === key) return;
+  ui.policyPlan.dataset["key"] = key;
+  if (!plan) {
+    ui.policyPlan.textContent = "\u2014 (one clause)";
+    ui.policyPlan.dataset["clauses"] = "0";
+    return;
+  }
+  const taken = plan.events.filter((e) => e.clause >= 0).map((e) => e.text);
+  const ended = new Map<string, PlanEvent>();
+  for (const e of plan.events) if (e.left) ended.set(e.left, e);
+  const current = plan.events.length > 0 ? plan.events[plan.events.length - 1] : null;
+  const clauses = plan.stages.flat();
+  const items = clauses.map((clause) => {
+    const end = ended.get(clause);
+    const now = current !== null && current.clause >= 0 && current.text === clause;
+    const status = end
+      ? `${end.reason === "done" ? "done" : "left at its step limit"}, step ${end.step}`
+      : now ? `now, since step ${current.step}` : taken.includes(clause) ? "begun" : "to do";
+    return el(
+      "li",
+      { "data-status": end ? end.reason : now ? "now" : "to do", "data-testid": "plan-clause" },
+      el("span", { class: "plan-clause" }, `\u201C${clause}\u201D`),
+      el("span", { class: "hint" }, ` \u2014 ${status}`),
+    );
+  });
+  ui.policyPlan.dataset["clauses"] = String(clauses.length);
+  ui.policyPlan.dataset["current"] = current && current.clause >= 0 ? current.text : "";
+  ui.policyPlan.replaceChildren(el("ol", { class: "plan" }, ...items));
+}
+
 /** The policy panel: which checkpoint drives, its conditioning, inference time, alignment. */
 function renderPolicyPanel(status: StatusEvent): void {
   const live = status.episode?.policy ?? null;
@@ -629,6 +665,7 @@ function renderPolicyPanel(status: StatusEvent): void {
     ? `${t.nearest_goal} (${fmt(t.nearest_goal_similarity, 2)})`
     : t.gallery_goals === 0 ? "\u2014 (no psi)" : "\u2014";
   ui.policyNearest.dataset["task"] = t.nearest_goal ?? "";
+  renderPlan(t.plan ?? null);
   const key = `${t.checkpoint}:${t.alignment.length}:${live === null}`;
   if (ui.alignmentChart.dataset["key"] === key) return;
   ui.alignmentChart.dataset["key"] = key;

@@ -37,6 +37,10 @@ struct EpisodeSummary {
   /// The `station eval` run that recorded it (its run id, a valid episode id); empty for any
   /// other episode and for files recorded before the attribute existed.
   std::string suite_run;
+  /// A policy's chained plan of a composite instruction, as JSON (its clauses and every switch
+  /// between them with its step and reason); empty when the instruction was carried out whole,
+  /// and in files recorded before plans were.
+  std::string plan;
   std::uint64_t seed = 0;
   /// UTC start time, ISO 8601 with milliseconds: "2026-12-13T06:15:00.123Z".
   std::string started_at;
