@@ -2,6 +2,7 @@
 
 #include "objectives/infonce.h"
 
+#include <array>
 #include <cmath>
 #include <random>
 #include <string>
@@ -165,6 +166,48 @@ TEST(PositivesAtLastState, TheSamplerDrawsTheExpectedShare) {
     rows += b.size;
   }
   EXPECT_NEAR(static_cast<double>(at_last) / static_cast<double>(rows), expected, 0.01);
+}
+
+// demonstrations whose observations are the end-effector position alone, from `from` to `to`
+DatasetEpisode arm_path(const std::string& id, int task, std::array<float, 3> from,
+                        std::array<float, 3> to) {
+  DatasetEpisode e;
+  e.id = id;
+  e.task = task == 0 ? "a" : "b";
+  e.task_index = task;
+  e.steps = 1;
+  e.observations = {from[0], from[1], from[2], to[0], to[1], to[2]};
+  e.actions.assign(7, 0.0f);
+  e.instructions = {task};
+  return e;
+}
+
+TEST(StageGap, IsZeroWhereOneTasksDemonstrationsEndWhereTheOthersStart) {
+  const std::vector<std::string> tasks = {"a", "b"}, instructions = {"do a", "do b"};
+  // both start at home and end elsewhere: a clause after the other begins 0.3 or 0.4 m away
+  const Dataset from_home("s", 3,
+                          {arm_path("a0", 0, {0, 0, 0}, {0.3f, 0, 0}),
+                           arm_path("b0", 1, {0, 0, 0}, {0, 0.4f, 0})},
+                          tasks, instructions);
+  const StageGap apart = stage_gap(from_home);
+  EXPECT_NEAR(apart.arm_end_to_next_start_m, 0.35, 1e-6);
+  EXPECT_NEAR(apart.arm_start_spread_m, 0.0, 1e-9);
+  // each ends where the other starts
+  const Dataset meeting("s", 3,
+                        {arm_path("a0", 0, {0, 0, 0}, {1, 0, 0}),
+                         arm_path("b0", 1, {1, 0, 0}, {0, 0, 0})},
+                        tasks, instructions);
+  EXPECT_NEAR(stage_gap(meeting).arm_end_to_next_start_m, 0.0, 1e-9);
+  // starts that vary: two of a's, 0.2 m apart, lie 0.1 m from their mean
+  const Dataset varied("s", 3,
+                       {arm_path("a0", 0, {0, 0, 0}, {0, 0, 0}),
+                        arm_path("a1", 0, {0.2f, 0, 0}, {0.2f, 0, 0}),
+                        arm_path("b0", 1, {0, 0, 0}, {0, 0, 0})},
+                       tasks, instructions);
+  EXPECT_NEAR(stage_gap(varied).arm_start_spread_m, 0.2 / 3, 1e-6);
+  const Dataset one_task("s", 3, {arm_path("a0", 0, {0, 0, 0}, {1, 0, 0})}, {"a"}, {"do a"});
+  EXPECT_EQ(stage_gap(one_task).tasks, 1);
+  EXPECT_EQ(stage_gap(one_task).arm_end_to_next_start_m, 0.0);
 }
 
 }  // namespace

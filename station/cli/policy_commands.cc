@@ -125,6 +125,17 @@ int run_train(int argc, char** argv) {
                "%g); every pair lies within one single-step demonstration: none spans two stages\n",
                100 * policy::expected_share_of_positives_at_last_state(train_data, config.gamma),
                config.gamma);
+  // and whether a chained clause will start where its demonstrations did
+  if (const policy::StageGap gap = policy::stage_gap(train_data); gap.tasks > 1) {
+    std::fprintf(stderr,
+                 "stages   a demonstration ends %.3f m (the arm) from where the other tasks' start, "
+                 "whose starts lie within %.3f m of their mean: a clause chained after another "
+                 "begins %s\n",
+                 gap.arm_end_to_next_start_m, gap.arm_start_spread_m,
+                 gap.arm_end_to_next_start_m > 2 * gap.arm_start_spread_m + 0.02
+                     ? "where none of its demonstrations did"
+                     : "about where its demonstrations did");
+  }
 
   policy::TrainOptions options;
   options.checkpoint = out;

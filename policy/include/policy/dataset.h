@@ -162,6 +162,21 @@ struct Batch {
 /// dataset without such episodes.
 double expected_share_of_positives_at_last_state(const Dataset& data, double gamma);
 
+/// Whether one task's demonstrations end where another's start, by the arm: chaining two clauses
+/// asks the second to begin where the first left the arm.
+struct StageGap {
+  /// Mean distance (m) from the end-effector at an episode's last state to the mean start of
+  /// each other task's episodes; 0 where they meet.
+  double arm_end_to_next_start_m = 0.0;
+  /// Mean distance (m) of an episode's start from its own task's mean start: how varied the
+  /// starts are that the demonstrations cover.
+  double arm_start_spread_m = 0.0;
+  int tasks = 0;
+};
+/// The gap over a dataset's episodes (its first three observation values are the end-effector
+/// position, in both modes); zeros with fewer than two tasks.
+StageGap stage_gap(const Dataset& data);
+
 /// Draws batches from a dataset, reproducibly for a seed.
 class BatchSampler final {
  public:

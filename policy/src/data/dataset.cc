@@ -1,6 +1,7 @@
 #include "policy/dataset.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <map>
@@ -418,6 +419,47 @@ Batch BatchSampler::next() {
     if (future == e.steps) ++b.positives_at_last_state;
   }
   return b;
+}
+
+StageGap stage_gap(const Dataset& data) {
+  StageGap gap;
+  const auto& tasks = data.tasks();
+  gap.tasks = static_cast<int>(tasks.size());
+  if (tasks.size() < 2) return gap;
+  const auto width = static_cast<std::size_t>(data.observation_size());
+  using Point = std::array<double, 3>;
+  auto at = [&](const DatasetEpisode& e, int step) {
+    const float* row = e.observations.data() + static_cast<std::size_t>(step) * width;
+    return Point{row[0], row[1], row[2]};
+  };
+  auto distance = [](const Point& a, const Point& b) {
+    return std::sqrt((a[0] - b[0]) * (a[0] - b[0]) + (a[1] - b[1]) * (a[1] - b[1]) +
+                     (a[2] - b[2]) * (a[2] - b[2]));
+  };
+  std::vector<Point> start(tasks.size(), Point{0, 0, 0});
+  std::vector<int> count(tasks.size(), 0);
+  for (const DatasetEpisode& e : data.episodes()) {
+    const Point p = at(e, 0);
+    for (int i = 0; i < 3; ++i) start[static_cast<std::size_t>(e.task_index)][static_cast<std::size_t>(i)] += p[static_cast<std::size_t>(i)];
+    ++count[static_cast<std::size_t>(e.task_index)];
+  }
+  for (std::size_t k = 0; k < tasks.size(); ++k) {
+    for (double& v : start[k]) v /= std::max(1, count[k]);
+  }
+  double ends = 0, spread = 0;
+  long long end_pairs = 0;
+  for (const DatasetEpisode& e : data.episodes()) {
+    const auto own = static_cast<std::size_t>(e.task_index);
+    spread += distance(at(e, 0), start[own]);
+    for (std::size_t k = 0; k < tasks.size(); ++k) {
+      if (k == own || count[k] == 0) continue;
+      ends += distance(at(e, e.steps), start[k]);
+      ++end_pairs;
+    }
+  }
+  gap.arm_end_to_next_start_m = end_pairs > 0 ? ends / static_cast<double>(end_pairs) : 0.0;
+  gap.arm_start_spread_m = spread / static_cast<double>(data.episodes().size());
+  return gap;
 }
 
 double expected_share_of_positives_at_last_state(const Dataset& data, double gamma) {
