@@ -439,9 +439,10 @@ StageGap stage_gap(const Dataset& data) {
   std::vector<Point> start(tasks.size(), Point{0, 0, 0});
   std::vector<int> count(tasks.size(), 0);
   for (const DatasetEpisode& e : data.episodes()) {
+    const auto task = static_cast<std::size_t>(e.task_index);
     const Point p = at(e, 0);
-    for (int i = 0; i < 3; ++i) start[static_cast<std::size_t>(e.task_index)][static_cast<std::size_t>(i)] += p[static_cast<std::size_t>(i)];
-    ++count[static_cast<std::size_t>(e.task_index)];
+    for (std::size_t i = 0; i < 3; ++i) start[task][i] += p[i];
+    ++count[task];
   }
   for (std::size_t k = 0; k < tasks.size(); ++k) {
     for (double& v : start[k]) v /= std::max(1, count[k]);

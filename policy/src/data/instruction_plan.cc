@@ -158,13 +158,12 @@ InstructionPlanner::InstructionPlanner(const sim::Scene& scene, const std::vecto
   std::map<std::string, std::string> phrases;
   for (const auto& task : tasks) {
     if (task.compositional) continue;
-    Words sentence_words;
-    for (const auto* sentence : {&task.instruction}) sentence_words = words_only(tokens(*sentence));
     for (const auto& sentence : task.paraphrases) {
-      known_sentences_.push_back(join(tokens(sentence)));
       const Words w = words_only(tokens(sentence));
+      known_sentences_.push_back(join(w));
       if (!w.empty()) known_verbs_.push_back(w.front());
     }
+    const Words sentence_words = words_only(tokens(task.instruction));
     known_sentences_.push_back(join(sentence_words));
     if (!sentence_words.empty()) known_verbs_.push_back(sentence_words.front());
     const std::string object = moved_object(task.success);

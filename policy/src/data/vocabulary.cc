@@ -46,13 +46,7 @@ Vocabulary Vocabulary::from_words(const std::vector<std::string>& words) {
 }
 
 std::vector<std::int64_t> Vocabulary::encode(const std::string& text) const {
-  std::vector<std::int64_t> ids;
-  for (const auto& w : split(text)) {
-    const auto it = ids_.find(w);
-    ids.push_back(it == ids_.end() ? kUnknown : it->second);
-  }
-  if (ids.empty()) ids.push_back(kUnknown);
-  return ids;
+  return encode(text, nullptr);
 }
 
 std::string Vocabulary::stand_in(const std::string& word, const Lexicon* lexicon) const {

@@ -10,7 +10,9 @@ ClauseChainer::ClauseChainer(InstructionPlan plan, std::vector<std::string> riva
     : plan_(std::move(plan)), rivals_(std::move(rivals)), options_(options) {
   if (plan_.clauses() == 0) throw std::invalid_argument("a plan without clauses to chain");
   if (options_.done_streak < 1 || options_.clause_step_limit < 1 || options_.min_clause_steps < 0) {
-    throw std::invalid_argument("chain options: the streak and the step limit must be at least 1");
+    throw std::invalid_argument(
+        "chain options: the streak and the step limit must be at least 1, the minimum steps at "
+        "least 0");
   }
   while (stage_ < plan_.stages.size() && plan_.stages[stage_].empty()) ++stage_;
   remaining_ = plan_.stages[stage_];
@@ -30,12 +32,10 @@ void ClauseChainer::begin_next(int step, ClauseCritic& critic, const std::string
     return;
   }
   std::size_t pick = 0;
-  if (remaining_.size() > 1) {
+  if (remaining_.size() > 1 || reason == "start") {
     const std::vector<double> reach = critic.reachability(remaining_);
     pick = static_cast<std::size_t>(std::max_element(reach.begin(), reach.end()) - reach.begin());
     if (reason == "start") event.score = reach[pick];
-  } else if (reason == "start") {
-    event.score = critic.reachability(remaining_).front();
   }
   current_ = remaining_[pick];
   remaining_.erase(remaining_.begin() + static_cast<std::ptrdiff_t>(pick));

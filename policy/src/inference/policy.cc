@@ -101,6 +101,15 @@ struct Policy::Impl {
     torch::Tensor phi_, psi_;
   };
 
+  // a new conditioning: z and what it is, and no plan under way until one is made
+  void condition(torch::Tensor code, std::string kind, std::string instruction) {
+    z = std::move(code);
+    conditioning = std::move(kind);
+    acting_on = std::move(instruction);
+    steps = 0;
+    chainer.reset();
+  }
+
   // before each action: the chained plan moves on where its critic says so
   void advance_plan(const Observations& s, const sim::Proprio& proprio) {
     if (chainer) {
@@ -202,11 +211,7 @@ void Policy::require_goals() const {
 }
 
 void Policy::condition_on_instruction(const std::string& instruction) {
-  impl_->z = impl_->encode(instruction);
-  impl_->conditioning = "language";
-  impl_->acting_on = instruction;
-  impl_->steps = 0;
-  impl_->chainer.reset();
+  impl_->condition(impl_->encode(instruction), "language", instruction);
   if (impl_->planner) {
     InstructionPlan plan = impl_->planner->plan(instruction);
     if (plan.composite()) {
@@ -223,21 +228,13 @@ void Policy::condition_on_goal(const sim::Proprio& proprio, const std::vector<do
                                 "' sees pixels: give it a goal world to render, not a goal state");
   }
   torch::NoGradGuard no_grad;
-  impl_->z = impl_->checkpoint.model->encode_goal(impl_->observation(proprio, objects));
-  impl_->conditioning = "goal";
-  impl_->chainer.reset();
-  impl_->acting_on.clear();
-  impl_->steps = 0;
+  impl_->condition(impl_->checkpoint.model->encode_goal(impl_->observation(proprio, objects)), "goal", "");
 }
 
 void Policy::condition_on_goal(const sim::World& goal) {
   require_goals();
   torch::NoGradGuard no_grad;
-  impl_->z = impl_->checkpoint.model->encode_goal(impl_->observation(goal));
-  impl_->conditioning = "goal";
-  impl_->chainer.reset();
-  impl_->acting_on.clear();
-  impl_->steps = 0;
+  impl_->condition(impl_->checkpoint.model->encode_goal(impl_->observation(goal)), "goal", "");
 }
 
 void Policy::condition_on_goal_image(const sim::Image& image, const sim::Proprio& proprio) {
@@ -254,11 +251,7 @@ void Policy::condition_on_goal_image(const sim::Image& image, const sim::Proprio
                                 std::to_string(size) + " " + kPolicyCamera + " frames");
   }
   torch::NoGradGuard no_grad;
-  impl_->z = impl_->checkpoint.model->encode_goal(impl_->observation(image, proprio));
-  impl_->conditioning = "goal";
-  impl_->chainer.reset();
-  impl_->acting_on.clear();
-  impl_->steps = 0;
+  impl_->condition(impl_->checkpoint.model->encode_goal(impl_->observation(image, proprio)), "goal", "");
 }
 
 sim::Action Policy::act(const sim::World& world) {
@@ -309,8 +302,7 @@ sim::Action Policy::act_on(const Observations& s, const sim::ActionLimits& limit
 }
 
 double Policy::alignment(const sim::World& world) {
-  const Method m = info().config.method;
-  if (!impl_->z.defined() || m == Method::kGcbc || m == Method::kLcbc) {
+  if (!impl_->z.defined() || !impl_->has_representations()) {
     return std::numeric_limits<double>::quiet_NaN();
   }
   torch::NoGradGuard no_grad;
@@ -322,15 +314,13 @@ double Policy::alignment(const sim::World& world) {
 
 namespace {
 std::vector<float> unit_vector(const torch::Tensor& row) {
-  namespace F = torch::nn::functional;
-  const torch::Tensor unit = F::normalize(row, F::NormalizeFuncOptions().dim(1)).contiguous();
+  const torch::Tensor unit = unit_rows(row).contiguous();
   return {unit.data_ptr<float>(), unit.data_ptr<float>() + unit.numel()};
 }
 }  // namespace
 
 std::vector<float> Policy::goal_representation(const sim::World& goal) {
-  const Method m = info().config.method;
-  if (m == Method::kLcbc || m == Method::kGcbc) return {};
+  if (!impl_->has_representations()) return {};
   torch::NoGradGuard no_grad;
   return unit_vector(impl_->checkpoint.model->encode_goal(impl_->observation(goal)));
 }
@@ -340,8 +330,7 @@ std::vector<float> Policy::instruction_representation(const std::string& instruc
 }
 
 std::vector<float> Policy::state_representation(const sim::World& world) {
-  const Method m = info().config.method;
-  if (m == Method::kLcbc || m == Method::kGcbc) return {};
+  if (!impl_->has_representations()) return {};
   torch::NoGradGuard no_grad;
   return unit_vector(impl_->checkpoint.model->encode_state(impl_->observation(world)).code);
 }
