@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -253,9 +254,10 @@ INSTANTIATE_TEST_SUITE_P(Scenes, StagedScene, ::testing::ValuesIn(kStagedScenes)
 TEST(StageableGoals, InTheKitchenEveryOtherFoodsGoalButNotTheTasksOwnFood) {
   const Scene scene = load_scene("semantic_generalization");
   const std::vector<Task> tasks = load_tasks(scene);
-  EXPECT_EQ(stageable_ids(scene, tasks, "put_sushi_in_bowl"), (std::vector<std::string>{"put_corn_in_bowl", "put_corn_on_plate",
-                                           "put_banana_in_bowl", "put_banana_on_plate",
-                                           "put_mushroom_in_bowl", "put_mushroom_on_plate"}));
+  EXPECT_EQ(stageable_ids(scene, tasks, "put_sushi_in_bowl"),
+            (std::vector<std::string>{"put_corn_in_bowl", "put_corn_on_plate", "put_banana_in_bowl",
+                                      "put_banana_on_plate", "put_mushroom_in_bowl",
+                                      "put_mushroom_on_plate"}));
 }
 
 TEST(StageableGoals, AtTheDrawerTheMushroomGoesInUnlessItIsTheTasksOwnOrTheDrawerIsFixed) {
@@ -273,17 +275,19 @@ TEST(StageableGoals, ADrawerOpenedAndAnObjectPutInAnAreaAreStaged) {
   const Scene scene = load_scene("dependency");
   const std::vector<Task> tasks = load_tasks(scene);
   const std::vector<std::string> ids = stageable_ids(scene, tasks, "put_corn_on_plate");
-  EXPECT_EQ(std::set<std::string>(ids.begin(), ids.end()), (std::set<std::string>{"open_drawer", "take_mushroom_out_of_drawer",
-                                        "move_pepper_bottom_right", "put_sushi_in_pot"}));
+  EXPECT_EQ(std::set<std::string>(ids.begin(), ids.end()),
+            (std::set<std::string>{"open_drawer", "take_mushroom_out_of_drawer",
+                                   "move_pepper_bottom_right", "put_sushi_in_pot"}));
 }
 
 TEST(StageableGoals, NothingIsPutOnATowelThatTheTaskSweeps) {
   const Scene scene = load_scene("task_generalization");
   const std::vector<Task> tasks = load_tasks(scene);
   const std::vector<std::string> ids = stageable_ids(scene, tasks, "sweep_towel_a_right");
-  EXPECT_EQ(std::set<std::string>(ids.begin(), ids.end()), (std::set<std::string>{"put_spoon_a_on_plate_a", "put_spoon_a_on_plate_b",
-                                        "put_spoon_a_on_towel_b", "put_spoon_b_on_plate_a",
-                                        "put_spoon_b_on_plate_b", "put_spoon_b_on_towel_b"}));
+  EXPECT_EQ(std::set<std::string>(ids.begin(), ids.end()),
+            (std::set<std::string>{"put_spoon_a_on_plate_a", "put_spoon_a_on_plate_b",
+                                   "put_spoon_a_on_towel_b", "put_spoon_b_on_plate_a",
+                                   "put_spoon_b_on_plate_b", "put_spoon_b_on_towel_b"}));
 }
 
 TEST(EpisodeStart, AnObjectGoesToATableAreaOnlyWhenNoOtherAreaIsKeptClear) {
@@ -363,8 +367,8 @@ TEST(ExpertOnlyGoals, TheOtherCornersFoldsAndTheTowelsSweepsAreStagedOnlyByTheEx
       stageable_set(scene, tasks, "fold_cloth_corner_0_4", StagedBy::kPlacement);
   const std::set<std::string> by_expert =
       stageable_set(scene, tasks, "fold_cloth_corner_0_4", StagedBy::kExpert);
-  for (const auto& id : {"fold_cloth_corner_0_0", "fold_cloth_corner_4_0",
-                         "fold_cloth_corner_4_4", "sweep_towel_a_right", "sweep_towel_b_right"}) {
+  for (const auto& id : {"fold_cloth_corner_0_0", "fold_cloth_corner_4_0", "fold_cloth_corner_4_4",
+                         "sweep_towel_a_right", "sweep_towel_b_right"}) {
     EXPECT_EQ(placed.count(id), 0u) << id;
     EXPECT_EQ(by_expert.count(id), 1u) << id;
   }
@@ -532,6 +536,35 @@ TEST(WorldStaging, InTheDependencySceneADrawerOpensAndObjectsGoToTheirCornersAnd
     EXPECT_FALSE(goal_holds(task.success, world, at_start)) << "seed " << seed;
   }
   EXPECT_EQ(seen.size(), 4u);
+}
+
+TEST(WorldStaging, ASpotOverlappingAWallSidewaysIsDrawnAgainRatherThanLiftedForever) {
+  // seed 2000246 of the dependency scene's open_drawer first drew the corn, staged on the plate
+  // beside the cabinet, a spot that overlaps the cabinet's side: no lift could clear it
+  const Scene scene = load_scene("dependency");
+  const std::vector<Task> tasks = load_tasks(scene);
+  const Task& task = task_named(tasks, "open_drawer");
+  const std::uint64_t seed = 2000246;
+  const EpisodeStart start = episode_start(scene, task, tasks, seed, true);
+  ASSERT_NE(std::find(start.staged_tasks.begin(), start.staged_tasks.end(), "put_corn_on_plate"),
+            start.staged_tasks.end());
+  World world(scene);
+  ASSERT_NO_THROW(world.reset(seed, start.conditions));
+  const StartPositions at_start = start_positions(world);
+  for (const auto& id : start.staged_tasks) {
+    std::string why;
+    EXPECT_TRUE(goal_holds(task_named(tasks, id).success, world, at_start, &why))
+        << id << ": " << why;
+  }
+  const mjModel* m = world.model();
+  const mjData* d = world.data();
+  const int corn = mj_name2id(m, mjOBJ_BODY, "corn");
+  for (int i = 0; i < d->ncon; ++i) {
+    const mjContact& c = d->contact[i];
+    if (m->geom_bodyid[c.geom1] != corn && m->geom_bodyid[c.geom2] != corn) continue;
+    EXPECT_GT(c.dist, -1e-3) << mj_id2name(m, mjOBJ_GEOM, c.geom1) << " - "
+                             << mj_id2name(m, mjOBJ_GEOM, c.geom2);
+  }
 }
 
 // --- the manifest option ---

@@ -16,7 +16,7 @@
 namespace tra::sim {
 namespace {
 
-constexpr std::array<const char*, 6> kArmJoints = {"waist",       "shoulder",    "elbow",
+constexpr std::array<const char*, 6> kArmJoints = {"waist",        "shoulder",    "elbow",
                                                    "forearm_roll", "wrist_angle", "wrist_rotate"};
 constexpr std::array<const char*, 7> kActionNames = {"dx",     "dy",   "dz",     "droll",
                                                      "dpitch", "dyaw", "gripper"};
@@ -78,7 +78,7 @@ struct World::Ids {
   // particle cloth (MuJoCo 2D grid composite) -> per element, its x, y, z slide joints; such a
   // cloth has no free root and is placed element by element
   std::map<std::string, std::vector<std::array<int, 3>>> cloth_slides;
-  std::map<std::string, int> drawer_qpos;                // drawer -> qpos address
+  std::map<std::string, int> drawer_qpos;  // drawer -> qpos address
 };
 
 ModelPtr load_mjcf(const std::string& path) {
@@ -146,7 +146,8 @@ World::World(Scene scene, WorldOptions options)
             const std::string body =
                 object.name + "B" + std::to_string(r) + "_" + std::to_string(c);
             const int id = mj_name2id(m, mjOBJ_BODY, body.c_str());
-            if (id < 0) throw InputError(object_context + ": MJCF has no cloth body '" + body + "'");
+            if (id < 0)
+              throw InputError(object_context + ": MJCF has no cloth body '" + body + "'");
             bodies.push_back(id);
             for (int k = 0; k < m->body_jntnum[id]; ++k) {
               const int jnt = m->body_jntadr[id] + k;
@@ -320,7 +321,8 @@ void World::place_objects(std::uint64_t seed, const StartConditions& start) {
   if (!complete) {
     throw InputError("scene '" + scene_.name +
                      "': cannot place the objects apart from each other within their start "
-                     "ranges (seed " + std::to_string(seed) + ")");
+                     "ranges (seed " +
+                     std::to_string(seed) + ")");
   }
   for (const auto& o : scene_.objects) {
     if (!o.movable() || !(o.on || o.in)) continue;
@@ -454,97 +456,110 @@ void World::stage_object(const StagedObject& staged, std::mt19937_64& rng) {
     return best;
   };
 
-  const double yaw = uniform(rng, object.start.yaw_rad);
   Eigen::Vector2d xy;
   std::optional<double> floor_z;  // none: at the height the ordinary draw left it
-  if (staged.target.empty()) {
-    // over a table area, its footprint inside it as far as the area allows
-    const auto& [x, y] = *staged.area;
-    auto shrunk = [&](const Range& r) {
-      const double middle = 0.5 * (r.lo + r.hi);
-      const double half = std::max(0.0, 0.5 * (r.hi - r.lo) - object.radius_m);
-      return Range{middle - half, middle + half};
-    };
-    const Range sx = shrunk(x), sy = shrunk(y);
-    xy = pick([&] { return Eigen::Vector2d(uniform(rng, sx), uniform(rng, sy)); });
-    if (const int table = mj_name2id(m, mjOBJ_GEOM, "table"); table >= 0) {
-      floor_z = d->geom_xpos[3 * table + 2] + m->geom_size[3 * table + 2];
-    }
-  } else if (!region) {
-    // on a cloth as it lies: near its middle, above its highest element
-    const std::vector<Eigen::Vector3d> points = cloth_points(staged.target);
-    Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
-    double top = -1e9;
-    for (const auto& p : points) {
-      centroid += p;
-      top = std::max(top, p.z());
-    }
-    centroid /= static_cast<double>(points.size());
-    // an element's centre is its middle: the cloth's top is a geom's radius above it
-    const int element = ids_->cloth_bodies.at(staged.target).front();
-    double thickness = 0.0;
-    for (int g = 0; g < m->ngeom; ++g) {
-      if (m->geom_bodyid[g] == element) thickness = std::max(thickness, m->geom_size[3 * g]);
-    }
-    top += thickness;
-    const Range jitter{-0.02, 0.02};
-    xy = pick([&] {
-      return Eigen::Vector2d(centroid.x() + uniform(rng, jitter),
-                             centroid.y() + uniform(rng, jitter));
-    });
-    floor_z = top;
-  } else {
-    // within the region: the footprint inside a container's or drawer's walls; on a surface the
-    // centre may go out to half the footprint from the edge, leaving room beside it
-    const bool surface = scene_.object(staged.target).kind == ObjectKind::kSurface;
-    const double inset = surface ? 0.5 * object.radius_m : object.radius_m;
-    const Range unit{-1.0, 1.0};
-    xy = pick([&] {
-      Eigen::Vector3d local = Eigen::Vector3d::Zero();
-      if (region->shape == SiteVolume::Shape::kCylinder) {
-        const double reach = std::max(0.0, region->half_size.x() - inset);
-        do {  // uniform over the disc
-          local.head<2>() = Eigen::Vector2d(uniform(rng, unit), uniform(rng, unit));
-        } while (local.head<2>().squaredNorm() > 1.0);
-        local.head<2>() *= reach;
-      } else {
-        local.x() = std::max(0.0, region->half_size.x() - inset) * uniform(rng, unit);
-        local.y() = std::max(0.0, region->half_size.y() - inset) * uniform(rng, unit);
+  auto draw_spot = [&] {
+    if (staged.target.empty()) {
+      // over a table area, its footprint inside it as far as the area allows
+      const auto& [x, y] = *staged.area;
+      auto shrunk = [&](const Range& r) {
+        const double middle = 0.5 * (r.lo + r.hi);
+        const double half = std::max(0.0, 0.5 * (r.hi - r.lo) - object.radius_m);
+        return Range{middle - half, middle + half};
+      };
+      const Range sx = shrunk(x), sy = shrunk(y);
+      xy = pick([&] { return Eigen::Vector2d(uniform(rng, sx), uniform(rng, sy)); });
+      if (const int table = mj_name2id(m, mjOBJ_GEOM, "table"); table >= 0) {
+        floor_z = d->geom_xpos[3 * table + 2] + m->geom_size[3 * table + 2];
       }
-      return Eigen::Vector2d((region->center + region->rotation * local).head<2>());
-    });
-    floor_z =
-        (region->center + region->rotation * Eigen::Vector3d(0, 0, -region->half_size.z())).z();
-  }
+    } else if (!region) {
+      // on a cloth as it lies: near its middle, above its highest element
+      const std::vector<Eigen::Vector3d> points = cloth_points(staged.target);
+      Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+      double top = -1e9;
+      for (const auto& p : points) {
+        centroid += p;
+        top = std::max(top, p.z());
+      }
+      centroid /= static_cast<double>(points.size());
+      // an element's centre is its middle: the cloth's top is a geom's radius above it
+      const int element = ids_->cloth_bodies.at(staged.target).front();
+      double thickness = 0.0;
+      for (int g = 0; g < m->ngeom; ++g) {
+        if (m->geom_bodyid[g] == element) thickness = std::max(thickness, m->geom_size[3 * g]);
+      }
+      top += thickness;
+      const Range jitter{-0.02, 0.02};
+      xy = pick([&] {
+        return Eigen::Vector2d(centroid.x() + uniform(rng, jitter),
+                               centroid.y() + uniform(rng, jitter));
+      });
+      floor_z = top;
+    } else {
+      // within the region: the footprint inside a container's or drawer's walls; on a surface the
+      // centre may go out to half the footprint from the edge, leaving room beside it
+      const bool surface = scene_.object(staged.target).kind == ObjectKind::kSurface;
+      const double inset = surface ? 0.5 * object.radius_m : object.radius_m;
+      const Range unit{-1.0, 1.0};
+      xy = pick([&] {
+        Eigen::Vector3d local = Eigen::Vector3d::Zero();
+        if (region->shape == SiteVolume::Shape::kCylinder) {
+          const double reach = std::max(0.0, region->half_size.x() - inset);
+          do {  // uniform over the disc
+            local.head<2>() = Eigen::Vector2d(uniform(rng, unit), uniform(rng, unit));
+          } while (local.head<2>().squaredNorm() > 1.0);
+          local.head<2>() *= reach;
+        } else {
+          local.x() = std::max(0.0, region->half_size.x() - inset) * uniform(rng, unit);
+          local.y() = std::max(0.0, region->half_size.y() - inset) * uniform(rng, unit);
+        }
+        return Eigen::Vector2d((region->center + region->rotation * local).head<2>());
+      });
+      floor_z =
+          (region->center + region->rotation * Eigen::Vector3d(0, 0, -region->half_size.z())).z();
+    }
+  };
 
-  // set down turned by its yaw, upright as the MJCF has it, its lowest point just above the floor
-  const Eigen::Quaterniond q0(m->qpos0[adr + 3], m->qpos0[adr + 4], m->qpos0[adr + 5],
-                              m->qpos0[adr + 6]);
-  const Eigen::Quaterniond q =
-      Eigen::Quaterniond(Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ())) * q0;
-  const double pose[7] = {xy.x(), xy.y(), d->qpos[adr + 2], q.w(), q.x(), q.y(), q.z()};
-  std::copy(pose, pose + 7, d->qpos + adr);
-  for (int j = 0; j < m->njnt; ++j) {
-    if (m->jnt_qposadr[j] == adr) mju_zero(d->qvel + m->jnt_dofadr[j], 6);
-  }
-  constexpr double kDropM = 0.002;
-  if (floor_z) {
-    mj_kinematics(m, d);
-    d->qpos[adr + 2] += *floor_z + kDropM - lowest_point_z(body);
-  }
-  // then up until it penetrates nothing (a wall it leans on, an object staged before it)
-  constexpr int kLifts = 50;
-  for (int lift = 0; lift < kLifts; ++lift) {
-    mj_fwdPosition(m, d);
-    double deepest = 0.0;
-    for (int i = 0; i < d->ncon; ++i) {
-      const mjContact& c = d->contact[i];
-      if (m->geom_bodyid[c.geom1] == body || m->geom_bodyid[c.geom2] == body) {
-        deepest = std::min(deepest, c.dist);
-      }
+  // set down turned by its yaw, upright as the MJCF has it, its lowest point just above the floor,
+  // then lifted until it penetrates nothing; false where lifting cannot clear it (the spot
+  // overlaps a wall sideways, as a plate beside the cabinet may leave it)
+  auto set_down = [&](double yaw) {
+    const Eigen::Quaterniond q0(m->qpos0[adr + 3], m->qpos0[adr + 4], m->qpos0[adr + 5],
+                                m->qpos0[adr + 6]);
+    const Eigen::Quaterniond q =
+        Eigen::Quaterniond(Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ())) * q0;
+    const double pose[7] = {xy.x(), xy.y(), d->qpos[adr + 2], q.w(), q.x(), q.y(), q.z()};
+    std::copy(pose, pose + 7, d->qpos + adr);
+    for (int j = 0; j < m->njnt; ++j) {
+      if (m->jnt_qposadr[j] == adr) mju_zero(d->qvel + m->jnt_dofadr[j], 6);
     }
-    if (deepest > -1e-4) return;
-    d->qpos[adr + 2] += -deepest + 0.001;
+    constexpr double kDropM = 0.002;
+    if (floor_z) {
+      mj_kinematics(m, d);
+      d->qpos[adr + 2] += *floor_z + kDropM - lowest_point_z(body);
+    }
+    // then up until it penetrates nothing (a wall it leans on, an object staged before it)
+    constexpr int kLifts = 50;
+    for (int lift = 0; lift < kLifts; ++lift) {
+      mj_fwdPosition(m, d);
+      double deepest = 0.0;
+      for (int i = 0; i < d->ncon; ++i) {
+        const mjContact& c = d->contact[i];
+        if (m->geom_bodyid[c.geom1] == body || m->geom_bodyid[c.geom2] == body) {
+          deepest = std::min(deepest, c.dist);
+        }
+      }
+      if (deepest > -1e-4) return true;
+      d->qpos[adr + 2] += -deepest + 0.001;
+    }
+    return false;
+  };
+
+  constexpr int kSpotTries = 8;
+  for (int attempt = 0; attempt < kSpotTries; ++attempt) {
+    const double yaw = uniform(rng, object.start.yaw_rad);  // drawn first, as before retries
+    draw_spot();
+    if (set_down(yaw)) return;
   }
   throw InputError("scene '" + scene_.name + "': cannot set staged object '" + staged.object +
                    "' down on '" + staged.target + "' without it penetrating something");
@@ -606,11 +621,12 @@ void World::refresh_derived() {
 // The arm's servo controls (clamped into their ranges) and the fingers' target into mjData::ctrl,
 // as either engine reads them.
 static void set_servo_controls(const mjModel* m, mjData* d, const std::array<int, 6>& arm_actuators,
-                        const std::array<int, 2>& finger_actuators, const Eigen::Matrix<double, 6, 1>& arm_ctrl,
-                        double finger_target) {
+                               const std::array<int, 2>& finger_actuators,
+                               const Eigen::Matrix<double, 6, 1>& arm_ctrl, double finger_target) {
   for (int i = 0; i < 6; ++i) {
     const int a = arm_actuators[static_cast<std::size_t>(i)];
-    d->ctrl[a] = std::clamp(arm_ctrl[i], m->actuator_ctrlrange[2 * a], m->actuator_ctrlrange[2 * a + 1]);
+    d->ctrl[a] =
+        std::clamp(arm_ctrl[i], m->actuator_ctrlrange[2 * a], m->actuator_ctrlrange[2 * a + 1]);
   }
   for (int a : finger_actuators) d->ctrl[a] = finger_target;
 }
@@ -644,7 +660,8 @@ void World::bullet_substep(const Vector6d& arm_target, double finger_target) {
 }
 
 void World::physics_substep(const Vector6d& arm_target, double finger_target) {
-  if (options_.physics == Physics::kBullet && !settling_) return bullet_substep(arm_target, finger_target);
+  if (options_.physics == Physics::kBullet && !settling_)
+    return bullet_substep(arm_target, finger_target);
   const mjModel* m = model_.get();
   mjData* d = data_.get();
   // step1 computes the bias forces of the current state; the servo targets are shifted by
@@ -655,7 +672,6 @@ void World::physics_substep(const Vector6d& arm_target, double finger_target) {
   set_servo_controls(m, d, ids_->arm_actuator, ids_->finger_actuator, shifted, finger_target);
   mj_step2(m, d);
 }
-
 
 int first_non_finite(const Action& raw) {
   for (int i = 0; i < 7; ++i) {
@@ -676,14 +692,14 @@ Action clamp_motion(const Action& raw, const ActionLimits& limits) {
 void World::validate(const Action& action) const {
   for (int i = 0; i < 7; ++i) {
     const double v = action[i];
-    const double limit = i < 3 ? options_.action_limits.max_translation_m
-                               : options_.action_limits.max_rotation_rad;
+    const double limit =
+        i < 3 ? options_.action_limits.max_translation_m : options_.action_limits.max_rotation_rad;
     const double lo = i < 6 ? -limit : 0.0;
     const double hi = i < 6 ? limit : 1.0;
     if (!std::isfinite(v) || v < lo || v > hi) {
       std::ostringstream message;
-      message << "scene '" << scene_.name << "': step " << step_index_ << ": action[" << i
-              << "] (" << kActionNames[i] << ") = " << v << " is "
+      message << "scene '" << scene_.name << "': step " << step_index_ << ": action[" << i << "] ("
+              << kActionNames[i] << ") = " << v << " is "
               << (std::isfinite(v) ? "outside" : "not a number in") << " [" << lo << ", " << hi
               << "]" << (i < 3 ? " m" : (i < 6 ? " rad" : ""));
       throw InputError(message.str());
@@ -726,7 +742,7 @@ bool World::place_arm(const Eigen::Vector3d& position) {
 }
 
 Vector6d World::solve_arm(const Vector6d& from, const Eigen::Vector3d& position,
-                                 const Eigen::Matrix3d& rotation) const {
+                          const Eigen::Matrix3d& rotation) const {
   // damped least squares from `from`, on a scratch copy of the state
   const mjModel* m = model_.get();
   mjData* ik = ik_data_.get();
@@ -740,7 +756,8 @@ Vector6d World::solve_arm(const Vector6d& from, const Eigen::Vector3d& position,
     const Eigen::Vector3d site = vec3(ik->site_xpos + 3 * ids_->ee_site);
     Vector6d error;
     error.head<3>() = position - site;
-    const Eigen::AngleAxisd rotation_error(rotation * mat3(ik->site_xmat + 9 * ids_->ee_site).transpose());
+    const Eigen::AngleAxisd rotation_error(rotation *
+                                           mat3(ik->site_xmat + 9 * ids_->ee_site).transpose());
     error.tail<3>() = rotation_error.angle() * rotation_error.axis();
     if (error.head<3>().norm() < 3e-4 && error.tail<3>().norm() < 2e-3) break;
     // the arm is a chain of hinges: each column is its axis, and the axis crossed with the
@@ -785,7 +802,8 @@ void World::step(const Action& action, const std::function<void(int substep)>& a
       Eigen::Quaterniond(rotation_from_rpy(action[3], action[4], action[5])) * target_orientation_;
   target_orientation_.normalize();
 
-  const Vector6d q = solve_arm(arm_command_, target_position_, target_orientation_.toRotationMatrix());
+  const Vector6d q =
+      solve_arm(arm_command_, target_position_, target_orientation_.toRotationMatrix());
 
   const double finger_target =
       kFingerCommandClosedM + action[6] * (kFingerOpenM - kFingerCommandClosedM);
@@ -825,9 +843,7 @@ void World::check_finite(const char* where) const {
                         ": simulation diverged while " + where + " (" + problem + ")");
 }
 
-Eigen::Vector3d World::ee_position() const {
-  return vec3(data_->site_xpos + 3 * ids_->ee_site);
-}
+Eigen::Vector3d World::ee_position() const { return vec3(data_->site_xpos + 3 * ids_->ee_site); }
 
 Eigen::Matrix3d World::ee_rotation() const { return mat3(data_->site_xmat + 9 * ids_->ee_site); }
 
@@ -876,8 +892,8 @@ std::vector<Eigen::Vector3d> World::cloth_points(const std::string& name) const 
 
 Eigen::Vector3d World::cloth_point(const std::string& name, int row, int column) const {
   const SceneObject& object = scene_.object(name);
-  if (object.kind != ObjectKind::kCloth || row < 0 || column < 0 ||
-      row >= object.cloth_count[0] || column >= object.cloth_count[1]) {
+  if (object.kind != ObjectKind::kCloth || row < 0 || column < 0 || row >= object.cloth_count[0] ||
+      column >= object.cloth_count[1]) {
     throw InputError("scene '" + scene_.name + "': cloth '" + name + "' has no point (" +
                      std::to_string(row) + ", " + std::to_string(column) + ")");
   }
@@ -951,8 +967,8 @@ void World::place_object(const std::string& name, const Eigen::Vector3d& positio
   mjData* d = data_.get();
   const int adr = it->second;
   const Eigen::Quaterniond q = orientation.normalized();
-  const double values[7] = {position_m.x(), position_m.y(), position_m.z(), q.w(), q.x(), q.y(),
-                            q.z()};
+  const double values[7] = {position_m.x(), position_m.y(), position_m.z(), q.w(),
+                            q.x(),          q.y(),          q.z()};
   std::copy(values, values + 7, d->qpos + adr);
   for (int j = 0; j < m->njnt; ++j) {
     if (m->jnt_qposadr[j] == adr) mju_zero(d->qvel + m->jnt_dofadr[j], 6);
@@ -1025,8 +1041,7 @@ void World::restore_state(const WorldState& state) {
   if (v.size() != expected || v[0] != kStateVersion || v[1] != m->nq || v[2] != m->nv ||
       v[3] != m->na || v[4] != m->nu || v[5] != m->nmocap) {
     throw InputError("scene '" + scene_.name + "': state of " + std::to_string(v.size()) +
-                     " values does not fit this model (expected " + std::to_string(expected) +
-                     ")");
+                     " values does not fit this model (expected " + std::to_string(expected) + ")");
   }
   std::size_t at = 6;
   d->time = v[at++];
