@@ -25,9 +25,12 @@ station: configure
 
 # the main job: the live station on the default scene with its TRA policy; open the URL it prints
 PORT ?= 8080
+# every shipped checkpoint, each offered on the Live page where its scene is on screen
+SHIPPED_CHECKPOINTS := $(sort $(wildcard policy/checkpoints/*.pt))
+
 run: station
 	@$(BUILD_DIR)/station/station serve --scene drawer --port $(PORT) --recordings recordings \
-	  --policy policy/checkpoints/tra-drawer.pt
+	  $(foreach checkpoint,$(SHIPPED_CHECKPOINTS),--policy $(checkpoint))
 
 # every test, slow ones included
 test: build

@@ -49,7 +49,9 @@ mkdir -p "$DATA" "$RUNS"
 
 # clean and DART-noised demonstrations per task: every task from seeds of its own (--seed-stride)
 # and staged starts where the scene draws them, so layouts do not repeat across tasks
+# PER_TASK="CLEAN NOISED": demonstrations a task in every scene, in place of the counts below
 per_task() {
+  [ -n "${PER_TASK:-}" ] && { echo "$PER_TASK"; return; }
   case "$1" in
     task_generalization) echo "300 100" ;;  # 14 tasks
     *) echo "600 200" ;;

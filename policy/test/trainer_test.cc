@@ -218,6 +218,30 @@ TEST_F(TrainerTest, AnInterruptedRunResumesAndAMismatchedOneIsRefused) {
   }
 }
 
+TEST_F(TrainerTest, ACheckpointKeepsTheStatesItsDemonstrationsEndedInForWaypoints) {
+  const Dataset data = Dataset::load({dir_ / "demos"});
+  TrainOptions options;
+  options.checkpoint = dir_ / "ends.pt";
+  train(small(Method::kTra, 10), data, options);
+  const LoadedCheckpoint loaded = load_checkpoint(options.checkpoint);
+  // 6 demos a task, all kept (up to 8 a task), each its episode's last observation
+  ASSERT_EQ(loaded.end_states.tasks.size(), data.episodes().size());
+  ASSERT_EQ(loaded.end_states.observations.sizes(),
+            (std::vector<std::int64_t>{static_cast<long>(data.episodes().size()), data.observation_size()}));
+  for (std::size_t i = 0; i < loaded.end_states.tasks.size(); ++i) {
+    const torch::Tensor row = loaded.end_states.observations[static_cast<long>(i)];
+    const bool an_episodes_last = std::any_of(data.episodes().begin(), data.episodes().end(), [&](const DatasetEpisode& e) {
+      if (e.task != loaded.end_states.tasks[i]) return false;
+      const torch::Tensor last = torch::tensor(std::vector<float>(e.observations.end() - data.observation_size(), e.observations.end()));
+      return torch::equal(row, last);
+    });
+    EXPECT_TRUE(an_episodes_last) << "end state " << i << " (" << loaded.end_states.tasks[i] << ")";
+  }
+  // at most 8 a task
+  const EndStates capped = end_states_of(data, 2);
+  EXPECT_EQ(capped.tasks.size(), 2 * data.tasks().size());
+}
+
 TEST_F(TrainerTest, ABadConfigIsRefusedNamingTheField) {
   const Dataset data = Dataset::load({dir_ / "demos"});
   TrainOptions options;

@@ -11,6 +11,7 @@ policy::InferenceOptions inference_options(const Args& args) {
   policy::InferenceOptions options;
   options.wordnet = !args.on("plain") && !args.on("no-wordnet");
   options.chain = !args.on("plain") && !args.on("no-chain");
+  options.waypoints = !args.on("plain") && args.on("waypoints");
   options.chain_options.clause_step_limit = static_cast<int>(
       args.integer("clause-steps", options.chain_options.clause_step_limit, 1, 100000));
   return options;
@@ -19,41 +20,57 @@ policy::InferenceOptions inference_options(const Args& args) {
 nlohmann::json inference_json(const policy::InferenceOptions& options) {
   return {{"wordnet", options.wordnet},
           {"chain", options.chain},
-          {"clause_step_limit", options.chain_options.clause_step_limit}};
+          {"clause_step_limit", options.chain_options.clause_step_limit},
+          {"waypoints", options.waypoints}};
 }
 
 policy::InferenceOptions inference_from_json(const nlohmann::json& j) {
   policy::InferenceOptions options;
   if (!j.is_object()) {
-    options.wordnet = options.chain = false;
+    options.wordnet = options.chain = options.waypoints = false;
     return options;
   }
   options.wordnet = j.value("wordnet", false);
   options.chain = j.value("chain", false);
+  options.waypoints = j.value("waypoints", false);
   options.chain_options.clause_step_limit =
       j.value("clause_step_limit", options.chain_options.clause_step_limit);
   return options;
 }
 
-nlohmann::json plan_json(const policy::ClauseChainer& chain) {
-  nlohmann::json events = nlohmann::json::array();
-  for (const policy::PlanEvent& e : chain.events()) {
-    events.push_back({{"step", e.step}, {"clause", e.clause}, {"text", e.text},
-                      {"reason", e.reason}, {"left", e.left}, {"score", e.score}});
+nlohmann::json plan_json(const policy::Policy& policy) {
+  auto events_of = [](const std::vector<policy::PlanEvent>& events) {
+    nlohmann::json out = nlohmann::json::array();
+    for (const policy::PlanEvent& e : events) {
+      out.push_back({{"step", e.step}, {"clause", e.clause}, {"text", e.text},
+                     {"reason", e.reason}, {"left", e.left}, {"score", e.score}});
+    }
+    return out;
+  };
+  if (const policy::ClauseChainer* chain = policy.chain()) {
+    return {{"kind", "clauses"},
+            {"instruction", chain->plan().instruction},
+            {"stages", chain->plan().stages},
+            {"events", events_of(chain->events())}};
   }
-  return {{"instruction", chain.plan().instruction},
-          {"stages", chain.plan().stages},
-          {"events", events}};
+  if (const policy::WaypointPlanner* waypoints = policy.waypoints()) {
+    return {{"kind", "waypoints"},
+            {"instruction", ""},
+            {"stages", waypoints->stages()},
+            {"events", events_of(waypoints->events())}};
+  }
+  return nullptr;
 }
 
 std::string describe(const policy::InferenceOptions& options) {
-  if (!options.wordnet && !options.chain) return "plain";
+  if (!options.wordnet && !options.chain && !options.waypoints) return "plain";
   std::string out;
   if (options.wordnet) out = "wordnet";
   if (options.chain) {
     out += (out.empty() ? "" : ", ") + std::string("chained clauses (step limit ") +
            std::to_string(options.chain_options.clause_step_limit) + ")";
   }
+  if (options.waypoints) out += (out.empty() ? "" : ", ") + std::string("waypoints");
   return out;
 }
 

@@ -11,12 +11,14 @@
 namespace tra::station {
 
 /// The flags of every command that runs a policy, on how it reads what it is told:
-///   --plain            the method as trained: no WordNet, no chaining
+///   --plain            the method as trained: no WordNet, no chaining, no waypoints
 ///   --no-wordnet       unseen words stay unknown
 ///   --no-chain         composite instructions are read whole
+///   --waypoints        goals are reached by way of waypoints (off by default)
 ///   --clause-steps N   a chained clause's step limit (ChainOptions::clause_step_limit)
 inline const std::set<std::string> kInferenceFlags = {"clause-steps"};
-inline const std::set<std::string> kInferenceSwitches = {"plain", "no-wordnet", "no-chain"};
+inline const std::set<std::string> kInferenceSwitches = {"plain", "no-wordnet", "no-chain",
+                                                           "waypoints"};
 
 /// `base` with kInferenceFlags (or kInferenceSwitches) added, for Args.
 std::set<std::string> with_inference(std::set<std::string> base, const std::set<std::string>& added);
@@ -25,16 +27,17 @@ std::set<std::string> with_inference(std::set<std::string> base, const std::set<
 /// naming a flag out of range.
 policy::InferenceOptions inference_options(const Args& args);
 
-/// {"wordnet": bool, "chain": bool, "clause_step_limit": N}, and back; a missing object reads as
+/// {"wordnet": bool, "chain": bool, "clause_step_limit": N, "waypoints": bool}, and back; a missing object reads as
 /// plain (runs recorded before these options were read their instructions plainly).
 nlohmann::json inference_json(const policy::InferenceOptions& options);
 policy::InferenceOptions inference_from_json(const nlohmann::json& j);
-/// A chained plan as recordings, the WebSocket and eval results carry it: {"instruction",
-/// "stages": [[clause, ...], ...], "events": [{"step", "clause", "text", "reason", "left",
-/// "score"}, ...]}.
-nlohmann::json plan_json(const policy::ClauseChainer& chain);
+/// The plan a policy carries out, as recordings, the WebSocket and eval results carry it:
+/// {"kind": "clauses" (a chained instruction) or "waypoints" (a goal), "instruction" ("" for a
+/// goal), "stages": [[text, ...], ...], "events": [{"step", "clause", "text", "reason", "left",
+/// "score"}, ...]}; null when it carries out none.
+nlohmann::json plan_json(const policy::Policy& policy);
 
-/// "plain", or what is on: "wordnet, chained clauses (step limit 80)".
+/// "plain", or what is on: "wordnet, chained clauses (step limit 80), waypoints".
 std::string describe(const policy::InferenceOptions& options);
 
 }  // namespace tra::station

@@ -329,7 +329,8 @@ int run_policy_eval(int argc, char** argv) {
           frames.push_back(renderer->render(w.data(), "over_shoulder", 320, 240));
           captions.push_back("step " + std::to_string(w.step_index()) +
                              (p.success ? "  success" : "") +
-                             (policy->chain() ? "  " + policy->acting_on() : std::string()));
+                             (policy->chain() || policy->waypoints() ? "  " + policy->acting_on()
+                                                                     : std::string()));
         };
         sim::HandoverDriver driver(task, expert_stages, *policy);
         const sim::EpisodeResult e = sim::run_episode(world, task, driver, seed, options);
@@ -345,9 +346,7 @@ int run_policy_eval(int argc, char** argv) {
         nlohmann::json episode = {{"seed", seed}, {"success", e.progress.success},
                                   {"partial", e.progress.partial}, {"steps", e.steps},
                                   {"staged_tasks", e.staged_tasks}};
-        if (const policy::ClauseChainer* chain = policy->chain()) {
-          episode["plan"] = plan_json(*chain);
-        }
+        if (nlohmann::json plan = plan_json(*policy); !plan.is_null()) episode["plan"] = std::move(plan);
         episodes.push_back(std::move(episode));
         successes += e.progress.success ? 1 : 0;
         if (!e.progress.success) {

@@ -48,16 +48,17 @@ std::filesystem::path web_dir() {
   return TRA_WEB_DIR;
 }
 
-// Every --policy checkpoint, loaded for `scene`; one that does not load is an
-// std::invalid_argument naming the file (exit 2), before anything listens.
-PolicyList load_policies(const std::vector<std::string>& paths, const std::string& scene,
+// Every --policy checkpoint, each for the scene it was trained on (the Live page offers those
+// of the scene on screen); one that does not load is an std::invalid_argument naming the file
+// (exit 2), before anything listens.
+PolicyList load_policies(const std::vector<std::string>& paths,
                          const policy::InferenceOptions& reading) {
   PolicyList policies;
   std::set<std::string> ids;
   for (const std::string& path : paths) {
     std::unique_ptr<DrivingPolicy> loaded;
     try {
-      loaded = local_policy(policy::Policy::load(path, scene, reading));
+      loaded = local_policy(policy::Policy::load(path, "", reading));
     } catch (const std::exception& e) {
       const std::string what = e.what();
       // the policy library names the file; say it where it does not
@@ -182,8 +183,7 @@ int run_serve(int argc, char** argv) {
     throw std::invalid_argument("--video: expected hq or policy, got '" + video + "'");
   }
   // checkpoints first: a bad one stops the station before it touches the recordings
-  PolicyList policies =
-      load_policies(args.texts("policy"), args.text("scene", "drawer"), inference_options(args));
+  PolicyList policies = load_policies(args.texts("policy"), inference_options(args));
   sim::RendererOptions renderer;
   if (args.has("egl")) renderer.egl_platform = sim::parse_egl_platform(args.text("egl"));
   for (const std::string& spec : args.texts("remote-policy")) {

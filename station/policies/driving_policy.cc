@@ -57,10 +57,7 @@ class LocalPolicy final : public DrivingPolicy {
   std::vector<float> state_representation(const sim::World& world) override {
     return policy_->state_representation(world);
   }
-  nlohmann::json plan() const override {
-    const policy::ClauseChainer* chain = policy_->chain();
-    return chain ? plan_json(*chain) : nlohmann::json(nullptr);
-  }
+  nlohmann::json plan() const override { return plan_json(*policy_); }
 
  private:
   std::unique_ptr<policy::Policy> policy_;

@@ -161,6 +161,16 @@ class ServePolicyTest : public ::testing::Test {
             "--warmup 0 --log-every 10 --threads 1 --out " + (*dir_ / "tiny-lcbc.pt").string());
     ASSERT_EQ(lcbc_status, 0) << lcbc_output;
     write_nan_checkpoint(*dir_ / "tiny-lcbc.pt", *dir_ / "tiny-nan.pt");
+    // a checkpoint of another scene, loaded beside the drawer's
+    const std::string semantic_demos = (*dir_ / "semantic-demos").string();
+    const auto [semantic_status, semantic_output] = run_command(
+        station + " demos --scene semantic_generalization --tasks training --episodes-per-task 1 " +
+        "--no-frames --out " + semantic_demos);
+    ASSERT_EQ(semantic_status, 0) << semantic_output;
+    const auto [semantic_tra_status, semantic_tra_output] = run_command(
+        station + " train --method tra --data " + semantic_demos + " --steps 100 --batch 32 " +
+        "--warmup 0 --log-every 20 --threads 1 --out " + (*dir_ / "tiny-semantic.pt").string());
+    ASSERT_EQ(semantic_tra_status, 0) << semantic_tra_output;
     // recordings of a policy no longer loaded, indexed when the station opens its store
     write_old_policy_episode(*dir_ / "recordings", "old-goal-unrecorded", "", true);
     write_old_policy_episode(*dir_ / "recordings", "old-language-unrecorded", "", false);
@@ -170,8 +180,9 @@ class ServePolicyTest : public ::testing::Test {
     station_ = new StationProcess(
         STATION_BINARY,
         {"--scene", "drawer", "--recordings", (*dir_ / "recordings").string(), "--stream-size",
-         "160x120", "--speed", "4", "--clause-steps", "10", "--policy", (*dir_ / "tiny-tra.pt").string(), "--policy",
-         (*dir_ / "tiny-lcbc.pt").string(), "--policy", (*dir_ / "tiny-nan.pt").string()});
+         "160x120", "--speed", "4", "--clause-steps", "10", "--waypoints", "--policy", (*dir_ / "tiny-tra.pt").string(), "--policy",
+         (*dir_ / "tiny-lcbc.pt").string(), "--policy", (*dir_ / "tiny-nan.pt").string(),
+         "--policy", (*dir_ / "tiny-semantic.pt").string()});
   }
   static void TearDownTestSuite() {
     delete station_;
@@ -245,10 +256,10 @@ StationProcess* ServePolicyTest::station_ = nullptr;
 
 TEST_F(ServePolicyTest, ListsTheLoadedPoliciesAndTheirTrainingCurves) {
   const json health = get_json("/api/health");
-  EXPECT_EQ(health["policies"], json::array({"tiny-tra", "tiny-lcbc", "tiny-nan"}))
+  EXPECT_EQ(health["policies"], json::array({"tiny-tra", "tiny-lcbc", "tiny-nan", "tiny-semantic"}))
       << health.dump();
   const json policies = get_json("/api/policies");
-  ASSERT_EQ(policies.size(), 3u) << policies.dump();
+  ASSERT_EQ(policies.size(), 4u) << policies.dump();
   const json& tra = policies[0];
   EXPECT_EQ(tra["id"], "tiny-tra");
   EXPECT_EQ(tra["driver"], "policy:tiny-tra");
@@ -538,7 +549,7 @@ TEST_F(ServePolicyTest, TheApiShowsTheRecordedConditioningOrForOlderFilesTheGoal
 TEST_F(ServePolicyTest, BadPolicyRequestsGetErrorsAndTheStationKeepsServing) {
   auto ws = connect();
   expect_error(*ws, {{"type", "start"}, {"driver", "policy"}, {"policy", "nope"}},
-               "no policy 'nope' is loaded (loaded: tiny-tra, tiny-lcbc, tiny-nan)");
+               "no policy 'nope' is loaded (loaded: tiny-tra, tiny-lcbc, tiny-nan, tiny-semantic)");
   expect_error(*ws, {{"type", "start"}, {"driver", "policy"}},
                "'policy' is required: name a checkpoint");
   expect_error(*ws,
@@ -621,6 +632,90 @@ TEST_F(ServePolicyTest, APolicyThatFailsEndsItsEpisodeWithTheErrorRecorded) {
   ASSERT_TRUE(ws->wait_event("episode_ended", seconds(10)));
   ws->send_json({{"type", "release_control"}});
   EXPECT_TRUE(station_->alive());
+}
+
+// Last in the suite: it moves the station to another scene, and back.
+TEST_F(ServePolicyTest, ACompositeGoalIsReachedByWayOfWaypointsAndThePlanIsRecorded) {
+  // each checkpoint is loaded for the scene it was trained on, and drives only there
+  const json policies = get_json("/api/policies");
+  json semantic;
+  for (const json& p : policies) {
+    if (p["id"] == "tiny-semantic") semantic = p;
+  }
+  ASSERT_TRUE(semantic.is_object()) << policies.dump();
+  EXPECT_EQ(semantic["scene"], "semantic_generalization");
+  auto ws = connect();
+  ws->send_json({{"type", "reset"}, {"scene", "drawer"}, {"task", "open_drawer"}, {"seed", 39}});
+  wait_status(*ws, [](const json& s) { return s["seed"] == 39 && s["mode"] == "idle"; });
+  expect_error(*ws,
+               {{"type", "start"}, {"driver", "policy"}, {"policy", "tiny-semantic"},
+                {"conditioning", "goal"}},
+               "policy 'tiny-semantic' was trained on scene 'semantic_generalization', and the "
+               "station is on scene 'drawer': reset to scene 'semantic_generalization' first");
+
+  // two foods on the plate, from a start where neither is: a goal no demonstration ends in
+  ws->send_json({{"type", "reset"},
+                 {"scene", "semantic_generalization"},
+                 {"task", "food_on_plate"},
+                 {"seed", 40}});
+  wait_status(*ws, [](const json& s) {
+    return s["scene"] == "semantic_generalization" && s["seed"] == 40 && s["mode"] == "idle";
+  });
+  ws->send_json({{"type", "start"},
+                 {"driver", "policy"},
+                 {"policy", "tiny-semantic"},
+                 {"conditioning", "goal"},
+                 {"goal_task", "food_on_plate"}});
+  json last_plan, ended, recorded;
+  bool stopped = false;
+  const auto deadline = std::chrono::steady_clock::now() + seconds(120);
+  while (std::chrono::steady_clock::now() < deadline && recorded.is_null()) {
+    const auto m = ws->read(seconds(30));  // the goal states are computed first
+    if (!m) break;
+    if (m->binary) continue;
+    const json event = json::parse(m->data);
+    if (event["type"] == "error") ADD_FAILURE() << event.dump();
+    if (event["type"] == "episode_ended") ended = event;
+    if (event["type"] == "recorded") recorded = event;
+    if (event["type"] != "status" || !event["episode"].is_object() ||
+        !event["episode"]["policy"].is_object() ||
+        event["episode"]["policy"]["inference_ms"].is_null()) {
+      continue;
+    }
+    last_plan = event["episode"]["policy"]["plan"];
+    ASSERT_TRUE(last_plan.is_object()) << event.dump();
+    // a few replannings (every 5 steps) are enough to see
+    if (!stopped && event["episode"]["step"].get<int>() >= 12) {
+      ws->send_json({{"type", "stop"}});
+      stopped = true;
+    }
+  }
+  ASSERT_TRUE(recorded.is_object()) << "the goal episode was not recorded; ended: " << ended.dump()
+                                     << "; last plan: " << last_plan.dump();
+  EXPECT_EQ(last_plan["kind"], "waypoints");
+  EXPECT_EQ(last_plan["instruction"], "");
+  ASSERT_FALSE(last_plan["stages"].empty());
+  EXPECT_EQ(last_plan["stages"].back(), json::array({"the goal"}));
+  const json& events = last_plan["events"];
+  ASSERT_GE(events.size(), 1u) << last_plan.dump();
+  EXPECT_EQ(events[0]["reason"], "start");
+  EXPECT_EQ(events[0]["step"], 0);
+  EXPECT_EQ(events[0]["left"], "");
+  for (const json& e : events) {
+    const std::string text = e["text"];
+    EXPECT_TRUE(text == "the goal" || text.find(" where the goal has it") != std::string::npos ||
+                text.rfind("the end of: ", 0) == 0)
+        << text;
+  }
+  // the file and the API keep the plan as it ended
+  const std::string id = recorded["id"];
+  const sim::EpisodeSummary summary = sim::read_episode_summary(*dir_ / "recordings" / (id + ".h5"));
+  ASSERT_FALSE(summary.plan.empty());
+  EXPECT_EQ(json::parse(summary.plan)["events"], ended["policy"]["plan"]["events"]);
+  EXPECT_EQ(get_json("/api/episodes/" + id)["plan"]["kind"], "waypoints");
+  ws->send_json({{"type", "reset"}, {"scene", "drawer"}, {"task", "open_drawer"}, {"seed", 42}});
+  wait_status(*ws, [](const json& s) { return s["scene"] == "drawer" && s["mode"] == "idle"; });
+  ws->send_json({{"type", "release_control"}});
 }
 
 }  // namespace

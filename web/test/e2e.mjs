@@ -281,6 +281,26 @@ async function run(browser, base, runId) {
   await screenshot(page, "04-saved");
   check(pageErrors.length === 0, `the live page logged errors: ${pageErrors.join(" | ")}`);
 
+  stage = "policies by scene";
+  // the picker offers the checkpoints of the scene on screen: none on another scene
+  const sceneShown = (name) => () =>
+    page.getAttribute("#seed-current", "data-scene").then((s) => s === name);
+  await page.selectOption("#scene", "semantic_generalization");
+  await waitFor("the station on scene semantic_generalization", sceneShown("semantic_generalization"), 30_000);
+  await waitFor("the Policy driver disabled where no checkpoint was trained", () =>
+    page.isDisabled("#driver-policy"));
+  const none = await page.textContent("#policy-name");
+  check(/none for scene semantic_generalization/.test(none) && /loaded for drawer/.test(none),
+        `the policy line does not say none fits this scene: '${none}'`);
+  await waitFor("the scene's tasks in the picker", () =>
+    page.$$eval("#task option", (os) => os.some((o) => o.value === "put_sushi_in_bowl")));
+  await screenshot(page, "04b-no-policy-for-scene");
+  await page.selectOption("#scene", "drawer");
+  await waitFor("the station back on scene drawer", sceneShown("drawer"), 30_000);
+  await page.selectOption("#task", kTask);
+  await waitFor("the task reset", () =>
+    page.getAttribute("#seed-current", "data-task").then((t) => t === kTask));
+
   stage = "policy episode";
   await waitFor("the Policy driver enabled (a checkpoint is loaded)", () => page.isEnabled("#driver-policy"));
   await page.check("#driver-policy");

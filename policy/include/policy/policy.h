@@ -7,6 +7,7 @@
 
 #include "policy/chainer.h"
 #include "policy/checkpoint.h"
+#include "policy/waypoints.h"
 #include "sim/episodes/episode.h"
 #include "sim/physics/world.h"
 
@@ -30,6 +31,14 @@ struct InferenceOptions {
   /// take the instruction whole.
   bool chain = true;
   ChainOptions chain_options;
+  /// A goal is reached by way of in-between states when the policy's temporal critic rates a
+  /// path through them well above going straight (WaypointPlanner): the states its training
+  /// demonstrations ended in (kept in the checkpoint) and, in state mode, the state at the
+  /// start with one object moved to where the goal has it. Needs phi and psi and state mode.
+  /// Off by default: on set C with tra-semantic it lowered the share of sub-goals met
+  /// (policy/RESULTS.md), so a shipped checkpoint's best reading goes straight.
+  bool waypoints = false;
+  WaypointOptions waypoint_options;
 };
 
 /// A trained policy driving the arm: loaded from a checkpoint, conditioned on an instruction
@@ -58,8 +67,13 @@ class Policy final : public sim::Driver {
   /// The chained plan of the instruction conditioned on, as act() has carried it out so far;
   /// nullptr for a goal, a single clause, or chaining off.
   const ClauseChainer* chain() const;
-  /// The instruction the head reads now: the clause being carried out when chained, else the
-  /// instruction itself ("" when conditioned on a goal).
+  /// The waypoint plan of the goal conditioned on, as act() has carried it out so far; nullptr
+  /// for an instruction, or where waypoints are off or cannot be planned (a pixels policy,
+  /// gcbc, lcbc). Its first plan is made at the first act() after the conditioning.
+  const WaypointPlanner* waypoints() const;
+  /// What the head is conditioned on now: the clause being carried out when chained, else the
+  /// instruction itself; for a goal planned through waypoints, the label of the one headed for
+  /// ("the goal" at the end), else "".
   const std::string& acting_on() const;
   /// Conditions on a goal state (state mode): the proprio and object state of the goal.
   /// Throws std::invalid_argument for a method without goals (lcbc), a pixels policy (which

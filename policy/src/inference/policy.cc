@@ -4,7 +4,11 @@
 #include <cmath>
 #include <limits>
 #include <map>
+#include <optional>
 #include <stdexcept>
+#include <utility>
+
+#include <Eigen/Core>
 
 #include <torch/torch.h>
 
@@ -12,6 +16,7 @@
 #include "policy/lexicon.h"
 #include "policy/observation.h"
 #include "policy/vocabulary.h"
+#include "sim/episodes/object_state.h"
 #include "sim/render/renderer.h"
 #include "sim/scene/scene.h"
 #include "sim/tasks/task.h"
@@ -38,6 +43,19 @@ struct Policy::Impl {
   std::unique_ptr<InstructionPlanner> planner;
   std::vector<std::string> training_instructions;
   std::unique_ptr<ClauseChainer> chainer;
+  // waypoints: the goal's own state while conditioned on one (state mode), the planner, and the
+  // targets of its latest graph (each candidate's psi as the head reads it, then the goal's)
+  std::map<std::string, std::string> instruction_of_task;
+  struct RawState {
+    sim::Proprio proprio;
+    std::vector<double> objects;
+  };
+  std::optional<RawState> waypoint_goal;
+  std::unique_ptr<WaypointPlanner> waypoint_planner;
+  torch::Tensor target_z;
+  // the checkpoint's end states, encoded once: phi (unit) and psi (as the head reads it)
+  std::vector<std::string> end_labels;
+  torch::Tensor end_phi, end_z;
   std::string acting_on;
   int steps = 0;  // act() calls since the conditioning
   std::map<std::string, torch::Tensor> unit_xi;  // xi(text), unit length, by text
@@ -108,16 +126,120 @@ struct Policy::Impl {
     acting_on = std::move(instruction);
     steps = 0;
     chainer.reset();
+    waypoint_goal.reset();
+    waypoint_planner.reset();
   }
 
-  // before each action: the chained plan moves on where its critic says so
-  void advance_plan(const Observations& s, const sim::Proprio& proprio) {
+  bool plans_waypoints() const {
+    return options.waypoints && has_representations() && !pixels() &&
+           takes_goals(checkpoint.info.config.method);
+  }
+
+  // a goal in state mode: waypoints are planned from the first state acted on
+  void plan_towards(const sim::Proprio& proprio, const std::vector<double>& objects) {
+    if (!plans_waypoints()) return;
+    waypoint_goal = RawState{proprio, objects};
+    waypoint_planner = std::make_unique<WaypointPlanner>(options.waypoint_options);
+  }
+
+  void encode_end_states() {
+    const EndStates& ends = checkpoint.end_states;
+    if (ends.empty() || !plans_waypoints()) return;
+    for (const auto& task : ends.tasks) {
+      const auto it = instruction_of_task.find(task);
+      end_labels.push_back("the end of: " + (it == instruction_of_task.end() ? task : it->second));
+    }
+    torch::NoGradGuard no_grad;
+    const Observations rows = checkpoint.model->observe(ends.observations);
+    end_phi = unit_rows(checkpoint.model->encode_state(rows).code);
+    end_z = checkpoint.model->encode_goal(rows);
+  }
+
+  // The candidates as they stand at the state now, the critic's logits between them and from
+  // the state now, and which end state the state now looks like. The candidates: the
+  // checkpoint's end states, and the state now with one object moved to where the goal has
+  // it, the arm as the goal has it (a demonstration's end leaves the arm over what it put down;
+  // psi never saw the arm at home in a goal).
+  WaypointGraph waypoint_graph(const Observations& s, const sim::Proprio& proprio,
+                               const std::vector<double>& objects) {
+    const RawState& goal = *waypoint_goal;
+    WaypointGraph graph;
+    graph.labels = end_labels;
+    std::vector<float> rows;
+    constexpr double kMovedM = 0.02;  // a drawer: 0.02 of its value
+    for (const auto& field : observe->layout().fields) {
+      double moved = 0.0;
+      for (int at : field.position_offsets) {
+        moved = std::max(moved, (Eigen::Vector3d(goal.objects.data() + at) -
+                                 Eigen::Vector3d(objects.data() + at)).norm());
+      }
+      if (field.position_offsets.empty()) {
+        for (int i = field.offset; i < field.offset + field.size; ++i) {
+          moved = std::max(moved, std::abs(goal.objects[i] - objects[i]));
+        }
+      }
+      if (moved <= kMovedM) continue;
+      std::vector<double> one_moved = objects;
+      std::copy(goal.objects.begin() + field.offset, goal.objects.begin() + field.offset + field.size,
+                one_moved.begin() + field.offset);
+      const std::vector<float> row = (*observe)(goal.proprio, one_moved);
+      rows.insert(rows.end(), row.begin(), row.end());
+      graph.labels.push_back(field.object + " where the goal has it");
+    }
+    const std::vector<float> goal_row = (*observe)(goal.proprio, goal.objects);
+    rows.insert(rows.end(), goal_row.begin(), goal_row.end());
+    PolicyModel& model = checkpoint.model;
+    const long made = static_cast<long>(rows.size()) / checkpoint.info.observation_size;
+    const Observations targets = model->observe(
+        torch::tensor(rows, torch::kFloat).reshape({made, checkpoint.info.observation_size}));
+    torch::Tensor phi = unit_rows(model->encode_state(targets).code).slice(0, 0, made - 1);
+    target_z = model->encode_goal(targets);
+    if (end_z.defined()) {
+      phi = torch::cat({end_phi, phi});
+      target_z = torch::cat({end_z, target_z});
+    }
+    const torch::Tensor psi = unit_rows(target_z);
+    const double scale = model->temporal_scale().item<double>();
+    auto rows_of = [](const torch::Tensor& m) {
+      const torch::Tensor c = m.contiguous();
+      const auto a = c.accessor<float, 2>();
+      std::vector<std::vector<double>> out(static_cast<std::size_t>(c.size(0)));
+      for (long i = 0; i < c.size(0); ++i) {
+        for (long j = 0; j < c.size(1); ++j) out[i].push_back(a[i][j]);
+      }
+      return out;
+    };
+    graph.between = rows_of(torch::matmul(phi, psi.t()) * scale);
+    graph.from_now =
+        rows_of(torch::matmul(unit_rows(model->encode_state(s).code), psi.t()) * scale).front();
+    // the state now is an end state when its own psi is nearest that one's, the hand open
+    graph.here.assign(graph.labels.size(), false);
+    if (proprio[6] >= Critic::kOpenHand && !end_labels.empty()) {
+      const long nearest = torch::matmul(unit_rows(model->encode_goal(s)), psi.t()).argmax(1).item<long>();
+      if (nearest < static_cast<long>(end_labels.size())) graph.here[nearest] = true;
+    }
+    return graph;
+  }
+
+  // before each action: the chained plan moves on where its critic says so, and a goal's
+  // waypoints are planned again where they are due; `objects` is the state mode's object state
+  void advance_plan(const Observations& s, const sim::Proprio& proprio,
+                    const std::vector<double>* objects) {
     if (chainer) {
       Critic critic(*this, s, proprio);
       const std::string& clause = chainer->step(steps, critic);
       if (chainer->switched()) {
         z = encode(clause);
         acting_on = clause;
+      }
+    }
+    if (waypoint_planner && objects) {
+      const int target = waypoint_planner->step(
+          steps, [&] { return waypoint_graph(s, proprio, *objects); });
+      if (waypoint_planner->switched()) {
+        const long row = target < 0 ? target_z.size(0) - 1 : target;
+        z = target_z.slice(0, row, row + 1);
+        acting_on = waypoint_planner->target();
       }
     }
     ++steps;
@@ -185,6 +307,9 @@ std::unique_ptr<Policy> Policy::load(const std::filesystem::path& path, const st
   }
   impl->vocabulary = Vocabulary::from_words(info.vocabulary);
   if (options.wordnet) impl->lexicon = Lexicon::wordnet();  // without WordNet: plain words
+  if (sim::scene_has_tasks(info.scene)) {
+    for (const auto& t : sim::load_tasks(trained_on)) impl->instruction_of_task[t.id] = t.instruction;
+  }
   if (options.chain && impl->has_representations() && sim::scene_has_tasks(info.scene)) {
     const std::vector<sim::Task> tasks = sim::load_tasks(trained_on);
     impl->planner = std::make_unique<InstructionPlanner>(trained_on, tasks, impl->lexicon);
@@ -194,12 +319,14 @@ std::unique_ptr<Policy> Policy::load(const std::filesystem::path& path, const st
       }
     }
   }
+  impl->encode_end_states();
   return std::unique_ptr<Policy>(new Policy(std::move(impl)));
 }
 
 const CheckpointInfo& Policy::info() const { return impl_->checkpoint.info; }
 const InferenceOptions& Policy::options() const { return impl_->options; }
 const ClauseChainer* Policy::chain() const { return impl_->chainer.get(); }
+const WaypointPlanner* Policy::waypoints() const { return impl_->waypoint_planner.get(); }
 const std::string& Policy::acting_on() const { return impl_->acting_on; }
 const std::string& Policy::conditioning() const { return impl_->conditioning; }
 
@@ -229,12 +356,14 @@ void Policy::condition_on_goal(const sim::Proprio& proprio, const std::vector<do
   }
   torch::NoGradGuard no_grad;
   impl_->condition(impl_->checkpoint.model->encode_goal(impl_->observation(proprio, objects)), "goal", "");
+  impl_->plan_towards(proprio, objects);
 }
 
 void Policy::condition_on_goal(const sim::World& goal) {
   require_goals();
   torch::NoGradGuard no_grad;
   impl_->condition(impl_->checkpoint.model->encode_goal(impl_->observation(goal)), "goal", "");
+  if (!impl_->pixels()) impl_->plan_towards(goal.proprio(), sim::object_state(goal));
 }
 
 void Policy::condition_on_goal_image(const sim::Image& image, const sim::Proprio& proprio) {
@@ -259,8 +388,14 @@ sim::Action Policy::act(const sim::World& world) {
     throw std::runtime_error("policy '" + info().id + "': no instruction or goal to act on");
   }
   torch::NoGradGuard no_grad;
-  const Observations s = impl_->observation(world);
-  impl_->advance_plan(s, world.proprio());
+  if (impl_->pixels()) {
+    const Observations s = impl_->observation(world);
+    impl_->advance_plan(s, world.proprio(), nullptr);
+    return act_on(s, world.options().action_limits);
+  }
+  const std::vector<double> objects = sim::object_state(world);
+  const Observations s = impl_->observation(world.proprio(), objects);
+  impl_->advance_plan(s, world.proprio(), &objects);
   return act_on(s, world.options().action_limits);
 }
 
@@ -280,11 +415,11 @@ sim::Action Policy::act(const sim::Proprio& proprio, const std::vector<double>& 
                                          : std::string(", and none was given")));
     }
     const Observations s = impl_->observation(*frame, proprio);
-    impl_->advance_plan(s, proprio);
+    impl_->advance_plan(s, proprio, nullptr);
     return act_on(s, limits);
   }
   const Observations s = impl_->observation(proprio, object_state);
-  impl_->advance_plan(s, proprio);
+  impl_->advance_plan(s, proprio, &object_state);
   return act_on(s, limits);
 }
 

@@ -1,5 +1,6 @@
 #include "trainer/checkpoint_file.h"
 
+#include <algorithm>
 #include <fstream>
 #include <stdexcept>
 
@@ -9,6 +10,8 @@ namespace {
 namespace fs = std::filesystem;
 
 constexpr const char* kMetaKey = "tra_station_meta";
+constexpr const char* kEndStatesKey = "end_state_observations";
+constexpr const char* kEndTasksKey = "end_state_tasks";
 
 [[noreturn]] void fail(const fs::path& path, const std::string& why) {
   throw std::invalid_argument("checkpoint '" + path.string() + "': " + why);
@@ -85,11 +88,40 @@ CheckpointInfo read_checkpoint_info(const fs::path& path) {
   return read_info(path, archive);
 }
 
+EndStates end_states_of(const Dataset& data, int per_task) {
+  EndStates kept;
+  if (data.mode() != ObservationMode::kState || per_task < 1) return kept;
+  const int size = data.observation_size();
+  std::vector<float> rows;
+  for (std::size_t t = 0; t < data.tasks().size(); ++t) {
+    std::vector<const DatasetEpisode*> of_task;
+    for (const auto& e : data.episodes()) {
+      if (e.task_index == static_cast<int>(t)) of_task.push_back(&e);
+    }
+    const std::size_t take = std::min<std::size_t>(of_task.size(), static_cast<std::size_t>(per_task));
+    for (std::size_t i = 0; i < take; ++i) {
+      const DatasetEpisode& e = *of_task[i * of_task.size() / take];
+      const auto last = e.observations.end();
+      rows.insert(rows.end(), last - size, last);
+      kept.tasks.push_back(e.task);
+    }
+  }
+  if (!kept.tasks.empty()) {
+    kept.observations =
+        torch::tensor(rows, torch::kFloat).reshape({static_cast<long>(kept.tasks.size()), size});
+  }
+  return kept;
+}
+
 void save_checkpoint(const fs::path& path, PolicyModel& model, const CheckpointInfo& info,
-                     torch::optim::Optimizer* optimizer) {
+                     torch::optim::Optimizer* optimizer, const EndStates& end_states) {
   torch::serialize::OutputArchive archive;
   model->save(archive);
   archive.write(kMetaKey, c10::IValue(nlohmann::json(info).dump()));
+  if (!end_states.empty()) {
+    archive.write(kEndStatesKey, end_states.observations);
+    archive.write(kEndTasksKey, c10::IValue(nlohmann::json(end_states.tasks).dump()));
+  }
   if (!path.parent_path().empty()) fs::create_directories(path.parent_path());
   auto write = [&](torch::serialize::OutputArchive& a, const fs::path& to) {
     fs::path temporary = to;
@@ -153,6 +185,24 @@ LoadedCheckpoint load_checkpoint(const fs::path& path) {
   {
     torch::serialize::InputArchive archive = open_archive(path);
     loaded.info = read_info(path, archive);
+    c10::IValue tasks;
+    torch::Tensor observations;
+    if (archive.try_read(kEndTasksKey, tasks) && tasks.isString() &&
+        archive.try_read(kEndStatesKey, observations)) {
+      try {
+        loaded.end_states.tasks = nlohmann::json::parse(tasks.toStringRef()).get<std::vector<std::string>>();
+      } catch (const nlohmann::json::exception& e) {
+        fail(path, std::string("its end states' tasks are not a JSON list of names: ") + e.what());
+      }
+      if (observations.dim() != 2 ||
+          observations.size(0) != static_cast<long>(loaded.end_states.tasks.size()) ||
+          observations.size(1) != loaded.info.observation_size) {
+        fail(path, "its end states are " + c10::str(observations.sizes()) + " for " +
+                       std::to_string(loaded.end_states.tasks.size()) + " tasks of " +
+                       std::to_string(loaded.info.observation_size) + " values");
+      }
+      loaded.end_states.observations = observations.to(torch::kFloat);
+    }
   }
   const CheckpointInfo& info = loaded.info;
   loaded.model = PolicyModel(info.config, info.observation_size,

@@ -132,6 +132,9 @@ TrainStatus train(const TrainConfig& config, const Dataset& data, const TrainOpt
   }
   if (info.created_at.empty()) info.created_at = utc_now();
 
+  // the candidates of waypoint planning, kept in every save
+  constexpr int kEndStatesPerTask = 8;
+  const EndStates end_states = end_states_of(data, kEndStatesPerTask);
   const BatchTensors tensors(data, vocabulary);
   // a resumed run draws batches of its own, not a replay of the first run's
   BatchSampler sampler(data, {config.batch, config.gamma, config.per_episode,
@@ -222,13 +225,16 @@ TrainStatus train(const TrainConfig& config, const Dataset& data, const TrainOpt
     if ((step + 1) % config.checkpoint_every == 0 || last) {
       info.step = step + 1;
       model->eval();
-      save_checkpoint(options.checkpoint, model, info, &optimizer);
+      save_checkpoint(options.checkpoint, model, info, &optimizer, end_states);
       model->train();
     }
   }
-  if (start >= config.steps && !fs::exists(options.checkpoint, error)) {
+  // nothing left to train: saved again as it is, with what a checkpoint now keeps beside its
+  // weights (the end states of an older one)
+  if (start >= config.steps) {
     info.step = start;
-    save_checkpoint(options.checkpoint, model, info, &optimizer);
+    model->eval();
+    save_checkpoint(options.checkpoint, model, info, &optimizer, end_states);
   }
   return status;
 }
@@ -238,6 +244,9 @@ HeldOutScores held_out_scores(const fs::path& checkpoint, const Dataset& data, i
   LoadedCheckpoint loaded = load_checkpoint(checkpoint);
   PolicyModel& model = loaded.model;
   const Vocabulary vocabulary = Vocabulary::from_words(loaded.info.vocabulary);
+  // the candidates of waypoint planning, kept in every save
+  constexpr int kEndStatesPerTask = 8;
+  const EndStates end_states = end_states_of(data, kEndStatesPerTask);
   const BatchTensors tensors(data, vocabulary);
   torch::NoGradGuard no_grad;
   HeldOutScores scores;

@@ -403,22 +403,27 @@ export interface PolicyTelemetry {
   nearest_goal: string | null;
   nearest_goal_similarity: number | null;
   gallery_goals: number;
-  /** A composite instruction carried out clause by clause; null when read whole. */
+  /** A composite instruction carried out clause by clause, or a goal reached by way of
+   * waypoints; null when read whole or headed for straight. */
   plan: ChainedPlan | null;
 }
 
-/** One switch of a chained plan: from `left` to `text` (clause -1: none left) before `step`. */
+/** One switch of a plan: from `left` to `text` (clause -1: none left) before `step`. A
+ * chained instruction's reasons are start, done and step limit; a goal's waypoints' start,
+ * reached, replanned and straight (to the goal itself). */
 export interface PlanEvent {
   step: number;
   clause: number;
   text: string;
-  reason: "start" | "done" | "step limit";
+  reason: "start" | "done" | "step limit" | "reached" | "replanned" | "straight";
   left: string;
   score: number;
 }
 
-/** The clauses of a composite instruction (stages in order, a stage's clauses in any order). */
+/** The clauses of a composite instruction (stages in order, a stage's clauses in any order),
+ * or a goal's waypoints (the latest path's, then "the goal"; instruction ""). */
 export interface ChainedPlan {
+  kind: "clauses" | "waypoints";
   instruction: string;
   stages: string[][];
   events: PlanEvent[];

@@ -337,6 +337,7 @@ function showRecordingProblem(problem: string | null): void {
 function onStatus(status: StatusEvent): void {
   const previous = state.status;
   state.status = status;
+  if (status.scene !== previous?.scene) renderPolicyList();
   if (!previous || previous.mode !== status.mode) announce(`mode ${status.mode}`);
   ui.mode.textContent = status.mode;
   ui.mode.dataset["mode"] = status.mode;
@@ -510,19 +511,41 @@ async function loadPolicies(): Promise<void> {
     log.error((e as Error).message);
     state.policies = [];
   }
-  const loaded = state.policies.length > 0;
+  renderPolicyList();
+  void loadTrainingCurve();
+}
+
+/** The scene on screen: the station's, as its last status said. */
+function sceneOnScreen(): string | undefined {
+  return state.status?.scene ?? state.health?.scene;
+}
+
+/** The checkpoints that can drive the scene on screen: its own, and remote ones (any scene). */
+function policiesOfScene(scene: string | undefined): PolicyInfo[] {
+  return state.policies.filter((p) => p.scene === null || p.scene === scene);
+}
+
+/** The policy picker lists the scene's checkpoints only; with none, Policy cannot be chosen. */
+function renderPolicyList(): void {
+  const scene = sceneOnScreen();
+  const usable = policiesOfScene(scene);
+  const loaded = usable.length > 0;
   ui.driverPolicy.disabled = !loaded;
-  ui.policyName.textContent = loaded ? policiesLoaded(state.policies) : "none loaded";
+  ui.policy.dataset["scene"] = scene ?? "";
+  ui.policyName.textContent = loaded
+    ? policiesLoaded(usable)
+    : state.policies.length > 0
+      ? `none for scene ${scene ?? "?"} (loaded for ${[...new Set(state.policies.map((p) => p.scene))].join(", ")})`
+      : "none loaded";
   if (!loaded && ui.driverPolicy.checked) byId<HTMLInputElement>("driver-teleop").checked = true;
   fillSelect(
     ui.policy,
-    state.policies.map((p) => ({
+    usable.map((p) => ({
       value: p.id,
       label: `${p.id} \u00b7 ${p.method} \u00b7 ${p.mode} \u00b7 ${p.conditionings.join(" + ")}`,
     })),
   );
   renderPolicyOptions();
-  void loadTrainingCurve();
 }
 
 function selectedPolicy(): PolicyInfo | undefined {
@@ -605,12 +628,17 @@ async function loadTrainingCurve(): Promise<void> {
 
 /** A chained plan: every clause, which is under way, and when and why each one ended. */
 function renderPlan(plan: ChainedPlan | null): void {
-  const key = plan ? `${plan.instruction}:${plan.events.length}` : "";
+  const key = plan ? `${plan.kind}:${plan.instruction}:${plan.events.length}` : "";
   if (ui.policyPlan.dataset["key"] === key) return;
   ui.policyPlan.dataset["key"] = key;
+  ui.policyPlan.dataset["kind"] = plan?.kind ?? "";
   if (!plan) {
     ui.policyPlan.textContent = "\u2014 (one clause)";
     ui.policyPlan.dataset["clauses"] = "0";
+    return;
+  }
+  if (plan.kind === "waypoints") {
+    renderWaypoints(plan);
     return;
   }
   const taken = plan.events.filter((e) => e.clause >= 0).map((e) => e.text);
@@ -634,6 +662,28 @@ function renderPlan(plan: ChainedPlan | null): void {
   ui.policyPlan.dataset["clauses"] = String(clauses.length);
   ui.policyPlan.dataset["current"] = current && current.clause >= 0 ? current.text : "";
   ui.policyPlan.replaceChildren(el("ol", { class: "plan" }, ...items));
+}
+
+/** A goal's route: each target headed for in turn, and why it was left. */
+function renderWaypoints(plan: ChainedPlan): void {
+  const left: Record<string, string> = { reached: "reached", replanned: "replanned away", straight: "left for the goal" };
+  const items = plan.events.map((e, i) => {
+    const next = plan.events[i + 1];
+    const status = next ? `${left[next.reason] ?? next.reason}, step ${next.step}` : `now, since step ${e.step}`;
+    return el(
+      "li",
+      { "data-status": next ? next.reason : "now", "data-testid": "plan-clause" },
+      el("span", { class: "plan-clause" }, e.text),
+      el("span", { class: "hint" }, ` \u2014 ${status}`),
+    );
+  });
+  const current = plan.events.length > 0 ? plan.events[plan.events.length - 1] : null;
+  ui.policyPlan.dataset["clauses"] = String(plan.events.length);
+  ui.policyPlan.dataset["current"] = current?.text ?? "";
+  ui.policyPlan.replaceChildren(
+    el("p", { class: "hint" }, "heading for the goal by way of:"),
+    el("ol", { class: "plan" }, ...items),
+  );
 }
 
 /** The policy panel: which checkpoint drives, its conditioning, inference time, alignment. */
