@@ -56,7 +56,7 @@ int run_train(int argc, char** argv) {
             {"method", "mode", "data", "scene", "tasks", "steps", "out", "metrics", "batch",
              "lr", "lr-schedule", "warmup", "alpha", "alpha-task", "gamma", "latent", "hidden", "seed",
              "threads", "per-episode", "checkpoint-every", "log-every", "holdout", "image-size",
-             "weight-decay", "state-noise", "holdout-seed"},
+             "weight-decay", "state-noise", "holdout-seed", "stitch"},
             {"resume", "include-failed", "head-features", "film", "head-remaining"});
   policy::TrainConfig config;
   config.method = policy::parse_method(args.text("method", "tra"));
@@ -74,6 +74,7 @@ int run_train(int argc, char** argv) {
   config.hidden = static_cast<int>(args.integer("hidden", config.hidden, 1, 8192));
   config.weight_decay = real_flag(args, "weight-decay", config.weight_decay, 0.0, 10.0);
   config.state_noise = real_flag(args, "state-noise", config.state_noise, 0.0, 10.0);
+  config.stitch = real_flag(args, "stitch", config.stitch, 0.0, 1.0);
   config.head_features = args.on("head-features");
   config.film = args.on("film");
   config.head_remaining = args.on("head-remaining");
@@ -118,13 +119,31 @@ int run_train(int argc, char** argv) {
                  train_data.episodes().size(), held_out->episodes().size());
   }
 
+  if (config.stitch > 0) {
+    const std::vector<policy::StitchJoin>& joins = train_data.stitch();
+    std::set<int> pairs;
+    for (const auto& j : joins) pairs.insert(j.task);
+    std::fprintf(stderr,
+                 "stitch   %zu pairs of demonstrations where one ends as the other starts, of %zu "
+                 "pairs of tasks: %.0f%% of each batch's rows\n",
+                 joins.size(), pairs.size(), 100 * config.stitch);
+    if (joins.empty()) {
+      throw std::invalid_argument(
+          "--stitch: no demonstration starts where another ends (record them with "
+          "`station demos --staged-starts`)");
+    }
+  }
   // what the temporal term can learn from these pairs (issue 33): a positive at the last state
   // says only which task it is, and single-step demonstrations hold no pair across two stages
+  const std::string spanning =
+      config.stitch > 0 ? "the stitched rows' pairs span two stages, the others lie within one"
+                        : "every pair lies within one single-step demonstration: none spans two "
+                          "stages";
   std::fprintf(stderr,
                "pairs    %.0f%% of the temporal positives are their episode's last state (gamma "
-               "%g); every pair lies within one single-step demonstration: none spans two stages\n",
+               "%g); %s\n",
                100 * policy::expected_share_of_positives_at_last_state(train_data, config.gamma),
-               config.gamma);
+               config.gamma, spanning.c_str());
   // and whether a chained clause will start where its demonstrations did
   if (const policy::StageGap gap = policy::stage_gap(train_data); gap.tasks > 1) {
     std::fprintf(stderr,

@@ -61,6 +61,9 @@ struct TrainConfig {
   double state_noise = 0.0;
   int batch = 128;
   int per_episode = 2;  ///< batch elements drawn from one episode (SamplerOptions)
+  /// The share of batch rows stitched from two demonstrations where one ends as the other
+  /// starts (Dataset::stitch, SamplerOptions::stitch); 0: plain single-step pairs.
+  double stitch = 0.0;
   double learning_rate = 3e-4;
   int warmup_steps = 2000;  ///< linear warm-up of the learning rate
   /// After warm-up: "constant" (the paper's) or "cosine" (decays to 0 at `steps`, so that the

@@ -2,6 +2,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <map>
 #include <random>
 #include <string>
 #include <utility>
@@ -43,6 +44,15 @@ struct DatasetEpisode {
   std::vector<float> actions;       ///< T x 7, as recorded
   /// Into Dataset::instructions(): the recorded instruction and its task's paraphrases.
   std::vector<int> instructions;
+  /// The tasks whose goals its start set up (a staged start), as the episode file records them.
+  std::vector<std::string> staged_tasks;
+};
+
+/// Two demonstrations where the first ends as the second starts (Dataset::stitch): read one
+/// after the other, they are a demonstration of a two-stage task.
+struct StitchJoin {
+  int first = 0, second = 0;  ///< into Dataset::episodes()
+  int task = 0;               ///< into Dataset::tasks(): the composite task "FIRST+SECOND"
 };
 
 /// Mean and standard deviation per dimension (std floored so that a constant dimension
@@ -108,6 +118,18 @@ class Dataset final {
   /// their lengths.
   std::string fingerprint() const;
 
+  /// Finds the pairs of episodes of different tasks where one ends as the other starts: the
+  /// second's staged goals are the first's and the first's own task (what each episode file
+  /// records of its start; the expert keeps the goals it was staged with). Each pair of tasks
+  /// so joined becomes a composite task "A+B" with sentences made from both instructions
+  /// ("A and then B", "A, then B", "first A, then B"), added to tasks() and instructions().
+  /// Returns the joins (also kept, for BatchSampler); call once, after any split.
+  const std::vector<StitchJoin>& stitch();
+  const std::vector<StitchJoin>& joins() const { return joins_; }
+  /// Into instructions(): the sentences of a composite task that stitch() made; empty for
+  /// another task.
+  const std::vector<int>& composite_instructions(int task) const;
+
   /// The episodes split in two by a seeded shuffle: about `fraction` of each task's episodes
   /// (at least one where a task has two or more) go to the second.
   std::pair<Dataset, Dataset> split(double fraction, std::uint64_t seed) const;
@@ -119,6 +141,8 @@ class Dataset final {
   int frame_size_ = 0;
   std::vector<DatasetEpisode> episodes_;
   std::vector<std::string> tasks_, instructions_;
+  std::vector<StitchJoin> joins_;
+  std::map<int, std::vector<int>> composite_instructions_;
   DatasetReport report_;
 };
 
@@ -135,6 +159,10 @@ struct SamplerOptions {
   /// Whether batches carry s_t+1 (only awr's advantage reads it); without, next_observations
   /// and next_images stay empty.
   bool next_observations = true;
+  /// The share of rows drawn from a stitched pair (Dataset::joins): s_t and a_t of the first
+  /// demonstration, the future and the goal from the two read one after the other (the
+  /// second's final state), a composite sentence and task. 0 (or no joins): none.
+  double stitch = 0.0;
 };
 
 /// One batch, flat row-major arrays of `size` rows.
@@ -151,6 +179,7 @@ struct Batch {
   std::vector<std::uint8_t> images, next_images, future_images, goal_images;
   std::vector<int> instructions;         ///< into Dataset::instructions()
   std::vector<int> episodes, tasks, times, offsets;
+  int stitched = 0;  ///< rows drawn from a stitched pair
   /// rows whose temporal positive is their episode's last state (t + k clipped to T, or reaching
   /// it): what the temporal term then learns is mostly which task it is
   int positives_at_last_state = 0;
@@ -186,6 +215,9 @@ class BatchSampler final {
   static int geometric_offset(std::mt19937_64& rng, double gamma);
 
  private:
+  // row `row` of `b` from the two demonstrations of `join`, read one after the other
+  void add_stitched_row(Batch& b, int row, const StitchJoin& join);
+
   const Dataset& dataset_;
   SamplerOptions options_;
   std::mt19937_64 rng_;

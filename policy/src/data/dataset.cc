@@ -254,6 +254,7 @@ Dataset Dataset::load(const std::vector<fs::path>& sources, const DatasetFilter&
         }
         for (const auto& p : t->paraphrases) e.instructions.push_back(instruction_id(p));
       }
+      e.staged_tasks = summary.start.staged_tasks;
       task_ids.insert(e.task);
       episodes.push_back(std::move(e));
     } catch (const std::exception& error) {
@@ -320,6 +321,59 @@ std::string Dataset::fingerprint() const {
   return hex;
 }
 
+const std::vector<StitchJoin>& Dataset::stitch() {
+  if (!joins_.empty()) return joins_;
+  // the goals that hold at a start and at an end, as a sorted key
+  auto key_of = [](std::vector<std::string> goals) {
+    std::sort(goals.begin(), goals.end());
+    goals.erase(std::unique(goals.begin(), goals.end()), goals.end());
+    std::string key;
+    for (const auto& g : goals) key += g + "\n";
+    return key;
+  };
+  std::map<std::string, std::vector<int>> starting_at;
+  for (std::size_t i = 0; i < episodes_.size(); ++i) {
+    starting_at[key_of(episodes_[i].staged_tasks)].push_back(static_cast<int>(i));
+  }
+  std::map<std::pair<int, int>, int> composite;  // (first task, second task) -> its task index
+  for (std::size_t a = 0; a < episodes_.size(); ++a) {
+    const DatasetEpisode& first = episodes_[a];
+    std::vector<std::string> after = first.staged_tasks;
+    after.push_back(first.task);
+    const auto met = starting_at.find(key_of(after));
+    if (met == starting_at.end()) continue;
+    if (first.steps < 1) continue;
+    for (const int b : met->second) {
+      const DatasetEpisode& second = episodes_[static_cast<std::size_t>(b)];
+      if (second.task_index == first.task_index || second.steps < 1) continue;
+      const std::pair<int, int> pair{first.task_index, second.task_index};
+      auto it = composite.find(pair);
+      if (it == composite.end()) {
+        const int task = static_cast<int>(tasks_.size());
+        tasks_.push_back(first.task + "+" + second.task);
+        // each demonstration's first sentence is its task's own instruction
+        const std::string& x = instructions_[static_cast<std::size_t>(first.instructions.front())];
+        const std::string& y = instructions_[static_cast<std::size_t>(second.instructions.front())];
+        std::vector<int>& sentences = composite_instructions_[task];
+        for (const std::string& text :
+             {x + " and then " + y, x + ", then " + y, "first " + x + ", then " + y}) {
+          sentences.push_back(static_cast<int>(instructions_.size()));
+          instructions_.push_back(text);
+        }
+        it = composite.emplace(pair, task).first;
+      }
+      joins_.push_back({static_cast<int>(a), b, it->second});
+    }
+  }
+  return joins_;
+}
+
+const std::vector<int>& Dataset::composite_instructions(int task) const {
+  static const std::vector<int> none;
+  const auto it = composite_instructions_.find(task);
+  return it == composite_instructions_.end() ? none : it->second;
+}
+
 std::pair<Dataset, Dataset> Dataset::split(double fraction, std::uint64_t seed) const {
   std::mt19937_64 rng(seed);
   std::vector<std::vector<std::size_t>> by_task(tasks_.size());
@@ -379,7 +433,13 @@ Batch BatchSampler::next() {
   if (next) b.next_images.resize(rows * image_bytes);
   std::uniform_int_distribution<std::size_t> pick_episode(0, episodes.size() - 1);
   std::size_t episode = 0;
+  const std::vector<StitchJoin>& joins = dataset_.joins();
+  std::bernoulli_distribution stitched(joins.empty() ? 0.0 : options_.stitch);
   for (int i = 0; i < b.size; ++i) {
+    if (stitched(rng_)) {
+      add_stitched_row(b, i, joins[std::uniform_int_distribution<std::size_t>(0, joins.size() - 1)(rng_)]);
+      continue;
+    }
     // a run of per_episode elements from one episode, each at its own time
     if (i % options_.per_episode == 0) {
       do {
@@ -419,6 +479,45 @@ Batch BatchSampler::next() {
     if (future == e.steps) ++b.positives_at_last_state;
   }
   return b;
+}
+
+void BatchSampler::add_stitched_row(Batch& b, int i, const StitchJoin& join) {
+  const auto& episodes = dataset_.episodes();
+  const DatasetEpisode& first = episodes[static_cast<std::size_t>(join.first)];
+  const DatasetEpisode& second = episodes[static_cast<std::size_t>(join.second)];
+  const auto w = static_cast<std::size_t>(dataset_.observation_size());
+  const auto image_bytes = static_cast<std::size_t>(3 * b.image_size * b.image_size);
+  const auto row = static_cast<std::size_t>(i);
+  const int t = std::uniform_int_distribution<int>(0, first.steps - 1)(rng_);
+  const int along = t + geometric_offset(rng_, options_.gamma);
+  // the first's last state stands for the second's first
+  auto at = [&](int step) -> std::pair<const DatasetEpisode*, int> {
+    if (step <= first.steps) return {&first, step};
+    return {&second, std::min(step - first.steps, second.steps)};
+  };
+  auto copy = [&](std::vector<float>& to, std::vector<std::uint8_t>& images,
+                  std::pair<const DatasetEpisode*, int> where) {
+    const auto [e, step] = where;
+    std::copy_n(e->observations.begin() + static_cast<std::ptrdiff_t>(step * w), w,
+                to.begin() + static_cast<std::ptrdiff_t>(row * w));
+    if (image_bytes == 0) return;
+    std::copy_n(e->images.begin() + static_cast<std::ptrdiff_t>(step * image_bytes), image_bytes,
+                images.begin() + static_cast<std::ptrdiff_t>(row * image_bytes));
+  };
+  copy(b.observations, b.images, {&first, t});
+  if (options_.next_observations) copy(b.next_observations, b.next_images, {&first, t + 1});
+  const auto future = at(along);
+  copy(b.futures, b.future_images, future);
+  copy(b.goals, b.goal_images, {&second, second.steps});
+  std::copy_n(first.actions.begin() + 7 * t, 7, b.actions.begin() + static_cast<std::ptrdiff_t>(7 * row));
+  const std::vector<int>& sentences = dataset_.composite_instructions(join.task);
+  b.instructions.push_back(sentences[std::uniform_int_distribution<std::size_t>(0, sentences.size() - 1)(rng_)]);
+  b.episodes.push_back(join.first);
+  b.tasks.push_back(join.task);
+  b.times.push_back(t);
+  b.offsets.push_back(std::min(along, first.steps + second.steps) - t);
+  if (future.first == &second && future.second == second.steps) ++b.positives_at_last_state;
+  ++b.stitched;
 }
 
 StageGap stage_gap(const Dataset& data) {

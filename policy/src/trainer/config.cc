@@ -35,7 +35,7 @@ void to_json(nlohmann::json& j, const TrainConfig& c) {
        {"alpha_task", c.alpha_task}, {"gamma", c.gamma},
        {"temperature", c.temperature}, {"awr_beta", c.awr_beta},
        {"awr_max_weight", c.awr_max_weight}, {"weight_decay", c.weight_decay},
-       {"state_noise", c.state_noise}, {"batch", c.batch},
+       {"state_noise", c.state_noise}, {"stitch", c.stitch}, {"batch", c.batch},
        {"per_episode", c.per_episode}, {"learning_rate", c.learning_rate},
        {"warmup_steps", c.warmup_steps}, {"lr_schedule", c.lr_schedule}, {"steps", c.steps},
        {"threads", c.threads}, {"seed", c.seed},
@@ -74,6 +74,7 @@ void from_json(const nlohmann::json& j, TrainConfig& c) {
   read("awr_max_weight", c.awr_max_weight);
   read("weight_decay", c.weight_decay);
   read("state_noise", c.state_noise);
+  read("stitch", c.stitch);
   read("batch", c.batch);
   read("per_episode", c.per_episode);
   read("learning_rate", c.learning_rate);

@@ -139,7 +139,7 @@ TrainStatus train(const TrainConfig& config, const Dataset& data, const TrainOpt
   // a resumed run draws batches of its own, not a replay of the first run's
   BatchSampler sampler(data, {config.batch, config.gamma, config.per_episode,
                               config.seed * 1000003ULL + static_cast<std::uint64_t>(start),
-                              /*next_observations=*/config.method == Method::kAwr});
+                              /*next_observations=*/config.method == Method::kAwr, config.stitch});
   std::ofstream metrics;
   if (options.metrics) {
     metrics.open(*options.metrics, std::ios::app);
