@@ -434,9 +434,11 @@ Batch BatchSampler::next() {
   std::uniform_int_distribution<std::size_t> pick_episode(0, episodes.size() - 1);
   std::size_t episode = 0;
   const std::vector<StitchJoin>& joins = dataset_.joins();
-  std::bernoulli_distribution stitched(joins.empty() ? 0.0 : options_.stitch);
+  // drawn only when stitching, so that plain runs draw the batches they drew before it existed
+  const bool stitching = !joins.empty() && options_.stitch > 0.0;
+  std::bernoulli_distribution stitched(stitching ? options_.stitch : 0.0);
   for (int i = 0; i < b.size; ++i) {
-    if (stitched(rng_)) {
+    if (stitching && stitched(rng_)) {
       add_stitched_row(b, i, joins[std::uniform_int_distribution<std::size_t>(0, joins.size() - 1)(rng_)]);
       continue;
     }
