@@ -25,8 +25,10 @@ station: configure
 
 # the main job: the live station on the default scene with its TRA policy; open the URL it prints
 PORT ?= 8080
-# every shipped checkpoint, each offered on the Live page where its scene is on screen
-SHIPPED_CHECKPOINTS := $(sort $(wildcard policy/checkpoints/*.pt))
+# every shipped checkpoint, each offered on the Live page where its scene is on screen; the
+# state-mode ones first, so that a scene's picker starts on its faster policy
+SHIPPED_CHECKPOINTS := $(sort $(filter-out %-pixels.pt,$(wildcard policy/checkpoints/*.pt))) \
+                       $(sort $(filter %-pixels.pt,$(wildcard policy/checkpoints/*.pt)))
 
 run: station
 	@$(BUILD_DIR)/station/station serve --scene drawer --port $(PORT) --recordings recordings \
