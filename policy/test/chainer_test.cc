@@ -128,13 +128,19 @@ TEST(ClauseChainer, RankingFirstWithoutRisingIsNotDone) {
   EXPECT_EQ(chainer.events()[1].reason, "step limit");
 }
 
-TEST(ClauseChainer, AClearLeadCountsWithoutARise) {
+TEST(ClauseChainer, AClearLeadCountsWithoutARiseOnlyWhenAskedFor) {
   CurveCritic critic;  // the outcome looked half done from the start and leads by 0.3
   critic.outcome_at = [](int, const std::string& s) { return s == "open the drawer" ? 0.7 : 0.4; };
-  ClauseChainer chainer(plan_of({{"open the drawer"}, {"close the drawer"}}), kRivals);
+  ChainOptions lead;
+  lead.min_margin = 0.15;
+  ClauseChainer chainer(plan_of({{"open the drawer"}, {"close the drawer"}}), kRivals, lead);
   const auto acted = run(chainer, critic, 8);
   EXPECT_EQ(acted[4], "open the drawer");
   EXPECT_EQ(acted[5], "close the drawer");  // its minimum steps, the streak long since met
+  // by default the lead alone is not done: the state may only look like the clause's start
+  ClauseChainer by_default(plan_of({{"open the drawer"}, {"close the drawer"}}), kRivals);
+  const auto waited = run(by_default, critic, 40);
+  EXPECT_EQ(waited[39], "open the drawer");
 }
 
 TEST(ClauseChainer, StopsAtAClausesStepLimitAndThenStaysOnTheLast) {

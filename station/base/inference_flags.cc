@@ -14,6 +14,10 @@ policy::InferenceOptions inference_options(const Args& args) {
   options.waypoints = !args.on("plain") && args.on("waypoints");
   options.chain_options.clause_step_limit = static_cast<int>(
       args.integer("clause-steps", options.chain_options.clause_step_limit, 1, 100000));
+  if (args.has("clause-lead")) {
+    options.chain_options.min_margin = parse_real_flag(
+        "clause-lead", args.text("clause-lead"), 0.0, 2.0, "a cosine lead in [0, 2]");
+  }
   return options;
 }
 
@@ -21,6 +25,7 @@ nlohmann::json inference_json(const policy::InferenceOptions& options) {
   return {{"wordnet", options.wordnet},
           {"chain", options.chain},
           {"clause_step_limit", options.chain_options.clause_step_limit},
+          {"clause_lead", options.chain_options.min_margin},
           {"waypoints", options.waypoints}};
 }
 
@@ -35,6 +40,8 @@ policy::InferenceOptions inference_from_json(const nlohmann::json& j) {
   options.waypoints = j.value("waypoints", false);
   options.chain_options.clause_step_limit =
       j.value("clause_step_limit", options.chain_options.clause_step_limit);
+  // runs from before the flag existed counted a lead of 0.15 as done
+  options.chain_options.min_margin = j.value("clause_lead", 0.15);
   return options;
 }
 

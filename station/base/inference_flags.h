@@ -16,7 +16,9 @@ namespace tra::station {
 ///   --no-chain         composite instructions are read whole
 ///   --waypoints        goals are reached by way of waypoints (off by default)
 ///   --clause-steps N   a chained clause's step limit (ChainOptions::clause_step_limit)
-inline const std::set<std::string> kInferenceFlags = {"clause-steps"};
+///   --clause-lead M    the lead over its rivals by which a clause is done without a rise
+///                      (ChainOptions::min_margin; the default 2: only a rise counts)
+inline const std::set<std::string> kInferenceFlags = {"clause-steps", "clause-lead"};
 inline const std::set<std::string> kInferenceSwitches = {"plain", "no-wordnet", "no-chain",
                                                            "waypoints"};
 
@@ -27,7 +29,8 @@ std::set<std::string> with_inference(std::set<std::string> base, const std::set<
 /// naming a flag out of range.
 policy::InferenceOptions inference_options(const Args& args);
 
-/// {"wordnet": bool, "chain": bool, "clause_step_limit": N, "waypoints": bool}, and back; a missing object reads as
+/// {"wordnet": bool, "chain": bool, "clause_step_limit": N, "clause_lead": M, "waypoints": bool},
+/// and back; a missing object reads as
 /// plain (runs recorded before these options were read their instructions plainly).
 nlohmann::json inference_json(const policy::InferenceOptions& options);
 policy::InferenceOptions inference_from_json(const nlohmann::json& j);

@@ -485,7 +485,7 @@ int run_eval(int argc, char** argv) {
   if (args.on("resume")) {
     for (const char* flag : {"suite", "policy", "remote-policy", "conditioning", "episodes-per-task", "seeds",
                              "instructions", "mode", "recordings", "goal-images", "shard", "run-id", "physics",
-                             "clause-steps", "plain", "no-wordnet", "no-chain", "waypoints"}) {
+                             "clause-steps", "clause-lead", "plain", "no-wordnet", "no-chain", "waypoints"}) {
       if (args.on(flag)) {
         throw std::invalid_argument(std::string("--resume goes on with the run's own request; drop --") + flag);
       }

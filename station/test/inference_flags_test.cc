@@ -35,11 +35,16 @@ TEST(InferenceFlags, WordNetAndChainingAreOnAndWaypointsOffUntilAsked) {
   EXPECT_FALSE(plain.wordnet || plain.chain || plain.waypoints) << "--plain turns every reading off";
   EXPECT_EQ(describe(plain), "plain");
   EXPECT_THROW(read({"--clause-steps", "0"}), std::invalid_argument);
+  EXPECT_DOUBLE_EQ(read({"--clause-lead", "0.15"}).chain_options.min_margin, 0.15);
+  EXPECT_DOUBLE_EQ(defaults.chain_options.min_margin, 2.0);
+  EXPECT_THROW(read({"--clause-lead", "-1"}), std::invalid_argument);
 }
 
 TEST(InferenceFlags, StoredOptionsReadBackAndARunWithoutThemReadsPlain) {
-  const policy::InferenceOptions asked = read({"--waypoints", "--no-chain", "--clause-steps", "12"});
+  const policy::InferenceOptions asked =
+      read({"--waypoints", "--no-chain", "--clause-steps", "12", "--clause-lead", "0.4"});
   const policy::InferenceOptions back = inference_from_json(inference_json(asked));
+  EXPECT_DOUBLE_EQ(back.chain_options.min_margin, 0.4);
   EXPECT_EQ(back.wordnet, asked.wordnet);
   EXPECT_EQ(back.chain, asked.chain);
   EXPECT_EQ(back.waypoints, asked.waypoints);
@@ -47,6 +52,8 @@ TEST(InferenceFlags, StoredOptionsReadBackAndARunWithoutThemReadsPlain) {
   // recorded before the options existed: everything off; before waypoints existed: no waypoints
   const policy::InferenceOptions old = inference_from_json(nlohmann::json());
   EXPECT_FALSE(old.wordnet || old.chain || old.waypoints);
+  EXPECT_DOUBLE_EQ(inference_from_json({{"chain", true}}).chain_options.min_margin, 0.15)
+      << "runs from before --clause-lead counted a lead of 0.15";
   const policy::InferenceOptions before_waypoints =
       inference_from_json({{"wordnet", true}, {"chain", true}, {"clause_step_limit", 80}});
   EXPECT_TRUE(before_waypoints.chain);

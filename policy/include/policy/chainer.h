@@ -24,15 +24,16 @@ class ClauseCritic {
 
 struct ChainOptions {
   /// A clause is done when its outcome ranks first among its rivals this many steps in a row,
-  /// by at least `min_margin` or having risen by at least `min_rise` since the clause began
-  /// (the semantic scene's banana on the plate leads its rivals by 0.3 where its rise is less,
-  /// the state having looked like it from the start; and a state can rank first for a
-  /// clause merely by looking like its start: the drawer open before "put the mushroom in the
-  /// drawer"; carried out, the cosine rises by 0.37 to 0.40 in the drawer checkpoint under the
-  /// expert, and by at most 0.14 while the arm only approaches the mushroom)...
+  /// having risen by at least `min_rise` since the clause began (carried out, the cosine rises
+  /// by 0.37 to 0.40 in the drawer checkpoint under the expert, and by at most 0.14 while the
+  /// arm only approaches the mushroom), or leading its rivals by at least `min_margin`. A state
+  /// can lead for a clause merely by looking like its start: tra-dependency's "open the drawer"
+  /// led by 0.34 at step 5 with the drawer shut. So a lead alone counts only when asked
+  /// (--clause-lead): 2, more than any two cosines differ, never. On set D that took 6/60
+  /// against 1/60 with a lead of 0.15, and set C held as many sub-goals (policy/RESULTS.md)...
   int done_streak = 3;
   double min_rise = 0.3;
-  double min_margin = 0.15;
+  double min_margin = 2.0;
   /// ...and not before it has been acted on this many steps.
   int min_clause_steps = 5;
   /// A clause still not done after this many steps is left for the next one.
