@@ -1,5 +1,7 @@
 #include "base/inference_flags.h"
 
+#include <sstream>
+
 namespace tra::station {
 
 std::set<std::string> with_inference(std::set<std::string> base, const std::set<std::string>& added) {
@@ -75,7 +77,14 @@ std::string describe(const policy::InferenceOptions& options) {
   if (options.wordnet) out = "wordnet";
   if (options.chain) {
     out += (out.empty() ? "" : ", ") + std::string("chained clauses (step limit ") +
-           std::to_string(options.chain_options.clause_step_limit) + ")";
+           std::to_string(options.chain_options.clause_step_limit);
+    // a lead counted as done without a rise (below 2, where any lead could count)
+    if (options.chain_options.min_margin < 2.0) {
+      std::ostringstream lead;
+      lead << ", lead " << options.chain_options.min_margin;
+      out += lead.str();
+    }
+    out += ")";
   }
   if (options.waypoints) out += (out.empty() ? "" : ", ") + std::string("waypoints");
   return out;

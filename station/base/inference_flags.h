@@ -40,7 +40,8 @@ policy::InferenceOptions inference_from_json(const nlohmann::json& j);
 /// "score"}, ...]}; null when it carries out none.
 nlohmann::json plan_json(const policy::Policy& policy);
 
-/// "plain", or what is on: "wordnet, chained clauses (step limit 80), waypoints".
+/// "plain", or what is on: "wordnet, chained clauses (step limit 80), waypoints", with the
+/// clause lead where one counts ("chained clauses (step limit 80, lead 0.15)").
 std::string describe(const policy::InferenceOptions& options);
 
 }  // namespace tra::station

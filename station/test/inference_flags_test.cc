@@ -36,6 +36,7 @@ TEST(InferenceFlags, WordNetAndChainingAreOnAndWaypointsOffUntilAsked) {
   EXPECT_EQ(describe(plain), "plain");
   EXPECT_THROW(read({"--clause-steps", "0"}), std::invalid_argument);
   EXPECT_DOUBLE_EQ(read({"--clause-lead", "0.15"}).chain_options.min_margin, 0.15);
+  EXPECT_EQ(describe(read({"--clause-lead", "0.15"})), "wordnet, chained clauses (step limit 80, lead 0.15)");
   EXPECT_DOUBLE_EQ(defaults.chain_options.min_margin, 2.0);
   EXPECT_THROW(read({"--clause-lead", "-1"}), std::invalid_argument);
 }

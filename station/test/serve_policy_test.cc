@@ -215,11 +215,15 @@ class ServePolicyTest : public ::testing::Test {
     json started, ended, recorded;
     std::vector<json> policy_statuses;
   };
-  static Watched watch_episode(WsClient& ws) {
+  // With `stop_at_step`, it sends stop once a status shows the episode that far; `quiet` is how
+  // long it waits for any event (a goal episode computes its goal states before it starts).
+  static Watched watch_episode(WsClient& ws, std::optional<int> stop_at_step = std::nullopt,
+                               milliseconds quiet = milliseconds(5000)) {
     Watched w;
+    bool stopped = false;
     const auto deadline = std::chrono::steady_clock::now() + seconds(120);
     while (std::chrono::steady_clock::now() < deadline && w.recorded.is_null()) {
-      const auto m = ws.read(milliseconds(5000));
+      const auto m = ws.read(quiet);
       if (!m) break;
       if (m->binary) continue;
       const json event = json::parse(m->data);
@@ -231,6 +235,10 @@ class ServePolicyTest : public ::testing::Test {
       if (type == "status" && event["episode"].is_object() &&
           event["episode"]["policy"].is_object()) {
         w.policy_statuses.push_back(event);
+        if (stop_at_step && !stopped && event["episode"]["step"].get<int>() >= *stop_at_step) {
+          ws.send_json({{"type", "stop"}});
+          stopped = true;
+        }
       }
     }
     return w;
@@ -666,30 +674,16 @@ TEST_F(ServePolicyTest, ACompositeGoalIsReachedByWayOfWaypointsAndThePlanIsRecor
                  {"policy", "tiny-semantic"},
                  {"conditioning", "goal"},
                  {"goal_task", "food_on_plate"}});
-  json last_plan, ended, recorded;
-  bool stopped = false;
-  const auto deadline = std::chrono::steady_clock::now() + seconds(120);
-  while (std::chrono::steady_clock::now() < deadline && recorded.is_null()) {
-    const auto m = ws->read(seconds(30));  // the goal states are computed first
-    if (!m) break;
-    if (m->binary) continue;
-    const json event = json::parse(m->data);
-    if (event["type"] == "error") ADD_FAILURE() << event.dump();
-    if (event["type"] == "episode_ended") ended = event;
-    if (event["type"] == "recorded") recorded = event;
-    if (event["type"] != "status" || !event["episode"].is_object() ||
-        !event["episode"]["policy"].is_object() ||
-        event["episode"]["policy"]["inference_ms"].is_null()) {
-      continue;
-    }
-    last_plan = event["episode"]["policy"]["plan"];
-    ASSERT_TRUE(last_plan.is_object()) << event.dump();
-    // a few replannings (every 5 steps) are enough to see
-    if (!stopped && event["episode"]["step"].get<int>() >= 12) {
-      ws->send_json({{"type", "stop"}});
-      stopped = true;
-    }
+  // a few replannings (every 5 steps) are enough to see; the goal states are computed first
+  const Watched w = watch_episode(*ws, 12, seconds(30));
+  json last_plan;
+  for (const json& status : w.policy_statuses) {
+    if (status["episode"]["policy"]["inference_ms"].is_null()) continue;  // before the first step
+    last_plan = status["episode"]["policy"]["plan"];
+    ASSERT_TRUE(last_plan.is_object()) << status.dump();
   }
+  const json& ended = w.ended;
+  const json& recorded = w.recorded;
   ASSERT_TRUE(recorded.is_object()) << "the goal episode was not recorded; ended: " << ended.dump()
                                      << "; last plan: " << last_plan.dump();
   EXPECT_EQ(last_plan["kind"], "waypoints");

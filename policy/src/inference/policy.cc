@@ -307,11 +307,10 @@ std::unique_ptr<Policy> Policy::load(const std::filesystem::path& path, const st
   }
   impl->vocabulary = Vocabulary::from_words(info.vocabulary);
   if (options.wordnet) impl->lexicon = Lexicon::wordnet();  // without WordNet: plain words
-  if (sim::scene_has_tasks(info.scene)) {
-    for (const auto& t : sim::load_tasks(trained_on)) impl->instruction_of_task[t.id] = t.instruction;
-  }
-  if (options.chain && impl->has_representations() && sim::scene_has_tasks(info.scene)) {
-    const std::vector<sim::Task> tasks = sim::load_tasks(trained_on);
+  const std::vector<sim::Task> tasks =
+      sim::scene_has_tasks(info.scene) ? sim::load_tasks(trained_on) : std::vector<sim::Task>{};
+  for (const auto& t : tasks) impl->instruction_of_task[t.id] = t.instruction;
+  if (options.chain && impl->has_representations() && !tasks.empty()) {
     impl->planner = std::make_unique<InstructionPlanner>(trained_on, tasks, impl->lexicon);
     for (const auto& t : tasks) {
       if (std::find(info.tasks.begin(), info.tasks.end(), t.id) != info.tasks.end()) {

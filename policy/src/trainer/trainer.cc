@@ -244,9 +244,6 @@ HeldOutScores held_out_scores(const fs::path& checkpoint, const Dataset& data, i
   LoadedCheckpoint loaded = load_checkpoint(checkpoint);
   PolicyModel& model = loaded.model;
   const Vocabulary vocabulary = Vocabulary::from_words(loaded.info.vocabulary);
-  // the candidates of waypoint planning, kept in every save
-  constexpr int kEndStatesPerTask = 8;
-  const EndStates end_states = end_states_of(data, kEndStatesPerTask);
   const BatchTensors tensors(data, vocabulary);
   torch::NoGradGuard no_grad;
   HeldOutScores scores;
