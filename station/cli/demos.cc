@@ -106,7 +106,8 @@ class Workers final {
 
 std::vector<sim::Task> select_demo_tasks(const sim::Scene& scene,
                                          const std::optional<std::string>& task,
-                                         const std::optional<std::string>& tasks) {
+                                         const std::optional<std::string>& tasks,
+                                         bool allow_compositional) {
   if (task && tasks) {
     throw std::invalid_argument("--task and --tasks: give one of them, not both");
   }
@@ -117,7 +118,7 @@ std::vector<sim::Task> select_demo_tasks(const sim::Scene& scene,
     throw std::invalid_argument("--task: one task id, got '" + *task + "' (--tasks takes a list)");
   }
   return parse_task_list(task ? "task" : "tasks", task ? *task : *tasks, scene,
-                         TaskKinds::kSingleStep);
+                         allow_compositional ? TaskKinds::kAny : TaskKinds::kSingleStep);
 }
 
 double parse_noise_flag(const std::string& text) {

@@ -21,10 +21,13 @@ namespace tra::station {
 /// `task` is one task id; `tasks` is "training" (every single-step task of the scene, in the
 /// task file's order) or a comma-separated list of ids. Throws std::invalid_argument naming the
 /// flag for both or neither flag, an empty, repeated or unknown id, or a compositional task
-/// ("task 'X' is compositional: compositional tasks never enter a training set").
+/// ("task 'X' is compositional: compositional tasks never enter a training set") unless
+/// `allow_compositional` (--allow-compositional: demonstrations for a ceiling run, whose
+/// evaluations of those tasks then hold nothing out). "training" never takes compositional tasks.
 std::vector<sim::Task> select_demo_tasks(const sim::Scene& scene,
                                          const std::optional<std::string>& task,
-                                         const std::optional<std::string>& tasks);
+                                         const std::optional<std::string>& tasks,
+                                         bool allow_compositional = false);
 
 /// Parses the value of --noise: a standard deviation in metres, finite and >= 0. Throws
 /// std::invalid_argument naming --noise for anything else.

@@ -28,7 +28,7 @@ const std::map<std::string, Command>& commands() {
       {"scenes", {run_scenes, "list the scenes and their objects"}},
       {"tasks", {run_tasks, "list a scene's tasks: --scene S"}},
       {"render", {run_render, "render one frame: --scene S --camera C --size WxH --seed N --out F.png"}},
-      {"demos", {run_demos, "expert training data: --scene S --task T|--tasks training|a,b --episodes-per-task N --out DIR [--workers W] [--noise M] [--staged-starts [--staged-by-expert]] [--random-placement] [--arm-starts P] [--no-frames | --cameras a,b] [--resume]"}},
+      {"demos", {run_demos, "expert training data: --scene S --task T|--tasks training|a,b --episodes-per-task N --out DIR [--workers W] [--noise M] [--staged-starts [--staged-by-expert]] [--random-placement] [--arm-starts P] [--no-frames | --cameras a,b] [--resume] [--allow-compositional]"}},
       {"expert-eval", {run_expert_eval, "expert success table: [--scene S] [--task T] [--seeds N] [--physics mujoco|bullet] [--trace]"}},
       {"showcase", {run_showcase, "video + contact sheet of an expert episode: --out DIR [--scene S] [--task T] [--seed N] [--size WxH] [--physics mujoco|bullet]"}},
       {"bench", {run_bench, "simulation, rendering and expert throughput as JSON; --policy: training samples/s against python3-torch and inference latency"}},

@@ -57,7 +57,8 @@ int run_train(int argc, char** argv) {
              "lr", "lr-schedule", "warmup", "alpha", "alpha-task", "gamma", "latent", "hidden", "seed",
              "threads", "per-episode", "checkpoint-every", "log-every", "holdout", "image-size",
              "weight-decay", "state-noise", "holdout-seed", "stitch"},
-            {"resume", "include-failed", "head-features", "film", "head-remaining"});
+            {"resume", "include-failed", "head-features", "film", "head-remaining",
+             "allow-compositional"});
   policy::TrainConfig config;
   config.method = policy::parse_method(args.text("method", "tra"));
   config.mode = policy::parse_observation_mode(args.text("mode", "state"));
@@ -96,9 +97,13 @@ int run_train(int argc, char** argv) {
     filter.tasks = filter.scene.empty()
                        ? parse_task_ids("tasks", args.text("tasks"))
                        : task_ids(parse_task_list("tasks", args.text("tasks"),
-                                                  sim::load_scene(filter.scene), TaskKinds::kSingleStep));
+                                                  sim::load_scene(filter.scene),
+                                                  filter.include_compositional
+                                                      ? TaskKinds::kAny
+                                                      : TaskKinds::kSingleStep));
   }
   filter.include_failed = args.on("include-failed");
+  filter.include_compositional = args.on("allow-compositional");
   std::vector<fs::path> sources;  // --data a,b: several folders or dataset files as one set
   for (const auto& source : split_list(args.text("data", "recordings"))) sources.push_back(source);
   const policy::Dataset all = policy::Dataset::load(sources, filter, {config.mode, config.image_size});
@@ -109,6 +114,12 @@ int run_train(int argc, char** argv) {
                report.episodes, all.steps(), all.scene().c_str(), all.tasks().size(), report.failed,
                report.compositional, report.filtered_out, report.unreadable.size());
   for (const auto& why : report.unreadable) std::fprintf(stderr, "  unreadable: %s\n", why.c_str());
+  if (report.compositional_taken > 0) {
+    std::fprintf(stderr,
+                 "ceiling  %d demonstrations of compositional tasks are in the training set "
+                 "(--allow-compositional): an evaluation of those tasks holds nothing out\n",
+                 report.compositional_taken);
+  }
   policy::Dataset train_data = all;
   std::optional<policy::Dataset> held_out;
   if (holdout > 0) {

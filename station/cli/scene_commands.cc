@@ -168,7 +168,8 @@ int run_demos(int argc, char** argv) {
   Args args(argc, argv, 2,
             {"scene", "task", "tasks", "episodes", "episodes-per-task", "out", "seed-start", "size",
              "egl", "workers", "noise", "cameras", "seed-stride", "arm-starts", "physics"},
-            {"no-frames", "staged-starts", "staged-by-expert", "random-placement", "resume"});
+            {"no-frames", "staged-starts", "staged-by-expert", "random-placement", "resume",
+             "allow-compositional"});
   if (args.has("episodes") && args.has("episodes-per-task")) {
     throw std::invalid_argument("--episodes and --episodes-per-task are one setting: give one");
   }
@@ -208,7 +209,7 @@ int run_demos(int argc, char** argv) {
   auto flag = [&](const std::string& name) {
     return args.has(name) ? std::optional<std::string>(args.text(name)) : std::nullopt;
   };
-  plan.tasks = select_demo_tasks(scene, flag("task"), flag("tasks"));
+  plan.tasks = select_demo_tasks(scene, flag("task"), flag("tasks"), args.on("allow-compositional"));
   if (args.has("cameras")) plan.recording.cameras = camera_list(args.text("cameras"), sim::World(scene));
 
   EpisodeIndex index(out);

@@ -58,6 +58,15 @@ TEST(DemoTasks, TrainingSelectsEverySingleStepTaskOfTheSceneInOrder) {
             (std::vector<std::string>{"open_drawer"}));
 }
 
+TEST(DemoTasks, ACeilingRunMayNameCompositionalTasksButTrainingNeverTakesThem) {
+  const sim::Scene semantic = sim::load_scene("semantic_generalization");
+  EXPECT_EQ(ids_of(select_demo_tasks(semantic, "food_in_bowl", std::nullopt, true)),
+            (std::vector<std::string>{"food_in_bowl"}));
+  for (const auto& t : select_demo_tasks(semantic, std::nullopt, "training", true)) {
+    EXPECT_FALSE(t.compositional) << t.id;
+  }
+}
+
 TEST(DemoTasks, RefusesCompositionalUnknownRepeatedAndAmbiguousSelections) {
   const sim::Scene semantic = sim::load_scene("semantic_generalization");
   EXPECT_EQ(invalid_argument_of([&] { select_demo_tasks(semantic, "food_in_bowl", std::nullopt); }),

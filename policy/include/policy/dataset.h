@@ -21,6 +21,9 @@ struct DatasetFilter {
   std::string driver;  ///< "expert", "teleop", "policy:<id>"
   /// Episodes the automatic score calls failed are skipped unless this is set.
   bool include_failed = false;
+  /// Compositional tasks are skipped unless this is set: a ceiling run, whose evaluations of
+  /// those tasks then hold nothing out.
+  bool include_compositional = false;
 };
 
 /// What loading skipped, and why, beside what it took.
@@ -30,6 +33,7 @@ struct DatasetReport {
   int filtered_out = 0;   ///< not matching the filter
   int failed = 0;         ///< skipped as failed
   int compositional = 0;  ///< skipped: compositional tasks never enter a training set
+  int compositional_taken = 0;  ///< taken with DatasetFilter::include_compositional
   std::vector<std::string> unreadable;  ///< "file: why"
 };
 

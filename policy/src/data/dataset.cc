@@ -155,7 +155,7 @@ Dataset Dataset::load(const std::vector<fs::path>& sources, const DatasetFilter&
       ++report.filtered_out;
       continue;
     }
-    if (const sim::Task* t = task_of(summary.scene, summary.task); t && t->compositional) {
+    if (const sim::Task* t = task_of(summary.scene, summary.task); t && t->compositional && !filter.include_compositional) {
       ++report.compositional;
       continue;
     }
@@ -168,6 +168,9 @@ Dataset Dataset::load(const std::vector<fs::path>& sources, const DatasetFilter&
       throw std::invalid_argument("dataset: episodes of several scenes ('" + scene_name +
                                   "' and '" + summary.scene + "' in '" + file.string() +
                                   "'); pick one with a scene filter");
+    }
+    if (const sim::Task* t = task_of(summary.scene, summary.task); t && t->compositional) {
+      ++report.compositional_taken;
     }
     taken.push_back({file, index, std::move(summary)});
   }
