@@ -349,6 +349,9 @@ async function run(browser, base, runId) {
   // --clause-steps 10, so the second clause is under way by step 10 even if the first never ends
   await page.fill("#instruction", "open the drawer and then close the drawer");
   await waitFor("Start enabled", () => page.isEnabled("#start"));
+  const lastRecorded = () =>
+    page.$$eval("#log a[href^='episodes.html#']", (links) => links.map((a) => a.getAttribute("href")).pop());
+  const beforeComposite = await lastRecorded();
   await page.click("#start");
   await waitFor("the plan's two clauses shown", () =>
     page.getAttribute("#policy-plan", "data-clauses").then((n) => n === "2"), 30_000, 200);
@@ -364,6 +367,8 @@ async function run(browser, base, runId) {
   await screenshot(page, "06b-policy-plan");
   await waitFor("the composite episode to end", () =>
     page.getAttribute("#episode-info", "data-driver").then((d) => d === ""), 90_000, 250);
+  const compositeId = decodeURIComponent((await waitFor("the composite episode recorded", () =>
+    lastRecorded().then((href) => (href && href !== beforeComposite ? href : null)), 30_000, 250)).split("#")[1]);
   await expectNoErrorBanner(page);
   await page.check("#driver-teleop");
   check(pageErrors.length === 0, `the live page logged errors: ${pageErrors.join(" | ")}`);
@@ -439,6 +444,28 @@ async function run(browser, base, runId) {
   await expectNoErrorBanner(page);
   await screenshot(page, "09-replay");
   check(pageErrors.length === 0, `the pages logged errors: ${pageErrors.join(" | ")}`);
+
+  stage = "replay of a plan";
+  // the composite episode's recording keeps its plan: the replay names the clause of each frame
+  await page.goto(`${base}/episodes.html#${encodeURIComponent(compositeId)}`);
+  await waitFor("the composite episode opened", () =>
+    page.getAttribute("#detail-body", "data-id").then((d) => d === compositeId), 15_000);
+  check(await page.isVisible("#step-plan"), "the replay of a chained episode shows no plan");
+  const firstClause = await page.getAttribute("#step-plan", "data-current");
+  check(firstClause === "open the drawer", `frame 0's clause is '${firstClause}', not 'open the drawer'`);
+  const recordedPlan = (await apiJson(page, `${base}/api/episodes/${encodeURIComponent(compositeId)}`)).plan;
+  const second = recordedPlan?.events.find((e) => e.text === "close the drawer");
+  check(second, `the recorded plan never moved on to 'close the drawer': ${JSON.stringify(recordedPlan)}`);
+  await page.$eval("#scrubber", (s, step) => {
+    s.value = String(step);
+    s.dispatchEvent(new Event("input"));
+  }, second.step);
+  await waitFor(`frame ${second.step}'s clause`, () =>
+    page.getAttribute("#step-plan", "data-current").then((c) => (c === "close the drawer" ? c : { ok: false, c })));
+  const planText = await page.textContent("#step-plan");
+  check(planText.includes(`since step ${second.step}`), `the replay does not say since when: '${planText}'`);
+  log(`replayed plan at frame ${second.step}: ${planText}`);
+  await screenshot(page, "09b-replay-plan");
 
   stage = "suite view";
   const listing = await apiJson(page, `${base}/api/suites`);

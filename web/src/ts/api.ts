@@ -207,6 +207,9 @@ export interface EpisodeDetail extends EpisodeSummary {
   sub_goals_met: number[][];
   step_wall_s: number[];
   human_scores: HumanScore[];
+  /** A policy's chained plan or waypoint route, as it ran; null where it read its conditioning
+   * whole. */
+  plan: ChainedPlan | null;
 }
 
 /** `POST /api/episodes/{id}/scores` answers with the stored score. */
@@ -427,6 +430,17 @@ export interface ChainedPlan {
   instruction: string;
   stages: string[][];
   events: PlanEvent[];
+}
+
+/** What a plan was acting on at `step` (the frame before action `step`): the latest switch at
+ * or before it, or null before the first. */
+export function planAt(plan: ChainedPlan, step: number): PlanEvent | null {
+  let at: PlanEvent | null = null;
+  for (const e of plan.events) {
+    if (e.step > step) break;
+    at = e;
+  }
+  return at;
 }
 
 export interface LiveEpisode {

@@ -3,6 +3,7 @@
 // suite view of evaluation runs (suites.ts), whose counts filter the table to their episodes.
 
 import {
+  type ChainedPlan,
   type EpisodeDetail,
   type EpisodeList,
   type EpisodeStart,
@@ -17,6 +18,7 @@ import {
   getJson,
   adoptTokenFromUrl,
   identity,
+  planAt,
   postJson,
   query,
   storeOpenedNotice,
@@ -61,6 +63,8 @@ const ui = {
   stepReward: byId("step-reward"),
   stepWall: byId("step-wall"),
   stepChecklist: byId("step-checklist"),
+  stepPlanBox: byId("step-plan-box"),
+  stepPlan: byId("step-plan"),
   autoScore: byId("auto-score"),
   humanScores: byId("human-scores"),
   scoreForm: byId<HTMLFormElement>("score-form"),
@@ -355,6 +359,32 @@ function renderStep(index: number): void {
       );
     }),
   );
+  renderPlanAt(ep.plan ?? null, index);
+}
+
+const kSwitchedBecause: Record<string, string> = {
+  start: "from the start",
+  done: "after its predecessor was done",
+  "step limit": "after its predecessor ran out of steps",
+  reached: "after the last waypoint was reached",
+  replanned: "replanned",
+  straight: "straight for the goal",
+};
+
+/** The clause or waypoint a plan was acting on at frame `index`, since when and why. */
+function renderPlanAt(plan: ChainedPlan | null, index: number): void {
+  ui.stepPlanBox.hidden = !plan;
+  if (!plan) return;
+  const at = planAt(plan, index);
+  ui.stepPlan.dataset["current"] = at && at.clause >= 0 ? at.text : "";
+  if (!at) {
+    ui.stepPlan.textContent = "not begun";
+  } else if (at.clause < 0) {
+    ui.stepPlan.textContent = `nothing left, since step ${at.step} (${at.left}: ${at.reason})`;
+  } else {
+    const what = plan.kind === "clauses" ? `\u201C${at.text}\u201D` : at.text;
+    ui.stepPlan.textContent = `${what}, since step ${at.step} (${kSwitchedBecause[at.reason] ?? at.reason})`;
+  }
 }
 
 async function saveScore(): Promise<void> {
