@@ -43,6 +43,8 @@ STEPS=${STEPS:-20000}
 # DATA_SETS: the data folders a scene trains on, each named DATA/SCENE-SET (e.g. add
 # "state-arm0.5-clean state-arm0.5-noised" for a data-size ablation, with a RUNS of its own)
 read -ra DATA_SETS <<< "${DATA_SETS:-state$TAG-clean state$TAG-noised}"
+# THREADS (default 2): torch threads of each training run; 1 where other jobs share the cores
+# (two threads beside a busy core ran 50 times slower here)
 # TRAIN_FLAGS: more `station train` flags for an ablation (e.g. "--alpha 20"), with a RUNS of its own
 read -ra TRAIN_FLAGS <<< "${TRAIN_FLAGS:-}"
 mkdir -p "$DATA" "$RUNS"
@@ -93,7 +95,7 @@ train_one() {  # method scene seed
   echo "train $out"
   "$STATION" train --method "$1" --data "$(IFS=,; echo "${folders[*]}")" \
     --steps "$STEPS" --lr-schedule cosine --holdout 0.05 --head-features --seed "$3" \
-    --threads 2 --checkpoint-every 1000 "${TRAIN_FLAGS[@]}" "${resume[@]}" --out "$out" >> "$out.log" 2>&1
+    --threads "${THREADS:-2}" --checkpoint-every 1000 "${TRAIN_FLAGS[@]}" "${resume[@]}" --out "$out" >> "$out.log" 2>&1
   touch "$out.done"
 }
 

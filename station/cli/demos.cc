@@ -38,6 +38,7 @@ struct Finished {
   std::size_t item = 0;
   std::optional<sim::EpisodeRecord> record;
   std::exception_ptr error;
+  std::string diverged;  // a start the simulation could not settle: skipped, the run goes on
 };
 
 // workers push finished episodes, the writing thread pops them; bounded so that workers wait
@@ -211,6 +212,8 @@ DemoCounts record_demos(const sim::Scene& scene, const DemoPlan& plan, EpisodeIn
         try {
           finished.record = record_expert_episode(*world, renderer, plan.tasks[items[i].task],
                                                   items[i].seed, plan.recording);
+        } catch (const sim::SimulationError& e) {
+          finished.diverged = e.what();
         } catch (...) {
           finished.error = std::current_exception();
         }
@@ -223,6 +226,12 @@ DemoCounts record_demos(const sim::Scene& scene, const DemoPlan& plan, EpisodeIn
   for (std::size_t received = 0; received < items.size(); ++received) {
     Finished finished = queue.pop();
     if (finished.error) std::rethrow_exception(finished.error);
+    if (!finished.record) {
+      const WorkItem& item = items[finished.item];
+      counts.diverged.push_back(plan.tasks[item.task].id + " seed " + std::to_string(item.seed) +
+                                ": " + finished.diverged);
+      continue;
+    }
     const sim::EpisodeRecord& record = *finished.record;
     const sim::EpisodeSummary& e = record.summary;
     const std::filesystem::path file = index.episode_path(e.id);

@@ -70,6 +70,9 @@ struct DemoCounts {
   int successes = 0;
   /// Of `episodes`, those a resumed run found recorded already.
   int resumed = 0;
+  /// The (task, seed) items whose simulation diverged before the expert could act (a layout
+  /// the physics cannot settle): "task seed S: why", recorded as nothing and not counted.
+  std::vector<std::string> diverged;
 };
 
 /// Called in record_demos' thread after an episode's file is written and indexed.
@@ -82,7 +85,8 @@ using DemoWritten =
 /// whatever the number of workers, only the order in which they finish differs. Files are
 /// written (sim::write_episode_file) and indexed in the calling thread only, in the order the
 /// episodes finish, with `on_written` called after each. Failed expert episodes are recorded
-/// too. Throws std::invalid_argument for an empty plan, a task of another scene or fewer than
+/// too; one whose simulation diverges (sim::SimulationError, e.g. while its start settles) is
+/// not, and is listed in DemoCounts::diverged while the run goes on. Throws std::invalid_argument for an empty plan, a task of another scene or fewer than
 /// one episode or worker; an error in a worker (or in writing) stops the run and is rethrown
 /// here once every worker has stopped, leaving the episodes written so far in place, for a run
 /// with `resume` to go on from.

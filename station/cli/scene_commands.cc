@@ -237,6 +237,9 @@ int run_demos(int argc, char** argv) {
     }
   }
   std::printf("%d/%d successful\n", counts.successes, counts.episodes);
+  for (const std::string& why : counts.diverged) {
+    std::fprintf(stderr, "skipped, the simulation diverged: %s\n", why.c_str());
+  }
   return 0;
 }
 

@@ -290,6 +290,28 @@ TEST_F(RecordDemosTest, TheSameEpisodesWhateverTheNumberOfWorkers) {
   EXPECT_TRUE(by_workers[1] == by_workers[3]);
 }
 
+TEST_F(RecordDemosTest, ASeedWhoseStartDivergesIsSkippedAndTheRunGoesOn) {
+  // seed 2500019's staged start, with the arm away, is a layout MuJoCo cannot settle: it once
+  // ended a run of 2800 demonstrations at its 771st
+  const sim::Scene scene = sim::load_scene("task_generalization");
+  DemoPlan plan;
+  plan.tasks = select_demo_tasks(scene, "put_spoon_b_on_plate_b", std::nullopt);
+  plan.episodes_per_task = 3;
+  plan.first_seed = 2500018;
+  plan.workers = 2;
+  plan.recording = state_only(0.0);
+  plan.recording.staged_start = true;
+  plan.recording.arm_start_probability = 0.5;
+  EpisodeIndex index(dir_);
+  const DemoCounts counts = record_demos(scene, plan, index, {});
+  EXPECT_EQ(counts.episodes, 2);
+  EXPECT_EQ(index.list().size(), 2u);
+  ASSERT_EQ(counts.diverged.size(), 1u);
+  EXPECT_NE(counts.diverged[0].find("put_spoon_b_on_plate_b seed 2500019: "), std::string::npos)
+      << counts.diverged[0];
+  EXPECT_NE(counts.diverged[0].find("diverged"), std::string::npos) << counts.diverged[0];
+}
+
 TEST_F(RecordDemosTest, ASeedStrideGivesEachTaskSeedsOfItsOwn) {
   const sim::Scene scene = sim::load_scene("drawer");
   DemoPlan plan = open_and_close(scene, 2, 7);
