@@ -70,3 +70,11 @@ add_test(NAME web_foreign_page
           --station $<TARGET_FILE:station>
           --artifacts ${CMAKE_BINARY_DIR}/web-foreign-artifacts)
 set_tests_properties(web_foreign_page PROPERTIES LABELS "web;browser" TIMEOUT 180)
+
+# the stream-size test (issue 34): a 1280x720 stream, larger than the scenes' 640x480 offscreen
+# buffer, reaches the Live page at that size, and 4000x4000 is refused before the station listens
+add_test(NAME web_stream_size
+  COMMAND ${TRA_NODE} ${TRA_WEB_SOURCE}/test/stream_size.mjs
+          --station $<TARGET_FILE:station>
+          --artifacts ${CMAKE_BINARY_DIR}/web-stream-size-artifacts)
+set_tests_properties(web_stream_size PROPERTIES LABELS "web;browser" TIMEOUT 180)

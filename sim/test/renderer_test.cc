@@ -6,6 +6,7 @@
 #include <mujoco/mujoco.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstdlib>
@@ -301,6 +302,86 @@ TEST(RendererTest, RequestAboveTheOffscreenBufferThrowsNamingBothSizes) {
   }
   EXPECT_THROW(renderer.render(world.data.get(), "top", 640, 481), RenderError);
   EXPECT_THROW(renderer.render(world.data.get(), "top", 0, 100), RenderError);
+}
+
+class RendererAskedSizeTest : public testing::TestWithParam<Size> {};
+
+TEST_P(RendererAskedSizeTest, AskedSizeAboveTheModelsBufferRendersTheBoxesAtThatSize) {
+  // the model's buffer is 640x480; the options ask for more, and the model is left as it was
+  const World world(boxes_xml(/*flat=*/true));
+  const Size size = GetParam();
+  Renderer renderer(world.model.get(), RendererOptions{}.fit_image(size.width, size.height));
+  EXPECT_EQ(renderer.max_width(), std::max(640, size.width));
+  EXPECT_EQ(renderer.max_height(), std::max(480, size.height));
+  EXPECT_EQ(world.model->vis.global.offwidth, 640);
+  EXPECT_EQ(world.model->vis.global.offheight, 480);
+  const Image image = renderer.render(world.data.get(), "side", size.width, size.height);
+  ASSERT_EQ(image.width, size.width);
+  ASSERT_EQ(image.height, size.height);
+  ASSERT_EQ(image.rgb.size(), 3u * size.width * size.height);
+  for (const Box& box : kBoxes) {
+    const std::optional<PixelPoint> pixel = project_to_pixel(
+        world.model.get(), world.data.get(), "side", size.width, size.height, box.position);
+    ASSERT_TRUE(pixel.has_value()) << box.name;
+    const std::uint8_t* rgb = pixel_at(image, static_cast<int>(std::floor(pixel->column)),
+                                       static_cast<int>(std::floor(pixel->row)));
+    for (int channel = 0; channel < 3; ++channel) {
+      EXPECT_NEAR(rgb[channel], 255.0 * box.rgb[channel], 12.0)
+          << "box " << box.name << " at pixel (" << pixel->column << ", " << pixel->row
+          << "), channel " << channel;
+    }
+  }
+  // the floor reaches the bottom row: the picture fills the whole image, not a 640x480 corner
+  EXPECT_NEAR(pixel_at(image, size.width / 2, size.height - 1)[0], 255.0 * kFloorGrey, 12.0);
+  EXPECT_GT(grey_variance(image), 100.0) << renderer.description();
+}
+
+INSTANTIATE_TEST_SUITE_P(Sizes, RendererAskedSizeTest,
+                         testing::Values(Size{1280, 720}, Size{1920, 1080}, Size{800, 400}),
+                         size_name);
+
+TEST(RendererTest, AskingLessThanTheModelsBufferKeepsIt) {
+  const World world(boxes_xml(/*flat=*/false));
+  Renderer renderer(world.model.get(), RendererOptions{}.fit_image(320, 240));
+  EXPECT_EQ(renderer.max_width(), 640);
+  EXPECT_EQ(renderer.max_height(), 480);
+  EXPECT_THROW(renderer.render(world.data.get(), "top", 641, 480), RenderError);
+}
+
+TEST(RendererTest, RenderAboveTheAskedSizeStillThrowsNamingBothSizes) {
+  const World world(boxes_xml(/*flat=*/false));
+  Renderer renderer(world.model.get(), RendererOptions{}.fit_image(1280, 720));
+  try {
+    renderer.render(world.data.get(), "top", 1281, 720);
+    FAIL() << "no exception";
+  } catch (const RenderError& e) {
+    const std::string message = e.what();
+    EXPECT_NE(message.find("1281x720"), std::string::npos) << message;
+    EXPECT_NE(message.find("1280x720"), std::string::npos) << message;
+  }
+}
+
+TEST(RendererTest, AskedSizeTheContextCannotGiveOrNegativeThrowsNamingTheOption) {
+  const World world(boxes_xml(/*flat=*/false));
+  for (const RendererOptions& options :
+       {RendererOptions{.max_image_width = 100000, .max_image_height = 720},
+        RendererOptions{.max_image_width = -1}, RendererOptions{.max_image_height = -5}}) {
+    try {
+      Renderer renderer(world.model.get(), options);
+      FAIL() << "no exception for " << options.max_image_width << "x" << options.max_image_height;
+    } catch (const RenderError& e) {
+      const std::string message = e.what();
+      EXPECT_NE(message.find("RendererOptions::max_image_"), std::string::npos) << message;
+    }
+  }
+  EXPECT_EQ(world.model->vis.global.offwidth, 640);
+}
+
+TEST(RendererTest, FitImageOnlyRaisesTheAskedSize) {
+  RendererOptions options;
+  options.fit_image(1280, 360).fit_image(640, 720);
+  EXPECT_EQ(options.max_image_width, 1280);
+  EXPECT_EQ(options.max_image_height, 720);
 }
 
 TEST(RendererTest, RendererCreatedInOneThreadRendersInAnother) {

@@ -215,6 +215,12 @@ int run_serve(int argc, char** argv) {
 
   LiveViewOptions view_options;
   std::tie(view_options.width, view_options.height) = args.size("stream-size", {640, 480});
+  // refused here, before the port opens: a larger frame is never rendered, so never streamed
+  if (view_options.width > kMaxStreamWidth || view_options.height > kMaxStreamHeight) {
+    throw std::invalid_argument("--stream-size " + args.text("stream-size") + ": at most " +
+                                std::to_string(kMaxStreamWidth) + "x" +
+                                std::to_string(kMaxStreamHeight));
+  }
   view_options.max_fps = static_cast<double>(args.integer("fps", 40, 1, 120));
   view_options.renderer = renderer;
   // shadows nearly double a software-rendered frame's cost; recorded frames always keep them

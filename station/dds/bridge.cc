@@ -144,7 +144,9 @@ struct Bridge::Impl {
     ee_site = mj_name2id(next.get(), mjOBJ_SITE, "ee");
     if (!renderer_failed) {
       try {
-        renderer = std::make_unique<sim::Renderer>(next.get(), options.renderer);
+        sim::RendererOptions sized = options.renderer;
+        sized.fit_image(options.image_width, options.image_height);
+        renderer = std::make_unique<sim::Renderer>(next.get(), sized);
       } catch (const std::exception& e) {
         renderer_failed = true;  // said once; joint states and events go on without images
         std::fprintf(stderr, "station: dds: no camera images: %s\n", e.what());

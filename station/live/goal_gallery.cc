@@ -77,7 +77,8 @@ struct GoalGallery::Impl {
     const sim::Task task = sim::find_task(scene, task_id);
     sim::World world(std::move(scene));
     sim::run_expert_episode(world, task, kGoalSeed, /*record=*/false);
-    sim::Renderer renderer(world.model(), renderer_options);
+    sim::Renderer renderer(world.model(),
+                           sim::RendererOptions(renderer_options).fit_image(width, height));
     return renderer.render(world.data(), "over_shoulder", width, height);
   }
 };

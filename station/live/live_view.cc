@@ -6,6 +6,8 @@
 #include <deque>
 #include <mutex>
 #include <optional>
+#include <stdexcept>
+#include <string>
 #include <thread>
 
 #include <nlohmann/json.hpp>
@@ -95,7 +97,10 @@ struct LiveView::Impl {
   void adopt_model(const std::shared_ptr<const mjModel>& next) {
     renderer.reset();
     model.reset();
-    renderer = std::make_unique<sim::Renderer>(next.get(), options.renderer);
+    // the main camera's frames, and the wrist camera's at half that size but 16x16 at least
+    sim::RendererOptions sized = options.renderer;
+    sized.fit_image(options.width, options.height).fit_image(16, 16);
+    renderer = std::make_unique<sim::Renderer>(next.get(), sized);
     data.reset(mj_makeData(next.get()));
     model = next;
     std::lock_guard lock(mutex);
@@ -136,6 +141,13 @@ struct LiveView::Impl {
 LiveView::LiveView(LiveViewOptions options, FrameCallback on_frame,
                    std::function<bool()> has_viewers)
     : impl_(std::make_unique<Impl>()) {
+  if (options.width < 1 || options.height < 1 || options.width > kMaxStreamWidth ||
+      options.height > kMaxStreamHeight) {
+    throw std::invalid_argument("live view: stream size " + std::to_string(options.width) + "x" +
+                                std::to_string(options.height) + ": at most " +
+                                std::to_string(kMaxStreamWidth) + "x" +
+                                std::to_string(kMaxStreamHeight) + ", at least 1x1");
+  }
   impl_->options = std::move(options);
   impl_->on_frame = std::move(on_frame);
   impl_->has_viewers = std::move(has_viewers);

@@ -33,8 +33,14 @@ struct StateSnapshot {
 /// The cameras streamed live, in the order of their slots.
 inline constexpr std::array<const char*, 2> kLiveCameras = {"over_shoulder", "wrist"};
 
+/// The largest main-camera frame the live view streams, pixels (1080p): larger frames would
+/// take a software renderer seconds each and a browser's bandwidth for nothing.
+inline constexpr int kMaxStreamWidth = 1920, kMaxStreamHeight = 1080;
+
 struct LiveViewOptions {
-  /// Size of the main camera's frames, pixels; the wrist camera streams at half of it.
+  /// Size of the main camera's frames, pixels, 1..kMaxStreamWidth x 1..kMaxStreamHeight; the
+  /// wrist camera streams at half of it. The renderer's offscreen buffer is made to fit it
+  /// (sim::RendererOptions::fit_image), whatever the scene's `offwidth`/`offheight`.
   int width = 640, height = 480;
   /// Frames per second at most (the main camera); the wrist camera gets every other frame.
   double max_fps = 40.0;
@@ -50,6 +56,8 @@ struct LiveViewOptions {
 class LiveView final {
  public:
   using FrameCallback = std::function<void(std::size_t slot, std::shared_ptr<const std::string>)>;
+  /// Throws std::invalid_argument naming the size when `options.width` x `options.height` is
+  /// outside 1..kMaxStreamWidth x 1..kMaxStreamHeight.
   LiveView(LiveViewOptions options, FrameCallback on_frame, std::function<bool()> has_viewers);
   ~LiveView();
   LiveView(const LiveView&) = delete;

@@ -1,5 +1,6 @@
 #include "sim/render/renderer.h"
 
+#include <EGL/egl.h>
 #include <mujoco/mujoco.h>
 
 #include <algorithm>
@@ -69,20 +70,54 @@ class SceneHolder final {
   mjvScene scene_;
 };
 
-// mjrContext (GPU objects of one model) living in one EGL context, which must outlive it
+constexpr unsigned int kGlMaxViewportDims = 0x0D3A;
+constexpr unsigned int kGlMaxRenderbufferSize = 0x84E8;
+using GlGetIntegervFn = void (*)(unsigned int name, int* values);
+
+// the largest offscreen buffer the current GL context can make, pixels (width, height): MuJoCo
+// aborts the process on a framebuffer it cannot complete, so a size is checked against this first
+std::pair<int, int> gl_buffer_limit(const EglContext& egl) {
+  const auto get_integer = reinterpret_cast<GlGetIntegervFn>(eglGetProcAddress("glGetIntegerv"));
+  if (get_integer == nullptr) {
+    throw RenderError(egl.description() + ": eglGetProcAddress(\"glGetIntegerv\") returned null");
+  }
+  int renderbuffer = 0;
+  int viewport[2] = {0, 0};
+  get_integer(kGlMaxRenderbufferSize, &renderbuffer);
+  get_integer(kGlMaxViewportDims, viewport);
+  return {std::min(renderbuffer, viewport[0]), std::min(renderbuffer, viewport[1])};
+}
+
+// mjrContext (GPU objects of one model) living in one EGL context, which must outlive it; its
+// offscreen buffer is at least `min_width` x `min_height` pixels
 class GpuContextHolder final {
  public:
-  GpuContextHolder(const mjModel* m, const EglContext& egl) : egl_(egl) {
+  GpuContextHolder(const mjModel* m, const EglContext& egl, int min_width, int min_height)
+      : egl_(egl) {
     const ScopedCurrent current(egl_);
+    // mjr_makeContext sizes the buffer from m->vis.global; a shallow copy (sharing the model's
+    // arrays) carries a larger size, so the caller's model stays as it is
+    mjModel sized = *m;
+    if (min_width > sized.vis.global.offwidth || min_height > sized.vis.global.offheight) {
+      const auto [limit_width, limit_height] = gl_buffer_limit(egl_);
+      if (min_width > limit_width || min_height > limit_height) {
+        throw RenderError("RendererOptions::max_image_width x max_image_height " +
+                          size_text(min_width, min_height) + " exceeds the largest offscreen " +
+                          "buffer of " + egl_.description() + ": " +
+                          size_text(limit_width, limit_height));
+      }
+      sized.vis.global.offwidth = std::max(sized.vis.global.offwidth, min_width);
+      sized.vis.global.offheight = std::max(sized.vis.global.offheight, min_height);
+    }
     mjr_defaultContext(&context_);
     // smallest font: nothing here draws text, and font textures cost start-up time
-    mjr_makeContext(m, &context_, mjFONTSCALE_50);
+    mjr_makeContext(&sized, &context_, mjFONTSCALE_50);
     mjr_setBuffer(mjFB_OFFSCREEN, &context_);
     if (context_.currentBuffer != mjFB_OFFSCREEN || context_.offFBO == 0) {
       mjr_freeContext(&context_);
       throw RenderError("mjr_makeContext on " + egl_.description() +
                         ": no offscreen framebuffer (offwidth x offheight " +
-                        size_text(m->vis.global.offwidth, m->vis.global.offheight) + ")");
+                        size_text(sized.vis.global.offwidth, sized.vis.global.offheight) + ")");
     }
   }
   ~GpuContextHolder() {
@@ -109,6 +144,15 @@ int scene_capacity(const mjModel* m, const RendererOptions& options) {
                       ": must be positive, or 0 for automatic");
   }
   return options.max_geoms > 0 ? options.max_geoms : 2 * m->ngeom + 1000;
+}
+
+// RendererOptions::max_image_width or max_image_height, checked
+int asked_image_size(const char* name, int value) {
+  if (value < 0) {
+    throw RenderError(std::string("RendererOptions::") + name + " is " + std::to_string(value) +
+                      ": must be 0 (the model's offscreen buffer) or more");
+  }
+  return value;
 }
 
 // sets one of a visual scene's rendering flags for a scope, restoring its previous value after
@@ -139,7 +183,11 @@ std::string gl_pixel_text(std::size_t index, int width, int height) {
 
 struct Renderer::Impl {
   Impl(const mjModel* m, const RendererOptions& options)
-      : model(m), egl(options.egl_platform), scene(m, scene_capacity(m, options)), gpu(m, egl) {
+      : model(m),
+        egl(options.egl_platform),
+        scene(m, scene_capacity(m, options)),
+        gpu(m, egl, asked_image_size("max_image_width", options.max_image_width),
+            asked_image_size("max_image_height", options.max_image_height)) {
     mjv_defaultOption(&option);
     mjv_defaultCamera(&camera);
     scene.get().flags[mjRND_SHADOW] = options.shadows ? 1 : 0;
@@ -179,7 +227,8 @@ int Renderer::Impl::check_request(const mjData* d, std::string_view camera_name,
     throw RenderError("camera '" + std::string(camera_name) + "': requested image size " +
                       size_text(width, height) + " exceeds the offscreen buffer " +
                       size_text(context.offWidth, context.offHeight) +
-                      " (raise <visual><global offwidth offheight> in the model)");
+                      " (raise RendererOptions::max_image_width and max_image_height, or "
+                      "<visual><global offwidth offheight> in the model)");
   }
   return camera_id;
 }
@@ -331,6 +380,12 @@ void Renderer::Impl::render_segmentation_into(const mjData* d, std::string_view 
   out.body_ids = std::move(ids);
   out.width = width;
   out.height = height;
+}
+
+RendererOptions& RendererOptions::fit_image(int width, int height) {
+  max_image_width = std::max(max_image_width, width);
+  max_image_height = std::max(max_image_height, height);
+  return *this;
 }
 
 Renderer::Renderer(const mjModel* model, RendererOptions options) {

@@ -31,8 +31,9 @@ std::string_view to_string(EglPlatform platform);
 /// `text` for anything else.
 EglPlatform parse_egl_platform(std::string_view text);
 
-/// Settings for a Renderer. Image quality (multisampling, shadow map size, offscreen buffer
-/// size) comes from the model's `<visual>` element, not from here.
+/// Settings for a Renderer. Image quality (multisampling, shadow map size) comes from the
+/// model's `<visual>` element, not from here; so does the offscreen buffer's size, unless
+/// max_image_width / max_image_height ask for more.
 struct RendererOptions {
   /// The EGL platform to use. An explicit kSurfaceless or kDevice is always honoured. kAuto
   /// defers to the environment variable `TRA_EGL_PLATFORM` (`auto`, `surfaceless` or `device`)
@@ -45,6 +46,17 @@ struct RendererOptions {
   /// Draw shadows (the model's shadow map). Off roughly halves the cost of a software-rendered
   /// frame; the live stream may trade them for frame rate, recorded frames keep them.
   bool shadows = true;
+  /// The largest image the Renderer must draw, pixels: the offscreen buffer is made at least
+  /// this wide and high, and at least the model's `<visual><global offwidth offheight>` (the
+  /// model itself is not changed). 0 asks nothing beyond the model's size. A negative value,
+  /// or one beyond what the GL context can allocate (`GL_MAX_RENDERBUFFER_SIZE`,
+  /// `GL_MAX_VIEWPORT_DIMS`), makes the Renderer's constructor throw RenderError naming it.
+  int max_image_width = 0;
+  int max_image_height = 0;
+
+  /// Raises max_image_width and max_image_height to at least `width` x `height` pixels (never
+  /// lowers them), so that render() at that size fits; returns *this.
+  RendererOptions& fit_image(int width, int height);
 };
 
 /// A position in an image, in pixels: `column` grows to the right from the left edge and `row`
@@ -98,9 +110,11 @@ class Renderer final {
  public:
   /// Creates the EGL display and context (see RendererOptions::egl_platform), the MuJoCo visual
   /// scene and GPU context (`mjv_makeScene`, `mjr_makeContext`) and selects the offscreen
-  /// buffer, whose size is the model's `<visual><global offwidth offheight>`. Takes 0.1-0.3 s
-  /// with software rendering. Throws RenderError naming the EGL call and error code when no
-  /// context can be made. `model` must not be null.
+  /// buffer, whose size is the model's `<visual><global offwidth offheight>` or, where larger,
+  /// RendererOptions::max_image_width / max_image_height. Takes 0.1-0.3 s with software
+  /// rendering. Throws RenderError naming the EGL call and error code when no context can be
+  /// made, and naming the option when the asked size is negative or beyond the GL context's
+  /// limits. `model` must not be null.
   explicit Renderer(const mjModel* model, RendererOptions options = {});
   ~Renderer();
 
@@ -151,10 +165,12 @@ class Renderer final {
   /// The `GL_RENDERER` string of the context, e.g. `llvmpipe (LLVM 15.0.6, 256 bits)`.
   const std::string& gl_renderer() const;
 
-  /// Largest width a render may ask for, pixels (the model's `offwidth`).
+  /// Largest width a render may ask for, pixels: the offscreen buffer's (the model's
+  /// `offwidth`, or RendererOptions::max_image_width where larger).
   int max_width() const;
 
-  /// Largest height a render may ask for, pixels (the model's `offheight`).
+  /// Largest height a render may ask for, pixels: the offscreen buffer's (the model's
+  /// `offheight`, or RendererOptions::max_image_height where larger).
   int max_height() const;
 
  private:
