@@ -775,6 +775,30 @@ TEST_F(EpisodeFileTest, AnUnknownConditioningInAFileIsRejectedNamingTheFileAndTh
   EXPECT_EQ(input_error_of([&] { read_episode_file(path); }), expected);
 }
 
+TEST_F(EpisodeFileTest, AnUnscoredEpisodeFromHereReadsBackSoAndMayKeepNoScore) {
+  EpisodeRecord r = make_record("unscored", 2);
+  r.summary.scored = false;
+  r.summary.progress = {};
+  for (auto& row : r.sub_goals_met) row.clear();
+  r.summary.start.from_here = true;
+  const fs::path path = dir_ / "unscored.h5";
+  write_episode_file(r, path);
+  const EpisodeSummary back = read_episode_summary(path);
+  EXPECT_FALSE(back.scored);
+  EXPECT_TRUE(back.start.from_here);
+  EXPECT_TRUE(back.progress.sub_goals.empty());
+  // a scored one writes no attribute, and reads back scored
+  write_episode_file(make_record("scored", 2), dir_ / "scored.h5");
+  EXPECT_TRUE(read_episode_summary(dir_ / "scored.h5").scored);
+  EXPECT_FALSE(read_episode_summary(dir_ / "scored.h5").start.from_here);
+  EpisodeRecord claims = make_record("claims", 2);
+  claims.summary.scored = false;
+  claims.summary.progress.success = true;
+  EXPECT_EQ(input_error_of([&] { write_episode_file(claims, dir_ / "claims.h5"); }),
+            "episode 'claims': an unscored episode keeps no automatic score (its progress must "
+            "be empty)");
+}
+
 TEST_F(EpisodeFileTest, AFileRecordedBeforeItsStartWasStoredReadsBackAsAnOrdinaryStart) {
   const fs::path path = dir_ / "older.h5";
   write_episode_file(make_record("older", 2), path);

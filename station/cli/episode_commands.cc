@@ -247,6 +247,7 @@ int run_rescore(int argc, char** argv) {
   int rescored = 0, changed = 0, failed = 0;
   for (const EpisodeRow& row : index.list(filter)) {
     const sim::EpisodeSummary& s = row.summary;
+    if (!s.scored) continue;  // run without a task it meant: nothing to score it against
     try {
       if (!worlds.count(s.scene)) {
         const sim::Scene scene = sim::load_scene(s.scene);

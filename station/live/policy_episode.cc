@@ -214,13 +214,17 @@ sim::EpisodeResult Session::Impl::reach_goal(const sim::Task& goal_task, std::ui
 
 sim::Image Session::Impl::render_scratch() {
   if (!scratch_renderer) {
-    scratch_renderer = std::make_unique<sim::Renderer>(scratch->model(), options.renderer);
+    scratch_renderer = std::make_unique<sim::Renderer>(
+        scratch->model(),
+        sim::RendererOptions(options.renderer).fit_image(options.record_width,
+                                                         options.record_height));
   }
   return scratch_renderer->render(scratch->data(), "over_shoulder", options.record_width,
                                   options.record_height);
 }
 
-void Session::Impl::start_policy_episode(const json& m, const std::string& typed_instruction) {
+void Session::Impl::start_policy_episode(const json& m, const std::string& typed_instruction,
+                                         int viewer) {
   // validate everything before the (slower) goal states are computed
   if (episode) throw sim::InputError("an episode is already running; stop it first");
   DrivingPolicy& chosen = find_policy(
@@ -259,20 +263,23 @@ void Session::Impl::start_policy_episode(const json& m, const std::string& typed
       if (goal_task_id.rfind("task:", 0) == 0) goal_task_id = goal_task_id.substr(5);
     }
   }
-  std::size_t episode_task = task_index;
+  std::optional<StartChoice> choice;
   std::string instruction;
   if (conditioning == "language") {
     if (!goal_task_id.empty()) {
       throw sim::InputError("'goal_task' goes with conditioning 'goal', not 'language'");
     }
-    instruction = typed_instruction.empty() ? task().instruction : typed_instruction;
-    if (const auto matched = task_of_instruction(instruction)) episode_task = *matched;
+    choice = choose_start(m, typed_instruction, std::nullopt, viewer);
+    if (!choice) return;  // the viewer is asked which task the sentence is
+    instruction = typed_instruction.empty() ? tasks[choice->task].instruction : typed_instruction;
   } else {
     if (goal_task_id.empty()) goal_task_id = task().id;
-    episode_task = find_task_index(goal_task_id);
+    choice = choose_start(m, "", find_task_index(goal_task_id), viewer);
     // the instruction labels the episode; the policy never reads it
-    instruction = typed_instruction.empty() ? tasks[episode_task].instruction : typed_instruction;
+    instruction = typed_instruction.empty() ? tasks[choice->task].instruction : typed_instruction;
   }
+  const std::size_t episode_task = choice->task;
+  begin(*choice);  // the goal states below come from the seed it starts from
 
   // goal states from the live seed: the conditioning's, and every task's for the gallery
   // goal nearest phi(s) (only policies with phi, all of them in this process)
@@ -316,20 +323,10 @@ void Session::Impl::start_policy_episode(const json& m, const std::string& typed
     };
   }
 
-  if (episode_task != task_index) {
-    // the episode is of the instructed or goal task, and the checklist follows it; a world
-    // untouched since its reset starts over from that task's start (the goal's start too)
-    task_index = episode_task;
-    if (world->step_index() == 0) {
-      world->reset(seed, task().start);
-      publish_snapshot();
-    }
-    reset_live_monitor();
-  }
   auto driver = std::make_unique<PolicyDriver>(
       chosen, conditioning, conditioning == "goal" ? goal_task_id : "", std::move(gallery));
   driver->prepare = std::move(condition);
-  start_episode("policy", instruction, std::move(goal_image), std::move(driver));
+  start_episode("policy", instruction, std::move(goal_image), *choice, std::move(driver));
 }
 
 }  // namespace tra::station

@@ -246,7 +246,7 @@ void Session::Impl::control_step(const sim::Action& action) {
 
   Episode& e = *episode;
   e.last_step_at = Clock::now();
-  e.progress = e.monitor->update(*world);
+  if (e.scored) e.progress = e.monitor->update(*world);
   sim::EpisodeRecord& r = e.record;
   r.actions.push_back(action);
   r.step_wall_s.push_back(std::chrono::duration<double>(Clock::now() - step_start).count());
@@ -269,7 +269,12 @@ void Session::Impl::observe(sim::EpisodeRecord& r, const sim::TaskProgress& prog
 
 sim::Renderer& Session::Impl::renderer_for_observations() {
   if (!observation_renderer) {
-    observation_renderer = std::make_unique<sim::Renderer>(world->model(), options.renderer);
+    // it draws the recorded frames and the review video, each at its own size
+    const ReviewVideoOptions review;
+    sim::RendererOptions sized = options.renderer;
+    sized.fit_image(options.record_width, options.record_height)
+        .fit_image(review.width, review.height);
+    observation_renderer = std::make_unique<sim::Renderer>(world->model(), sized);
   }
   return *observation_renderer;
 }
@@ -331,6 +336,8 @@ void Session::Impl::send_status() {
         {"step", episode->record.actions.size()},
         {"step_limit", episode->step_limit},
         {"goal", episode->record.goal_image.has_value()},
+        {"scored", episode->scored},
+        {"from_here", s.start.from_here},
         {"policy", episode->policy ? episode->policy->telemetry() : json(nullptr)}};
   }
   events(0, json_text(status));

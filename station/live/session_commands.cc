@@ -4,6 +4,8 @@
 #include "live/session_impl.h"
 
 #include <algorithm>
+#include <cctype>
+#include <iterator>
 
 #include "base/utf8.h"
 #include "live/goal_gallery.h"
@@ -29,7 +31,7 @@ void Session::Impl::handle(SessionCommand& command) {
     } else if (type == "teleop") {
       teleop(m);
     } else if (type == "start") {
-      start(m);
+      start(m, command.viewer);
     } else if (type == "stop") {
       if (!episode) throw sim::InputError("no episode is running");
       end_episode("stopped");
@@ -102,15 +104,170 @@ void Session::Impl::teleop(const json& m) {
   if (!teleop_active) applied_seq = teleop_seq;
 }
 
-void Session::Impl::start(const json& m) {
+void Session::Impl::start(const json& m, int viewer) {
   const std::string driver = string_or(m, "driver", "");
   if (driver.empty()) throw sim::InputError("'driver' is required (teleop, expert or policy)");
+  if (driver != "teleop" && driver != "expert" && driver != "policy") {
+    throw sim::InputError("unknown driver '" + driver + "' (expected teleop, expert or policy)");
+  }
   const std::string instruction = string_or(m, "instruction", "");
   if (instruction.size() > 1000) throw sim::InputError("'instruction' is longer than 1000 bytes");
-  if (driver == "policy") return start_policy_episode(m, instruction);
+  if (episode) throw sim::InputError("an episode is already running; stop it first");
+  if (driver == "policy") return start_policy_episode(m, instruction, viewer);
+  const std::optional<StartChoice> choice = choose_start(m, instruction, std::nullopt, viewer);
+  if (!choice) return;
   std::optional<sim::Image> goal;
+  begin(*choice);
   if (const auto g = m.find("goal"); g != m.end() && !g->is_null()) goal = goal_image(*g);
-  start_episode(driver, instruction, std::move(goal));
+  start_episode(driver, instruction, std::move(goal), *choice);
+}
+
+// Settles what the episode of a start command is of. A sentence that is a task's instruction or
+// paraphrase is that task; an empty one is the selected task's; any other names its task by
+// "task", or runs unscored with "unscored": true, and without either the viewer is asked which
+// task it is (a choose_task event) and nothing starts. A goal's task (`goal_task`) settles it
+// whatever the sentence. The episode begins from a reset of its task's start at "seed" (the
+// seed in use by default) unless "from" is "here".
+std::optional<Session::Impl::StartChoice> Session::Impl::choose_start(
+    const json& m, const std::string& instruction, std::optional<std::size_t> goal_task,
+    int viewer) {
+  StartChoice choice;
+  const std::string from = string_or(m, "from", "reset");
+  if (from != "reset" && from != "here") {
+    throw sim::InputError("'from' must be reset or here, not '" + from + "'");
+  }
+  choice.from_here = from == "here";
+  if (choice.from_here && m.contains("seed") && !m["seed"].is_null()) {
+    throw sim::InputError("'seed' goes with a start from a reset, not 'from': 'here'");
+  }
+  choice.seed = whole_number_or(m, "seed", seed);
+  const auto unscored = m.find("unscored");
+  if (unscored != m.end() && !unscored->is_null() && !unscored->is_boolean()) {
+    throw sim::InputError("'unscored' must be true or false");
+  }
+  choice.scored = !(unscored != m.end() && unscored->is_boolean() && unscored->get<bool>());
+  const std::string named = string_or(m, "task", "");
+  if (!named.empty() && !choice.scored) {
+    throw sim::InputError("'task' and 'unscored' are two answers: give one");
+  }
+  if (goal_task) {
+    if (!choice.scored) throw sim::InputError("a goal is its task's: it cannot run unscored");
+    choice.task = *goal_task;
+    return choice;
+  }
+  if (!named.empty()) {
+    choice.task = find_task_index(named);
+  } else if (instruction.empty()) {
+    choice.task = task_index;
+  } else if (const auto matched = task_of_instruction(instruction)) {
+    choice.task = *matched;
+  } else if (!choice.scored) {
+    choice.task = task_index;  // its world starts as the selected task's
+  } else {
+    events(viewer, json_text(json{{"type", "choose_task"},
+                                  {"instruction", instruction},
+                                  {"scene", world->scene().name},
+                                  {"candidates", task_candidates(instruction)}}));
+    return std::nullopt;
+  }
+  if (!choice.scored && task_of_instruction(instruction)) {
+    throw sim::InputError("\"" + instruction + "\" is the instruction of task '" +
+                          tasks[*task_of_instruction(instruction)].id +
+                          "': it runs scored against that task");
+  }
+  return choice;
+}
+
+// The episode's task becomes the selected one, and its world starts as the choice says.
+void Session::Impl::begin(const StartChoice& choice) {
+  task_index = choice.task;
+  if (!choice.from_here) {
+    seed = choice.seed;
+    teleop_active = false;
+    world->reset(seed, task().start);
+    publish_snapshot();
+  }
+  reset_live_monitor();
+}
+
+namespace {
+
+// the words of a sentence, lower case, letters and digits only
+std::vector<std::string> words_of(const std::string& text) {
+  std::vector<std::string> words;
+  std::string word;
+  for (const char c : text + " ") {
+    if (std::isalnum(static_cast<unsigned char>(c))) {
+      word.push_back(static_cast<char>(std::tolower(static_cast<unsigned char>(c))));
+    } else if (!word.empty()) {
+      words.push_back(std::move(word));
+      word.clear();
+    }
+  }
+  return words;
+}
+
+// the share of the two sentences' distinct words that both have (Jaccard)
+double shared_words(const std::string& a, const std::string& b) {
+  std::vector<std::string> x = words_of(a), y = words_of(b);
+  std::sort(x.begin(), x.end());
+  x.erase(std::unique(x.begin(), x.end()), x.end());
+  std::sort(y.begin(), y.end());
+  y.erase(std::unique(y.begin(), y.end()), y.end());
+  std::vector<std::string> both, either;
+  std::set_intersection(x.begin(), x.end(), y.begin(), y.end(), std::back_inserter(both));
+  std::set_union(x.begin(), x.end(), y.begin(), y.end(), std::back_inserter(either));
+  return either.empty() ? 0.0 : static_cast<double>(both.size()) / static_cast<double>(either.size());
+}
+
+}  // namespace
+
+// The scene's tasks, nearest the sentence first: by the cosine of xi(sentence) and xi(the
+// task's instruction) of a loaded language policy of the scene where there is one, else by
+// the words they share.
+json Session::Impl::task_candidates(const std::string& instruction) {
+  std::vector<double> similarity(tasks.size(), 0.0);
+  std::string ranked_by = "shared words";
+  for (const auto& p : policies) {
+    const DrivingPolicy::Description& info = p->description();
+    if (!info.language || !info.alignment || (!info.scene.empty() && info.scene != world->scene().name)) {
+      continue;
+    }
+    try {
+      similarity = policy_thread.run([&] {
+        const std::vector<float> said = p->instruction_representation(instruction);
+        std::vector<double> out;
+        for (const sim::Task& t : tasks) {
+          const std::vector<float> xi = p->instruction_representation(t.instruction);
+          double dot = 0.0;
+          for (std::size_t i = 0; i < xi.size() && i < said.size(); ++i) dot += said[i] * xi[i];
+          out.push_back(dot);
+        }
+        return out;
+      });
+      ranked_by = "policy " + info.id + "'s language representation";
+      break;
+    } catch (const std::exception&) {
+      similarity.assign(tasks.size(), 0.0);  // the next policy, or the words
+    }
+  }
+  if (ranked_by == "shared words") {
+    for (std::size_t i = 0; i < tasks.size(); ++i) {
+      similarity[i] = shared_words(instruction, tasks[i].instruction);
+    }
+  }
+  std::vector<std::size_t> order(tasks.size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::stable_sort(order.begin(), order.end(),
+                   [&](std::size_t a, std::size_t b) { return similarity[a] > similarity[b]; });
+  json out = json::array();
+  for (const std::size_t i : order) {
+    out.push_back({{"task", tasks[i].id},
+                   {"instruction", tasks[i].instruction},
+                   {"similarity", similarity[i]},
+                   {"ranked_by", ranked_by}});
+  }
+  return out;
 }
 
 sim::Image Session::Impl::goal_image(const json& goal) {

@@ -22,9 +22,10 @@ std::string Session::Impl::why_not_saved() const {
   return recording_problem ? recording_problem() : "";
 }
 
-// `policy` drives a policy episode (start_policy_episode prepares it)
+// `policy` drives a policy episode (start_policy_episode prepares it); the world is where
+// `choice` starts it (begin())
 void Session::Impl::start_episode(const std::string& driver_kind, const std::string& instruction,
-                                  std::optional<sim::Image> goal,
+                                  std::optional<sim::Image> goal, const StartChoice& choice,
                                   std::unique_ptr<PolicyDriver> policy) {
   if (episode) throw sim::InputError("an episode is already running; stop it first");
   if (const std::string why = why_not_saved(); !why.empty()) {
@@ -42,7 +43,8 @@ void Session::Impl::start_episode(const std::string& driver_kind, const std::str
                           "' (expected teleop, expert or policy)");
   }
   e.monitor.emplace(task(), *world);
-  e.progress = e.monitor->update(*world);
+  e.scored = choice.scored;
+  e.progress = e.scored ? e.monitor->update(*world) : sim::TaskProgress{};
   e.seed = seed;
   e.step_limit = task().step_limit;
   e.started = Clock::now();
@@ -58,6 +60,8 @@ void Session::Impl::start_episode(const std::string& driver_kind, const std::str
   s.conditioning = e.policy ? e.policy->conditioning() : "";
   s.kind = driver_kind == "teleop" ? "demo" : "eval";
   s.seed = seed;
+  s.scored = choice.scored;
+  s.start.from_here = choice.from_here;
   s.started_at = sim::format_utc_timestamp(started_at);
   s.cameras.assign(kLiveCameras.begin(), kLiveCameras.end());
   s.frame_width = options.record_width;
@@ -74,6 +78,8 @@ void Session::Impl::start_episode(const std::string& driver_kind, const std::str
       {"task", s.task},
       {"instruction", s.instruction},
       {"seed", s.seed},
+      {"scored", s.scored},
+      {"from_here", s.start.from_here},
       {"checkpoint", e.policy ? json(s.checkpoint) : json(nullptr)},
       {"conditioning", e.policy ? json(e.policy->conditioning()) : json(nullptr)},
       {"goal_task", has_goal_task ? json(e.policy->goal_task()) : json(nullptr)}};
@@ -109,8 +115,11 @@ void Session::Impl::end_episode(const std::string& reason) {
                            {"id", saved ? json(s.id) : json(nullptr)},
                            {"driver", s.driver},
                            {"task", s.task},
-                           {"success", s.progress.success},
-                           {"partial", s.progress.partial},
+                           {"instruction", s.instruction},
+                           {"scored", s.scored},
+                           {"from_here", s.start.from_here},
+                           {"success", s.scored ? json(s.progress.success) : json(nullptr)},
+                           {"partial", s.scored ? json(s.progress.partial) : json(nullptr)},
                            {"steps", s.steps},
                            {"error", s.error ? json(*s.error) : json(nullptr)},
                            {"policy", e.policy ? e.policy->summary() : json(nullptr)}}));
@@ -127,7 +136,7 @@ void Session::Impl::start_autorun_episode() {
   ++seed;
   world->reset(seed, task().start);
   reset_live_monitor();
-  start_episode("expert", "", std::nullopt);
+  start_episode("expert", "", std::nullopt, StartChoice{task_index, true, false, seed});
 }
 
 void Session::Impl::demo_command(const std::string& type) {
@@ -138,12 +147,12 @@ void Session::Impl::demo_command(const std::string& type) {
   const std::uint64_t demo_seed = episode->seed;
   const std::string instruction = episode->record.summary.instruction;
   std::optional<sim::Image> goal = episode->record.goal_image;
+  // the same demo again: its task, score and seed, from the start of that seed
+  const StartChoice again{task_index, episode->scored, false, demo_seed};
   end_episode("discarded");
   if (type == "rerecord_demo") {
-    seed = demo_seed;
-    world->reset(seed, task().start);
-    reset_live_monitor();
-    start_episode("teleop", instruction, std::move(goal));
+    begin(again);
+    start_episode("teleop", instruction, std::move(goal), again);
   }
 }
 

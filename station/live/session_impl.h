@@ -92,6 +92,7 @@ struct Session::Impl {
     std::unique_ptr<PolicyDriver> policy;        // when a policy drives (then `driver` is null)
     std::uint64_t policy_ticket = 0;             // the number of the step it waits for
     Clock::time_point last_step_at;              // its start, then its last control step (watchdog)
+    bool scored = true;                          // false: no automatic score (StartChoice)
     bool driven() const { return driver || policy; }
   };
   std::optional<Episode> episode;
@@ -135,8 +136,17 @@ struct Session::Impl {
   // --- episodes (session_episodes.cc) -----------------------------------------------------
 
   std::string why_not_saved() const;
+  // What a start command settles about its episode before it begins (session_commands.cc):
+  // the task it is of, whether it is scored, and whether it begins where the world is left
+  // rather than from a reset of its task's start at `seed`.
+  struct StartChoice {
+    std::size_t task = 0;
+    bool scored = true;
+    bool from_here = false;
+    std::uint64_t seed = 0;
+  };
   void start_episode(const std::string& driver_kind, const std::string& instruction,
-                     std::optional<sim::Image> goal,
+                     std::optional<sim::Image> goal, const StartChoice& choice,
                      std::unique_ptr<PolicyDriver> policy = nullptr);
   void end_episode(const std::string& reason);
   void start_autorun_episode();
@@ -149,7 +159,11 @@ struct Session::Impl {
   static void require_listed_scene(const std::string& name);
   std::size_t find_task_index(const std::string& id) const;
   void teleop(const nlohmann::json& m);
-  void start(const nlohmann::json& m);
+  void start(const nlohmann::json& m, int viewer);
+  std::optional<StartChoice> choose_start(const nlohmann::json& m, const std::string& instruction,
+                                          std::optional<std::size_t> goal_task, int viewer);
+  nlohmann::json task_candidates(const std::string& instruction);
+  void begin(const StartChoice& choice);
   sim::Image goal_image(const nlohmann::json& goal);
 
   // --- policy episodes (policy_episode.cc) ------------------------------------------------
@@ -160,7 +174,8 @@ struct Session::Impl {
   std::optional<std::size_t> task_of_instruction(const std::string& text) const;
   sim::EpisodeResult reach_goal(const sim::Task& goal_task, std::uint64_t from_seed);
   sim::Image render_scratch();
-  void start_policy_episode(const nlohmann::json& m, const std::string& typed_instruction);
+  void start_policy_episode(const nlohmann::json& m, const std::string& typed_instruction,
+                            int viewer);
 };
 
 }  // namespace tra::station

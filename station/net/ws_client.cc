@@ -251,4 +251,20 @@ HttpResult http_request(const std::string& host, std::uint16_t port, const std::
   return result;
 }
 
+std::optional<FrameMessage> next_frame(WsClient& ws, const std::string& camera,
+                                       std::int64_t after_ms, std::chrono::milliseconds timeout,
+                                       std::chrono::milliseconds quiet) {
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  while (std::chrono::steady_clock::now() < deadline) {
+    const auto m = ws.read(quiet);
+    if (!m) return std::nullopt;
+    if (!m->binary) continue;
+    FrameMessage f = parse_frame_message(m->data);
+    if (f.header["camera"] == camera && f.header["captured_ms"].get<std::int64_t>() > after_ms) {
+      return f;
+    }
+  }
+  return std::nullopt;
+}
+
 }  // namespace tra::station

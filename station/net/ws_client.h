@@ -61,6 +61,14 @@ struct FrameMessage {
 };
 FrameMessage parse_frame_message(const std::string& message);
 
+/// The next frame of `camera` that `ws` receives captured after `after_ms` (the server's clock),
+/// skipping text events and other cameras; nullopt when none comes within `timeout`, or when
+/// nothing at all arrives for `quiet`.
+std::optional<FrameMessage> next_frame(WsClient& ws, const std::string& camera,
+                                       std::int64_t after_ms = 0,
+                                       std::chrono::milliseconds timeout = std::chrono::seconds(10),
+                                       std::chrono::milliseconds quiet = std::chrono::seconds(2));
+
 /// An HTTP response as a client sees it.
 struct HttpResult {
   int status = 0;

@@ -57,6 +57,9 @@ class LocalPolicy final : public DrivingPolicy {
   std::vector<float> state_representation(const sim::World& world) override {
     return policy_->state_representation(world);
   }
+  std::vector<float> instruction_representation(const std::string& instruction) override {
+    return policy_->instruction_representation(instruction);
+  }
   nlohmann::json plan() const override { return plan_json(*policy_); }
 
  private:

@@ -47,6 +47,9 @@ class DrivingPolicy : public sim::Driver {
   virtual double alignment(const sim::World&) { return std::numeric_limits<double>::quiet_NaN(); }
   virtual std::vector<float> goal_representation(const sim::World&) { return {}; }
   virtual std::vector<float> state_representation(const sim::World&) { return {}; }
+  /// xi of an instruction, unit length, as the policy reads it; empty for a policy without
+  /// one (the default). May throw as condition_on_instruction does.
+  virtual std::vector<float> instruction_representation(const std::string&) { return {}; }
 
   /// The chained plan of the instruction conditioned on, as carried out so far
   /// (base/inference_flags.h's plan_json); null when there is none.

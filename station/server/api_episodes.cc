@@ -45,8 +45,10 @@ json summary_json(const sim::EpisodeSummary& s) {
           {"started_at", s.started_at},
           {"wall_s", s.wall_s},
           {"steps", s.steps},
-          {"success", s.progress.success},
-          {"partial", s.progress.partial},
+          {"scored", s.scored},
+          // an unscored episode has no automatic score, not a failed one
+          {"success", s.scored ? json(s.progress.success) : json(nullptr)},
+          {"partial", s.scored ? json(s.progress.partial) : json(nullptr)},
           {"sub_goals", s.progress.sub_goals},
           {"predicate_version", s.predicate_version},
           {"recorded_score", s.recorded_score
@@ -59,6 +61,7 @@ json summary_json(const sim::EpisodeSummary& s) {
           {"cameras", s.cameras},
           {"frame_width", s.frame_width},
           {"frame_height", s.frame_height},
+          {"control_hz", s.control_hz},
           {"physics", s.physics},
           {"start", s.start}};
 }
@@ -100,6 +103,7 @@ Response episodes_response(ApiContext& api, const Request& request, const Target
     fail(http::status::bad_request,
          "query 'physics': expected mujoco or bullet, got " + quoted_text(*filter.physics));
   }
+  filter.instruction = query_value(target, "instruction");  // a substring, any case
   filter.limit = query_int(target, "limit", 200, 1, 1000);
   filter.offset = query_int(target, "offset", 0, 0, 1 << 30);
   json list = json::array();

@@ -27,7 +27,7 @@ namespace {
 namespace fs = std::filesystem;
 
 // bumped whenever the schema changes: an index of another version is rebuilt from the files
-constexpr int kSchemaVersion = 6;
+constexpr int kSchemaVersion = 7;
 // a temporary file touched more recently may be a write in progress in another process
 constexpr auto kTemporaryMinAge = std::chrono::seconds(60);
 constexpr std::size_t kMaxNoteBytes = 2000;
@@ -45,7 +45,8 @@ CREATE TABLE episodes (
   frame_width INTEGER NOT NULL, frame_height INTEGER NOT NULL, control_hz REAL NOT NULL,
   predicate_version INTEGER NOT NULL, recorded_score TEXT,
   file_inode INTEGER NOT NULL, file_mtime_ns INTEGER NOT NULL, file_bytes INTEGER NOT NULL,
-  scores_bytes INTEGER NOT NULL, suite_run TEXT NOT NULL, start TEXT NOT NULL, physics TEXT NOT NULL
+  scores_bytes INTEGER NOT NULL, suite_run TEXT NOT NULL, start TEXT NOT NULL, physics TEXT NOT NULL,
+  scored INTEGER NOT NULL
 );
 CREATE INDEX episodes_by_start ON episodes (started_at DESC, id DESC);
 CREATE TABLE human_scores (
@@ -61,7 +62,7 @@ SELECT e.id, e.scene, e.task, e.instruction, e.driver, e.checkpoint, e.kind, e.s
        e.started_at, e.wall_s, e.steps, e.success, e.partial, e.sub_goals, e.error,
        e.has_goal_image, e.cameras, e.frame_width, e.frame_height, e.control_hz,
        e.predicate_version, e.recorded_score, e.conditioning, e.suite_run, e.start, e.physics,
-       h.label, h.note, h.scorer, h.scored_at
+       h.label, h.note, h.scorer, h.scored_at, e.scored
 FROM episodes e
 LEFT JOIN human_scores h
   ON h.seq = (SELECT MAX(seq) FROM human_scores WHERE episode_id = e.id)
@@ -225,6 +226,7 @@ sim::EpisodeSummary summary_from(const Statement& row) {
   s.suite_run = row.text(23);
   s.start = nlohmann::json::parse(row.text(24)).get<sim::EpisodeSummary::Start>();
   s.physics = row.text(25);
+  s.scored = row.integer(30) != 0;
   return s;
 }
 
@@ -336,7 +338,7 @@ struct EpisodeIndex::Impl {
     statement(
         "INSERT OR REPLACE INTO episodes VALUES "
         "(?1, ?2, ?3, ?4, ?5, ?6, ?26, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17, ?18, "
-        "?19, ?20, ?24, ?25, ?21, ?22, ?23, 0, ?27, ?28, ?29)")
+        "?19, ?20, ?24, ?25, ?21, ?22, ?23, 0, ?27, ?28, ?29, ?30)")
         .bind_text(1, s.id)
         .bind_text(2, s.scene)
         .bind_text(3, s.task)
@@ -366,6 +368,7 @@ struct EpisodeIndex::Impl {
         .bind_text(27, s.suite_run)
         .bind_text(28, nlohmann::json(s.start).dump())
         .bind_text(29, s.physics)
+        .bind_int(30, s.scored)
         .run();
   }
 
@@ -572,9 +575,10 @@ std::vector<EpisodeRow> EpisodeIndex::list(const EpisodeFilter& filter) const {
   Statement rows = x.statement(std::string(kSelectRows) + R"sql(
 WHERE (?1 IS NULL OR e.scene = ?1) AND (?2 IS NULL OR e.task = ?2)
   AND (?3 IS NULL OR e.driver = ?3 OR (?3 = 'policy' AND e.driver LIKE 'policy:%'))
-  AND (?4 IS NULL OR e.kind = ?4) AND (?5 IS NULL OR e.success = ?5)
+  AND (?4 IS NULL OR e.kind = ?4) AND (?5 IS NULL OR (e.scored = 1 AND e.success = ?5))
   AND (?8 IS NULL OR h.label = ?8 OR (?8 = 'none' AND h.label IS NULL))
   AND (?9 IS NULL OR e.suite_run = ?9) AND (?10 IS NULL OR e.physics = ?10)
+  AND (?11 IS NULL OR instr(lower(e.instruction), lower(?11)) > 0)
 ORDER BY e.started_at DESC, e.id DESC LIMIT ?6 OFFSET ?7)sql");
   rows.bind_optional_text(1, filter.scene)
       .bind_optional_text(2, filter.task)
@@ -582,7 +586,8 @@ ORDER BY e.started_at DESC, e.id DESC LIMIT ?6 OFFSET ?7)sql");
       .bind_optional_text(4, filter.kind)
       .bind_optional_text(8, filter.human)
       .bind_optional_text(9, filter.suite_run)
-      .bind_optional_text(10, filter.physics);
+      .bind_optional_text(10, filter.physics)
+      .bind_optional_text(11, filter.instruction);
   if (filter.success) {
     rows.bind_int(5, *filter.success);
   } else {
@@ -701,6 +706,7 @@ SELECT e.scene, e.task, e.driver, COUNT(*), TOTAL(e.success), AVG(e.partial), CO
 FROM episodes e
 LEFT JOIN human_scores h
   ON h.seq = (SELECT MAX(seq) FROM human_scores WHERE episode_id = e.id)
+WHERE e.scored = 1
 GROUP BY e.scene, e.task, e.driver ORDER BY e.scene, e.task, e.driver)sql");
   std::vector<TaskDriverStats> out;
   while (rows.next()) {

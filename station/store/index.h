@@ -35,6 +35,9 @@ struct EpisodeFilter {
   std::optional<std::string> suite_run;
   /// The physics engine that simulated it (EpisodeSummary::physics): "mujoco" or "bullet".
   std::optional<std::string> physics;
+  /// Text the episode's instruction contains, ignoring the case of ASCII letters ("Drawer"
+  /// matches "open the drawer"); every character stands for itself (`%` and `_` included).
+  std::optional<std::string> instruction;
   int limit = 1000;
   int offset = 0;
 };
@@ -114,7 +117,8 @@ class EpisodeIndex final {
   /// sim::InputError for an invalid id.
   std::vector<HumanScore> human_scores(std::string_view id) const;
 
-  /// Automatic and human success per (scene, task, driver), sorted by those keys.
+  /// Automatic and human success per (scene, task, driver) of the scored episodes (an
+  /// unscored one has no automatic score to count), sorted by those keys.
   std::vector<TaskDriverStats> stats() const;
 
   /// Brings the index in line with the folder as the constructor does (episode files added,

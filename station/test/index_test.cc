@@ -22,13 +22,14 @@ sim::EpisodeSummary write_episode(const fs::path& dir, const std::string& id,
                                   const std::string& task = "open_drawer", bool success = true,
                                   const std::string& driver = "expert",
                                   const std::string& started_at = "2026-12-13T06:15:00.000Z",
-                                  const std::string& conditioning = "") {
+                                  const std::string& conditioning = "",
+                                  const std::string& instruction = "open the drawer") {
   sim::EpisodeRecord r;
   sim::EpisodeSummary& s = r.summary;
   s.id = id;
   s.scene = "drawer";
   s.task = task;
-  s.instruction = "open the drawer";
+  s.instruction = instruction;
   s.driver = driver;
   s.conditioning = conditioning;
   s.kind = driver == "teleop" ? "demo" : "eval";
@@ -149,6 +150,39 @@ TEST_F(IndexTest, ListsByThePhysicsEngineThatSimulatedTheEpisode) {
   rebuilt.rebuild();
   EXPECT_EQ(rebuilt.find("b")->summary.physics, "bullet");
   EXPECT_EQ(rebuilt.find("m")->summary.physics, "mujoco");
+}
+
+TEST_F(IndexTest, ListsByTextTheInstructionContainsInAnyCase) {
+  EpisodeIndex index(dir_);
+  const auto add = [&](const std::string& id, const std::string& driver,
+                       const std::string& started_at, const std::string& instruction) {
+    index.add(write_episode(dir_, id, "open_drawer", true, driver, started_at, "", instruction));
+  };
+  add("typed", "policy:tra-0042", "2026-12-13T08:00:00.000Z", "Open the DRAWER slowly");
+  add("task", "teleop", "2026-12-13T07:00:00.000Z", "open the drawer");
+  add("odd", "policy:tra-0042", "2026-12-13T06:00:00.000Z", "put 100% of it_in the bowl");
+  const auto ids = [&](const std::string& instruction) {
+    EpisodeFilter filter;
+    filter.instruction = instruction;
+    return ids_of(index.list(filter));
+  };
+  EXPECT_EQ(ids("drawer"), (std::vector<std::string>{"typed", "task"}));
+  EXPECT_EQ(ids("oPEN tHE dRAWER"), (std::vector<std::string>{"typed", "task"}));
+  EXPECT_EQ(ids("slowly"), std::vector<std::string>{"typed"});
+  EXPECT_TRUE(ids("close the drawer").empty());
+  // the text is a value, never a pattern or SQL: wildcards and quotes stand for themselves
+  EXPECT_EQ(ids("%"), std::vector<std::string>{"odd"});
+  EXPECT_EQ(ids("t_i"), std::vector<std::string>{"odd"});
+  EXPECT_TRUE(ids("o_en").empty());
+  EXPECT_TRUE(ids("' OR 1=1 --").empty());
+  // with the other filters
+  EpisodeFilter both;
+  both.instruction = "drawer";
+  both.driver = "policy";
+  EXPECT_EQ(ids_of(index.list(both)), std::vector<std::string>{"typed"});
+  // the instruction survives a rebuild from the files
+  index.rebuild();
+  EXPECT_EQ(ids("SLOWLY"), std::vector<std::string>{"typed"});
 }
 
 TEST_F(IndexTest, HumanScoresGoToTheScoresFileAndSurviveARebuild) {

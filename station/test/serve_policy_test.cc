@@ -487,12 +487,15 @@ TEST_F(ServePolicyTest, ACompositeSentenceIsCarriedOutClauseByClauseAndThePlanIs
   ws->send_json({{"type", "reset"}, {"task", "open_drawer"}, {"seed", 33}});
   wait_status(*ws, [](const json& s) { return s["seed"] == 33 && s["mode"] == "idle"; });
   const std::string sentence = "open the drawer and then close the drawer";
+  // no task says it: it runs as the task the operator names, here the last clause's
   ws->send_json({{"type", "start"},
                  {"driver", "policy"},
                  {"policy", "tiny-tra"},
                  {"conditioning", "language"},
-                 {"instruction", sentence}});
+                 {"instruction", sentence},
+                 {"task", "close_drawer"}});
   const Watched w = watch_episode(*ws);
+  EXPECT_EQ(w.started["task"], "close_drawer");
   ASSERT_TRUE(w.recorded.is_object()) << "the episode was not recorded";
   ASSERT_FALSE(w.policy_statuses.empty());
   // the plan as the viewers saw it: both clauses, the first begun at step 0, and (the station

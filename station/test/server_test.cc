@@ -59,22 +59,6 @@ class ServerTest : public ::testing::Test {
   static std::unique_ptr<WsClient> connect() {
     return std::make_unique<WsClient>(kHost, station_->port());
   }
-  // the next frame of `camera` sent after `after_ms` on the server's clock
-  static std::optional<FrameMessage> next_frame(WsClient& ws, const std::string& camera,
-                                                std::int64_t after_ms = 0,
-                                                milliseconds timeout = milliseconds(10000)) {
-    const auto deadline = std::chrono::steady_clock::now() + timeout;
-    while (std::chrono::steady_clock::now() < deadline) {
-      const auto m = ws.read(milliseconds(2000));
-      if (!m) return std::nullopt;
-      if (!m->binary) continue;
-      FrameMessage f = parse_frame_message(m->data);
-      if (f.header["camera"] == camera && f.header["captured_ms"].get<std::int64_t>() > after_ms) {
-        return f;
-      }
-    }
-    return std::nullopt;
-  }
   static json wait_status(WsClient& ws, const std::function<bool(const json&)>& until,
                           milliseconds timeout = milliseconds(15000)) {
     json last;
@@ -327,6 +311,17 @@ TEST_F(ServerTest, ExpertEpisodeIsRecordedScoredAndReplayable) {
   bool listed = false;
   for (const json& e : list["episodes"]) listed |= e["id"] == id;
   EXPECT_TRUE(listed) << list.dump();
+  // ?instruction= keeps the episodes whose instruction contains the text, in any case
+  const auto listed_with = [&](const std::string& instruction) {
+    const json found = get_json("/api/episodes?driver=expert&instruction=" + instruction);
+    for (const json& e : found["episodes"]) {
+      if (e["id"] == id) return true;
+    }
+    return false;
+  };
+  EXPECT_TRUE(listed_with("the%20DRAWER"));
+  EXPECT_FALSE(listed_with("no%20such%20words"));
+  EXPECT_FALSE(listed_with("%25"));  // '%' is a character, not a pattern
   const json detail = get_json("/api/episodes/" + id);
   EXPECT_TRUE(detail["success"].get<bool>());
   EXPECT_EQ(detail["actions"].size(), detail["steps"].get<std::size_t>());
@@ -350,6 +345,8 @@ TEST_F(ServerTest, ExpertEpisodeIsRecordedScoredAndReplayable) {
     EXPECT_EQ(decoded.height, 240);
     EXPECT_TRUE(decoded.same_size);
     EXPECT_EQ(decoded.frames, 1 + 3 * detail["steps"].get<int>());
+    // so frame i of the episode is video frame 3 i, at i / control_hz s (how the page steps it)
+    EXPECT_DOUBLE_EQ(detail["control_hz"].get<double>(), 5.0);
     std::filesystem::remove(copy);
   }
   // a <video> seeks by byte ranges: a span, an open end, a suffix, and one past the end
@@ -393,8 +390,17 @@ TEST_F(ServerTest, TeleopDemoReplaysStateForState) {
   auto ws = connect();
   ws->send_json({{"type", "reset"}, {"task", "open_drawer"}, {"seed", 5}});
   wait_status(*ws, [](const json& s) { return s["seed"] == 5; });
+  // a sentence that is no task's: the station asks which task it is, and starts nothing
   ws->send_json({{"type", "start"}, {"driver", "teleop"}, {"instruction", "wiggle the arm"}});
-  ASSERT_TRUE(ws->wait_event("episode_started", seconds(5)));
+  const auto asked = ws->wait_event("choose_task", seconds(5));
+  ASSERT_TRUE(asked);
+  EXPECT_EQ((*asked)["instruction"], "wiggle the arm");
+  EXPECT_EQ((*asked)["candidates"].size(), 3u) << asked->dump();
+  ws->send_json({{"type", "start"}, {"driver", "teleop"}, {"instruction", "wiggle the arm"},
+                 {"task", "close_drawer"}});
+  const auto started = ws->wait_event("episode_started", seconds(5));
+  ASSERT_TRUE(started);
+  EXPECT_EQ((*started)["task"], "close_drawer");
   int seq = 100;
   for (const auto& delta : {std::array<double, 3>{0.02, 0, 0}, {0, 0.02, -0.01}, {-0.01, 0, 0.02}}) {
     for (int i = 0; i < 4; ++i) {
@@ -415,6 +421,8 @@ TEST_F(ServerTest, TeleopDemoReplaysStateForState) {
   const json detail = get_json("/api/episodes/" + id);
   EXPECT_EQ(detail["kind"], "demo");
   EXPECT_EQ(detail["instruction"], "wiggle the arm");
+  EXPECT_EQ(detail["task"], "close_drawer") << "the task the operator chose, not the picker's";
+  EXPECT_TRUE(detail["scored"].get<bool>());
   // a control step takes the latest command: on loaded cores (the hq review video renders every
   // substep) several commands fall into one step, so fewer steps than the 12 commands are recorded
   EXPECT_GE(detail["steps"].get<int>(), 3);
@@ -423,6 +431,94 @@ TEST_F(ServerTest, TeleopDemoReplaysStateForState) {
                                             " --recordings " + recordings_->string());
   EXPECT_EQ(status, 0) << output;
   EXPECT_NE(output.find("states match"), std::string::npos) << output;
+}
+
+TEST_F(ServerTest, AnUnscoredEpisodeIsStoredWithoutAnAutomaticScore) {
+  const auto expert_open_drawer_episodes = [&] {
+    for (const json& stat : get_json("/api/stats")) {
+      if (stat["task"] == "open_drawer" && stat["driver"] == "expert") return stat["episodes"].get<int>();
+    }
+    return 0;
+  };
+  const int counted_before = expert_open_drawer_episodes();
+  auto ws = connect();
+  ws->send_json({{"type", "reset"}, {"task", "open_drawer"}, {"seed", 6}});
+  wait_status(*ws, [](const json& s) { return s["seed"] == 6; });
+  // the sentence of a task cannot run unscored: it is that task's
+  ws->send_json({{"type", "start"}, {"driver", "expert"}, {"instruction", "open the drawer"},
+                 {"unscored", true}});
+  const auto refused = ws->wait_event("error", seconds(5));
+  ASSERT_TRUE(refused);
+  EXPECT_NE((*refused)["message"].get<std::string>().find("is the instruction of task 'open_drawer'"),
+            std::string::npos) << refused->dump();
+  ws->send_json({{"type", "start"}, {"driver", "expert"}, {"instruction", "tidy up a bit"},
+                 {"unscored", true}});
+  const auto started = ws->wait_event("episode_started", seconds(5));
+  ASSERT_TRUE(started);
+  EXPECT_FALSE((*started)["scored"].get<bool>());
+  // the expert opens the drawer, and nothing scores it: the episode runs to its end
+  const auto ended = ws->wait_event("episode_ended", seconds(60));
+  ASSERT_TRUE(ended);
+  EXPECT_FALSE((*ended)["scored"].get<bool>());
+  EXPECT_TRUE((*ended)["success"].is_null()) << ended->dump();
+  const auto recorded = ws->wait_event("recorded", seconds(30));
+  ASSERT_TRUE(recorded);
+  const json detail = get_json("/api/episodes/" + (*recorded)["id"].get<std::string>());
+  EXPECT_FALSE(detail["scored"].get<bool>());
+  EXPECT_TRUE(detail["success"].is_null());
+  EXPECT_TRUE(detail["partial"].is_null());
+  EXPECT_TRUE(detail["sub_goals"].empty());
+  EXPECT_EQ(detail["instruction"], "tidy up a bit");
+  EXPECT_EQ(expert_open_drawer_episodes(), counted_before)
+      << "an unscored episode counts in the success rates";
+}
+
+TEST_F(ServerTest, StartBeginsFromTheSeedsStartUnlessAskedToStartFromHere) {
+  auto ws = connect();
+  ws->send_json({{"type", "reset"}, {"task", "open_drawer"}, {"seed", 8}});
+  const json fresh = wait_status(*ws, [](const json& s) { return s["seed"] == 8; });
+  const auto ee_of = [](const json& s) { return s["ee"].get<std::vector<double>>(); };
+  const auto moved_from = [&](const std::vector<double>& a, const std::vector<double>& b) {
+    double d = 0;
+    for (int i = 0; i < 3; ++i) d += (a[i] - b[i]) * (a[i] - b[i]);
+    return std::sqrt(d);
+  };
+  // a demo that moves the arm, discarded
+  ws->send_json({{"type", "start"}, {"driver", "teleop"}});
+  ASSERT_TRUE(ws->wait_event("episode_started", seconds(5)));
+  for (int i = 0; i < 6; ++i) {
+    ws->send_json({{"type", "teleop"}, {"seq", 500 + i}, {"action", {0.02, 0, 0.02, 0, 0, 0, 1}}});
+    std::this_thread::sleep_for(milliseconds(150));
+  }
+  const json moved = wait_status(*ws, [&](const json& s) { return moved_from(ee_of(s), ee_of(fresh)) > 0.02; });
+  ws->send_json({{"type", "discard_demo"}});
+  ASSERT_TRUE(ws->wait_event("episode_ended", seconds(5)));
+  // from here: the arm stays where the demo left it, and the episode says so
+  ws->send_json({{"type", "start"}, {"driver", "teleop"}, {"from", "here"}});
+  const auto here = ws->wait_event("episode_started", seconds(5));
+  ASSERT_TRUE(here);
+  EXPECT_TRUE((*here)["from_here"].get<bool>());
+  const json at_here = wait_status(*ws, [](const json& s) { return !s["episode"].is_null(); });
+  EXPECT_GT(moved_from(ee_of(at_here), ee_of(fresh)), 0.02);
+  ws->send_json({{"type", "discard_demo"}});
+  ASSERT_TRUE(ws->wait_event("episode_ended", seconds(5)));
+  // by default: the seed's start again
+  ws->send_json({{"type", "start"}, {"driver", "teleop"}});
+  const auto again = ws->wait_event("episode_started", seconds(5));
+  ASSERT_TRUE(again);
+  EXPECT_FALSE((*again)["from_here"].get<bool>());
+  EXPECT_EQ((*again)["seed"], 8);
+  const json at_start = wait_status(*ws, [](const json& s) { return !s["episode"].is_null(); });
+  EXPECT_LT(moved_from(ee_of(at_start), ee_of(fresh)), 1e-6)
+      << "moved " << moved_from(ee_of(moved), ee_of(fresh)) << " m, then started at "
+      << at_start["ee"].dump() << " against " << fresh["ee"].dump();
+  ws->send_json({{"type", "discard_demo"}});
+  ASSERT_TRUE(ws->wait_event("episode_ended", seconds(5)));
+  // a bad "from" is named
+  ws->send_json({{"type", "start"}, {"driver", "teleop"}, {"from", "yesterday"}});
+  const auto bad = ws->wait_event("error", seconds(5));
+  ASSERT_TRUE(bad);
+  EXPECT_NE((*bad)["message"].get<std::string>().find("'from' must be reset or here"), std::string::npos);
 }
 
 TEST_F(ServerTest, GoalGalleryHasTaskGoalImages) {

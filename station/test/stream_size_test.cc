@@ -34,22 +34,6 @@ using std::chrono::seconds;
 
 constexpr const char* kHost = "127.0.0.1";
 
-// the next frame of `camera` captured after `after_ms` on the server's clock
-std::optional<FrameMessage> next_frame(WsClient& ws, const std::string& camera,
-                                       std::int64_t after_ms) {
-  const auto deadline = std::chrono::steady_clock::now() + seconds(30);
-  while (std::chrono::steady_clock::now() < deadline) {
-    const auto m = ws.read(milliseconds(5000));
-    if (!m) return std::nullopt;
-    if (!m->binary) continue;
-    FrameMessage f = parse_frame_message(m->data);
-    if (f.header["camera"] == camera && f.header["captured_ms"].get<std::int64_t>() > after_ms) {
-      return f;
-    }
-  }
-  return std::nullopt;
-}
-
 cv::Mat decode_jpeg(const std::string& jpeg) {
   const std::vector<std::uint8_t> bytes(jpeg.begin(), jpeg.end());
   return cv::imdecode(bytes, cv::IMREAD_COLOR);
@@ -90,7 +74,7 @@ TEST(StreamSizeTest, A1280x720StreamOfA640x480SceneSendsFramesOfThatSizeShowingT
         seconds(20)));
     const std::int64_t after = wall_clock_ms();
 
-    const auto frame = next_frame(ws, "over_shoulder", after);
+    const auto frame = next_frame(ws, "over_shoulder", after, seconds(30), milliseconds(5000));
     ASSERT_TRUE(frame) << "no over_shoulder frame arrived";
     EXPECT_EQ(frame->header["width"], 1280);
     EXPECT_EQ(frame->header["height"], 720);
@@ -109,7 +93,7 @@ TEST(StreamSizeTest, A1280x720StreamOfA640x480SceneSendsFramesOfThatSizeShowingT
               difference)
         << "a different seed should look different";
 
-    const auto wrist = next_frame(ws, "wrist", after);
+    const auto wrist = next_frame(ws, "wrist", after, seconds(30), milliseconds(5000));
     ASSERT_TRUE(wrist) << "no wrist frame arrived";
     const cv::Mat wrist_decoded = decode_jpeg(wrist->jpeg);
     EXPECT_EQ(wrist_decoded.cols, 640);

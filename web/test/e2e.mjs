@@ -12,12 +12,15 @@
 // arrive on both canvases; picking open_drawer selects it on the station; a teleop demo starts;
 // held keys move the end effector by more than 1 cm; Enter saves the demo and it is recorded; a
 // policy episode on "open the drawer" shows its checkpoint, inference time and alignment chart,
-// and ends; the episodes page lists the demo; a human score is stored and survives a reload; the
-// replay scrubber changes the frame shown; the suite view offers the eval run, its per-task
-// table shows both tasks with the k/n of the run's outcomes, its chart loads, a count narrows the
-// episodes table to exactly its episodes (and the chip clears it), the Run filter lists the run's
-// episodes, and the comparison of two checkpoints (the run's tra as A and B) shows each task's
-// counts with a difference of 0. The station is always killed.
+// and ends; the episodes page lists the demo with its instruction and conditioning (and the
+// composite episode's typed sentence), every bar of its chart is labelled with its driver and
+// count; a human score is stored and survives a reload; the human and instruction filters keep
+// and drop rows; the replay's review video moves to the scrubber's step and plays with the step
+// table following it, and the recorded frames change with the scrubber; the suite view offers
+// the eval run, its per-task table shows both tasks with the k/n of the run's outcomes, its
+// chart loads, a count narrows the episodes table to exactly its episodes (and the chip clears
+// it), the Run filter lists the run's episodes, and the comparison of two checkpoints (the run's
+// tra as A and B) shows each task's counts with a difference of 0. The station is always killed.
 
 import { execFile } from "node:child_process";
 import fs from "node:fs";
@@ -25,7 +28,7 @@ import os from "node:os";
 import path from "node:path";
 import { chromium } from "playwright-core";
 
-import { CheckFailed, StationProcess, check, checkCount, parseArgs, waitFor } from "./harness.mjs";
+import { CheckFailed, StationProcess, canvasStats, check, checkCount, parseArgs, waitFor } from "./harness.mjs";
 
 const kChromium = "/usr/bin/chromium";
 const kStartTimeoutMs = 90_000;
@@ -102,26 +105,6 @@ function startStation(checkpoint) {
 }
 
 // --- page probes ---------------------------------------------------------------------------
-
-/** Luminance statistics of a canvas, sampled every 4th pixel. */
-function canvasStats(id) {
-  const canvas = document.getElementById(id);
-  if (!canvas) return { ok: false, error: `no #${id}` };
-  const context = canvas.getContext("2d");
-  const data = context.getImageData(0, 0, canvas.width, canvas.height).data;
-  let sum = 0;
-  let sum2 = 0;
-  let n = 0;
-  for (let i = 0; i < data.length; i += 16) {
-    const l = (data[i] + data[i + 1] + data[i + 2]) / 3;
-    sum += l;
-    sum2 += l * l;
-    n++;
-  }
-  const mean = sum / n;
-  return { frames: Number(canvas.dataset.frames || 0), variance: sum2 / n - mean * mean, mean,
-           width: canvas.width, height: canvas.height };
-}
 
 /** The luminance of every pixel of a loaded <img>, at its natural size. */
 function imageLuma(selector) {
@@ -285,7 +268,17 @@ async function run(browser, base, runId) {
   // the picker offers the checkpoints of the scene on screen: none on another scene
   const sceneShown = (name) => () =>
     page.getAttribute("#seed-current", "data-scene").then((s) => s === name);
+  const switched = Date.now();
   await page.selectOption("#scene", "semantic_generalization");
+  // the picker shows the new scene's tasks at once: the goal thumbnails render later, in turn
+  await waitFor("the new scene's tasks in the picker within a second", () =>
+    page.$$eval("#task option", (os) => os.some((o) => o.value === "put_sushi_in_bowl")), 1_000, 25);
+  const tasksAfterMs = Date.now() - switched;
+  const thumbs = await page.$$eval("#goal-gallery img", (imgs) => ({
+    total: imgs.length, loaded: imgs.filter((i) => i.complete && i.naturalWidth > 0).length }));
+  log(`scene switch: tasks shown after ${tasksAfterMs} ms, ${thumbs.loaded} of ${thumbs.total} goal thumbnails loaded then`);
+  check((await page.inputValue("#instruction")) !== instruction,
+        `the old scene's instruction '${instruction}' stayed in the box`);
   await waitFor("the station on scene semantic_generalization", sceneShown("semantic_generalization"), 30_000);
   await waitFor("the Policy driver disabled where no checkpoint was trained", () =>
     page.isDisabled("#driver-policy"));
@@ -300,6 +293,9 @@ async function run(browser, base, runId) {
   await page.selectOption("#task", kTask);
   await waitFor("the task reset", () =>
     page.getAttribute("#seed-current", "data-task").then((t) => t === kTask));
+  // where the seed in use starts the arm: every Start begins here again
+  const eeFresh = await waitFor("the end effector at the seed's start", () => readEe(page));
+  const freshSeed = (await page.textContent("#seed-current")).trim();
 
   stage = "policy episode";
   await waitFor("the Policy driver enabled (a checkpoint is loaded)", () => page.isEnabled("#driver-policy"));
@@ -334,7 +330,15 @@ async function run(browser, base, runId) {
       `${await page.textContent("#policy-nearest")}`);
   await screenshot(page, "05-policy-driving");
   await waitFor("the policy episode to end", () =>
-    page.getAttribute("#episode-info", "data-driver").then((d) => d === ""), 60_000, 250);
+    page.getAttribute("#episode-info", "data-driver").then((d) => d === ""), 60_000, 50);
+  const endedAt = Date.now();
+  const strip = await waitFor("the result strip over the camera within a second of the end", async () => {
+    if (!(await page.isVisible("#result-strip"))) return null;
+    return { outcome: await page.getAttribute("#result-strip", "data-outcome"), text: await page.textContent("#result-strip") };
+  }, 1_000, 25);
+  check(["success", "failure"].includes(strip.outcome) && /\d+ steps? · ended by/.test(strip.text),
+        `the result strip does not say the outcome, steps and why: ${JSON.stringify(strip)}`);
+  log(`result strip after ${Date.now() - endedAt} ms: ${strip.text}`);
   await waitFor("the policy episode recorded", () =>
     page.$$eval("#log li", (items, id) => items.some((li) => li.textContent.includes(`policy:${id}`) &&
                                                                li.textContent.includes("recorded")), kPolicy),
@@ -344,15 +348,96 @@ async function run(browser, base, runId) {
   await expectNoErrorBanner(page);
   await screenshot(page, "06-policy-ended");
 
+  stage = "start from the seed's start";
+  // a demo moves the arm and is thrown away; the next Start begins from the seed's start again
+  await page.check("#driver-teleop");
+  await page.click("#start");
+  await waitFor("a teleop demo", () => page.getAttribute("#episode-info", "data-driver").then((d) => d === "teleop"));
+  await page.keyboard.down("KeyR");
+  await waitFor("the arm moved up", () => readEe(page).then((ee) => (distance(ee, eeFresh) > 0.01 ? ee : null)), 20_000, 100);
+  await page.keyboard.up("KeyR");
+  await page.click("#discard-demo");
+  await waitFor("the demo discarded", () => page.getAttribute("#episode-info", "data-driver").then((d) => d === ""));
+  check(/fresh reset of seed/.test(await page.textContent("#start-summary")),
+        `Start does not say it resets: '${await page.textContent("#start-summary")}'`);
+  await page.click("#start");
+  await waitFor("the next demo", () => page.getAttribute("#episode-info", "data-driver").then((d) => d === "teleop"));
+  const eeStart = await waitFor("the end effector back at the seed's start", () =>
+    readEe(page).then((ee) => (distance(ee, eeFresh) < 1e-4 ? ee : { ok: false, ee })), 5_000, 50);
+  check((await page.textContent("#seed-current")).trim() === freshSeed, "Start changed the seed");
+  log(`started again at ${JSON.stringify(eeStart)} (the seed's start ${JSON.stringify(eeFresh)})`);
+  await page.click("#discard-demo");
+  await waitFor("the demo discarded", () => page.getAttribute("#episode-info", "data-driver").then((d) => d === ""));
+
+  stage = "goal from the gallery";
+  // picking a task's goal makes the policy goal-conditioned on it, and Start runs exactly that
+  await page.check("#driver-policy");
+  await page.selectOption("#policy", kPolicy);
+  await page.check("#conditioning-language");
+  const goalThumb = '[data-testid=goal-thumb][data-goal-id="task:close_drawer"]';
+  await waitFor("the close_drawer goal in the gallery", () => page.$(goalThumb), 30_000);
+  await page.click(goalThumb);
+  check(await page.isChecked("#conditioning-goal"), "picking a gallery goal left the policy on language");
+  const summary = await page.textContent("#start-summary");
+  check(/goal of task close_drawer/.test(summary), `Start does not say it runs the goal: '${summary}'`);
+  await page.click("#start");
+  await waitFor("a goal-conditioned episode of the picked goal", async () => {
+    const c = await page.getAttribute("#policy-conditioning", "data-conditioning");
+    const text = await page.textContent("#policy-conditioning");
+    const driving = await page.getAttribute("#policy-state", "data-driving");
+    return c === "goal" && text.includes("close_drawer") && driving === "true" ? text : { ok: false, c, text, driving };
+  }, 30_000, 100);
+  await screenshot(page, "06a-goal-from-gallery");
+  await page.click("#stop");
+  await waitFor("the goal episode stopped", () => page.getAttribute("#episode-info", "data-driver").then((d) => d === ""), 15_000);
+  await page.click("#goal-none");
+  check(await page.isChecked("#conditioning-language"), "No goal did not bring language back");
+
+  stage = "a sentence no task says";
+  // the station asks which task it is; run unscored, the episode keeps no automatic score
+  await page.check("#driver-teleop");
+  await page.fill("#instruction", "wiggle the arm a little");
+  check((await page.getAttribute("#start-summary", "data-asks")) === "true",
+        "Start does not warn that the sentence names no task");
+  const beforeUnscored = await page.$$eval("#log a[href^='episodes.html#']", (links) => links.map((a) => a.getAttribute("href")).pop());
+  await page.click("#start");
+  await waitFor("the page asks which task it is", () => page.isVisible("#task-chooser"), 5_000);
+  const choices = await page.$$eval("[data-testid=choose-task]", (bs) => bs.map((b) => b.dataset.task));
+  check(choices.length === 3 && choices.includes("open_drawer"), `the chooser offers ${JSON.stringify(choices)}`);
+  check((await page.getAttribute("#episode-info", "data-driver")) === "", "an episode started before the task was chosen");
+  await screenshot(page, "06c-which-task");
+  await page.click("#run-unscored");
+  await waitFor("the unscored demo running", () => page.getAttribute("#episode-info", "data-driver").then((d) => d === "teleop"));
+  check((await page.textContent("#progress-summary")).trim() === "unscored", "the sub-goals do not say unscored");
+  check(await page.isVisible("#stage-keys"), "the teleop keys are not shown beside the camera during a demo");
+  await page.keyboard.down("KeyW");
+  await page.waitForTimeout(800);
+  await page.keyboard.up("KeyW");
+  await page.keyboard.press("Enter");
+  const unscoredHref = await waitFor("the unscored demo recorded", () =>
+    page.$$eval("#log a[href^='episodes.html#']", (links) => links.map((a) => a.getAttribute("href")).pop())
+      .then((href) => (href && href !== beforeUnscored ? href : null)), 30_000, 100);
+  const unscored = await apiJson(page, `${base}/api/episodes/${unscoredHref.split("#")[1]}`);
+  check(unscored.scored === false && unscored.success === null && unscored.partial === null &&
+        unscored.instruction === "wiggle the arm a little",
+        `the unscored demo is stored with a score: ${JSON.stringify({ scored: unscored.scored, success: unscored.success, instruction: unscored.instruction })}`);
+  check((await page.getAttribute("#result-strip", "data-outcome")) === "unscored", "the result strip does not say unscored");
+  await page.check("#driver-policy");
+
   stage = "composite instruction";
   // split into two clauses, carried out one after the other; the station runs with
   // --clause-steps 10, so the second clause is under way by step 10 even if the first never ends
+  await page.selectOption("#policy", kPolicy);
+  await page.check("#conditioning-language");
   await page.fill("#instruction", "open the drawer and then close the drawer");
   await waitFor("Start enabled", () => page.isEnabled("#start"));
   const lastRecorded = () =>
     page.$$eval("#log a[href^='episodes.html#']", (links) => links.map((a) => a.getAttribute("href")).pop());
   const beforeComposite = await lastRecorded();
   await page.click("#start");
+  // no task says the composite sentence: it runs as the task the operator names
+  await waitFor("the page asks which task the composite sentence is", () => page.isVisible("#task-chooser"), 5_000);
+  await page.click('[data-testid=choose-task][data-task="close_drawer"]');
   await waitFor("the plan's two clauses shown", () =>
     page.getAttribute("#policy-plan", "data-clauses").then((n) => n === "2"), 30_000, 200);
   await waitFor("the first clause under way", () =>
@@ -369,6 +454,10 @@ async function run(browser, base, runId) {
     page.getAttribute("#episode-info", "data-driver").then((d) => d === ""), 90_000, 250);
   const compositeId = decodeURIComponent((await waitFor("the composite episode recorded", () =>
     lastRecorded().then((href) => (href && href !== beforeComposite ? href : null)), 30_000, 250)).split("#")[1]);
+  const compositeRecord = await apiJson(page, `${base}/api/episodes/${encodeURIComponent(compositeId)}`);
+  check(compositeRecord.task === "close_drawer" &&
+        compositeRecord.instruction === "open the drawer and then close the drawer",
+        `the composite episode is recorded as ${compositeRecord.task}: "${compositeRecord.instruction}", not as the task chosen`);
   await expectNoErrorBanner(page);
   await page.check("#driver-teleop");
   check(pageErrors.length === 0, `the live page logged errors: ${pageErrors.join(" | ")}`);
@@ -380,12 +469,61 @@ async function run(browser, base, runId) {
   await waitFor(`episode ${id} in the table`, () => page.$(row), 15_000);
   const cells = await page.$$eval(`${row} td`, (tds) => tds.map((td) => td.textContent.trim()));
   log(`row: ${cells.join(" | ")}`);
-  check(cells[2] === kTask, `the row's task is '${cells[2]}', not ${kTask}`);
-  check(cells[3] === "teleop", `the row's driver is '${cells[3]}', not teleop`);
-  check(cells[4] === "demo", `the row's kind is '${cells[4]}', not demo`);
-  check(Number(cells[5]) > 0, `the row shows ${cells[5]} steps`);
+  const headers = await page.$$eval("#episodes-table thead th", (ths) => ths.map((th) => th.textContent.trim()));
+  const column = (name) => {
+    const i = headers.indexOf(name);
+    check(i >= 0, `the episodes table has no ${name} column: ${headers.join(" | ")}`);
+    return i;
+  };
+  check(cells[column("Task")] === kTask, `the row's task is '${cells[column("Task")]}', not ${kTask}`);
+  check(cells[column("Driver")] === "teleop", `the row's driver is '${cells[column("Driver")]}', not teleop`);
+  check(cells[column("Kind")] === "demo", `the row's kind is '${cells[column("Kind")]}', not demo`);
+  check(Number(cells[column("Steps")]) > 0, `the row shows ${cells[column("Steps")]} steps`);
+  // the Instruction and Conditioning columns say what each episode ran: a typed sentence is
+  // not its task's, a policy read language, teleop nothing
+  const rowCells = (episode) => page.$eval(`[data-testid=episode-row][data-id="${episode}"]`, (tr) => {
+    const instruction = tr.querySelector("[data-testid=instruction-cell]");
+    const text = instruction?.querySelector(".ellipsis");
+    return {
+      instruction: instruction?.textContent.trim(), title: instruction?.getAttribute("title"),
+      cut: text ? text.scrollWidth > text.clientWidth : null,
+      conditioning: tr.querySelector("[data-testid=conditioning-cell]")?.textContent.trim(),
+    };
+  });
+  const demo = await apiJson(page, `${base}/api/episodes/${encodeURIComponent(id)}`);
+  const demoCells = await rowCells(id);
+  check(demoCells.instruction === demo.instruction && demoCells.title === demo.instruction && demo.instruction,
+        `the demo's Instruction cell shows '${demoCells.instruction}' (title '${demoCells.title}'), not '${demo.instruction}'`);
+  check(demo.conditioning === null && demoCells.conditioning === "\u2014",
+        `the teleop demo's Conditioning cell shows '${demoCells.conditioning}' (the row's is ${demo.conditioning})`);
+  await waitFor(`the composite episode ${compositeId} in the table`, () =>
+    page.$(`[data-testid=episode-row][data-id="${compositeId}"]`));
+  const compositeCells = await rowCells(compositeId);
+  const composite = "open the drawer and then close the drawer";
+  check(compositeCells.instruction === composite && compositeCells.title === composite,
+        `the composite episode's Instruction cell shows '${compositeCells.instruction}', not '${composite}'`);
+  check(compositeCells.cut === true, "the long instruction is not ellipsised in its cell");
+  check(compositeCells.conditioning === "language",
+        `the language-conditioned episode's Conditioning cell shows '${compositeCells.conditioning}'`);
+  // every bar of the success chart carries its driver and its count, a 0% bar included
+  const stats = await apiJson(page, `${base}/api/stats`);
   await waitFor("a success-rate bar for the task and teleop", () =>
     page.$(`[data-testid=stat-bar][data-task="${kTask}"][data-driver="teleop"]`));
+  const bars = await page.$$eval("[data-testid=stat-row]", (gs) => gs.map((g) => ({
+    task: g.dataset.task, driver: g.dataset.driver, bar: g.querySelector("[data-testid=stat-bar]") !== null,
+    label: g.querySelector("[data-testid=stat-driver]")?.textContent.trim() ?? "",
+    value: g.querySelector("[data-testid=stat-value]")?.textContent.trim() ?? "",
+  })));
+  check(bars.length === stats.length && bars.length === (await page.$$("[data-testid=stat-bar]")).length,
+        `the chart has ${bars.length} labelled bars, /api/stats ${stats.length} entries`);
+  for (const stat of stats) {
+    const shown = bars.find((b) => b.task === stat.task && b.driver === stat.driver);
+    check(shown && shown.bar && shown.label === stat.driver &&
+          shown.value.startsWith(`${stat.successes}/${stat.episodes} `),
+          `the bar of ${stat.task}, ${stat.driver} (${stat.successes}/${stat.episodes}) is labelled ` +
+          `'${shown?.label}' '${shown?.value}'`);
+  }
+  log(`chart bars: ${bars.map((b) => `${b.task} ${b.label} ${b.value}`).join(", ")}`);
   await screenshot(page, "07-episodes");
 
   stage = "score";
@@ -406,6 +544,27 @@ async function run(browser, base, runId) {
   const scores = await page.$$eval("[data-testid=human-score]", (li) => li.map((l) => l.textContent));
   check(scores.some((s) => s.includes("partial") && s.includes("web-e2e")),
         `the human scores list lacks the stored score: ${JSON.stringify(scores)}`);
+  // a scored episode (no "scored" field, or true) shows its automatic score; one with
+  // "scored": false shows "unscored" in Success and Partial, never no / 0%
+  const auto = (await page.textContent("#auto-score")).trim();
+  check(demo.scored !== false && /^(success|no success), partial \d+%/.test(auto),
+        `the scored demo's automatic score reads '${auto}'`);
+  const listed = (await apiJson(page, `${base}/api/episodes`)).episodes;
+  const scoreCells = await page.$$eval("[data-testid=episode-row]", (rows) => rows.map((r) => ({
+    id: r.dataset.id,
+    success: r.querySelector("[data-testid=success-cell]")?.textContent.trim(),
+    partial: r.querySelector("[data-testid=partial-cell]")?.textContent.trim(),
+  })));
+  for (const ep of listed) {
+    const shown = scoreCells.find((c) => c.id === ep.id);
+    const want = ep.scored === false
+      ? { success: ep.error ? "error" : "unscored", partial: "unscored" }
+      : { success: ep.error ? "error" : ep.success ? "yes" : "no", partial: `${Math.round(ep.partial * 100)}%` };
+    check(shown && shown.success === want.success && shown.partial === want.partial,
+          `episode ${ep.id} (scored ${ep.scored}) shows Success '${shown?.success}', Partial ` +
+          `'${shown?.partial}', not '${want.success}', '${want.partial}'`);
+  }
+  log(`score cells: ${listed.filter((e) => e.scored === false).length} of ${listed.length} rows unscored`);
   await screenshot(page, "08-scored");
 
   stage = "human filter";
@@ -416,14 +575,95 @@ async function run(browser, base, runId) {
     page.$(row).then((r) => (r === null ? true : null)));
   await page.selectOption("[data-testid=filter-human]", "");
   await waitFor("the episode back with no human filter", () => page.$(row));
+  // the instruction filter: a case-insensitive part of the text keeps a row, another drops it
+  const compositeRow = `[data-testid=episode-row][data-id="${compositeId}"]`;
+  await page.fill("[data-testid=filter-instruction]", "no such words at all");
+  await waitFor("the episode gone under an instruction filter it does not contain", () =>
+    page.$(row).then((r) => (r === null ? true : null)));
+  await page.fill("[data-testid=filter-instruction]", "AND THEN Close");
+  await waitFor("the composite episode kept by 'AND THEN Close', the demo dropped", async () =>
+    (await page.$(compositeRow)) !== null && (await page.$(row)) === null);
+  const fragment = demo.instruction.slice(1, -1).toUpperCase();
+  await page.fill("[data-testid=filter-instruction]", fragment);
+  await waitFor(`the demo kept by the instruction filter '${fragment}'`, () => page.$(row));
+  await page.fill("[data-testid=filter-instruction]", "");
+  await waitFor("the whole list back with no instruction filter", async () =>
+    (await page.$(compositeRow)) !== null && (await page.$(row)) !== null);
 
   stage = "replay";
   const last = Number(await page.getAttribute("#scrubber", "max"));
   check(last > 0, `the scrubber spans no frames (max ${last})`);
+  check(demo.control_hz > 0, `the episode's row has no control rate (control_hz ${demo.control_hz})`);
+  // the review video: frame i at i / control_hz s, its pixels at that time, once the seek is done
+  const videoAt = (index) => page.$eval("[data-testid=replay-video]", (v, want) => {
+    if (v.readyState < 2 || v.seeking || Math.abs(v.currentTime - want) > 0.01) {
+      return { ok: false, time: v.currentTime, ready: v.readyState, seeking: v.seeking, error: v.error?.message };
+    }
+    const canvas = document.createElement("canvas");
+    canvas.width = v.videoWidth;
+    canvas.height = v.videoHeight;
+    const context = canvas.getContext("2d");
+    context.drawImage(v, 0, 0);
+    const data = context.getImageData(0, 0, canvas.width, canvas.height).data;
+    const luma = [];
+    for (let i = 0; i < data.length; i += 4) luma.push(Math.round((data[i] + data[i + 1] + data[i + 2]) / 3));
+    return { time: v.currentTime, width: canvas.width, height: canvas.height, luma };
+  }, index / demo.control_hz);
+  const stepShown = () => page.textContent("#step-index").then((t) => t.trim());
+  await waitFor("the replay to show the review video", () =>
+    page.getAttribute("#replay-frames", "data-source").then((s) => (s === "video" ? s : { ok: false, s })));
+  check(await page.isVisible("[data-testid=replay-video]"), "the review video is not shown");
+  const videoFirst = await waitFor("the review video at frame 0", () => videoAt(0));
+  check(videoFirst.width === 320 && videoFirst.height === 240,
+        `the review video is ${videoFirst.width}x${videoFirst.height}, not 320x240`);
+  await page.focus("#scrubber");
+  await page.keyboard.press("End");
+  const videoEnd = await waitFor(`the review video at frame ${last} (${last / demo.control_hz} s) after the scrubber`,
+    () => videoAt(last));
+  const videoChanged = changedPixels(videoFirst.luma, videoEnd.luma);
+  log(`review video at ${videoFirst.time.toFixed(3)} s vs ${videoEnd.time.toFixed(3)} s: ${videoChanged} pixels changed`);
+  check(videoChanged >= 50, `the review video did not change when the scrubber moved (${videoChanged} pixels differ)`);
+  check((await stepShown()) === `${last} / ${last}`, `the step table shows '${await stepShown()}', not step ${last}`);
+  check((await page.getAttribute("[data-testid=replay-wrist]", "data-index")) === String(last),
+        "the wrist camera's recorded frame does not follow the scrubber");
+  await page.click("#step-back");
+  await waitFor(`the review video back at frame ${last - 1}`, () => videoAt(last - 1));
+  check((await stepShown()) === `${last - 1} / ${last}`, `the step table shows '${await stepShown()}' after a step back`);
+  // playing: the video runs and the step table follows it, step by step, to the end
+  await page.focus("#scrubber");
+  await page.keyboard.press("Home");
+  await waitFor("the review video back at frame 0", () => videoAt(0));
+  await page.evaluate(() => {
+    const video = document.querySelector("[data-testid=replay-video]");
+    window.__stepsSeen = [];
+    new MutationObserver(() => window.__stepsSeen.push({
+      step: document.getElementById("step-index").textContent.trim(), time: video.currentTime, paused: video.paused,
+    })).observe(document.getElementById("step-index"), { childList: true, characterData: true, subtree: true });
+  });
+  await page.click("#play");
+  await waitFor("the replay to play to the end and stop", () =>
+    page.getAttribute("#play", "aria-pressed").then((p) => p === "false"), (last / demo.control_hz) * 1000 + 15_000);
+  const seen = await page.evaluate(() => window.__stepsSeen);
+  const played = seen.filter((s) => !s.paused).map((s) => ({ ...s, step: Number(s.step.split(" / ")[0]) }));
+  log(`steps shown while the video played: ${played.map((s) => `${s.step}@${s.time.toFixed(2)}s`).join(" ")}`);
+  check(played.length >= Math.min(3, last) && played.every((s, i) => i === 0 || s.step > played[i - 1].step),
+        `the step table did not follow the playing video step by step: ${JSON.stringify(seen)}`);
+  check(played.every((s) => Math.abs(Math.floor(s.time * demo.control_hz) - s.step) <= 1),
+        `the step table is out of step with the video: ${JSON.stringify(played)}`);
+  check((await stepShown()) === `${last} / ${last}` && (await page.inputValue("#scrubber")) === String(last),
+        `after playing, the step table shows '${await stepShown()}' and the scrubber ${await page.inputValue("#scrubber")}`);
+  await expectNoErrorBanner(page);
+  await screenshot(page, "09-replay");
+  // the recorded frames of every camera, on request: they follow the scrubber as the video does
+  await page.check("[data-testid=recorded-frames]");
+  await waitFor("the replay to show the recorded frames", () =>
+    page.getAttribute("#replay-frames", "data-source").then((s) => (s === "frames" ? s : { ok: false, s })));
+  check(!(await page.isVisible("[data-testid=replay-video]")), "the review video stays shown over the recorded frames");
   const image = "[data-testid=replay-over_shoulder]";
+  await page.focus("#scrubber");
+  await page.keyboard.press("Home");
   const first = await waitFor("frame 0 of the replay", () =>
     page.evaluate(imageLuma, image).then((s) => (s && s.index === "0" ? s : null)));
-  await page.focus("#scrubber");
   await page.keyboard.press("End");
   const end = await waitFor(`frame ${last} after moving the scrubber`, () =>
     page.evaluate(imageLuma, image).then((s) => (s && s.index === String(last) ? s : null)));
@@ -442,7 +682,10 @@ async function run(browser, base, runId) {
   check(video.ok() && /^video\//.test(video.headers()["content-type"] ?? ""),
         `the video link answers ${video.status()} ${video.headers()["content-type"]}`);
   await expectNoErrorBanner(page);
-  await screenshot(page, "09-replay");
+  await screenshot(page, "09c-replay-recorded-frames");
+  await page.uncheck("[data-testid=recorded-frames]");
+  await waitFor("the review video back", () =>
+    page.getAttribute("#replay-frames", "data-source").then((s) => (s === "video" ? s : { ok: false, s })));
   check(pageErrors.length === 0, `the pages logged errors: ${pageErrors.join(" | ")}`);
 
   stage = "replay of a plan";

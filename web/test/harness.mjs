@@ -132,3 +132,24 @@ export class StationProcess {
     return "no exit within 5 s of SIGTERM (killed)";
   }
 }
+
+/** The size, frame count, luminance mean and variance of a canvas on the page, sampled every
+ * 4th pixel: for page.evaluate (self-contained, it runs in the page). */
+export function canvasStats(id) {
+  const canvas = document.getElementById(id);
+  if (!canvas) return { ok: false, error: `no #${id}` };
+  const context = canvas.getContext("2d");
+  const data = context.getImageData(0, 0, canvas.width, canvas.height).data;
+  let sum = 0;
+  let sum2 = 0;
+  let n = 0;
+  for (let i = 0; i < data.length; i += 16) {
+    const l = (data[i] + data[i + 1] + data[i + 2]) / 3;
+    sum += l;
+    sum2 += l * l;
+    n++;
+  }
+  const mean = sum / n;
+  return { frames: Number(canvas.dataset.frames || 0), variance: sum2 / n - mean * mean, mean,
+           width: canvas.width, height: canvas.height };
+}

@@ -16,7 +16,7 @@ import os from "node:os";
 import path from "node:path";
 import { chromium } from "playwright-core";
 
-import { CheckFailed, StationProcess, check, checkCount, parseArgs, waitFor } from "./harness.mjs";
+import { CheckFailed, StationProcess, canvasStats, check, checkCount, parseArgs, waitFor } from "./harness.mjs";
 
 const kChromium = "/usr/bin/chromium";
 
@@ -30,24 +30,6 @@ function log(text) {
   console.log(`web_stream_size [${stage}] ${text}`);
 }
 
-/** The size, frame count and luminance variance of a canvas, sampled every 4th pixel. */
-function canvasStats(id) {
-  const canvas = document.getElementById(id);
-  if (!canvas) return { ok: false, error: `no #${id}` };
-  const data = canvas.getContext("2d").getImageData(0, 0, canvas.width, canvas.height).data;
-  let sum = 0;
-  let sum2 = 0;
-  let n = 0;
-  for (let i = 0; i < data.length; i += 16) {
-    const l = (data[i] + data[i + 1] + data[i + 2]) / 3;
-    sum += l;
-    sum2 += l * l;
-    n++;
-  }
-  const mean = sum / n;
-  return { frames: Number(canvas.dataset.frames || 0), variance: sum2 / n - mean * mean,
-           width: canvas.width, height: canvas.height };
-}
 
 /** Runs the station binary to its end: its exit code (null if killed) and everything it printed. */
 function runStation(argv, timeoutMs = 60_000) {

@@ -334,6 +334,7 @@ void write_summary_attributes(const FileContext& ctx, hid_t demo, const EpisodeS
   write_attribute(ctx, demo, "wall_s", s.wall_s);
   write_attribute(ctx, demo, "steps", static_cast<std::int64_t>(s.steps));
   write_text_attribute(ctx, demo, "progress", nlohmann::json(s.progress).dump());
+  if (!s.scored) write_attribute(ctx, demo, "scored", static_cast<std::uint8_t>(0));
   write_attribute(ctx, demo, "predicate_version", static_cast<std::int64_t>(s.predicate_version));
   if (s.error) write_text_attribute(ctx, demo, "error", *s.error);
   write_attribute(ctx, demo, "has_goal_image", static_cast<std::uint8_t>(s.has_goal_image));
@@ -621,6 +622,8 @@ EpisodeSummary read_summary(const FileContext& ctx, hid_t demo) {
     ctx.fail("attribute 'num_samples' differs from 'steps' = " + std::to_string(s.steps));
   }
   s.progress = parse_progress(ctx, read_text_attribute(ctx, demo, "progress"));
+  // files written before unscored episodes existed have no such attribute: all were scored
+  if (H5Aexists(demo, "scored") > 0) s.scored = read_attribute<std::uint8_t>(ctx, demo, "scored") != 0;
   // files written before the predicates carried a version were scored by the first
   s.predicate_version = H5Aexists(demo, "predicate_version") > 0
                             ? read_int_attribute(ctx, demo, "predicate_version", 1, kMaxInt)
@@ -865,6 +868,9 @@ void validate_episode_record(const EpisodeRecord& record) {
   }
   if (!s.suite_run.empty() && !is_valid_episode_id(s.suite_run)) {
     fail("suite run '" + s.suite_run + "' is not 1 to 64 characters of [A-Za-z0-9_-]");
+  }
+  if (!s.scored && (s.progress.success || s.progress.partial != 0.0 || !s.progress.sub_goals.empty())) {
+    fail("an unscored episode keeps no automatic score (its progress must be empty)");
   }
   const auto steps = static_cast<std::size_t>(s.steps);
   auto expect_count = [&](const char* field, std::size_t count, std::size_t expected) {

@@ -175,8 +175,13 @@ export interface EpisodeSummary {
   started_at: string;
   wall_s: number;
   steps: number;
-  success: boolean;
-  partial: number;
+  /**
+   * False for an unscored episode (run from a sentence that is no task's instruction): it has
+   * no automatic score, and `success` and `partial` are null. Absent means scored.
+   */
+  scored?: boolean;
+  success: boolean | null;
+  partial: number | null;
   sub_goals: SubGoal[];
   /** Which version of the success predicates gave `success` and `partial`. */
   predicate_version: number;
@@ -187,6 +192,8 @@ export interface EpisodeSummary {
   cameras: string[];
   frame_width: number;
   frame_height: number;
+  /** Control steps per second; frame i of the replay video is at i / control_hz s. */
+  control_hz?: number;
   /** The physics engine that simulated it. */
   physics: "mujoco" | "bullet";
   /** How the episode started and its actions ran (episode file attribute `start`). */
@@ -451,6 +458,10 @@ export interface LiveEpisode {
   step: number;
   step_limit: number;
   goal: boolean;
+  /** False: run without an automatic score (its sentence named no task). */
+  scored: boolean;
+  /** Whether it began where the world was left rather than from a reset. */
+  from_here: boolean;
   policy: PolicyTelemetry | null;
 }
 
@@ -479,6 +490,8 @@ export interface EpisodeStartedEvent {
   task: string;
   instruction: string;
   seed: number;
+  scored: boolean;
+  from_here: boolean;
   checkpoint: string | null;
   conditioning: Conditioning | null;
   goal_task: string | null;
@@ -491,8 +504,12 @@ export interface EpisodeEndedEvent {
   id: string | null;
   driver: string;
   task: string;
-  success: boolean;
-  partial: number;
+  instruction: string;
+  scored: boolean;
+  from_here: boolean;
+  /** Null for an unscored episode. */
+  success: boolean | null;
+  partial: number | null;
   steps: number;
   error: string | null;
   policy: {
@@ -524,8 +541,18 @@ export interface PongEvent {
   t: number;
 }
 
+/** The answer to a start whose sentence is no task's instruction: nothing started; the
+ * scene's tasks, nearest the sentence first, for the operator to say which it is. */
+export interface ChooseTaskEvent {
+  type: "choose_task";
+  instruction: string;
+  scene: string;
+  candidates: { task: string; instruction: string; similarity: number; ranked_by: string }[];
+}
+
 export type ServerEvent =
   | WelcomeEvent
+  | ChooseTaskEvent
   | ControlEvent
   | StatusEvent
   | EpisodeStartedEvent
@@ -554,6 +581,13 @@ export type Command =
       policy?: string;
       conditioning?: Conditioning;
       goal_task?: string;
+      /** The task the sentence is, where it is no task's instruction (a choose_task answer). */
+      task?: string;
+      /** Run without an automatic score (the other choose_task answer). */
+      unscored?: boolean;
+      /** "reset" (the default): from the seed's start; "here": where the world is. */
+      from?: "reset" | "here";
+      seed?: number;
     }
   | { type: "stop" }
   | { type: "save_demo" }

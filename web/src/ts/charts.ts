@@ -1,5 +1,6 @@
 // Inline SVG bar charts of /api/stats: one chart per scene, one group of horizontal bars per
-// task, one bar per driver (automatic success rate), with a marker for the human-scored rate.
+// task under its name, one bar per driver (automatic success rate), each labelled with its
+// driver and its count, with a marker for the human-scored rate.
 
 import type { Stat } from "./api.js";
 import { el, svg } from "./dom.js";
@@ -22,6 +23,12 @@ const kValueWidth = 96;
 const kBarHeight = 12;
 const kBarGap = 3;
 const kGroupGap = 8;
+/** Driver names longer than this are cut (with an ellipsis) to fit the label column. */
+const kMaxDriverChars = 30;
+
+function shortDriver(driver: string): string {
+  return driver.length > kMaxDriverChars ? `${driver.slice(0, kMaxDriverChars - 1)}\u2026` : driver;
+}
 
 /** Renders every scene's chart into `container`, replacing what was there. */
 export function renderStats(container: HTMLElement, stats: Stat[]): void {
@@ -70,17 +77,26 @@ function sceneChart(scene: string, stats: Stat[]): HTMLElement {
   }
   const description: string[] = [];
   rows.forEach((row, index) => {
-    if (row.first && index > 0) y += kGroupGap;
+    // a task's name heads its group: each bar's own label is its driver
+    if (row.first) {
+      if (index > 0) y += kGroupGap;
+      parts.push(svg("text", { x: 0, y: y + kBarHeight - 2, class: "label task", "data-testid": "stat-task" }, row.task));
+      y += kBarHeight + kBarGap;
+    }
     const { stat } = row;
     const barY = y;
-    if (row.first) {
-      parts.push(svg("text", { x: kLabelWidth - 10, y: barY + kBarHeight - 2, class: "label", "text-anchor": "end" }, row.task));
-    }
     const w = Math.max(0, Math.min(1, stat.rate)) * kBarWidth;
     const title = `${stat.task}, ${stat.driver}: ${stat.successes}/${stat.episodes} successful (${Math.round(stat.rate * 100)}%), mean partial ${Math.round(stat.mean_partial * 100)}%` +
       (stat.human_scored > 0 ? `; human: ${stat.human_successes}/${stat.human_scored}` : "");
     description.push(title);
-    parts.push(
+    // the row's title is the tooltip of its driver label and count
+    const bar: SVGElement[] = [svg("title", {}, title)];
+    bar.push(
+      svg(
+        "text",
+        { x: kLabelWidth - 10, y: barY + kBarHeight - 2, class: "label", "text-anchor": "end", "data-testid": "stat-driver" },
+        shortDriver(stat.driver),
+      ),
       svg(
         "rect",
         {
@@ -110,20 +126,21 @@ function sceneChart(scene: string, stats: Stat[]): HTMLElement {
     if (stat.human_scored > 0) {
       const hx = kLabelWidth + (stat.human_successes / stat.human_scored) * kBarWidth;
       const cy = barY + kBarHeight / 2;
-      parts.push(
+      bar.push(
         svg("path", {
           d: `M${hx.toFixed(1)} ${cy - 6} l6 6 l-6 6 l-6 -6 z`,
           class: "human-mark",
         }, svg("title", {}, `human: ${stat.human_successes}/${stat.human_scored}`)),
       );
     }
-    parts.push(
+    bar.push(
       svg(
         "text",
-        { x: kLabelWidth + kBarWidth + 6, y: barY + kBarHeight - 2, class: "value" },
+        { x: kLabelWidth + kBarWidth + 6, y: barY + kBarHeight - 2, class: "value", "data-testid": "stat-value" },
         `${stat.successes}/${stat.episodes} ${Math.round(stat.rate * 100)}%`,
       ),
     );
+    parts.push(svg("g", { "data-testid": "stat-row", "data-task": stat.task, "data-driver": stat.driver }, ...bar));
     y += kBarHeight + kBarGap;
   });
   const height = y + 4;

@@ -41,6 +41,7 @@ const ui = {
   kind: byId<HTMLSelectElement>("f-kind"),
   success: byId<HTMLSelectElement>("f-success"),
   human: byId<HTMLSelectElement>("f-human"),
+  instructionFilter: byId<HTMLInputElement>("f-instruction"),
   suiteRun: byId<HTMLSelectElement>("f-suite-run"),
   cellFilter: byId("cell-filter"),
   cellFilterLabel: byId("cell-filter-label"),
@@ -82,6 +83,8 @@ const replay = new Replay({
   stepForward: byId<HTMLButtonElement>("step-forward"),
   speed: byId<HTMLSelectElement>("speed"),
   label: byId("frame-label"),
+  recorded: byId<HTMLInputElement>("recorded-frames"),
+  source: byId("replay-source"),
 });
 replay.onError = (message) => log.error(message);
 replay.onStep = (index) => renderStep(index);
@@ -131,6 +134,7 @@ function filterQuery(): string {
     success: ui.success.value,
     human: ui.human.value,
     suite_run: ui.suiteRun.value,
+    instruction: ui.instructionFilter.value.trim(),
   });
 }
 
@@ -195,6 +199,18 @@ function humanText(human: HumanScore | null): string {
   return human ? human.label : "\u2014";
 }
 
+/** False only for an episode the server says is unscored; a summary without the field is scored. */
+function isScored(ep: EpisodeSummary): boolean {
+  return ep.scored !== false;
+}
+
+const kUnscoredTitle = "run from a sentence that is no task's instruction: no automatic score";
+
+const kConditioningTitles: Record<string, string> = {
+  language: "the policy read the instruction",
+  goal: "the policy was given a goal image",
+};
+
 function renderTable(): void {
   const rows = state.episodes.map((ep) => {
     const selected = state.selected?.id === ep.id;
@@ -211,18 +227,29 @@ function renderTable(): void {
         "data-id": ep.id,
         "data-task": ep.task,
         "data-success": String(ep.success),
+        "data-scored": String(isScored(ep)),
         class: selected ? "selected" : "",
         "aria-selected": String(selected),
       },
       el("td", {}, open),
       el("td", { title: `simulated by ${ep.physics === "bullet" ? "Bullet" : "MuJoCo"}` },
         ep.physics === "bullet" ? `${ep.scene} (Bullet)` : ep.scene),
-      el("td", { title: ep.instruction }, ep.task),
-      el("td", { title: ep.conditioning ? `conditioned on ${ep.conditioning}` : undefined }, ep.driver),
+      el("td", {}, ep.task),
+      el("td", { "data-testid": "instruction-cell", class: "instruction-cell", title: ep.instruction },
+        el("span", { class: "ellipsis" }, ep.instruction)),
+      el("td", {}, ep.driver),
+      el("td", {
+        "data-testid": "conditioning-cell",
+        title: ep.conditioning ? kConditioningTitles[ep.conditioning] : "teleop and the expert read no conditioning",
+      }, ep.conditioning ?? "\u2014"),
       el("td", { title: ep.suite_run ? `evaluation run ${ep.suite_run}` : undefined }, ep.kind),
       el("td", { class: "num" }, String(ep.steps)),
-      el("td", { class: ep.success ? "yes" : "no" }, ep.error ? "error" : ep.success ? "yes" : "no"),
-      el("td", { class: "num" }, fmtPercent(ep.partial)),
+      isScored(ep)
+        ? el("td", { "data-testid": "success-cell", class: ep.success ? "yes" : "no" }, ep.error ? "error" : ep.success ? "yes" : "no")
+        : el("td", { "data-testid": "success-cell", class: "unscored", title: kUnscoredTitle }, ep.error ? "error" : "unscored"),
+      isScored(ep)
+        ? el("td", { "data-testid": "partial-cell", class: "num" }, fmtPercent(ep.partial))
+        : el("td", { "data-testid": "partial-cell", class: "num unscored", title: kUnscoredTitle }, "unscored"),
       el("td", { "data-testid": "human-cell", class: ep.human ? `human-${ep.human.label}` : "" }, humanText(ep.human)),
     );
     row.addEventListener("click", (e) => {
@@ -297,10 +324,12 @@ function renderDetail(ep: EpisodeDetail): void {
     ? ` (rescored; recorded by v${ep.recorded_score.predicate_version}: ` +
       `${ep.recorded_score.success ? "success" : "no success"}, partial ${fmtPercent(ep.recorded_score.partial)})`
     : "";
-  ui.autoScore.textContent =
-    `${ep.success ? "success" : "no success"}, partial ${fmtPercent(ep.partial)}` +
-    ` · predicates v${ep.predicate_version}${recorded}`;
+  ui.autoScore.textContent = isScored(ep)
+    ? `${ep.success ? "success" : "no success"}, partial ${fmtPercent(ep.partial)}` +
+      ` · predicates v${ep.predicate_version}${recorded}`
+    : `unscored: the instruction is no task's, so no success predicate applies${recorded}`;
   ui.autoScore.dataset["success"] = String(ep.success);
+  ui.autoScore.dataset["scored"] = String(isScored(ep));
   renderHumanScores(ep.human_scores ?? []);
   ui.scoreStatus.textContent = "";
   ui.scoreNote.value = "";
@@ -437,6 +466,12 @@ ui.filters.addEventListener("submit", (e) => {
 for (const select_ of [ui.task, ui.driver, ui.kind, ui.success, ui.human, ui.suiteRun]) {
   select_.addEventListener("change", () => void showCell(null));
 }
+// the instruction filter lists again once typing pauses (Enter refreshes at once)
+let instructionTimer = 0;
+ui.instructionFilter.addEventListener("input", () => {
+  window.clearTimeout(instructionTimer);
+  instructionTimer = window.setTimeout(() => void showCell(null), 300);
+});
 ui.scene.addEventListener("change", () => {
   setCell(null);
   void loadTaskOptions().then(loadEpisodes);

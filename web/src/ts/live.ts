@@ -12,6 +12,8 @@ import {
   type GoalRef,
   type Health,
   type ChainedPlan,
+  type ChooseTaskEvent,
+  type EpisodeEndedEvent,
   type MetricsLine,
   type PlanEvent,
   type PolicyInfo,
@@ -72,6 +74,16 @@ const ui = {
   goalSelected: byId("goal-selected"),
   start: byId<HTMLButtonElement>("start"),
   stop: byId<HTMLButtonElement>("stop"),
+  startWhy: byId("start-why"),
+  startSummary: byId("start-summary"),
+  fromHere: byId<HTMLInputElement>("start-from-here"),
+  chooser: byId("task-chooser"),
+  chooserQuestion: byId("task-chooser-q"),
+  chooserList: byId("task-chooser-list"),
+  runUnscored: byId<HTMLButtonElement>("run-unscored"),
+  chooserCancel: byId<HTMLButtonElement>("chooser-cancel"),
+  resultStrip: byId("result-strip"),
+  stageKeys: byId("stage-keys"),
   demoBar: byId("demo-bar"),
   saveDemo: byId<HTMLButtonElement>("save-demo"),
   discardDemo: byId<HTMLButtonElement>("discard-demo"),
@@ -147,7 +159,19 @@ const state = {
   telemetryInstruction: "",
   /** The checkpoint whose training curve is drawn. */
   trainingOf: "",
+  /** The last start command sent, to send again with the task a choose_task answer names. */
+  lastStart: null as StartCommand | null,
+  /** Whether the episode under way runs without an automatic score. */
+  unscored: false,
+  /** Every scene's tasks, fetched once each: a scene's first listing costs the server a model
+   * load (up to 0.7 s), which a switch of scene should not wait for. */
+  tasksOf: new Map<string, Promise<Task[]>>(),
 };
+
+type StartCommand = Command & { type: "start" };
+
+/** The gallery shows every task's goal, then at most this many recent episodes' ends. */
+const kRecentEpisodeGoals = 4;
 
 const views = new Map<string, CameraView>();
 for (const camera of kCameras) {
@@ -254,7 +278,13 @@ function onMessage(data: ArrayBuffer | string): void {
     case "status":
       onStatus(event);
       break;
+    case "choose_task":
+      showChooser(event);
+      break;
     case "episode_started":
+      hideChooser();
+      ui.resultStrip.hidden = true;
+      state.unscored = !event.scored;
       log.add(
         "ok",
         `episode started: ${event.driver || "?"} ${event.kind || ""} of ${event.task || ui.task.value}, ` +
@@ -267,7 +297,10 @@ function onMessage(data: ArrayBuffer | string): void {
       if (event.driver === "teleop") focusStage();
       break;
     case "episode_ended": {
-      const outcome = event.success ? "success" : `partial ${fmtPercent(event.partial)}`;
+      showResult(event);
+      const outcome = !event.scored
+        ? "unscored"
+        : event.success ? "success" : `partial ${fmtPercent(event.partial ?? 0)}`;
       const inference = event.policy?.mean_inference_ms;
       const text =
         `episode ended (${event.reason}) after ${event.steps} steps: ${outcome}` +
@@ -365,9 +398,11 @@ function onStatus(status: StatusEvent): void {
     : "none";
   ui.episodeInfo.dataset["driver"] = episode?.driver ?? "";
   ui.demoBar.hidden = !(episode && episode.driver === "teleop");
+  ui.stageKeys.hidden = ui.demoBar.hidden;
   if (!episode) teleop.syncGripper(status.gripper);
 
-  renderChecklist(status.progress?.sub_goals ?? [], status.progress);
+  if (episode && !episode.scored) renderUnscored();
+  else renderChecklist(status.progress?.sub_goals ?? [], status.progress);
   renderPolicyPanel(status);
 
   // follow the station's scene and task, unless the operator is choosing one or the reset this
@@ -385,8 +420,8 @@ function onStatus(status: StatusEvent): void {
     ui.scene.value = status.scene;
   }
   if (status.scene !== state.tasksScene) {
-    void loadTasks(status.scene, status.task);
-    void loadGoals(status.scene);
+    // the tasks first: the goal thumbnails render slowly and load after them
+    void loadTasks(status.scene, status.task).then(() => loadGoals(status.scene));
   } else if (status.task !== ui.task.value && document.activeElement !== ui.task) {
     ui.task.value = status.task;
   }
@@ -403,7 +438,7 @@ function renderChecklist(
   progress: { success: boolean; partial: number } | null | undefined,
 ): void {
   ui.progressSummary.textContent = progress
-    ? `${progress.success ? "success" : "not yet"} · ${fmtPercent(progress.partial)}`
+    ? `${progress.success ? "done" : "not yet"} · ${fmtPercent(progress.partial)}`
     : "";
   ui.progressSummary.dataset["success"] = String(progress?.success ?? false);
   const key = JSON.stringify(subGoals);
@@ -422,6 +457,47 @@ function renderChecklist(
     ),
   );
   if (subGoals.length === 0) ui.checklist.append(el("li", { class: "hint" }, "no task selected"));
+}
+
+/** An unscored episode has no task it meant, so no sub-goals to check. */
+function renderUnscored(): void {
+  ui.progressSummary.textContent = "unscored";
+  ui.progressSummary.dataset["success"] = "false";
+  if (ui.checklist.dataset["key"] === "unscored") return;
+  ui.checklist.dataset["key"] = "unscored";
+  ui.checklist.replaceChildren(
+    el("li", { class: "hint" }, "unscored: the sentence names no task, so only a human score judges it"),
+  );
+}
+
+const kEndedBecause: Record<string, string> = {
+  success: "the task is done",
+  step_limit: "the step limit",
+  stopped: "Stop",
+  discarded: "Discard",
+  finished: "the driver finishing",
+  error: "an error",
+  stalled: "the physics stalled",
+};
+
+/** The outcome over the camera, until the next episode starts. */
+function showResult(event: EpisodeEndedEvent): void {
+  const outcome = !event.scored ? "unscored" : event.success ? "success" : "failure";
+  const headline = { unscored: "Unscored", success: "Success", failure: "No success" }[outcome];
+  const parts = [
+    `${event.steps} step${event.steps === 1 ? "" : "s"}`,
+    `ended by ${kEndedBecause[event.reason] ?? event.reason}`,
+    event.scored ? `automatic score ${fmtPercent(event.partial ?? 0)}` : "no automatic score",
+    event.saved ? "saved" : "not saved",
+  ];
+  ui.resultStrip.dataset["outcome"] = outcome;
+  ui.resultStrip.dataset["id"] = event.id ?? "";
+  ui.resultStrip.replaceChildren(
+    el("strong", {}, headline),
+    ` ${event.task}${event.from_here ? " (from here)" : ""} \u00b7 ${parts.join(" \u00b7 ")}`,
+    ...(event.error ? [el("span", { class: "why-not" }, ` \u2014 ${event.error}`)] : []),
+  );
+  ui.resultStrip.hidden = false;
 }
 
 function renderControl(): void {
@@ -446,6 +522,16 @@ function refreshButtons(): void {
   const episode = state.status?.episode ?? null;
   const may = mayCommand();
   ui.start.disabled = !may || episode !== null || !ui.task.value;
+  ui.startWhy.textContent = !state.connected
+    ? "not connected"
+    : !may
+      ? "another viewer holds control"
+      : episode !== null
+        ? "an episode is running"
+        : !ui.task.value
+          ? `loading the tasks of ${ui.scene.value || "the scene"}\u2026`
+          : "";
+  renderStartSummary();
   ui.stop.disabled = !may || episode === null;
   ui.reset.disabled = !may;
   ui.scene.disabled = !may || episode !== null;
@@ -526,8 +612,7 @@ function policiesOfScene(scene: string | undefined): PolicyInfo[] {
 }
 
 /** The policy picker lists the scene's checkpoints only; with none, Policy cannot be chosen. */
-function renderPolicyList(): void {
-  const scene = sceneOnScreen();
+function renderPolicyList(scene = sceneOnScreen()): void {
   const usable = policiesOfScene(scene);
   const loaded = usable.length > 0;
   ui.driverPolicy.disabled = !loaded;
@@ -747,10 +832,31 @@ async function loadScenes(): Promise<void> {
   }
 }
 
+function tasksOfScene(scene: string): Promise<Task[]> {
+  let tasks = state.tasksOf.get(scene);
+  if (!tasks) {
+    tasks = getJson<Task[]>(`/api/tasks${query({ scene })}`);
+    tasks.catch(() => state.tasksOf.delete(scene));  // asked again next time
+    state.tasksOf.set(scene, tasks);
+  }
+  return tasks;
+}
+
+/** Fetches every scene's tasks in turn, in the background, so that a switch finds them. */
+async function prefetchTasks(): Promise<void> {
+  for (const scene of state.scenes) {
+    try {
+      await tasksOfScene(scene.name);
+    } catch {
+      // loadTasks reports it when the scene is picked
+    }
+  }
+}
+
 async function loadTasks(scene: string, select?: string): Promise<Task[]> {
   state.tasksScene = scene;
   try {
-    const tasks = await getJson<Task[]>(`/api/tasks${query({ scene })}`);
+    const tasks = await tasksOfScene(scene);
     if (state.tasksScene !== scene) return tasks;
     state.tasks = tasks;
     fillSelect(
@@ -804,8 +910,32 @@ function sameGoal(a: GoalRef | null, b: GoalRef | null): boolean {
   return a.source === "current" || (a as { id: string }).id === (b as { id: string }).id;
 }
 
+/** Sets each thumbnail's image one after another, so that their slow renders never hold up a
+ * request the page needs (a browser keeps few connections to a host, the server two workers). */
+let thumbnailRound = 0;
+function loadThumbnailsInTurn(images: HTMLImageElement[]): void {
+  const round = ++thumbnailRound;
+  const next = (i: number): void => {
+    if (round !== thumbnailRound || i >= images.length) return;
+    const img = images[i]!;
+    const done = () => next(i + 1);
+    img.addEventListener("load", done, { once: true });
+    img.addEventListener("error", done, { once: true });
+    img.src = img.dataset["src"] ?? "";
+  };
+  next(0);
+}
+
+/** The scene's task goals, then the few most recent episodes' ends (the list is newest first). */
+function galleryGoals(): Goal[] {
+  const tasks = state.goals.filter((g) => g.source === "task");
+  const episodes = state.goals.filter((g) => g.source !== "task").slice(0, kRecentEpisodeGoals);
+  return [...tasks, ...episodes];
+}
+
 function renderGallery(): void {
-  const items = state.goals.map((goal) => {
+  const images: HTMLImageElement[] = [];
+  const items = galleryGoals().map((goal) => {
     const ref = goalRefOf(goal);
     const pressed = sameGoal(state.goal, ref);
     const label = goal.source === "task" ? `task ${goal.task}` : `episode of ${goal.task}`;
@@ -817,15 +947,17 @@ function renderGallery(): void {
         "aria-pressed": String(pressed),
         "data-goal-id": goal.id,
         "data-testid": "goal-thumb",
+        "data-source": goal.source,
         title: `${label}: "${goal.instruction}"`,
       },
-      el("img", { src: goal.url, alt: "", loading: "lazy", width: 72, height: 72 }),
-      el("span", { class: "thumb-label" }, goal.source === "task" ? goal.task : `ep ${goal.task}`),
+      el("img", { "data-src": goal.url, alt: "", width: 72, height: 72 }),
+      el("span", { class: "thumb-label" }, goal.source === "task" ? goal.task : `recent: ${goal.task}`),
     );
     button.setAttribute("aria-label", `Goal: ${label}, "${goal.instruction}"`);
     button.addEventListener("click", () => selectGoal(ref, `${label}`));
     const img = button.querySelector("img")!;
     img.addEventListener("error", () => button.classList.add("broken"), { once: true });
+    images.push(img);
     return el("li", {}, button);
   });
   if (state.goal?.source === "current" && state.currentGoalThumb) {
@@ -843,17 +975,23 @@ function renderGallery(): void {
     );
   }
   ui.gallery.replaceChildren(...items);
+  loadThumbnailsInTurn(images);
   if (items.length === 0) ui.gallery.append(el("li", { class: "hint" }, "no goal images for this scene"));
   ui.goalNone.setAttribute("aria-pressed", String(state.goal === null));
   ui.goalCurrent.setAttribute("aria-pressed", String(state.goal?.source === "current"));
 }
 
+/** A picked goal is what conditions the episode: a policy switches to goal conditioning
+ * (where it takes goals), and no goal switches it back to language. */
 function selectGoal(goal: GoalRef | null, label: string): void {
   state.goal = goal;
   ui.goalSelected.textContent = label;
   ui.goalSelected.dataset["source"] = goal?.source ?? "";
+  if (goal && !ui.conditioningGoal.disabled) ui.conditioningGoal.checked = true;
+  if (!goal && !ui.conditioningLanguage.disabled) ui.conditioningLanguage.checked = true;
   ui.goalTask.textContent = goalTask() || "\u2014";
   renderGallery();
+  renderStartSummary();
 }
 
 // --- commands ------------------------------------------------------------------------------
@@ -886,17 +1024,38 @@ function selectedDriver(): string {
   return document.querySelector<HTMLInputElement>('input[name="driver"]:checked')?.value ?? "teleop";
 }
 
+/** Where the episode begins: from a reset of the seed (the box's, else the one in use) unless
+ * the operator asks for here; false when the seed box holds no seed. */
+function startFrom(command: StartCommand): boolean {
+  if (ui.fromHere.checked) {
+    command.from = "here";
+    return true;
+  }
+  const seed = seedValue();
+  if (Number.isNaN(seed)) return false;
+  command.from = "reset";
+  if (seed !== undefined) command.seed = seed;
+  return true;
+}
+
+function sendStart(command: StartCommand, what: string): void {
+  hideChooser();
+  state.lastStart = command;
+  if (send(command)) {
+    log.add("info", `start ${what}${command.from === "here" ? ", from here" : ""}`);
+    if (command.driver === "teleop") focusStage(true);
+  }
+}
+
 function start(): void {
   const driver = selectedDriver();
   if (driver === "policy") return startPolicy();
-  const command: Command = { type: "start", driver };
+  const command: StartCommand = { type: "start", driver };
   const instruction = ui.instruction.value.trim();
   if (instruction) command.instruction = instruction;
   if (state.goal) command.goal = state.goal;
-  if (send(command)) {
-    log.add("info", `start ${driver}${instruction ? `: "${instruction}"` : ""}${state.goal ? ` with goal ${state.goal.source}` : ""}`);
-    if (driver === "teleop") focusStage(true);
-  }
+  if (!startFrom(command)) return;
+  sendStart(command, `${driver}${instruction ? `: "${instruction}"` : ""}${state.goal ? ` with goal ${state.goal.source}` : ""}`);
 }
 
 function startPolicy(): void {
@@ -906,18 +1065,85 @@ function startPolicy(): void {
     return;
   }
   const conditioning = selectedConditioning();
-  const command: Command = { type: "start", driver: "policy", policy: policy.id, conditioning };
+  const command: StartCommand = { type: "start", driver: "policy", policy: policy.id, conditioning };
   const instruction = ui.instruction.value.trim();
   // a goal episode is labelled with its goal task's instruction
   if (conditioning === "language" && instruction) command.instruction = instruction;
   if (conditioning === "goal") command.goal_task = goalTask();
-  if (send(command)) {
-    log.add(
-      "info",
-      `start policy ${policy.id} on ` +
-        (conditioning === "goal" ? `the goal of ${command.goal_task}` : `"${instruction}"`),
-    );
+  if (!startFrom(command)) return;
+  sendStart(command, `policy ${policy.id} on ` +
+    (conditioning === "goal" ? `the goal of ${command.goal_task}` : `"${instruction}"`));
+}
+
+/** Whether the scene's tasks say this sentence (an instruction or a paraphrase), as the station
+ * matches it: case, spacing and a final full stop aside. */
+function isTaskSentence(text: string): boolean {
+  const norm = (s: string) => s.trim().replace(/\s+/g, " ").replace(/[.!]+$/, "").toLowerCase();
+  const wanted = norm(text);
+  return state.tasks.some((t) => norm(t.instruction) === wanted || t.paraphrases.some((p) => norm(p) === wanted));
+}
+
+/** Exactly what Start will run: driver, what conditions it, and where it begins. */
+function renderStartSummary(): void {
+  const driver = selectedDriver();
+  const instruction = ui.instruction.value.trim();
+  const task = ui.task.value;
+  const seed = ui.seed.value.trim() || String(state.status?.seed ?? "?");
+  const where = ui.fromHere.checked ? "from where the world is now" : `from a fresh reset of seed ${seed}`;
+  let what: string;
+  let asks = false;
+  if (driver === "policy") {
+    const policy = selectedPolicy();
+    if (selectedConditioning() === "goal") {
+      what = `policy ${policy?.id ?? "?"} heads for the goal of task ${goalTask() || "?"}`;
+      if (state.goal && state.goal.source !== "task") what += " (a policy takes a task's goal; this picture is not one)";
+    } else {
+      what = `policy ${policy?.id ?? "?"} reads \u201C${instruction || "?"}\u201D`;
+      asks = instruction !== "" && !isTaskSentence(instruction);
+    }
+  } else {
+    what = driver === "expert" ? `the scripted expert does ${task || "?"}` : `a teleop demo of ${task || "?"}`;
+    if (instruction) what += `, labelled \u201C${instruction}\u201D`;
+    if (state.goal) what += `, with goal image ${ui.goalSelected.textContent}`;
+    asks = instruction !== "" && !isTaskSentence(instruction);
   }
+  ui.startSummary.textContent =
+    `Start: ${what}, ${where}.` + (asks ? " No task says this sentence: Start asks which task it is." : "");
+  ui.startSummary.dataset["asks"] = String(asks);
+}
+
+// --- the task a sentence means -------------------------------------------------------------
+
+function showChooser(event: ChooseTaskEvent): void {
+  const command = state.lastStart;
+  ui.chooserQuestion.textContent =
+    `\u201C${event.instruction}\u201D is no task's instruction in scene ${event.scene}. ` +
+    `Which task is it? (nearest first, by ${event.candidates[0]?.ranked_by ?? "?"})`;
+  ui.chooserList.replaceChildren(
+    ...event.candidates.map((c) => {
+      const button = el(
+        "button",
+        { type: "button", class: "small", "data-task": c.task, "data-testid": "choose-task", title: c.instruction },
+        c.task,
+      );
+      button.addEventListener("click", () => {
+        if (command) sendStart({ ...command, task: c.task }, `"${event.instruction}" as task ${c.task}`);
+      });
+      return el("li", {}, button, el("span", { class: "hint" }, ` \u201C${c.instruction}\u201D \u00b7 ${fmt(c.similarity, 2)}`));
+    }),
+  );
+  ui.runUnscored.onclick = () => {
+    if (command) sendStart({ ...command, unscored: true }, `"${event.instruction}" unscored`);
+  };
+  ui.chooser.hidden = false;
+  ui.chooser.dataset["instruction"] = event.instruction;
+  log.add("warn", `"${event.instruction}" names no task: choose its task or run it unscored`);
+  ui.chooserList.querySelector<HTMLButtonElement>("button")?.focus();
+}
+
+function hideChooser(): void {
+  ui.chooser.hidden = true;
+  ui.chooser.dataset["instruction"] = "";
 }
 
 /** Moves focus to the camera view so the teleop keys act; never out of a text field unasked. */
@@ -981,14 +1207,19 @@ function renderSpeeds(): void {
 function renderStats(): void {
   for (const [camera, view] of views) {
     const s = view.stats();
+    // an idle station sends a frame now and then: its rate is not a fault
+    const idle = state.status?.mode === "idle" && !state.status.episode;
     const text =
       s.frames === 0
         ? "no frames yet"
-        : `${s.fps} fps · ${s.width}x${s.height} · seq ${s.last?.seq ?? "—"}` +
-          (s.dropped ? ` · ${s.dropped} skipped` : "");
+        : idle
+          ? `idle: nothing moves · ${s.width}x${s.height}`
+          : `${s.fps} fps · ${s.width}x${s.height} · seq ${s.last?.seq ?? "—"}` +
+            (s.dropped ? ` · ${s.dropped} skipped` : "");
     const node = byId(`stats-${camera}`);
     node.textContent = text;
     node.dataset["fps"] = String(s.fps);
+    node.dataset["idle"] = String(idle);
     if (camera === "over_shoulder") {
       const ms = (v: number | null) => (v === null ? "—" : `${Math.round(v)} ms`);
       ui.captureLatency.textContent = ms(s.captureToDrawMs);
@@ -1002,8 +1233,26 @@ function renderStats(): void {
 
 // --- wiring --------------------------------------------------------------------------------
 
+/** A scene picked: everything of the old scene goes at once, before the new one's tasks come. */
+function showSceneLoading(scene: string): void {
+  state.pendingReset = { scene, task: undefined, untilMs: performance.now() + 15000 };
+  state.tasks = [];
+  state.goals = [];
+  state.goal = null;
+  fillSelect(ui.task, []);
+  ui.instruction.value = "";
+  state.instructionTask = "";
+  ui.paraphrases.replaceChildren();
+  ui.taskSet.textContent = `loading the tasks of ${scene}\u2026`;
+  ui.health.textContent = [scene, ...ui.health.textContent.split(" \u00b7 ").slice(1)].join(" \u00b7 ");
+  selectGoal(null, "none (language only)");
+  renderPolicyList(scene);
+  refreshButtons();
+}
+
 ui.scene.addEventListener("change", async () => {
   const scene = ui.scene.value;
+  showSceneLoading(scene);
   const tasks = await loadTasks(scene);
   const first = tasks[0]?.id;
   reset(scene, first);
@@ -1015,8 +1264,25 @@ ui.task.addEventListener("change", () => {
 });
 ui.reset.addEventListener("click", () => reset(ui.scene.value, ui.task.value || undefined));
 for (const radio of document.querySelectorAll<HTMLInputElement>('input[name="driver"], input[name="conditioning"]')) {
-  radio.addEventListener("change", renderPolicyOptions);
+  radio.addEventListener("change", () => {
+    renderPolicyOptions();
+    renderStartSummary();
+  });
 }
+// language conditioning reads the instruction: a picked goal no longer applies
+ui.conditioningLanguage.addEventListener("change", () => {
+  if (ui.conditioningLanguage.checked && state.goal) selectGoal(null, "none (language only)");
+});
+ui.instruction.addEventListener("input", () => {
+  hideChooser();
+  renderStartSummary();
+});
+ui.seed.addEventListener("input", renderStartSummary);
+ui.fromHere.addEventListener("change", renderStartSummary);
+ui.chooserCancel.addEventListener("click", () => {
+  hideChooser();
+  log.add("info", "start cancelled: no task chosen");
+});
 ui.policy.addEventListener("change", () => {
   renderPolicyOptions();
   void loadTrainingCurve();
@@ -1066,7 +1332,7 @@ renderSpeeds();
 renderControl();
 refreshButtons();
 teleop.start();
-void loadHealth().then(loadScenes);
+void loadHealth().then(loadScenes).then(prefetchTasks);
 connect();
 window.setInterval(ping, kPingPeriodMs);
 window.setInterval(renderStats, 500);

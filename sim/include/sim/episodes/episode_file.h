@@ -49,6 +49,11 @@ struct EpisodeSummary {
   int steps = 0;
   /// The automatic score at the end of the episode.
   TaskProgress progress;
+  /// False for an episode run without an automatic score: its sentence was no task's
+  /// instruction and the operator chose to run it unscored, so `progress` is empty (no
+  /// sub-goals, no success) and only a human score judges it. Files without the attribute
+  /// read back as scored.
+  bool scored = true;
   /// Which semantics of the success predicates gave `progress` (sim::kPredicateVersion for an
   /// episode scored now; files without the attribute were scored by version 1).
   int predicate_version = kPredicateVersion;
@@ -89,6 +94,9 @@ struct EpisodeSummary {
     /// The DART noise the world executed the recorded actions with (station demos --noise),
     /// metres of standard deviation per axis; 0 when the actions ran as recorded.
     double action_noise_m = 0.0;
+    /// Whether it began where the world was left (the station's "start from here"), not from a
+    /// reset to its task's start and seed.
+    bool from_here = false;
     bool operator==(const Start&) const = default;
   };
   Start start;
