@@ -225,8 +225,8 @@ sim::Image Session::Impl::render_scratch() {
 
 void Session::Impl::start_policy_episode(const json& m, const std::string& typed_instruction,
                                          int viewer) {
-  // validate everything before the (slower) goal states are computed
-  if (episode) throw sim::InputError("an episode is already running; stop it first");
+  // validate everything before the (slower) goal states are computed (start() has found no
+  // episode running)
   DrivingPolicy& chosen = find_policy(
       string_or(m, "policy", policies.size() == 1 ? policies.front()->description().id : ""));
   const DrivingPolicy::Description& info = chosen.description();

@@ -116,9 +116,10 @@ void Session::Impl::start(const json& m, int viewer) {
   if (driver == "policy") return start_policy_episode(m, instruction, viewer);
   const std::optional<StartChoice> choice = choose_start(m, instruction, std::nullopt, viewer);
   if (!choice) return;
+  // the goal first: "current" is the view the operator saw, not the reset's
   std::optional<sim::Image> goal;
-  begin(*choice);
   if (const auto g = m.find("goal"); g != m.end() && !g->is_null()) goal = goal_image(*g);
+  begin(*choice);
   start_episode(driver, instruction, std::move(goal), *choice);
 }
 
@@ -155,11 +156,17 @@ std::optional<Session::Impl::StartChoice> Session::Impl::choose_start(
     choice.task = *goal_task;
     return choice;
   }
+  const std::optional<std::size_t> matched =
+      instruction.empty() ? std::nullopt : task_of_instruction(instruction);
+  if (matched && !choice.scored) {
+    throw sim::InputError("\"" + instruction + "\" is the instruction of task '" +
+                          tasks[*matched].id + "': it runs scored against that task");
+  }
   if (!named.empty()) {
     choice.task = find_task_index(named);
   } else if (instruction.empty()) {
     choice.task = task_index;
-  } else if (const auto matched = task_of_instruction(instruction)) {
+  } else if (matched) {
     choice.task = *matched;
   } else if (!choice.scored) {
     choice.task = task_index;  // its world starts as the selected task's
@@ -169,11 +176,6 @@ std::optional<Session::Impl::StartChoice> Session::Impl::choose_start(
                                   {"scene", world->scene().name},
                                   {"candidates", task_candidates(instruction)}}));
     return std::nullopt;
-  }
-  if (!choice.scored && task_of_instruction(instruction)) {
-    throw sim::InputError("\"" + instruction + "\" is the instruction of task '" +
-                          tasks[*task_of_instruction(instruction)].id +
-                          "': it runs scored against that task");
   }
   return choice;
 }

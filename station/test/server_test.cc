@@ -502,8 +502,9 @@ TEST_F(ServerTest, StartBeginsFromTheSeedsStartUnlessAskedToStartFromHere) {
   EXPECT_GT(moved_from(ee_of(at_here), ee_of(fresh)), 0.02);
   ws->send_json({{"type", "discard_demo"}});
   ASSERT_TRUE(ws->wait_event("episode_ended", seconds(5)));
-  // by default: the seed's start again
-  ws->send_json({{"type", "start"}, {"driver", "teleop"}});
+  // by default: the seed's start again; a goal of the current view is the view before that
+  // reset, with the arm where the last demo left it
+  ws->send_json({{"type", "start"}, {"driver", "teleop"}, {"goal", {{"source", "current"}}}});
   const auto again = ws->wait_event("episode_started", seconds(5));
   ASSERT_TRUE(again);
   EXPECT_FALSE((*again)["from_here"].get<bool>());
@@ -512,8 +513,23 @@ TEST_F(ServerTest, StartBeginsFromTheSeedsStartUnlessAskedToStartFromHere) {
   EXPECT_LT(moved_from(ee_of(at_start), ee_of(fresh)), 1e-6)
       << "moved " << moved_from(ee_of(moved), ee_of(fresh)) << " m, then started at "
       << at_start["ee"].dump() << " against " << fresh["ee"].dump();
-  ws->send_json({{"type", "discard_demo"}});
+  ws->send_json({{"type", "save_demo"}});
   ASSERT_TRUE(ws->wait_event("episode_ended", seconds(5)));
+  const auto recorded = ws->wait_event("recorded", seconds(30));
+  ASSERT_TRUE(recorded);
+  const std::string id = (*recorded)["id"];
+  const auto decoded = [&](const std::string& target) {
+    const HttpResult image = get(target);
+    EXPECT_EQ(image.status, 200) << target;
+    return cv::imdecode(std::vector<std::uint8_t>(image.body.begin(), image.body.end()),
+                        cv::IMREAD_COLOR);
+  };
+  const cv::Mat goal = decoded("/api/episodes/" + id + "/goal.jpg");
+  const cv::Mat first = decoded("/api/episodes/" + id + "/frames/over_shoulder/0.jpg");
+  ASSERT_EQ(goal.size(), first.size());
+  cv::Mat difference;
+  cv::absdiff(goal, first, difference);
+  EXPECT_GT(cv::mean(difference)[0], 1.0) << "the goal is the reset's view, not the one before it";
   // a bad "from" is named
   ws->send_json({{"type", "start"}, {"driver", "teleop"}, {"from", "yesterday"}});
   const auto bad = ws->wait_event("error", seconds(5));

@@ -1107,8 +1107,10 @@ function renderStartSummary(): void {
     if (state.goal) what += `, with goal image ${ui.goalSelected.textContent}`;
     asks = instruction !== "" && !isTaskSentence(instruction);
   }
-  ui.startSummary.textContent =
-    `Start: ${what}, ${where}.` + (asks ? " No task says this sentence: Start asks which task it is." : "");
+  const text = `Start: ${what}, ${where}.` + (asks ? " No task says this sentence: Start asks which task it is." : "");
+  // every status redraws it: a live region written again is announced again
+  if (ui.startSummary.textContent === text) return;
+  ui.startSummary.textContent = text;
   ui.startSummary.dataset["asks"] = String(asks);
 }
 
