@@ -24,6 +24,9 @@ int run_index(int argc, char** argv);
 int run_replay(int argc, char** argv);
 int run_export(int argc, char** argv);
 int run_rescore(int argc, char** argv);
+/// `station leaderboard [--recordings STORE] [--scene S] [--format markdown|json]`: the arena's
+/// Bradley-Terry leaderboard of a store's judged comparisons.
+int run_leaderboard(int argc, char** argv);
 int run_serve(int argc, char** argv);
 int run_train(int argc, char** argv);
 int run_policy_eval(int argc, char** argv);

@@ -17,11 +17,13 @@
 
 #include "base/args.h"
 #include "cli/commands.h"
+#include "eval/arena.h"
 #include "sim/base/error.h"
 #include "sim/episodes/episode_file.h"
 #include "sim/physics/world.h"
 #include "sim/tasks/task.h"
 #include "store/index.h"
+#include "store/records.h"
 #include "store/replay.h"
 #include "store/rescore.h"
 
@@ -232,6 +234,25 @@ int run_export(int argc, char** argv) {
   std::printf("exported %zu episodes (%lld samples, %d successful) to %s and %s\n", rows.size(),
               static_cast<long long>(samples), successes, (out / "dataset.h5").c_str(),
               (out / "manifest.json").c_str());
+  return 0;
+}
+
+int run_leaderboard(int argc, char** argv) {
+  Args args(argc, argv, 2, {"recordings", "scene", "format"});
+  const std::string format = args.text("format", "markdown");
+  if (format != "markdown" && format != "json") {
+    throw std::invalid_argument("--format: expected markdown or json, got '" + format + "'");
+  }
+  const std::filesystem::path store = args.text("recordings", kDefaultRecordings);
+  if (!std::filesystem::is_directory(store)) {
+    throw std::invalid_argument("--recordings: '" + store.string() + "' is not an episode store");
+  }
+  const RecordStore comparisons(store, "arena");
+  for (const std::string& problem : comparisons.unreadable()) {
+    std::fprintf(stderr, "leaderboard: warning: left out %s\n", problem.c_str());
+  }
+  const nlohmann::json board = eval::arena_leaderboard(comparisons.all(), args.text("scene", ""));
+  std::printf("%s", format == "json" ? (board.dump(1) + "\n").c_str() : eval::leaderboard_markdown(board).c_str());
   return 0;
 }
 

@@ -2,7 +2,9 @@
 // worker processes; every episode recorded, the table in the paper's shape written at the end.
 
 #include <fcntl.h>
+#include <signal.h>
 #include <spawn.h>
+#include <sys/prctl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -48,22 +50,7 @@ std::pair<std::uint64_t, int> seed_range(const Args& args) {
   std::uint64_t first = eval::kDefaultFirstSeed;
   int count = eval::kDefaultSeeds;
   if (args.has("seeds")) {
-    const std::string text = args.text("seeds");
-    const auto dash = text.find('-');
-    try {
-      if (dash == std::string::npos || dash == 0) throw std::invalid_argument(text);
-      std::size_t used_a = 0, used_b = 0;
-      const unsigned long long a = std::stoull(text.substr(0, dash), &used_a);
-      const unsigned long long b = std::stoull(text.substr(dash + 1), &used_b);
-      if (used_a != dash || used_b != text.size() - dash - 1 || b < a || b - a >= 100000) {
-        throw std::invalid_argument(text);
-      }
-      first = a;
-      count = static_cast<int>(b - a + 1);
-    } catch (const std::exception&) {
-      throw std::invalid_argument("--seeds: expected a range A-B with A <= B (at most 100000 "
-                                  "seeds), got '" + text + "'");
-    }
+    std::tie(first, count) = eval::parse_seeds(args.text("seeds"));
   }
   if (args.has("episodes-per-task")) {
     const int n = static_cast<int>(args.integer("episodes-per-task", {}, 1, 100000));
@@ -344,6 +331,9 @@ StoredRun read_run(eval::RunFolder folder, const std::string& what) {
 }
 
 int run_eval_worker(const Args& args, eval::RunFolder folder) {
+  // a worker ends with the run that spawned it, however that ends (kill -9 of a station's job)
+  ::prctl(PR_SET_PDEATHSIG, SIGKILL);
+  if (::getppid() == 1) return 1;
   const std::vector<std::string> parts = split_list(args.text("worker"), '/');
   if (parts.size() != 2) throw std::invalid_argument("--worker: expected I/N");
   const int worker = std::stoi(parts[0]), workers = std::stoi(parts[1]);

@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <mutex>
 #include <random>
 #include <set>
 #include <stdexcept>
@@ -33,6 +34,8 @@
 namespace tra::station {
 
 namespace {
+
+namespace fs = std::filesystem;
 
 #ifndef TRA_WEB_DIR
 #define TRA_WEB_DIR "web"
@@ -130,6 +133,29 @@ PolicyListing listing_of(const DrivingPolicy& loaded) {
   return listing;
 }
 
+// What a job or an arena comparison may run: each checkpoint by its file, each remote policy by
+// its spec (in the order they were loaded, checkpoints first)
+std::vector<eval::StationPolicy> station_policies_of(const std::vector<PolicyListing>& listings,
+                                                     const std::vector<std::string>& remote_specs) {
+  std::vector<eval::StationPolicy> out;
+  std::size_t remote = 0;
+  for (const PolicyListing& listing : listings) {
+    eval::StationPolicy p;
+    p.id = listing.id;
+    for (const auto& c : listing.description.value("conditionings", nlohmann::json::array())) {
+      p.conditionings.push_back(c.get<std::string>());
+    }
+    if (listing.description.contains("path")) {
+      p.checkpoint = listing.description["path"].get<std::string>();
+      p.scene = listing.description.value("scene", "");
+    } else if (remote < remote_specs.size()) {
+      p.remote = remote_specs[remote++];
+    }
+    out.push_back(std::move(p));
+  }
+  return out;
+}
+
 }  // namespace
 
 int run_serve(int argc, char** argv) {
@@ -163,7 +189,10 @@ int run_serve(int argc, char** argv) {
                             "dds-domain",
                             "dds-interface",
                             "dds-image-hz",
-                            "stall-after"},
+                            "stall-after",
+                            "eval-workers",
+                            "eval-slurm",
+                            "eval-shards"},
                            kInferenceFlags),
             with_inference({"stream-shadows", "no-token", "dds"}, kInferenceSwitches));
   for (const char* flag : {"dds-domain", "dds-interface", "dds-image-hz"}) {
@@ -202,6 +231,8 @@ int run_serve(int argc, char** argv) {
     policy_listings.push_back(listing_of(*p));
     policy_ids.push_back(p->description().id);
   }
+  const std::vector<eval::StationPolicy> station_policies =
+      station_policies_of(policy_listings, args.texts("remote-policy"));
 
   EpisodeIndex index(args.text("recordings", "recordings"));
   const double min_free_mb = args.has("min-free-mb")
@@ -318,11 +349,47 @@ int run_serve(int argc, char** argv) {
          video_codec.empty() ? nlohmann::json(nullptr) : nlohmann::json(video_codec)},
         {"dds", dds_description_now()}};
   };
-  Server server(server_options, ServerServices{index, goals,
-                                               [&](SessionCommand c) {
-                                                 return session && session->submit(std::move(c));
-                                               },
-                                               describe, std::move(policy_listings)});
+  // the evaluation queue and the arena, whose events go to every viewer once the server is up
+  std::mutex events_mutex;
+  Server* events_to = nullptr;
+  const auto send_to_all = [&](nlohmann::json event) {
+    std::lock_guard lock(events_mutex);
+    if (events_to) events_to->send_event(0, json_text(event));
+  };
+  eval::JobQueueOptions queue_options;
+  queue_options.store = fs::absolute(index.dir());
+  queue_options.workers = static_cast<int>(args.integer("eval-workers", 1, 1, 64));
+  if (args.has("eval-shards") && !args.has("eval-slurm")) {
+    throw std::invalid_argument("--eval-shards: only with --eval-slurm");
+  }
+  if (args.has("eval-slurm")) {
+    queue_options.slurm = fs::absolute(args.text("eval-slurm"));
+    if (!fs::exists(queue_options.slurm / "submit-eval.sh")) {
+      throw std::invalid_argument("--eval-slurm: '" + args.text("eval-slurm") +
+                                  "' has no submit-eval.sh (the station/slurm scripts)");
+    }
+    queue_options.shards = static_cast<int>(args.integer("eval-shards", 2, 1, 1000));
+  }
+  queue_options.on_change = [&](const nlohmann::json& job) { send_to_all({{"type", "job"}, {"job", job}}); };
+  queue_options.on_recorded = [&index] { index.reconcile(); };
+  eval::JobQueue jobs(queue_options);
+  eval::ArenaOptions arena_options;
+  arena_options.store = queue_options.store;
+  arena_options.on_change = [&](const nlohmann::json& c) { send_to_all({{"type", "arena"}, {"comparison", c}}); };
+  arena_options.on_recorded = [&index] { index.reconcile(); };
+  eval::Arena arena(arena_options);
+
+  ServerServices services{index, goals,
+                          [&](SessionCommand c) { return session && session->submit(std::move(c)); },
+                          describe, std::move(policy_listings)};
+  services.jobs = &jobs;
+  services.arena = &arena;
+  services.station_policies = station_policies;
+  Server server(server_options, std::move(services));
+  {
+    std::lock_guard lock(events_mutex);
+    events_to = &server;
+  }
   LiveView view(
       view_options,
       [&](std::size_t slot, std::shared_ptr<const std::string> frame) {
@@ -427,6 +494,10 @@ int run_serve(int argc, char** argv) {
   server.run();
   std::printf("station: stopping\n");
   session = nullptr;
+  {
+    std::lock_guard lock(events_mutex);
+    events_to = nullptr;
+  }
   return 0;
 }
 

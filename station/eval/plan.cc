@@ -236,6 +236,24 @@ EvalPlan make_plan(const EvalRequest& request) {
   return plan;
 }
 
+std::pair<std::uint64_t, int> parse_seeds(const std::string& text, const std::string& what) {
+  const auto dash = text.find('-');
+  try {
+    if (dash == std::string::npos || dash == 0) throw std::invalid_argument(text);
+    std::size_t used_a = 0, used_b = 0;
+    const unsigned long long a = std::stoull(text.substr(0, dash), &used_a);
+    const unsigned long long b = std::stoull(text.substr(dash + 1), &used_b);
+    if (used_a != dash || used_b != text.size() - dash - 1 || b < a || b - a >= 100000 ||
+        !std::isdigit(static_cast<unsigned char>(text[0]))) {
+      throw std::invalid_argument(text);
+    }
+    return {a, static_cast<int>(b - a + 1)};
+  } catch (const std::exception&) {
+    throw std::invalid_argument(what + ": expected a range A-B with A <= B (at most 100000 seeds), got '" +
+                                text + "'");
+  }
+}
+
 std::pair<int, int> parse_shard(const std::string& text) {
   const auto slash = text.find('/');
   try {

@@ -64,6 +64,10 @@ inline bool in_shard(const EvalRequest& request, int group) {
   return group % request.shards == request.shard;
 }
 
+/// Parses a seed range "A-B" (A <= B, at most 100000 seeds) into the first seed and how many;
+/// throws std::invalid_argument beginning with `what` otherwise.
+std::pair<std::uint64_t, int> parse_seeds(const std::string& text, const std::string& what = "--seeds");
+
 /// Parses "I/N" (0 <= I < N <= 100000); throws std::invalid_argument naming --shard otherwise.
 std::pair<int, int> parse_shard(const std::string& text);
 

@@ -94,4 +94,9 @@ Response stats_response(ApiContext& api, const Request& request);
 Response policies_response(ApiContext& api, const Request& request);
 Response policy_metrics_response(ApiContext& api, const Request& request, const Target& target);
 
+// api_evaluation.cc: /api/jobs (the evaluation queue), /api/arena and /api/leaderboard
+Response jobs_response(ApiContext& api, const Request& request, const Target& target, const std::string& peer);
+Response arena_response(ApiContext& api, const Request& request, const Target& target, const std::string& peer);
+Response leaderboard_response(ApiContext& api, const Request& request, const Target& target);
+
 }  // namespace tra::station

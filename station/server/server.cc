@@ -618,6 +618,9 @@ Response Server::Impl::handle_api(const Request& request, const Target& target,
     return policy_metrics_response(api, request, target);
   }
   if (s.size() == 2 && s[1] == "stats") return stats_response(api, request);
+  if (s.size() >= 2 && s.size() <= 4 && s[1] == "jobs") return jobs_response(api, request, target, peer);
+  if (s.size() >= 2 && s.size() <= 5 && s[1] == "arena") return arena_response(api, request, target, peer);
+  if (s.size() == 2 && s[1] == "leaderboard") return leaderboard_response(api, request, target);
   fail(http::status::not_found, "no API endpoint " + quoted_text(request.target()));
 }
 

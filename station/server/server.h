@@ -10,6 +10,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "eval/arena.h"
+#include "eval/jobs.h"
 #include "live/goal_gallery.h"
 #include "live/session.h"
 #include "store/index.h"
@@ -70,6 +72,11 @@ struct ServerServices {
   /// Extra fields for /api/health and the WebSocket `welcome` (scene, stream, policy, ...).
   std::function<nlohmann::json()> describe;
   std::vector<PolicyListing> policies;
+  /// The evaluation queue and the arena (/api/jobs, /api/arena, /api/leaderboard); null: none.
+  eval::JobQueue* jobs = nullptr;
+  eval::Arena* arena = nullptr;
+  /// The policies, checkpoints and remote, that a job or a comparison may run.
+  std::vector<eval::StationPolicy> station_policies{};
 };
 
 /// The station's HTTP and WebSocket server (Boost.Beast over Asio), as documented in docs/api.md:

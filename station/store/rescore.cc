@@ -9,6 +9,7 @@
 
 #include "sim/base/error.h"
 #include "sim/tasks/progress_json.h"
+#include "store/records.h"
 
 namespace tra::station {
 
@@ -52,24 +53,11 @@ void write_rescore(const fs::path& dir, std::string_view id, const Rescore& resc
       {"first_success_state", rescore.first_success_state ? nlohmann::json(*rescore.first_success_state)
                                                           : nlohmann::json(nullptr)},
       {"rescored_at", rescore.rescored_at}};
-  // a leading dot and .tmp: the index deletes such leftovers of an interrupted write
-  std::string temporary_name = ".";
-  temporary_name += path.filename().string();
-  temporary_name += ".tmp";
-  const fs::path temporary = dir / temporary_name;
-  {
-    std::ofstream out(temporary, std::ios::trunc);
-    out << j.dump(1) << "\n";
-    out.flush();
-    if (!out) throw sim::InputError(path.string() + ": cannot write");
+  try {
+    write_file_atomically(path, j.dump(1) + "\n");
+  } catch (const std::runtime_error& e) {
+    throw sim::InputError(e.what());
   }
-  if (FILE* f = std::fopen(temporary.c_str(), "r")) {
-    ::fsync(fileno(f));
-    std::fclose(f);
-  }
-  std::error_code error;
-  fs::rename(temporary, path, error);
-  if (error) throw sim::InputError(path.string() + ": cannot write: " + error.message());
 }
 
 std::optional<Rescore> read_rescore(const fs::path& dir, std::string_view id) {
