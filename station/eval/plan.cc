@@ -110,7 +110,7 @@ std::string method_label(const policy::CheckpointInfo& info) {
 }  // namespace
 
 bool EvalArm::takes(const std::string& conditioning) const {
-  if (remote) return conditioning == "language" || remote->protocol == "octo";
+  if (remote) return conditioning == "language" || remote->protocol == "octo" || remote->protocol == "openpi";
   return conditioning == "language" ? policy::takes_language(info.config.method)
                                     : policy::takes_goals(info.config.method);
 }

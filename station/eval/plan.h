@@ -85,7 +85,8 @@ struct EvalArm {
 
   /// A checkpoint runs the tasks of the scene it was trained on, a remote policy every task.
   bool runs_scene(const std::string& scene) const { return remote || info.scene == scene; }
-  /// Whether it takes "language" or "goal" conditioning (an OpenVLA server language only).
+  /// Whether it takes "language" or "goal" conditioning (an OpenVLA server language only;
+  /// Octo and openpi servers both).
   bool takes(const std::string& conditioning) const;
   /// Whether it sees pixels (a remote policy always does), and their side.
   bool sees_pixels() const;

@@ -28,15 +28,22 @@ bool run_for(asio::io_context& io, const bool& done, std::chrono::milliseconds t
   return done;
 }
 
-// runs the io_context until `done` or the timeout; on a timeout cancels what is pending
-bool run_until(asio::io_context& io, const bool& done, std::chrono::milliseconds timeout,
-               tcp::socket& socket) {
-  if (run_for(io, done, timeout)) return true;
-  beast::error_code ignored;
-  socket.cancel(ignored);
+enum class Wait { kDone, kTimedOut, kCancelled };
+
+// runs the io_context until `done`, the deadline, or `cancelled` (polled every 20 ms) holds,
+// leaving what is pending as it is
+Wait run_polled(asio::io_context& io, const bool& done,
+                std::chrono::steady_clock::time_point deadline,
+                const std::atomic<bool>* cancelled) {
   io.restart();
-  io.run_for(std::chrono::milliseconds(200));
-  return false;
+  while (!done) {
+    if (cancelled && cancelled->load()) return Wait::kCancelled;
+    const auto now = std::chrono::steady_clock::now();
+    if (now >= deadline) return Wait::kTimedOut;
+    io.run_one_until(cancelled ? std::min(deadline, now + std::chrono::milliseconds(20))
+                               : deadline);
+  }
+  return Wait::kDone;
 }
 
 }  // namespace
@@ -55,17 +62,58 @@ struct WsClient::Impl {
 
 WsClient::WsClient(const std::string& host, std::uint16_t port, const std::string& path,
                    const std::string& origin)
+    : WsClient(host, port, [&] {
+        Options o;
+        o.path = path;
+        o.origin = origin;
+        return o;
+      }()) {}
+
+WsClient::WsClient(const std::string& host, std::uint16_t port, const Options& options)
     : impl_(std::make_unique<Impl>()) {
-  const std::string where = "ws://" + host + ":" + std::to_string(port) + path;
+  const std::string where = "ws://" + host + ":" + std::to_string(port) + options.path;
+  const auto deadline = std::chrono::steady_clock::now() + options.timeout;
+  Impl& c = *impl_;
+  bool done = false;
+  beast::error_code error;
+  // runs the handlers until done; past the deadline or once cancelled, closes the socket, lets
+  // the aborted handlers run (they hold references to this frame) and says why
+  const auto wait = [&](const std::string& what) {
+    const Wait ended = run_polled(c.io, done, deadline, options.cancelled);
+    if (ended == Wait::kDone) return;
+    beast::error_code ignored;
+    c.ws.next_layer().close(ignored);
+    c.io.restart();
+    c.io.run_for(std::chrono::milliseconds(50));
+    throw std::runtime_error(ended == Wait::kCancelled
+                                 ? "interrupted (" + what + ")"
+                                 : "no response within " + std::to_string(options.timeout.count()) +
+                                       " ms (" + what + ")");
+  };
   try {
-    tcp::resolver resolver(impl_->io);
-    asio::connect(impl_->ws.next_layer(), resolver.resolve(host, std::to_string(port)));
-    impl_->ws.set_option(websocket::stream_base::decorator([origin](websocket::request_type& r) {
-      if (!origin.empty()) r.set(http::field::origin, origin);
-    }));
+    tcp::resolver resolver(c.io);
+    const auto endpoints = resolver.resolve(host, std::to_string(port));
+    asio::async_connect(c.ws.next_layer(), endpoints,
+                        [&](beast::error_code e, const tcp::endpoint&) {
+                          error = e;
+                          done = true;
+                        });
+    wait("connecting");
+    if (error) throw std::runtime_error(error.message());
+    if (options.max_message_bytes > 0) c.ws.read_message_max(options.max_message_bytes);
+    c.ws.set_option(websocket::stream_base::decorator(
+        [origin = options.origin, headers = options.headers](websocket::request_type& r) {
+          if (!origin.empty()) r.set(http::field::origin, origin);
+          for (const auto& [name, value] : headers) r.set(name, value);
+        }));
     websocket::response_type response;
-    beast::error_code error;
-    impl_->ws.handshake(response, host + ":" + std::to_string(port), path, error);
+    done = false;
+    c.ws.async_handshake(response, host + ":" + std::to_string(port), options.path,
+                         [&](beast::error_code e) {
+                           error = e;
+                           done = true;
+                         });
+    wait("the handshake");
     if (error) {
       throw std::runtime_error(error.message() + " (HTTP " +
                                std::to_string(response.result_int()) + ")");
@@ -81,18 +129,37 @@ WsClient::~WsClient() {
 }
 
 void WsClient::send_text(const std::string& text) {
+  send(text, false, std::chrono::seconds(30), nullptr);
+}
+
+void WsClient::send_binary(const std::string& data, std::chrono::milliseconds timeout,
+                           const std::atomic<bool>* cancelled) {
+  send(data, true, timeout, cancelled);
+}
+
+void WsClient::send(const std::string& data, bool binary, std::chrono::milliseconds timeout,
+                    const std::atomic<bool>* cancelled) {
   // written asynchronously, beside a read that may be pending (and answering a ping)
   bool done = false;
   beast::error_code error;
-  impl_->ws.text(true);
-  impl_->ws.async_write(asio::buffer(text), [&](beast::error_code e, std::size_t) {
+  impl_->ws.binary(binary);
+  impl_->ws.async_write(asio::buffer(data), [&](beast::error_code e, std::size_t) {
     error = e;
     done = true;
   });
-  if (!run_until(impl_->io, done, std::chrono::seconds(30), impl_->ws.next_layer())) {
+  const Wait ended =
+      run_polled(impl_->io, done, std::chrono::steady_clock::now() + timeout, cancelled);
+  if (ended != Wait::kDone) {
+    beast::error_code ignored;
+    impl_->ws.next_layer().cancel(ignored);
+    impl_->io.restart();
+    impl_->io.run_for(std::chrono::milliseconds(200));
     impl_->closed = true;
-    throw std::runtime_error("WebSocket write of " + std::to_string(text.size()) +
-                             " bytes did not finish in 30 s");
+    throw std::runtime_error(
+        "WebSocket write of " + std::to_string(data.size()) + " bytes " +
+        (ended == Wait::kCancelled
+             ? std::string("interrupted")
+             : "did not finish in " + std::to_string(timeout.count()) + " ms"));
   }
   if (error) throw beast::system_error(error);
 }
@@ -149,6 +216,15 @@ std::optional<nlohmann::json> WsClient::wait_event_until(
 }
 
 bool WsClient::closed() const { return impl_->closed; }
+int WsClient::close_code() const { return impl_->closed ? impl_->ws.reason().code : 0; }
+std::string WsClient::close_reason() const {
+  if (!impl_->closed) return "";
+  const auto& reason = impl_->ws.reason().reason;
+  return std::string(reason.data(), reason.size());
+}
+std::string WsClient::close_error() const {
+  return impl_->read_error ? impl_->read_error.message() : "";
+}
 
 FrameMessage parse_frame_message(const std::string& message) {
   if (message.size() < 4) throw std::invalid_argument("frame message shorter than its length prefix");

@@ -23,10 +23,26 @@ class WsClient final {
     std::string data;
   };
 
+  /// How a connection is opened.
+  struct Options {
+    std::string path = "/ws";
+    std::string origin;                          ///< sent as the Origin header when not empty
+    std::map<std::string, std::string> headers;  ///< further handshake headers (Authorization)
+    /// bounds connecting and the handshake together
+    std::chrono::milliseconds timeout{30000};
+    /// when given, polled every 20 ms while connecting: once it holds, the connect gives up
+    const std::atomic<bool>* cancelled = nullptr;
+    /// the largest message read() takes (0: Beast's default, 16 MB); a larger one closes
+    std::size_t max_message_bytes = 0;
+  };
+
   /// Connects to ws://host:port/path, sending `origin` as the Origin header when not empty.
   /// Throws std::runtime_error naming the address and the reason (refused, 403, ...).
   WsClient(const std::string& host, std::uint16_t port, const std::string& path = "/ws",
            const std::string& origin = "");
+  /// Connects as `options` say; throws std::runtime_error naming the address and the reason
+  /// (refused, 403, no response within the time-out, interrupted).
+  WsClient(const std::string& host, std::uint16_t port, const Options& options);
   ~WsClient();
   WsClient(const WsClient&) = delete;
   WsClient& operator=(const WsClient&) = delete;
@@ -35,6 +51,12 @@ class WsClient final {
   /// fails.
   void send_text(const std::string& text);
   void send_json(const nlohmann::json& message) { send_text(message.dump()); }
+  /// A binary message; throws std::runtime_error when it is not written within `timeout`, when
+  /// `cancelled` (polled every 20 ms, when given) comes to hold first, or the connection fails.
+  /// A write that did not finish leaves the connection closed().
+  void send_binary(const std::string& data,
+                   std::chrono::milliseconds timeout = std::chrono::seconds(30),
+                   const std::atomic<bool>* cancelled = nullptr);
   /// The next message, or nullopt if none came within `timeout` (the connection stays open, and
   /// the next call goes on waiting for the same message) or the connection closed (closed()
   /// then holds, and every later call returns nullopt).
@@ -47,8 +69,16 @@ class WsClient final {
       const std::string& type, const std::function<bool(const nlohmann::json&)>& until,
       std::chrono::milliseconds timeout, nlohmann::json* last = nullptr);
   bool closed() const;
+  /// Once closed(): the code of the peer's close frame (1000 normal, 1011 a server error, ...;
+  /// 0 when the connection ended without one) and its reason, and what ended the read.
+  int close_code() const;
+  std::string close_reason() const;
+  std::string close_error() const;
 
  private:
+  void send(const std::string& data, bool binary, std::chrono::milliseconds timeout,
+            const std::atomic<bool>* cancelled);
+
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };

@@ -1,6 +1,8 @@
-// `station policy-serve CKPT [--host H] [--port P]`: a trained checkpoint behind the remote policy
-// protocols (docs/api.md, "Remote policies"), so that a station, a Python script or another robot can
-// drive with it over HTTP: OpenVLA's POST /act, Octo-style POST /reset + POST /query, GET /info.
+// `station policy-serve CKPT [--protocol http|openpi] [--host H] [--port P]`: a trained checkpoint
+// behind the remote policy protocols (docs/api.md, "Remote policies"), so that a station, a Python
+// script or another robot can drive with it: over HTTP, OpenVLA's POST /act, Octo-style POST
+// /reset + POST /query, GET /info; or over openpi's WebSocket (msgpack observations and actions,
+// GET /healthz).
 
 #include "policies/policy_serve.h"
 
@@ -16,6 +18,7 @@
 
 #include <boost/asio.hpp>
 #include <boost/beast.hpp>
+#include <boost/beast/websocket.hpp>
 #include <nlohmann/json.hpp>
 
 #include "base/args.h"
@@ -24,6 +27,7 @@
 #include "net/connection_limits.h"
 #include "net/http_target.h"
 #include "net/request_guard.h"
+#include "policies/openpi_protocol.h"
 #include "policies/remote_policy.h"
 #include "policy/policy.h"
 #include "sim/episodes/object_state.h"
@@ -36,6 +40,7 @@ namespace {
 namespace asio = boost::asio;
 namespace beast = boost::beast;
 namespace http = beast::http;
+namespace websocket = beast::websocket;
 using tcp = asio::ip::tcp;
 using nlohmann::json;
 
@@ -88,16 +93,12 @@ class Served {
     } else if (body.contains("goal")) {
       const json& goal = body["goal"];
       if (!goal.is_object()) throw BadRequest("'goal' must be an observation object");
-      try {
-        if (info_.config.mode == policy::ObservationMode::kPixels) {
-          s.policy->condition_on_goal_image(image_field(goal), proprio_field(goal));
-        } else {
-          s.policy->condition_on_goal(proprio_field(goal), numbers_field(goal, "object_state"));
-        }
-      } catch (const std::invalid_argument& e) {
-        throw BadRequest(e.what());
+      if (info_.config.mode == policy::ObservationMode::kPixels) {
+        const sim::Image image = image_field(goal);
+        condition_on_goal(s, proprio_field(goal), {}, &image);
+      } else {
+        condition_on_goal(s, proprio_field(goal), numbers_field(goal, "object_state"), nullptr);
       }
-      s.instruction.clear();
     } else {
       throw BadRequest("/reset takes {\"instruction\": TEXT} or {\"goal\": OBSERVATION}");
     }
@@ -106,15 +107,66 @@ class Served {
 
   json query(const json& body) { return {{"action", action_json(action(session(body), body))}}; }
 
+  // What an openpi client is told first: the checkpoint, and the keys it reads.
+  json openpi_metadata() const {
+    const bool pixels = info_.config.mode == policy::ObservationMode::kPixels;
+    return {{"protocol", "openpi"},
+            {"name", info_.id},
+            {"action_dim", 7},
+            {"method", policy::to_string(info_.config.method)},
+            {"mode", policy::to_string(info_.config.mode)},
+            {"scene", info_.scene},
+            {"frame_size", info_.frame_size},
+            {"object_state_size", object_state_size_},
+            {"language", policy::takes_language(info_.config.method)},
+            {"goals", policy::takes_goals(info_.config.method)},
+            {"sessions", false},
+            {"reads",
+             {"observation/state", pixels ? "observation/image" : "observation/object_state",
+              "prompt", pixels ? "goal/image" : "goal/object_state", "goal/state"}}};
+  }
+
+  // An openpi observation of session `id` (one per connection): the session conditioned on what
+  // it carries when that differs from the last, then its action.
+  sim::Action openpi_act(const std::string& id, const openpi::Observation& o) {
+    const bool pixels = info_.config.mode == policy::ObservationMode::kPixels;
+    const std::string reads =
+        pixels ? "a pixels checkpoint reads it, at " + std::to_string(info_.frame_size) + " a side"
+               : "a state checkpoint reads it, " + std::to_string(object_state_size_) + " values";
+    if (pixels && !o.image) throw BadRequest("'observation/image' is missing (" + reads + ")");
+    if (!pixels && !o.object_state)
+      throw BadRequest("'observation/object_state' is missing (" + reads + ")");
+    Session& s = session_named(id);
+    const std::string key = openpi::conditioning_key(o);
+    if (key != s.openpi_conditioning || s.policy->conditioning().empty()) {
+      if (o.goal_state) {
+        if (pixels && !o.goal_image) throw BadRequest("'goal/image' is missing (" + reads + ")");
+        if (!pixels && !o.goal_object_state)
+          throw BadRequest("'goal/object_state' is missing (" + reads + ")");
+        condition_on_goal(s, proprio_of(*o.goal_state),
+                          o.goal_object_state.value_or(std::vector<double>{}),
+                          o.goal_image ? &*o.goal_image : nullptr);
+      } else {
+        condition(s, o.prompt);
+      }
+      s.openpi_conditioning = key;
+    }
+    return act_on(s, proprio_of(o.state), pixels ? std::vector<double>{} : *o.object_state,
+                  pixels ? &*o.image : nullptr);
+  }
+
+  // a session no client will name again (an openpi connection that closed)
+  void forget(const std::string& id) { sessions_.erase(id); }
+
  private:
   struct Session {
     std::unique_ptr<policy::Policy> policy;
     std::string instruction;  // what an /act client last conditioned it on
     std::uint64_t last_used = 0;
+    std::string openpi_conditioning;  // openpi::conditioning_key of what it is conditioned on
   };
 
-  // the request's session, loading a policy for a new one (and forgetting the least recently
-  // used session beyond kMaxSessions)
+  // the request's session
   Session& session(const json& body) {
     std::string id;
     if (body.contains("session")) {
@@ -122,6 +174,12 @@ class Served {
       id = body["session"].get<std::string>();
       if (id.size() > 200) throw BadRequest("'session' is longer than 200 characters");
     }
+    return session_named(id);
+  }
+
+  // the session `id`, loading a policy for a new one (and forgetting the least recently used
+  // session beyond kMaxSessions)
+  Session& session_named(const std::string& id) {
     auto found = sessions_.find(id);
     if (found == sessions_.end()) {
       if (sessions_.size() >= kMaxSessions) {
@@ -129,7 +187,7 @@ class Served {
           return a.second.last_used < b.second.last_used;
         }));
       }
-      found = sessions_.emplace(id, Session{policy::Policy::load(checkpoint_), "", 0}).first;
+      found = sessions_.emplace(id, Session{policy::Policy::load(checkpoint_), "", 0, ""}).first;
     }
     found->second.last_used = ++clock_;
     return found->second;
@@ -144,6 +202,21 @@ class Served {
     s.instruction = instruction;
   }
 
+  // a goal of the checkpoint's mode: the image for pixels, else the object state
+  void condition_on_goal(Session& s, const sim::Proprio& proprio,
+                         const std::vector<double>& objects, const sim::Image* image) {
+    try {
+      if (info_.config.mode == policy::ObservationMode::kPixels) {
+        s.policy->condition_on_goal_image(*image, proprio);
+      } else {
+        s.policy->condition_on_goal(proprio, objects);
+      }
+    } catch (const std::invalid_argument& e) {
+      throw BadRequest(e.what());
+    }
+    s.instruction.clear();
+  }
+
   sim::Action action(Session& s, const json& body) {
     if (s.policy->conditioning().empty()) {
       throw BadRequest("not conditioned yet: POST /reset with an instruction or a goal first");
@@ -152,11 +225,25 @@ class Served {
     std::optional<sim::Image> frame;
     if (pixels) frame = image_field(body);
     const std::vector<double> objects = pixels ? std::vector<double>{} : numbers_field(body, "object_state");
+    return act_on(s, proprio_field(body), objects, frame ? &*frame : nullptr);
+  }
+
+  // the action of a conditioned session for an observation: the frame in pixels mode, else the
+  // object state
+  sim::Action act_on(Session& s, const sim::Proprio& proprio, const std::vector<double>& objects,
+                     const sim::Image* frame) {
+    if (s.policy->conditioning().empty()) throw BadRequest("not conditioned yet");
     try {
-      return s.policy->act(proprio_field(body), objects, frame ? &*frame : nullptr, limits_);
+      return s.policy->act(proprio, objects, frame, limits_);
     } catch (const std::invalid_argument& e) {
       throw BadRequest(e.what());
     }
+  }
+
+  static sim::Proprio proprio_of(const std::array<double, 7>& values) {
+    sim::Proprio p{};
+    std::copy(values.begin(), values.end(), p.begin());
+    return p;
   }
 
   static json action_json(const sim::Action& a) { return json(std::vector<double>(a.begin(), a.end())); }
@@ -219,6 +306,7 @@ struct Guard {
   TokenGate token;
   ConnectionCounts connections;
   std::size_t max_body_bytes = 16 * 1024 * 1024;
+  bool openpi = false;  // --protocol openpi: a WebSocket and GET /healthz
 };
 
 constexpr std::size_t kHeaderLimitBytes = 16 * 1024;
@@ -228,36 +316,54 @@ constexpr auto kHeaderTimeout = std::chrono::seconds(10);
 constexpr auto kBodyTimeout = std::chrono::seconds(30);
 constexpr auto kIdleTimeout = std::chrono::seconds(60);
 
-Response answer(Served& served, Guard& guard, const Request& request, const std::string& peer) {
-  Response response{http::status::ok, request.version()};
+// an answer with a JSON body, as policy-serve makes every one
+Response json_response(const Request& request, http::status status, const json& body) {
+  Response response{status, request.version()};
   response.set(http::field::content_type, "application/json");
   response.set(http::field::cache_control, "no-store");
   set_protective_headers(response);
   response.keep_alive(request.keep_alive());
-  const auto reply = [&](http::status status, const json& body) {
-    response.result(status);
-    response.body() = json_text(body);
-    response.prepare_payload();
+  response.body() = json_text(body);
+  response.prepare_payload();
+  return response;
+}
+
+// What the guards answer a request they refuse (403 a foreign Host or Origin or a cross-site
+// write, 429 an address backed off, 401 no or a wrong token), or nullopt when it may go on. An
+// openpi client's `Authorization: Api-Key T` (openpi_client's form) counts as `Bearer T`.
+std::optional<Response> guard_refusal(Guard& guard, const Request& request,
+                                      const std::string& peer) {
+  if (const auto why = request_refusal(request, guard.hosts, "http")) {
+    return json_response(request, http::status::forbidden, {{"error", *why}});
+  }
+  std::string authorization(request[http::field::authorization]);
+  if (guard.openpi && authorization.rfind("Api-Key ", 0) == 0)
+    authorization = "Bearer " + authorization.substr(8);
+  using Kind = TokenGate::Verdict::Kind;
+  const TokenGate::Verdict verdict = guard.token.check_bearer(peer, authorization);
+  if (verdict.kind == Kind::kBackedOff) {
+    return json_response(request, http::status::too_many_requests,
+                         {{"error", TokenGate::refusal_message(verdict, peer)}});
+  }
+  if (verdict.kind != Kind::kRight) {
+    Response response = json_response(
+        request, http::status::unauthorized,
+        {{"error", std::string("this policy server needs its token (Authorization: Bearer T") +
+                       (guard.openpi ? " or Api-Key T" : "") + ")" +
+                       (verdict.kind == Kind::kWrong ? ": wrong token" : "")}});
+    response.set(http::field::www_authenticate, "Bearer");
     return response;
+  }
+  return std::nullopt;
+}
+
+Response answer(Served& served, Guard& guard, const Request& request, const std::string& peer) {
+  const auto reply = [&](http::status status, const json& body) {
+    return json_response(request, status, body);
   };
   const std::string target(request.target());
   try {
-    if (const auto why = request_refusal(request, guard.hosts, "http")) {
-      return reply(http::status::forbidden, {{"error", *why}});
-    }
-    using Kind = TokenGate::Verdict::Kind;
-    const TokenGate::Verdict verdict =
-        guard.token.check_bearer(peer, request[http::field::authorization]);
-    if (verdict.kind == Kind::kBackedOff) {
-      return reply(http::status::too_many_requests,
-                   {{"error", TokenGate::refusal_message(verdict, peer)}});
-    }
-    if (verdict.kind != Kind::kRight) {
-      response.set(http::field::www_authenticate, "Bearer");
-      return reply(http::status::unauthorized,
-                   {{"error", std::string("this policy server needs its token (Authorization: Bearer T)") +
-                                  (verdict.kind == Kind::kWrong ? ": wrong token" : "")}});
-    }
+    if (auto refused = guard_refusal(guard, request, peer)) return std::move(*refused);
     if (target == "/info" && request.method() == http::verb::get) return reply(http::status::ok, served.info());
     if (target != "/act" && target != "/reset" && target != "/query") {
       return reply(http::status::not_found,
@@ -281,6 +387,117 @@ Response answer(Served& served, Guard& guard, const Request& request, const std:
                  {{"error", "the request failed with an unknown exception"}});
   }
 }
+
+// What `--protocol openpi` answers a request that is not a WebSocket upgrade: GET /healthz "OK",
+// as openpi's server does, even without the token (a health probe has none), else 426.
+Response openpi_http_answer(Guard& guard, const Request& request, const std::string& peer) {
+  const std::string target(request.target());
+  if (target == "/healthz" && request.method() == http::verb::get) {
+    if (const auto why = request_refusal(request, guard.hosts, "http")) {
+      return json_response(request, http::status::forbidden, {{"error", *why}});
+    }
+    Response response{http::status::ok, request.version()};
+    response.set(http::field::content_type, "text/plain");
+    response.set(http::field::cache_control, "no-store");
+    set_protective_headers(response);
+    response.keep_alive(request.keep_alive());
+    response.body() = "OK\n";
+    response.prepare_payload();
+    return response;
+  }
+  if (auto refused = guard_refusal(guard, request, peer)) return std::move(*refused);
+  Response response =
+      json_response(request, http::status::upgrade_required,
+                    {{"error",
+                      "this is an openpi policy server: open a WebSocket (msgpack observations and "
+                      "actions) or GET /healthz"}});
+  response.set(http::field::upgrade, "websocket");
+  return response;
+}
+
+// One openpi client over a WebSocket: the metadata first, then an action for each observation
+// (each frame a msgpack map), its session's policy its own; an observation it cannot act on is
+// answered with a text frame saying why and close code 1011, as openpi's server does. Counted
+// against the connection limits while it is open; its session goes with it.
+class OpenpiConnection : public std::enable_shared_from_this<OpenpiConnection> {
+ public:
+  OpenpiConnection(beast::tcp_stream stream, Served& served, Guard& guard,
+                   ConnectionCounts::Slot slot)
+      : ws_(std::move(stream)), served_(served), guard_(guard), slot_(std::move(slot)) {
+    static std::uint64_t opened = 0;  // the io thread's only
+    session_ = "openpi-" + std::to_string(++opened);
+  }
+  ~OpenpiConnection() { served_.forget(session_); }
+
+  void start(const Request& request) {
+    beast::get_lowest_layer(ws_).expires_never();  // the WebSocket's own time-outs from here
+    ws_.set_option(websocket::stream_base::timeout::suggested(beast::role_type::server));
+    ws_.read_message_max(guard_.max_body_bytes);
+    ws_.async_accept(request, [self = shared_from_this()](beast::error_code error) {
+      if (error) return;
+      self->send(openpi::pack(self->served_.openpi_metadata()));
+    });
+  }
+
+ private:
+  void send(std::string message) {
+    auto shared = std::make_shared<std::string>(std::move(message));
+    ws_.binary(true);
+    ws_.async_write(asio::buffer(*shared),
+                    [self = shared_from_this(), shared](beast::error_code error, std::size_t) {
+                      if (!error) self->read();
+                    });
+  }
+
+  void read() {
+    buffer_.clear();
+    ws_.async_read(buffer_, [self = shared_from_this()](beast::error_code error, std::size_t) {
+      if (!error) self->answer();
+    });
+  }
+
+  void answer() {
+    std::string reply;
+    try {
+      if (!ws_.got_binary())
+        throw BadRequest("an observation must be a binary frame of msgpack, not text");
+      const openpi::Observation o =
+          openpi::observation_of(openpi::unpack(beast::buffers_to_string(buffer_.data())));
+      const auto started = std::chrono::steady_clock::now();
+      const sim::Action action = served_.openpi_act(session_, o);
+      const double infer_ms =
+          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - started)
+              .count();
+      reply = openpi::pack(openpi::action_message(action, infer_ms));
+    } catch (const std::exception& e) {
+      return fail(e.what());
+    } catch (...) {
+      return fail("the observation failed with an unknown exception");
+    }
+    send(std::move(reply));
+  }
+
+  // the error as a text frame, then close code 1011 (internal error), as openpi's server does
+  void fail(const std::string& error) {
+    auto text = std::make_shared<std::string>(valid_utf8(error));
+    ws_.text(true);
+    ws_.async_write(
+        asio::buffer(*text), [self = shared_from_this(), text](beast::error_code e, std::size_t) {
+          if (e) return;
+          self->ws_.async_close(
+              websocket::close_reason(websocket::close_code::internal_error,
+                                      "policy-serve: the error is in the previous frame"),
+              [self](beast::error_code) {});
+        });
+  }
+
+  websocket::stream<beast::tcp_stream> ws_;
+  Served& served_;
+  Guard& guard_;
+  ConnectionCounts::Slot slot_;
+  std::string session_;
+  beast::flat_buffer buffer_;
+};
 
 // one client connection: requests answered in turn, each within the time-outs, its read buffer
 // and body bounded; counted against the connection limits while it is open
@@ -308,6 +525,7 @@ class Connection : public std::enable_shared_from_this<Connection> {
                            [self](beast::error_code e, std::size_t) {
                              if (e) return self->failed(e);
                              const Request request = self->parser_->release();
+                             if (self->guard_.openpi) return self->openpi(request);
                              self->write(answer(self->served_, self->guard_, request, self->peer_));
                            });
         });
@@ -326,6 +544,17 @@ class Connection : public std::enable_shared_from_this<Connection> {
     response.body() = json_text({{"error", refusal->message}});
     response.prepare_payload();
     write(std::move(response));
+  }
+
+  // --protocol openpi: a guarded WebSocket upgrade becomes an OpenpiConnection, its slot with it
+  void openpi(const Request& request) {
+    if (!websocket::is_upgrade(request)) return write(openpi_http_answer(guard_, request, peer_));
+    if (auto refused = guard_refusal(guard_, request, peer_)) {
+      refused->keep_alive(false);
+      return write(std::move(*refused));
+    }
+    std::make_shared<OpenpiConnection>(std::move(stream_), served_, guard_, std::move(slot_))
+        ->start(request);
   }
 
   void write(Response response) {
@@ -377,14 +606,21 @@ void accept(tcp::acceptor& acceptor, asio::steady_timer& backoff, Served& served
 int run_policy_serve(int argc, char** argv) {
   if (argc < 3 || std::string(argv[2]).rfind("--", 0) == 0) {
     throw std::invalid_argument(
-        "name a checkpoint: station policy-serve CKPT [--host H] [--port P] [--token-file F] "
+        "name a checkpoint: station policy-serve CKPT [--protocol http|openpi] [--host H] [--port "
+        "P] "
+        "[--token-file F] "
         "[--allow-host NAME] [--max-connections N] [--max-connections-per-address N] [--no-token]");
   }
   const std::string checkpoint = argv[2];
   Args args(argc, argv, 3,
-            {"host", "port", "token", "token-file", "allow-host", "max-connections",
+            {"protocol", "host", "port", "token", "token-file", "allow-host", "max-connections",
              "max-connections-per-address", "max-body-mb"},
             {"no-token"});
+  const std::string protocol = args.text("protocol", "http");
+  if (protocol != "http" && protocol != "openpi") {
+    throw std::invalid_argument("--protocol: expected http or openpi, got " +
+                                quoted_text(protocol));
+  }
   const std::string host = args.text("host", "127.0.0.1");
   boost::system::error_code error;
   const auto address = asio::ip::make_address(host, error);
@@ -411,6 +647,7 @@ int run_policy_serve(int argc, char** argv) {
               ConnectionCounts(max_connections, static_cast<int>(args.integer(
                                                     "max-connections-per-address",
                                                     std::min(max_connections, 16), 1, 1 << 20)))};
+  guard.openpi = protocol == "openpi";
   if (args.has("max-body-mb")) {
     guard.max_body_bytes =
         static_cast<std::size_t>(1e6 * parse_real_flag("max-body-mb", args.text("max-body-mb"),
@@ -436,12 +673,14 @@ int run_policy_serve(int argc, char** argv) {
                  host.c_str());
   }
   const json info = served.info();
-  std::printf(
-      "policy-serve %s (%s, %s, scene %s) listening on http://%s:%u: POST /act, /reset, /query; "
-      "GET /info%s\n",
-      info["id"].get<std::string>().c_str(), info["method"].get<std::string>().c_str(),
-      info["mode"].get<std::string>().c_str(), info["scene"].get<std::string>().c_str(),
-      host.c_str(), acceptor.local_endpoint().port(), token.empty() ? "" : " (token required)");
+  const unsigned port = acceptor.local_endpoint().port();
+  const std::string endpoints = guard.openpi ? "openpi: a WebSocket at ws://" + host + ":" +
+                                                   std::to_string(port) + " (msgpack), GET /healthz"
+                                             : "POST /act, /reset, /query; GET /info";
+  std::printf("policy-serve %s (%s, %s, scene %s) listening on http://%s:%u: %s%s\n",
+              info["id"].get<std::string>().c_str(), info["method"].get<std::string>().c_str(),
+              info["mode"].get<std::string>().c_str(), info["scene"].get<std::string>().c_str(),
+              host.c_str(), port, endpoints.c_str(), token.empty() ? "" : " (token required)");
   std::fflush(stdout);
   asio::steady_timer backoff(io);
   accept(acceptor, backoff, served, guard);

@@ -4,8 +4,9 @@
 
 namespace tra::station {
 
-/// `station policy-serve CKPT [--host H] [--port P]`: the checkpoint over HTTP (docs/api.md,
-/// "Remote policies"); runs until killed.
+/// `station policy-serve CKPT [--protocol http|openpi] [--host H] [--port P]`: the checkpoint
+/// over HTTP, or over openpi's WebSocket protocol (docs/api.md, "Remote policies" and "openpi");
+/// runs until killed.
 int run_policy_serve(int argc, char** argv);
 
 }  // namespace tra::station

@@ -16,6 +16,7 @@
 #include "base/args.h"
 #include "base/utf8.h"
 #include "net/ws_client.h"
+#include "policies/openpi_policy.h"
 #include "sim/episodes/object_state.h"
 
 namespace tra::station {
@@ -189,6 +190,8 @@ class RemotePolicy final : public DrivingPolicy {
 }  // namespace
 
 std::optional<bool> keeps_sessions(const RemotePolicyOptions& options) {
+  // every openpi observation carries its conditioning, and each episode has its own connection
+  if (options.protocol == "openpi") return true;
   HttpResult result;
   try {
     std::map<std::string, std::string> headers;
@@ -205,10 +208,11 @@ std::optional<bool> keeps_sessions(const RemotePolicyOptions& options) {
 
 RemotePolicyOptions parse_remote_policy(const std::string& spec) {
   const auto fail = [&](const std::string& why) {
-    return std::invalid_argument("--remote-policy '" + spec + "': " + why +
-                                 " (expected PROTOCOL:http://HOST[:PORT][/BASE][,name=N]"
-                                 "[,timeout=SECONDS][,retries=R][,image=SIDE][,token-file=PATH], "
-                                 "PROTOCOL openvla or octo)");
+    return std::invalid_argument(
+        "--remote-policy '" + spec + "': " + why +
+        " (expected PROTOCOL:http://HOST[:PORT][/BASE][,name=N]"
+        "[,timeout=SECONDS][,retries=R][,image=SIDE][,token-file=PATH], "
+        "PROTOCOL openvla or octo; or openpi:ws://HOST[:PORT][/PATH][,...])");
   };
   RemotePolicyOptions o;
   std::vector<std::string> parts = split_list(spec, ',');
@@ -217,11 +221,17 @@ RemotePolicyOptions parse_remote_policy(const std::string& spec) {
   const auto colon = head.find(':');
   if (colon == std::string::npos) throw fail("no protocol");
   o.protocol = head.substr(0, colon);
-  if (o.protocol != "openvla" && o.protocol != "octo") throw fail("unknown protocol '" + o.protocol + "'");
+  if (o.protocol != "openvla" && o.protocol != "octo" && o.protocol != "openpi") {
+    throw fail("unknown protocol '" + o.protocol + "'");
+  }
   std::string url = head.substr(colon + 1);
-  if (url.rfind("https://", 0) == 0) throw fail("https is not supported; use http on a trusted network");
-  if (url.rfind("http://", 0) != 0) throw fail("the URL must begin with http://");
-  url = url.substr(7);
+  // openpi's server speaks WebSocket, the others HTTP
+  const std::string scheme = o.protocol == "openpi" ? "ws" : "http";
+  if (url.rfind(scheme + "s://", 0) == 0) {
+    throw fail(scheme + "s is not supported; use " + scheme + " on a trusted network");
+  }
+  if (url.rfind(scheme + "://", 0) != 0) throw fail("the URL must begin with " + scheme + "://");
+  url = url.substr(scheme.size() + 3);
   const auto slash = url.find('/');
   std::string authority = url.substr(0, slash);
   o.base = slash == std::string::npos ? "" : url.substr(slash);
@@ -278,6 +288,7 @@ RemotePolicyOptions parse_remote_policy(const std::string& spec) {
 
 std::unique_ptr<DrivingPolicy> remote_policy(const RemotePolicyOptions& options,
                                              const sim::RendererOptions& renderer) {
+  if (options.protocol == "openpi") return openpi_policy(options, renderer);
   return std::make_unique<RemotePolicy>(options, renderer);
 }
 
