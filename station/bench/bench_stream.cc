@@ -2,7 +2,9 @@
 // processes and measures, over loopback WebSockets, the frames per second delivered to 1 and 8
 // viewers while the simulation runs in real time (the scripted expert working through the
 // drawer tasks), and the key-to-motion latency: from a teleop command being sent to the first
-// frame that shows the end-effector moved.
+// frame that shows the end-effector moved. With two checkpoints (--policy A --policy B), also the
+// 8 viewers' frame rate while an evaluation job with 2 workers and an arena comparison run
+// beside the live session, with the idle rate measured on the same station just before.
 
 #include "bench/bench.h"
 
@@ -13,6 +15,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <stdexcept>
 #include <thread>
 #include <vector>
 
@@ -119,10 +122,60 @@ ordered_json measure_latency(std::uint16_t port, int trials) {
           {"max_ms", *std::max_element(latencies_ms.begin(), latencies_ms.end())}};
 }
 
+// POSTs `body` to the station's API; its JSON answer
+nlohmann::json post(std::uint16_t port, const std::string& target, const nlohmann::json& body) {
+  const HttpResult r = http_request(kHost, port, target, "POST", body.dump(), {{"Content-Type", "application/json"}});
+  if (r.status / 100 != 2) throw std::runtime_error("POST " + target + ": " + std::to_string(r.status) + " " + r.body);
+  return nlohmann::json::parse(r.body);
+}
+
+nlohmann::json get(std::uint16_t port, const std::string& target) {
+  return nlohmann::json::parse(http_request(kHost, port, target).body);
+}
+
+// 8 viewers with nothing else running, then while an evaluation job (2 workers) and an arena
+// comparison of the two checkpoints run beside the live session
+ordered_json measure_under_evaluation(const std::string& binary, const std::vector<std::string>& base_flags,
+                                      const std::vector<std::string>& checkpoints, double seconds) {
+  std::vector<std::string> flags = base_flags;
+  flags.insert(flags.end(), {"--eval-workers", "2"});
+  for (const std::string& c : checkpoints) flags.insert(flags.end(), {"--policy", c});
+  StationProcess station(binary, flags);
+  const nlohmann::json policies = get(station.port(), "/api/policies");
+  if (policies.size() < 2) throw std::runtime_error("--policy: give two checkpoints of the scene");
+  const std::string scene = policies[0].value("scene", "");
+  const std::string task = get(station.port(), "/api/tasks?scene=" + scene)[0]["id"];
+  ordered_json out = {{"scene", scene}, {"task", task}, {"viewers", 8}};
+  out["idle"] = measure_viewers(station.port(), 8, seconds);
+  const nlohmann::json job = post(station.port(), "/api/jobs",
+                                  {{"suite", scene + ":" + task},
+                                   {"policies", {policies[0]["id"], policies[1]["id"]}},
+                                   {"seeds", "1000-1049"},
+                                   {"conditioning", "language"}});
+  const nlohmann::json comparison = post(station.port(), "/api/arena", {{"scene", scene}, {"task", task}});
+  // measured once both run: the job's workers past their start-up, the arena's episodes begun
+  for (int i = 0; i < 600 && get(station.port(), "/api/jobs/" + job["id"].get<std::string>())["done"] == 0; ++i) {
+    std::this_thread::sleep_for(milliseconds(100));
+  }
+  const int done_before = get(station.port(), "/api/jobs/" + job["id"].get<std::string>())["done"];
+  out["under_evaluation"] = measure_viewers(station.port(), 8, seconds);
+  const nlohmann::json after = get(station.port(), "/api/jobs/" + job["id"].get<std::string>());
+  out["under_evaluation"]["job_episodes_during"] = after["done"].get<int>() - done_before;
+  out["under_evaluation"]["arena_state_after"] = get(station.port(), "/api/arena/" + comparison["id"].get<std::string>())["state"];
+  out["fps_ratio_under_evaluation_over_idle"] =
+      out["under_evaluation"]["mean_fps"].get<double>() / std::max(1e-9, out["idle"]["mean_fps"].get<double>());
+  http_request(kHost, station.port(), "/api/jobs/" + job["id"].get<std::string>(), "DELETE");
+  return out;
+}
+
 }  // namespace
 
 int run_bench_stream(int argc, char** argv) {
-  Args args(argc, argv, 2, {"out", "seconds", "trials", "scene"}, {"quick", "stream-shadows"});
+  Args args(argc, argv, 2, {"out", "seconds", "trials", "scene", "policy"}, {"quick", "stream-shadows"});
+  const std::vector<std::string> checkpoints = args.texts("policy");
+  if (!checkpoints.empty() && checkpoints.size() != 2) {
+    throw std::invalid_argument("--policy: give two checkpoints of one scene (the job and the arena run both)");
+  }
   const std::string scene = args.text("scene", "drawer");
   std::vector<std::string> shadows;
   if (args.on("stream-shadows")) shadows.push_back("--stream-shadows");
@@ -157,6 +210,12 @@ int run_bench_stream(int argc, char** argv) {
     StationProcess station(binary, flags);
     result["key_to_motion"] = measure_latency(station.port(), trials);
     result["key_to_motion"]["size"] = "640x480";
+  }
+  if (!checkpoints.empty()) {
+    result["evaluation_load"] = measure_under_evaluation(
+        binary, {"--recordings", (recordings / "load").string(), "--stream-size", "256x256", "--autorun", "expert",
+                 "--scene", scene},
+        checkpoints, seconds);
   }
   std::filesystem::remove_all(recordings);
   const std::string text = result.dump(2);

@@ -34,6 +34,8 @@ constexpr std::uint64_t kArenaSeeds = 1'000'000;
 constexpr std::size_t kMaxNoteBytes = 2000;
 constexpr std::size_t kMaxNameBytes = 200;
 constexpr std::size_t kMaxInstructionBytes = 500;
+// below the live session, above a job: an evaluator waits for the comparison
+constexpr int kArenaNiceness = 5;
 
 std::string now_utc() { return sim::format_utc_timestamp(std::chrono::system_clock::now()); }
 
@@ -183,7 +185,7 @@ struct Arena::Impl {
     }
     try {
       const EvalPlan plan = make_plan(request);
-      const pid_t pid = spawn_group(argv, folder / "arena.log");
+      const pid_t pid = spawn_group(argv, folder / "arena.log", {}, kArenaNiceness);
       int status = 0;
       for (;;) {
         if (::waitpid(pid, &status, WNOHANG) == pid) break;

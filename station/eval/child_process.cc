@@ -3,6 +3,7 @@
 #include <fcntl.h>
 #include <signal.h>
 #include <sys/prctl.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -38,7 +39,7 @@ std::string tail_of_file(const fs::path& path, int lines) {
 // forks `argv` as the leader of a process group of its own (so that a cancel reaches its
 // workers too), dying with this thread's process, its output appended to `log`
 pid_t spawn_group(const std::vector<std::string>& argv, const fs::path& log,
-                  const std::vector<std::string>& environment) {
+                  const std::vector<std::string>& environment, int niceness) {
   // everything the child needs is made before fork: only async-signal-safe calls after it
   std::vector<std::string> words = argv, variables = environment;
   for (char** e = environ; *e; ++e) variables.emplace_back(*e);
@@ -55,6 +56,7 @@ pid_t spawn_group(const std::vector<std::string>& argv, const fs::path& log,
     ::setpgid(0, 0);
     ::prctl(PR_SET_PDEATHSIG, SIGKILL);
     if (::getppid() != parent) std::_Exit(1);  // the station died before prctl took effect
+    if (niceness > 0) ::setpriority(PRIO_PROCESS, 0, niceness);
     ::dup2(log_fd, STDOUT_FILENO);
     ::dup2(log_fd, STDERR_FILENO);
     ::execve(arguments[0], arguments.data(), environment_pointers.data());

@@ -28,6 +28,8 @@ using Clock = std::chrono::steady_clock;
 
 constexpr auto kPollInterval = std::chrono::milliseconds(250);
 constexpr std::size_t kMaxInstructionLines = 1000;
+// a job's processes yield the CPU to the live session's threads
+constexpr int kJobNiceness = 10;
 
 std::string now_utc() { return sim::format_utc_timestamp(std::chrono::system_clock::now()); }
 
@@ -191,7 +193,7 @@ struct JobQueue::Impl {
       const std::vector<std::string> flags = eval_flags(job);
       argv.insert(argv.end(), flags.begin(), flags.end());
     }
-    const pid_t pid = spawn_group(argv, folder / "job.log");
+    const pid_t pid = spawn_group(argv, folder / "job.log", {}, kJobNiceness);
     const auto started = Clock::now();
     const int done_at_start = job.value("done", 0);
     for (;;) {

@@ -18,6 +18,7 @@
 
 #include "base/station_process.h"
 #include "eval/runner.h"
+#include "net/ws_client.h"
 #include "test/eval_rows.h"
 
 namespace tra::station {
@@ -171,6 +172,54 @@ TEST(SlurmEvalTest, AThreeShardArrayAndItsMergeJobGiveTheUnshardedTableAndAShard
   EXPECT_EQ(read_json(root / "merged-again" / "table.json")["tasks"], whole["tasks"]);
   cluster.stop();
   fs::remove_all(root);
+}
+
+TEST(SlurmEvalTest, AJobOfTheStationsQueueRunsOnSlurmAndGivesTheTableTheLocalRunGives) {
+  const fs::path root = fresh_dir("slurm-queue");
+  LocalCluster cluster(root / "cluster");
+  ASSERT_TRUE(cluster.started()) << cluster.output();
+  const std::string station = STATION_BINARY;
+  const std::string demos = (root / "demos").string(), checkpoint = (root / "slurm-tra.pt").string();
+  ASSERT_EQ(run_command(station + " demos --scene drawer --tasks training --episodes-per-task 2 --no-frames --out " +
+                        demos).first, 0);
+  ASSERT_EQ(run_command(station + " train --method tra --data " + demos +
+                        " --steps 60 --batch 32 --warmup 0 --log-every 60 --threads 1 --out " + checkpoint).first, 0);
+  const fs::path local = root / "local";
+  const auto [local_status, local_output] = run_command(
+      station + " eval --suite drawer:open_drawer,drawer:close_drawer --seeds 1000-1002 --conditioning language --policy " +
+      checkpoint + " --workers 2 --out " + local.string());
+  ASSERT_EQ(local_status, 0) << local_output;
+
+  // the station finds the cluster as sbatch does, through SLURM_CONF
+  ::setenv("SLURM_CONF", (root / "cluster" / "slurm.conf").c_str(), 1);
+  const fs::path recordings = root / "store";
+  StationProcess serve(station, {"--scene", "drawer", "--recordings", recordings.string(), "--stream-size", "160x120",
+                                 "--policy", checkpoint, "--eval-slurm", kSlurm, "--eval-shards", "2"});
+  ::unsetenv("SLURM_CONF");
+  const json job = {{"suite", "drawer:open_drawer,drawer:close_drawer"}, {"policies", {"slurm-tra"}},
+                    {"seeds", "1000-1002"}, {"conditioning", "language"}};
+  const HttpResult submitted = http_request("127.0.0.1", serve.port(), "/api/jobs", "POST", job.dump(),
+                                            {{"Content-Type", "application/json"}});
+  ASSERT_EQ(submitted.status, 201) << submitted.body;
+  const std::string id = json::parse(submitted.body)["id"];
+  EXPECT_EQ(json::parse(submitted.body)["where"], "slurm");
+  json state;
+  for (int i = 0; i < 600; ++i) {
+    state = json::parse(http_request("127.0.0.1", serve.port(), "/api/jobs/" + id).body);
+    if (state["state"] == "completed" || state["state"] == "failed") break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  }
+  ASSERT_EQ(state["state"], "completed") << state.dump() << cluster.logs();
+  EXPECT_EQ(state["done"], 6);
+  EXPECT_EQ(state["slurm_jobs"].size(), 2u);
+  expect_same_outcomes(shard_rows(recordings / "jobs" / id / "run", 2), eval::read_rows(eval::RunFolder{local}));
+  // the merged table is the run's table in the store, where the Episodes page's suite view reads it
+  const json suite = json::parse(http_request("127.0.0.1", serve.port(), "/api/suites/" + id).body);
+  EXPECT_EQ(suite["outcomes"].size(), 6u) << suite.dump();
+  EXPECT_EQ(suite["tasks"], read_json(local / "table.json")["tasks"]);
+  cluster.stop();
+  std::error_code ignored;  // a daemon may still be writing its state as it stops
+  fs::remove_all(root, ignored);
 }
 
 }  // namespace
