@@ -16,6 +16,7 @@
 #include "eval/child_process.h"
 #include "eval/plan.h"
 #include "eval/runner.h"
+#include "policies/remote_policy.h"
 #include "sim/episodes/episode_file.h"
 #include "store/records.h"
 
@@ -346,10 +347,11 @@ JobQueue::~JobQueue() {
 json JobQueue::submit(const json& request, const std::vector<StationPolicy>& known, const std::string& submitted_by) {
   if (!request.is_object()) throw std::invalid_argument("a job must be a JSON object");
   for (const auto& [key, value] : request.items()) {
-    static const std::vector<std::string> fields = {"suite", "policies", "seeds", "conditioning", "instructions", "physics"};
+    static const std::vector<std::string> fields = {"suite", "policies", "remote_policies", "seeds", "conditioning",
+                                                    "instructions", "physics"};
     if (std::find(fields.begin(), fields.end(), key) == fields.end()) {
-      throw std::invalid_argument("unknown field '" + key + "' (a job has suite, policies, seeds, conditioning, "
-                                  "instructions, physics)");
+      throw std::invalid_argument("unknown field '" + key + "' (a job has suite, policies, remote_policies, seeds, "
+                                  "conditioning, instructions, physics)");
     }
   }
   json normal = {{"suite", text_field(request, "suite", "")},
@@ -369,11 +371,29 @@ json JobQueue::submit(const json& request, const std::vector<StationPolicy>& kno
                                               : std::vector<std::string>{conditioning};
   eval.physics = sim::parse_physics(normal["physics"]);
   json checkpoints = json::array(), remotes = json::array();
-  const auto policies = request.find("policies");
-  if (policies == request.end() || !policies->is_array() || policies->empty()) {
-    throw std::invalid_argument("'policies': a list of the station's policy ids");
+  // remote policies named by their spec, as the Evaluate page adds them after a connection test
+  normal["remote_policies"] = json::array();
+  if (const auto specs = request.find("remote_policies"); specs != request.end() && !specs->is_null()) {
+    if (!specs->is_array()) throw std::invalid_argument("'remote_policies': a list of remote-policy specs");
+    for (const json& spec : *specs) {
+      if (!spec.is_string()) throw std::invalid_argument("'remote_policies': a list of remote-policy specs");
+      try {
+        parse_remote_policy(spec);
+      } catch (const std::invalid_argument& e) {
+        throw std::invalid_argument(std::string("'remote_policies': ") + e.what());
+      }
+      normal["remote_policies"].push_back(spec);
+      remotes.push_back(spec);
+      eval.remote_policies.push_back(spec);
+    }
   }
-  for (const json& p : *policies) {
+  const auto policies = request.find("policies");
+  const bool no_policies = policies == request.end() || policies->is_null() || (policies->is_array() && policies->empty());
+  if (no_policies && normal["remote_policies"].empty()) {
+    throw std::invalid_argument("'policies': a list of the station's policy ids (or 'remote_policies': specs)");
+  }
+  if (!no_policies && !policies->is_array()) throw std::invalid_argument("'policies': a list of the station's policy ids");
+  for (const json& p : no_policies ? json::array() : *policies) {
     if (!p.is_string()) throw std::invalid_argument("'policies': a list of the station's policy ids");
     const auto it = std::find_if(known.begin(), known.end(), [&](const StationPolicy& k) { return k.id == p; });
     if (it == known.end()) {

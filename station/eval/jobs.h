@@ -71,7 +71,8 @@ class JobQueue final {
   JobQueue& operator=(const JobQueue&) = delete;
 
   /// Checks a submission and queues it; returns its record. `request`: `suite` (a suite name or
-  /// "SCENE:TASK,..."), `policies` (ids of `known`), `seeds` ("A-B", default "1000-1019"),
+  /// "SCENE:TASK,..."), `policies` (ids of `known`), `remote_policies` (specs of policies served
+  /// elsewhere, parse_remote_policy's form; one of the two lists may be empty), `seeds` ("A-B", default "1000-1019"),
   /// `conditioning` ("language", "goal" or "both", the default), `instructions` ("task", the
   /// default, "paraphrases", or a list of {task, instruction}), `physics` ("mujoco" or
   /// "bullet"). Throws std::invalid_argument naming the field that is wrong, or what

@@ -3,7 +3,8 @@
 //   POST /api/jobs/ID/retry;
 //   GET /api/arena, POST /api/arena, GET /api/arena/ID, POST /api/arena/ID/verdict,
 //   GET /api/arena/ID/{A,B}/{video,goal.jpg};
-//   GET /api/leaderboard[?scene=S][&format=markdown].
+//   GET /api/leaderboard[?scene=S][&format=markdown];
+//   POST /api/policies/test (a remote policy's connection test).
 // Whatever changes something needs the token.
 
 #include <stdexcept>
@@ -11,6 +12,7 @@
 #include "base/utf8.h"
 #include "eval/arena.h"
 #include "eval/jobs.h"
+#include "policies/connection_test.h"
 #include "server/resources.h"
 #include "sim/episodes/episode_file.h"
 
@@ -126,6 +128,18 @@ Response arena_response(ApiContext& api, const Request& request, const Target& t
   const auto comparison = arena->find(id);
   if (!comparison) fail(http::status::not_found, "no comparison '" + id + "'");
   return json_response(request, http::status::ok, *comparison);
+}
+
+Response policy_test_response(ApiContext& api, const Request& request, const std::string& peer) {
+  if (request.method() != http::verb::post) fail(http::status::method_not_allowed, "POST a remote policy's spec to test it");
+  // the station connects where the spec says: only the operator may have it do that
+  api.require_token(request, peer, "testing a remote policy");
+  const json body = body_of(request);
+  if (!body.contains("remote") || !body["remote"].is_string()) {
+    fail(http::status::bad_request, "'remote': a remote policy's spec, e.g. openpi:ws://gpu:8000,name=pi0");
+  }
+  const std::string scene = body.value("scene", std::string("drawer"));
+  return json_response(request, http::status::ok, checked([&] { return test_remote_policy(body["remote"], scene); }));
 }
 
 Response leaderboard_response(ApiContext& api, const Request& request, const Target& target) {

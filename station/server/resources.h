@@ -98,5 +98,6 @@ Response policy_metrics_response(ApiContext& api, const Request& request, const 
 Response jobs_response(ApiContext& api, const Request& request, const Target& target, const std::string& peer);
 Response arena_response(ApiContext& api, const Request& request, const Target& target, const std::string& peer);
 Response leaderboard_response(ApiContext& api, const Request& request, const Target& target);
+Response policy_test_response(ApiContext& api, const Request& request, const std::string& peer);
 
 }  // namespace tra::station

@@ -614,6 +614,7 @@ Response Server::Impl::handle_api(const Request& request, const Target& target,
   if (s.size() == 2 && s[1] == "episodes") return episodes_response(api, request, target);
   if (s.size() >= 3 && s[1] == "episodes") return episode_response(api, request, target, peer);
   if (s.size() == 2 && s[1] == "policies") return policies_response(api, request);
+  if (s.size() == 3 && s[1] == "policies" && s[2] == "test") return policy_test_response(api, request, peer);
   if (s.size() == 4 && s[1] == "policies" && s[3] == "metrics") {
     return policy_metrics_response(api, request, target);
   }

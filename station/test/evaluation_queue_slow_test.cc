@@ -190,6 +190,32 @@ TEST_F(EvaluationQueueTest, ASubmissionIsRefusedNamingWhatIsWrongAndTheStationGo
   EXPECT_EQ(http_request(kHost, station->port(), "/api/health").status, 200);
 }
 
+TEST_F(EvaluationQueueTest, ARemotePolicyPassesItsConnectionTestAndAJobEvaluatesIt) {
+  StationProcess server(kStation, {"--protocol", "openpi"}, {"policy-serve", (*dir_ / "q-tra.pt").string()});
+  auto station = serve(*dir_ / "remote");
+  const std::string spec = "openpi:ws://127.0.0.1:" + std::to_string(server.port()) + ",name=pi";
+  const json passed = call(*station, "/api/policies/test", "POST", {{"remote", spec}}, 200);
+  EXPECT_TRUE(passed["ok"].get<bool>()) << passed.dump();
+  EXPECT_GT(passed["latency_ms"].get<double>(), 0);
+  EXPECT_EQ(passed["action"].size(), 7u);
+  // nothing listens on the server's port + 1: the test says so, and the station goes on
+  const json failed = call(*station, "/api/policies/test", "POST",
+                           {{"remote", "openpi:ws://127.0.0.1:" + std::to_string(server.port() + 1) + ",name=gone,timeout=2"}}, 200);
+  EXPECT_FALSE(failed["ok"].get<bool>());
+  EXPECT_NE(failed["error"].get<std::string>().find("remote policy 'gone'"), std::string::npos) << failed.dump();
+  const std::string bad = call(*station, "/api/policies/test", "POST", {{"remote", "telnet://x"}}, 400)["error"];
+  EXPECT_NE(bad.find("unknown protocol 'telnet'"), std::string::npos) << bad;
+
+  const json job = call(*station, "/api/jobs", "POST",
+                        {{"suite", "drawer:open_drawer"}, {"remote_policies", {spec}}, {"policies", {"q-lcbc"}},
+                         {"seeds", "1000-1000"}, {"conditioning", "language"}}, 201);
+  const json done = wait_for(*station, "/api/jobs/" + job["id"].get<std::string>(),
+                             [](const json& j) { return j["state"] == "completed" || j["state"] == "failed"; });
+  ASSERT_EQ(done["state"], "completed") << done.dump();
+  EXPECT_EQ(done["done"], 2);
+  EXPECT_EQ(call(*station, "/api/episodes?suite_run=" + job["id"].get<std::string>() + "&driver=remote:pi")["count"], 1);
+}
+
 TEST_F(EvaluationQueueTest, BothEpisodesOfAComparisonStartFromTheSameStateAndTheLabelsStayHiddenUntilTheVerdict) {
   const fs::path recordings = *dir_ / "arena";
   auto station = serve(recordings);
