@@ -98,6 +98,14 @@ station_cli_test(bench_eval_prints_json "\"kind\": \"rigid\".*\"mode\": \"state\
   "${STATION} bench --eval --seeds 1 2>/dev/null")
 set_tests_properties(cli_bench_eval_prints_json PROPERTIES LABELS "station;slow" TIMEOUT 900)
 station_cli_test(bench_eval_flag_alone "--seeds: only with --eval.*exit=2" "${STATION} bench --seeds 3 2>&1; echo exit=$?")
+station_cli_test(leaderboard_not_a_store "--recordings: '/nonexistent-store' is not an episode store.*exit=2"
+  "${STATION} leaderboard --recordings /nonexistent-store 2>&1; echo exit=$?")
+station_cli_test(leaderboard_bad_format "--format: expected markdown or json, got 'xml'.*exit=2"
+  "${STATION} leaderboard --format xml 2>&1; echo exit=$?")
+station_cli_test(leaderboard_of_an_empty_store "## overall \\(0 comparisons\\)"
+  "mkdir -p ${CLI_OUT}/empty-store && ${STATION} leaderboard --recordings ${CLI_OUT}/empty-store 2>&1")
+station_cli_test(serve_eval_shards_alone "--eval-shards: only with --eval-slurm.*exit=2"
+  "${STATION} serve --eval-shards 3 --port 0 --recordings ${CLI_OUT}/serve 2>&1; echo exit=$?")
 station_cli_test(serve_bad_video "--video: expected hq or policy, got '4k'" "${STATION} serve --video 4k --port 0 2>&1")
 station_cli_test(serve_bad_speed "--speed: expected a real-time factor" "${STATION} serve --speed fast 2>&1")
 station_cli_test(serve_bad_autorun "--autorun: expected 'expert'" "${STATION} serve --autorun chaos 2>&1")
