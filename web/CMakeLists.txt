@@ -78,3 +78,12 @@ add_test(NAME web_stream_size
           --station $<TARGET_FILE:station>
           --artifacts ${CMAKE_BINARY_DIR}/web-stream-size-artifacts)
 set_tests_properties(web_stream_size PROPERTIES LABELS "web;browser" TIMEOUT 180)
+
+# the evaluation pages' test: two tiny checkpoints, a job queued, followed live, cancelled, failed
+# and retried from the Evaluate page, its results in the suite view; two blind comparisons judged
+# in the Arena (no policy or episode named before the verdict) and the Leaderboard after each
+add_test(NAME web_evaluate
+  COMMAND ${TRA_NODE} ${TRA_WEB_SOURCE}/test/evaluate.mjs
+          --station $<TARGET_FILE:station>
+          --artifacts ${CMAKE_BINARY_DIR}/web-evaluate-artifacts)
+set_tests_properties(web_evaluate PROPERTIES LABELS "web;browser" TIMEOUT 600)

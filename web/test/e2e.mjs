@@ -22,13 +22,12 @@
 // it), the Run filter lists the run's episodes, and the comparison of two checkpoints (the run's
 // tra as A and B) shows each task's counts with a difference of 0. The station is always killed.
 
-import { execFile } from "node:child_process";
 import fs from "node:fs";
 import os from "node:os";
 import path from "node:path";
 import { chromium } from "playwright-core";
 
-import { CheckFailed, StationProcess, canvasStats, check, checkCount, parseArgs, waitFor } from "./harness.mjs";
+import { CheckFailed, runStation as runStationWith, StationProcess, canvasStats, check, checkCount, parseArgs, waitFor } from "./harness.mjs";
 
 const kChromium = "/usr/bin/chromium";
 const kStartTimeoutMs = 90_000;
@@ -57,15 +56,9 @@ const station = new StationProcess(stationPath, log);
 let recordings = null;
 let checkpointDir = null;
 
-/** Runs the station binary to completion; fails naming the command with its output. */
+/** Runs the station binary to completion (harness.mjs's runStation with this test's binary and log). */
 function runStation(argv) {
-  log(`running station ${argv.join(" ")}`);
-  return new Promise((resolve, reject) => {
-    execFile(stationPath, argv, { maxBuffer: 16 << 20 }, (error, stdout, stderr) => {
-      if (error) reject(new CheckFailed(`station ${argv[0]} failed (${error.message}):\n${stdout}${stderr}`));
-      else resolve(stdout);
-    });
-  });
+  return runStationWith(stationPath, argv, log);
 }
 
 /** A tiny TRA checkpoint of the drawer scene: a few demos, 150 small-batch steps. */

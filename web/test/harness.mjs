@@ -2,7 +2,7 @@
 // ends by saying how many held (a failed check is a CheckFailed naming what was expected), and the
 // station they run.
 
-import { spawn } from "node:child_process";
+import { execFile, spawn } from "node:child_process";
 
 /** `--name value` pairs as {name: value}; throws for a stray word or a flag without a value. */
 export function parseArgs(argv) {
@@ -19,6 +19,18 @@ export function parseArgs(argv) {
 }
 
 export class CheckFailed extends Error {}
+
+/** Runs the station binary to completion and resolves to its stdout; rejects with a CheckFailed
+ * naming the command and everything it printed. */
+export function runStation(stationPath, argv, log) {
+  log(`running station ${argv.join(" ")}`);
+  return new Promise((resolve, reject) => {
+    execFile(stationPath, argv, { maxBuffer: 16 << 20 }, (error, stdout, stderr) => {
+      if (error) reject(new CheckFailed(`station ${argv[0]} failed (${error.message}):\n${stdout}${stderr}`));
+      else resolve(stdout);
+    });
+  });
+}
 
 let checks = 0;
 

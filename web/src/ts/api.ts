@@ -364,6 +364,161 @@ export interface SuiteTable {
   markdown: string;
 }
 
+// --- the evaluation queue (`/api/jobs`) --------------------------------------------------
+
+export type JobState = "queued" | "evaluating" | "completed" | "failed" | "cancelled";
+
+/** What `POST /api/jobs` takes (the record's `request` is it, normalised, without `submitted_by`). */
+export interface JobRequest {
+  /** A suite name (`compositional`, `one-step`, `training`) or `SCENE:TASK,...`. */
+  suite: string;
+  /** Ids of `GET /api/policies`. */
+  policies: string[];
+  /** "A-B", both included; the server's default is 1000-1019. */
+  seeds: string;
+  conditioning: Conditioning | "both";
+  /** The tasks' own sentences, their paraphrases, or a sentence per line of a task. */
+  instructions: "task" | "paraphrases" | { task: string; instruction: string }[];
+  physics: "mujoco" | "bullet";
+  submitted_by?: string;
+}
+
+/** One job of the queue, as `GET /api/jobs/{id}` and the `job` event give it. */
+export interface JobRecord {
+  /** "job-000001". */
+  id: string;
+  state: JobState;
+  request: JobRequest;
+  submitted_by: string;
+  /** ISO 8601 UTC; "" until it happens. */
+  submitted_at: string;
+  started_at: string;
+  ended_at: string;
+  /** Episodes planned, done so far, and successful so far. */
+  episodes: number;
+  done: number;
+  successes: number;
+  /** Seconds left, estimated from this attempt's episodes; null before the first has ended. */
+  eta_s: number | null;
+  attempts: number;
+  /** Why it failed (the end of `station eval`'s output); "" otherwise. */
+  error: string;
+  /** Its suite run: the Episodes page's suite view shows it (`episodes.html?run=ID`). */
+  run_id: string;
+  where: "local" | "slurm";
+}
+
+/** `GET /api/jobs`: newest first. */
+export interface JobList {
+  jobs: JobRecord[];
+  count: number;
+}
+
+// --- the arena (`/api/arena`) and its leaderboard -----------------------------------------
+
+export type ComparisonState = "running" | "ready" | "judged" | "failed";
+export type Side = "A" | "B";
+export type Preference = Side | "tie";
+
+/** What the automatic score said of one side's episode. */
+export interface SideOutcome {
+  success: boolean;
+  partial: number;
+  steps: number;
+  error: string;
+}
+
+export interface Verdict {
+  score_a: number;
+  score_b: number;
+  preference: Preference;
+  note: string;
+  evaluator: string;
+  judged_at: string;
+}
+
+/**
+ * A blind A/B comparison. Until it is judged the server leaves out `assignment` and `episodes`
+ * (which name the policies); a page must not show either before the verdict.
+ */
+export interface Comparison {
+  /** "cmp-000001". */
+  id: string;
+  state: ComparisonState;
+  scene: string;
+  task: string;
+  conditioning: Conditioning;
+  /** What both were told (language); "" for a goal comparison. */
+  instruction: string;
+  seed: number;
+  evaluator: string;
+  created_at: string;
+  /** Filled in once both episodes have run. */
+  automatic: Partial<Record<Side, SideOutcome>>;
+  error: string;
+  assignment?: Record<Side, string>;
+  episodes?: Record<Side, string>;
+  verdict?: Verdict;
+}
+
+export interface ComparisonList {
+  comparisons: Comparison[];
+  count: number;
+}
+
+/** What `POST /api/arena` takes. */
+export interface ComparisonRequest {
+  scene: string;
+  task: string;
+  conditioning: Conditioning;
+  instruction?: string;
+  seed?: number;
+  evaluator: string;
+}
+
+/** What `POST /api/arena/{id}/verdict` takes. */
+export interface VerdictRequest {
+  score_a: number;
+  score_b: number;
+  preference: Preference;
+  note: string;
+  evaluator: string;
+}
+
+/** One policy of a leaderboard, strongest first. */
+export interface BoardRow {
+  policy: string;
+  /** Bradley-Terry log-strength, centred (the board's strengths sum to 0). */
+  strength: number;
+  standard_error: number;
+  /** strength +- 1.96 standard errors. */
+  interval: [number, number];
+  comparisons: number;
+  wins: number;
+  losses: number;
+  ties: number;
+  /** Of its arena episodes, in [0, 1]. */
+  automatic_success_rate: number;
+  episodes: number;
+  /** The evaluators' 0-100 scores of its episodes, averaged. */
+  mean_human_score: number;
+}
+
+export interface Board {
+  comparisons: number;
+  converged: boolean;
+  /** Davidson's tie parameter nu; 0 when no comparison was a tie. */
+  tie_parameter: number;
+  policies: BoardRow[];
+}
+
+/** `GET /api/leaderboard[?scene=S]`. */
+export interface Leaderboard {
+  method: string;
+  overall: Board;
+  scenes: Record<string, Board>;
+}
+
 // --- WebSocket -----------------------------------------------------------------------------
 
 /** The JSON header of a binary frame message. */
@@ -550,8 +705,22 @@ export interface ChooseTaskEvent {
   candidates: { task: string; instruction: string; similarity: number; ranked_by: string }[];
 }
 
+/** Every change of an evaluation job, its progress included. */
+export interface JobEvent {
+  type: "job";
+  job: JobRecord;
+}
+
+/** Every change of an arena comparison, as `GET /api/arena/{id}` shows it (blind until judged). */
+export interface ArenaEvent {
+  type: "arena";
+  comparison: Comparison;
+}
+
 export type ServerEvent =
   | WelcomeEvent
+  | JobEvent
+  | ArenaEvent
   | ChooseTaskEvent
   | ControlEvent
   | StatusEvent
@@ -602,10 +771,18 @@ export class ApiError extends Error {
   constructor(
     readonly status: number,
     message: string,
+    /** The server's own `error` text alone (what a form shows), or "" when it sent none. */
+    readonly detail = "",
   ) {
     super(message);
     this.name = "ApiError";
   }
+}
+
+/** What a form shows of a failed request: the server's reason where it gave one. */
+export function errorText(e: unknown): string {
+  if (e instanceof ApiError) return e.detail || e.message;
+  return e instanceof Error ? e.message : String(e);
 }
 
 const TOKEN_KEY = "tra.token";
@@ -627,6 +804,21 @@ export const identity = {
   },
 };
 
+/** Whether the station wants a token on what changes something (`GET /api/health`). */
+/** The scenes that have tasks, and the one the station shows now (else the first of them). */
+export async function scenesWithTasks(): Promise<{ scenes: Scene[]; current: string | undefined }> {
+  const [scenes, health] = await Promise.all([
+    getJson<Scene[]>("/api/scenes"),
+    getJson<Health>("/api/health").catch(() => null),
+  ]);
+  const withTasks = scenes.filter((s) => s.tasks > 0);
+  return { scenes: withTasks, current: health?.scene ?? withTasks[0]?.name };
+}
+
+export async function tokenRequired(): Promise<boolean> {
+  return (await getJson<Health>("/api/health")).token_required;
+}
+
 /**
  * Takes the `?token=` of the URL the station printed into the stored identity, once, and drops
  * it from the address bar so that it is not bookmarked or passed on with a link.
@@ -642,7 +834,8 @@ export function adoptTokenFromUrl(): void {
 
 async function request<T>(method: string, path: string, body?: unknown): Promise<T> {
   const headers: Record<string, string> = {};
-  if (body !== undefined) headers["Content-Type"] = "application/json";
+  // the station wants the JSON content type on whatever changes something, a bodiless DELETE too
+  if (body !== undefined || method !== "GET") headers["Content-Type"] = "application/json";
   if (method !== "GET" && identity.token) headers["Authorization"] = `Bearer ${identity.token}`;
   let response: Response;
   try {
@@ -665,11 +858,10 @@ async function request<T>(method: string, path: string, body?: unknown): Promise
     }
   }
   if (!response.ok) {
-    const error =
-      parsed && typeof parsed === "object" && "error" in parsed
-        ? String((parsed as { error: unknown }).error)
-        : text || response.statusText;
-    throw new ApiError(response.status, `${method} ${path}: ${response.status} ${error}`);
+    const detail =
+      parsed && typeof parsed === "object" && "error" in parsed ? String((parsed as { error: unknown }).error) : "";
+    const error = detail || text || response.statusText;
+    throw new ApiError(response.status, `${method} ${path}: ${response.status} ${error}`, detail);
   }
   return parsed as T;
 }
@@ -682,6 +874,11 @@ export function getJson<T>(path: string): Promise<T> {
 /** POST a JSON body (with the bearer token when one is stored). */
 export function postJson<T>(path: string, body: unknown): Promise<T> {
   return request<T>("POST", path, body);
+}
+
+/** DELETE a resource (with the bearer token when one is stored); the answer's JSON. */
+export function deleteJson<T>(path: string): Promise<T> {
+  return request<T>("DELETE", path);
 }
 
 /** A query string from the fields that are set, e.g. `?scene=drawer&success=true`. */

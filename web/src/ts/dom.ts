@@ -88,6 +88,16 @@ export function fmtTime(iso: string): string {
   );
 }
 
+/** Seconds as "12 s", "3 min 05 s" or "1 h 02 min"; an em dash when missing. */
+export function fmtDuration(seconds: number | null | undefined): string {
+  if (seconds === null || seconds === undefined || !Number.isFinite(seconds)) return "\u2014";
+  const s = Math.max(0, Math.round(seconds));
+  if (s < 60) return `${s} s`;
+  const pad = (n: number) => String(n).padStart(2, "0");
+  if (s < 3600) return `${Math.floor(s / 60)} min ${pad(s % 60)} s`;
+  return `${Math.floor(s / 3600)} h ${pad(Math.floor((s % 3600) / 60))} min`;
+}
+
 export function fmtPercent(fraction: number | null | undefined): string {
   if (fraction === null || fraction === undefined || !Number.isFinite(fraction)) return "\u2014";
   return `${Math.round(fraction * 100)}%`;

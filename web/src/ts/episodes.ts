@@ -188,11 +188,18 @@ async function showCell(cell: CellEpisodes | null): Promise<void> {
   if (cell && state.cell === cell) ui.tablePanel.scrollIntoView({ block: "nearest" });
 }
 
-async function loadSuites(): Promise<void> {
-  const runs = await suites.load();
-  fillSelect(ui.suiteRun, [{ value: "", label: "any" }, ...runs.map((r) => ({ value: r.run_id, label: r.run_id }))]);
+/** The runs; `prefer` (a run id) is shown in the suite view and picked in the Run filter. */
+async function loadSuites(prefer?: string): Promise<void> {
+  const runs = await suites.load(prefer);
+  const offered = runs.some((r) => r.run_id === prefer);
+  fillSelect(
+    ui.suiteRun,
+    [{ value: "", label: "any" }, ...runs.map((r) => ({ value: r.run_id, label: r.run_id }))],
+    offered ? prefer : undefined,
+  );
   const label = ui.suiteRun.closest("label");
   if (label) label.hidden = runs.length === 0 && ui.suiteRun.value === "";
+  if (prefer && !offered) log.add("warn", `no readable evaluation run '${prefer}' in this store (yet)`);
 }
 
 function humanText(human: HumanScore | null): string {
@@ -516,7 +523,14 @@ async function loadStoreNotice(): Promise<void> {
 
 async function main(): Promise<void> {
   void loadStoreNotice();
-  void loadSuites();
+  // `?run=ID` (the Evaluate page's link to a job's results): that run's table, and its episodes
+  const run = new URLSearchParams(location.search).get("run");
+  if (run) {
+    await loadSuites(run);
+    byId("suites").scrollIntoView({ block: "start" });
+  } else {
+    void loadSuites();
+  }
   await loadFilterOptions();
   await loadEpisodes();
   void loadStats();

@@ -325,6 +325,10 @@ function onMessage(data: ArrayBuffer | string): void {
     case "pong":
       state.rtt = Date.now() - event.t;
       break;
+    case "job":
+    case "arena":
+      // the evaluation queue's and the arena's progress: the Evaluate and Arena pages show it
+      break;
     default:
       log.add("warn", `unknown event '${(event as { type: string }).type}'`);
   }

@@ -192,8 +192,11 @@ export class SuiteView {
     });
   }
 
-  /** (Re)loads the list of runs and shows the selected one; resolves to the readable runs. */
-  async load(): Promise<SuiteRun[]> {
+  /**
+   * (Re)loads the list of runs and shows the selected one, or `prefer` where it is a readable
+   * run (`episodes.html?run=ID`); resolves to the readable runs.
+   */
+  async load(prefer?: string): Promise<SuiteRun[]> {
     this.tables.clear();
     let listing: SuiteList;
     try {
@@ -213,7 +216,7 @@ export class SuiteView {
           ? { value: r.run_id, label: `${r.run_id} · ${r.methods.join(", ")} · ${r.episodes} episodes` }
           : { value: r.run_id, label: `${r.run_id} (unreadable)`, disabled: true },
       ),
-      this.ui.run.value || this.runs[0]?.run_id,
+      this.runs.some((r) => r.run_id === prefer) ? prefer : this.ui.run.value || this.runs[0]?.run_id,
     );
     const none = this.runs.length === 0;
     this.ui.none.hidden = !none;
@@ -223,7 +226,7 @@ export class SuiteView {
       void this.showStore();
       return [];
     }
-    this.fillCompareSelects();
+    this.fillCompareSelects(prefer);
     await Promise.all([this.showRun(this.ui.run.value), this.showCompare()]);
     return this.runs;
   }
@@ -468,7 +471,7 @@ export class SuiteView {
 
   // --- two checkpoints, task by task -------------------------------------------------------
 
-  private fillCompareSelects(): void {
+  private fillCompareSelects(prefer?: string): void {
     const options = this.runs.flatMap((r) =>
       r.methods.map((m) => {
         const checkpoints = checkpointsText(r, m);
@@ -476,8 +479,10 @@ export class SuiteView {
       }),
     );
     // first time: A the newest run's reference (its first method), B its next method, else the
-    // same method in the run before, else A again
-    const [newest, previous] = this.runs;
+    // same method in the run before, else A again; the preferred run stands for the newest
+    const at = Math.max(0, this.runs.findIndex((r) => r.run_id === prefer));
+    const newest = this.runs[at];
+    const previous = this.runs[at + 1];
     const first = newest?.methods[0];
     let a = "";
     let b = "";
