@@ -297,10 +297,11 @@ json Arena::start(const json& request, const std::vector<StationPolicy>& policie
   }
   if (candidates.size() < 2) {
     throw std::invalid_argument("scene '" + scene + "' has " + std::to_string(candidates.size()) +
-                                " policies that take " + conditioning + " conditioning; a comparison needs two");
+                                (candidates.size() == 1 ? " policy that takes " : " policies that take ") +
+                                conditioning + " conditioning; a comparison needs two");
   }
   std::lock_guard lock(impl_->mutex);
-  if (impl_->running || impl_->pending) throw std::invalid_argument("a comparison is running: judge it first, or wait");
+  if (impl_->running || impl_->pending) throw std::invalid_argument("a comparison is running: wait for its episodes to end");
   std::uint64_t seed = 0;
   if (const auto it = request.find("seed"); it != request.end() && !it->is_null()) {
     if (!it->is_number_unsigned()) throw std::invalid_argument("'seed' must be a whole number from 0");

@@ -8,6 +8,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cstring>
 #include <fstream>
 #include <stdexcept>
 #include <thread>
@@ -60,6 +61,11 @@ pid_t spawn_group(const std::vector<std::string>& argv, const fs::path& log,
     ::dup2(log_fd, STDOUT_FILENO);
     ::dup2(log_fd, STDERR_FILENO);
     ::execve(arguments[0], arguments.data(), environment_pointers.data());
+    // the log says why (only async-signal-safe calls here): e.g. a binary being rebuilt
+    const char cannot[] = "cannot execute ";
+    ::write(STDERR_FILENO, cannot, sizeof cannot - 1);
+    ::write(STDERR_FILENO, arguments[0], std::strlen(arguments[0]));
+    ::write(STDERR_FILENO, "\n", 1);
     std::_Exit(127);
   }
   ::close(log_fd);

@@ -121,7 +121,12 @@ Response arena_response(ApiContext& api, const Request& request, const Target& t
     if (!episode) fail(http::status::not_found, "comparison '" + id + "' has no episode " + s[3] + " yet");
     Target inner;
     inner.segments = {"api", "episodes", *episode, s[4]};
-    return episode_response(api, request, inner, peer);
+    try {
+      return episode_response(api, request, inner, peer);
+    } catch (const HttpError& e) {
+      // its message names the episode, whose id names the policy
+      fail(e.status, "comparison '" + id + "': episode " + s[3] + " has no " + (s[4] == "video" ? "video" : "goal image"));
+    }
   }
   if (s.size() != 3) fail(http::status::not_found, "no API endpoint " + quoted_text(request.target()));
   require_get(request);

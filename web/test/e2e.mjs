@@ -355,9 +355,12 @@ async function run(browser, base, runId) {
         `Start does not say it resets: '${await page.textContent("#start-summary")}'`);
   await page.click("#start");
   await waitFor("the next demo", () => page.getAttribute("#episode-info", "data-driver").then((d) => d === "teleop"));
-  const eeStart = await waitFor("the end effector back at the seed's start", () =>
-    readEe(page).then((ee) => (distance(ee, eeFresh) < 1e-4 ? ee : { ok: false, ee })), 5_000, 50);
-  check((await page.textContent("#seed-current")).trim() === freshSeed, "Start changed the seed");
+  // the status that shows the reset may reach the seed line a moment after the arm: both are waited for
+  const eeStart = await waitFor(`the end effector back at the start of seed '${freshSeed}', and that seed in use`, () =>
+    readEe(page).then(async (ee) => {
+      const seed = (await page.textContent("#seed-current")).trim();
+      return distance(ee, eeFresh) < 1e-4 && seed === freshSeed ? ee : { ok: false, ee, seed };
+    }), 5_000, 50);
   log(`started again at ${JSON.stringify(eeStart)} (the seed's start ${JSON.stringify(eeFresh)})`);
   await page.click("#discard-demo");
   await waitFor("the demo discarded", () => page.getAttribute("#episode-info", "data-driver").then((d) => d === ""));

@@ -18,6 +18,9 @@
 //   whose checkpoint is then missing, fails with `station eval`'s reason shown under its row,
 //   and Retry, with the checkpoint back, completes it; the first job's Results link opens the
 //   Episodes page's suite view on its run, its per-task table and its episodes;
+// - a remote policy: `station policy-serve <tra> --protocol openpi` is tested from the form (a
+//   port nothing listens on says why it failed and offers nothing; the server answers with its
+//   latency and is offered, checked), and a job of it alone completes;
 // - Arena: goal conditioning is refused (one policy takes it); two language comparisons are
 //   started from the form (the sentence prefilled with the task's instruction, one edited), and
 //   until each is judged neither the page's HTML (text, URLs, titles, alt text, the list of past
@@ -29,6 +32,7 @@
 //   win; after the second, two comparisons, a tie, and strengths that changed; its Markdown link
 //   answers the same counts. The station is always killed.
 
+import { spawn } from "node:child_process";
 import fs from "node:fs";
 import os from "node:os";
 import path from "node:path";
@@ -314,6 +318,67 @@ async function evaluate(page, base, checkpoints) {
   await screenshot(page, "06-job-results");
 }
 
+// --- A remote policy, tested and queued from the page ----------------------------------------
+
+/** `station policy-serve CKPT --protocol openpi` on a free port: the child and its port. */
+function serveOpenpi(checkpoint) {
+  const child = spawn(stationPath, ["policy-serve", checkpoint, "--protocol", "openpi", "--port", "0"]);
+  return new Promise((resolve, reject) => {
+    let out = "";
+    const timer = setTimeout(() => reject(new CheckFailed(`policy-serve did not listen:\n${out}`)), 60_000);
+    child.stdout.on("data", (chunk) => {
+      out += chunk;
+      const m = /listening on http:\/\/[0-9.]+:(\d+)/.exec(out);
+      if (m) {
+        clearTimeout(timer);
+        resolve({ child, port: Number(m[1]) });
+      }
+    });
+    child.on("exit", (code) => reject(new CheckFailed(`policy-serve exited (${code}):\n${out}`)));
+  });
+}
+
+async function remotePolicy(page, base, checkpoint) {
+  stage = "evaluate remote";
+  const { child, port } = await serveOpenpi(checkpoint);
+  try {
+    await page.goto(`${base}/evaluate.html`);
+    await page.click("#remote-box summary");
+    await page.selectOption("#remote-protocol", "openpi");
+    // nothing listens on the next port: the page says so, and offers nothing to queue
+    await page.fill("#remote-url", `ws://127.0.0.1:${port + 1}`);
+    await page.fill("#remote-name", "gone");
+    await page.click("#remote-test");
+    const refused = await waitFor("the failed connection test", () =>
+      page.textContent("#remote-result").then((t) => (t.startsWith("No:") ? t : null)), 30_000);
+    check(/remote policy 'gone'/.test(refused), `the failed test says '${refused}'`);
+    check((await page.$$("[data-testid=job-remote]")).length === 0, "a remote policy that failed its test was offered");
+
+    await page.fill("#remote-url", `ws://127.0.0.1:${port}`);
+    await page.fill("#remote-name", "pi");
+    await page.click("#remote-test");
+    const passed = await waitFor("the passed connection test", () =>
+      page.textContent("#remote-result").then((t) => (/answered a 7-D action in \d+ ms/.test(t) ? t : null)), 30_000);
+    log(passed);
+    const spec = `openpi:ws://127.0.0.1:${port},name=pi`;
+    check(await page.isChecked(`[data-testid=job-remote][value="${spec}"]`), "the tested remote policy is not offered, checked");
+    await screenshot(page, "05b-evaluate-remote");
+
+    // a job of the remote policy alone
+    await fillJobForm(page, { tasks: ["open_drawer"], first: 1000, last: 1000, conditioning: "language", policies: [] });
+    const job = await submitJob(page, null);
+    const done = await waitFor(`${job} of the remote policy completed`, () =>
+      apiJson(page, `${base}/api/jobs/${job}`).then((j) => {
+        if (j.state === "failed") throw new CheckFailed(`${job} failed: ${j.error}`);
+        return j.state === "completed" ? j : null;
+      }), kEpisodeWaitMs, 500);
+    check(JSON.stringify(done.remote_policies) === JSON.stringify([spec]), `${job} ran ${JSON.stringify(done.remote_policies)}`);
+    check(done.episodes === 1 && done.done === 1, `${job} planned ${done.episodes} and did ${done.done} episodes, not 1`);
+  } finally {
+    child.kill("SIGKILL");
+  }
+}
+
 // --- Arena and Leaderboard -----------------------------------------------------------------
 
 /** The page as it is: its HTML (text, attributes, title), its address, for the blindness check. */
@@ -553,6 +618,7 @@ async function main() {
     await page.goto(`${base}/`);
     await checkNav(page, "live");
     await evaluate(page, base, checkpoints);
+    await remotePolicy(page, base, checkpoints[0]);
     await arena(page, base);
     check(pageErrors.length === 0, `the pages logged errors: ${pageErrors.join(" | ")}`);
   } catch (e) {

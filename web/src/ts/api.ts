@@ -374,6 +374,8 @@ export interface JobRequest {
   suite: string;
   /** Ids of `GET /api/policies`. */
   policies: string[];
+  /** Specs of policies served elsewhere that passed `POST /api/policies/test`. */
+  remote_policies?: string[];
   /** "A-B", both included; the server's default is 1000-1019. */
   seeds: string;
   conditioning: Conditioning | "both";
@@ -381,6 +383,17 @@ export interface JobRequest {
   instructions: "task" | "paraphrases" | { task: string; instruction: string }[];
   physics: "mujoco" | "bullet";
   submitted_by?: string;
+}
+
+/** What `POST /api/policies/test` found of a remote policy. */
+export interface ConnectionTest {
+  ok: boolean;
+  spec: string;
+  name: string;
+  protocol?: string;
+  latency_ms?: number;
+  action?: number[];
+  error?: string;
 }
 
 /** One job of the queue, as `GET /api/jobs/{id}` and the `job` event give it. */

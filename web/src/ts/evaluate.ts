@@ -5,6 +5,7 @@
 // page's suite view (`episodes.html?run=ID`).
 
 import {
+  type ConnectionTest,
   scenesWithTasks,
   type Conditioning,
   type JobList,
@@ -43,6 +44,12 @@ const ui = {
   suiteAbout: byId("suite-about"),
   policies: byId("job-policies"),
   policiesNone: byId("policies-none"),
+  remotes: byId("job-remotes"),
+  remoteProtocol: byId<HTMLSelectElement>("remote-protocol"),
+  remoteUrl: byId<HTMLInputElement>("remote-url"),
+  remoteName: byId<HTMLInputElement>("remote-name"),
+  remoteTest: byId<HTMLButtonElement>("remote-test"),
+  remoteResult: byId("remote-result"),
   seedFirst: byId<HTMLInputElement>("seed-first"),
   seedLast: byId<HTMLInputElement>("seed-last"),
   seedCount: byId("seed-count"),
@@ -184,12 +191,55 @@ function suiteText(): string {
   return checkedValues(ui.tasks).map((t) => `${ui.scene.value}:${t}`).join(",");
 }
 
+/** Tests the remote policy the form names; one that answers joins the policies, checked. */
+async function testRemote(): Promise<void> {
+  const url = ui.remoteUrl.value.trim();
+  const name = ui.remoteName.value.trim();
+  if (!url) {
+    ui.remoteResult.textContent = "Give the server's URL, e.g. ws://gpu:8000 or http://gpu:9000.";
+    return;
+  }
+  const spec = `${ui.remoteProtocol.value}:${url}${name ? `,name=${name}` : ""}`;
+  if (!ui.token.hidden && ui.token.value) identity.token = ui.token.value;
+  ui.remoteTest.disabled = true;
+  ui.remoteResult.textContent = `Testing ${spec} ...`;
+  try {
+    const result = await postJson<ConnectionTest>("/api/policies/test", { remote: spec });
+    if (!result.ok) {
+      ui.remoteResult.textContent = `No: ${result.error ?? "it did not answer"}`;
+      return;
+    }
+    ui.remoteResult.textContent =
+      `${result.name} answered a 7-D action in ${Math.round(result.latency_ms ?? 0)} ms; it is added above.`;
+    if (!checkedValues(ui.remotes).includes(spec) &&
+        !Array.from(ui.remotes.querySelectorAll<HTMLInputElement>("input")).some((i) => i.value === spec)) {
+      ui.remotes.append(
+        el(
+          "label",
+          { class: "policy-check" },
+          el("input", { type: "checkbox", name: "remote", value: spec, checked: "", "data-testid": "job-remote" }),
+          " ",
+          el("strong", {}, result.name),
+          " ",
+          el("span", { class: "tag" }, `remote \u00B7 ${result.protocol ?? ""} \u00B7 ${Math.round(result.latency_ms ?? 0)} ms`),
+        ),
+      );
+    }
+    refreshSummary();
+  } catch (e) {
+    ui.remoteResult.textContent = `No: ${errorText(e)}`;
+  } finally {
+    ui.remoteTest.disabled = false;
+  }
+}
+
 /** The request the form says, or an Error naming what to fix first. */
 function formRequest(): JobRequest {
   const suite = suiteText();
   if (!suite) throw new Error("Suite: choose at least one task of the scene, or a named suite.");
   const policies = checkedValues(ui.policies);
-  if (policies.length === 0) throw new Error("Policies: choose at least one.");
+  const remotes = checkedValues(ui.remotes);
+  if (policies.length + remotes.length === 0) throw new Error("Policies: choose at least one.");
   const first = ui.seedFirst.value.trim();
   const last = ui.seedLast.value.trim();
   if (!first || !last) throw new Error("Seeds: give the first and the last.");
@@ -197,6 +247,7 @@ function formRequest(): JobRequest {
   return {
     suite,
     policies,
+    remote_policies: remotes,
     seeds: `${first}-${last}`,
     conditioning: radioValue("job-conditioning") as Conditioning | "both",
     instructions: instructions === "own" ? ownInstructions() : (instructions as "task" | "paraphrases"),
@@ -223,6 +274,7 @@ function refreshSummary(): void {
   const conditioning = radioValue("job-conditioning");
   const conditionings = conditioning === "both" ? ["language", "goal"] : [conditioning];
   const chosen = state.policies.filter((p) => checkedValues(ui.policies).includes(p.id));
+  const remotes = checkedValues(ui.remotes).length;
   const tasks = checkedValues(ui.tasks);
   let episodes: number | null = null;
   if (ui.kindTasks.checked && seeds !== null) {
@@ -231,10 +283,12 @@ function refreshSummary(): void {
       if (p.scene !== null && p.scene !== ui.scene.value) return sum;
       return sum + tasks.length * seeds * conditionings.filter((c) => p.conditionings.includes(c as Conditioning)).length;
     }, 0);
+    // a remote policy runs every task; the station knows which conditionings its protocol takes
+    if (remotes > 0) episodes = null;
   }
   const what = ui.kindNamed.checked ? `suite ${ui.suite.value}` : plural(tasks.length, `task`) + ` of ${ui.scene.value}`;
   ui.summary.textContent =
-    `${what} \u00D7 ${seeds === null ? "?" : plural(seeds, "seed")} \u00B7 ${plural(chosen.length, "policy", "policies")} ` +
+    `${what} \u00D7 ${seeds === null ? "?" : plural(seeds, "seed")} \u00B7 ${plural(chosen.length + remotes, "policy", "policies")} ` +
     `\u00B7 ${conditioning === "both" ? "language and goal" : conditioning}` +
     (episodes !== null ? ` \u2192 ${plural(episodes, "episode")}` : " \u2192 the station plans its episodes");
   ui.suiteAbout.textContent = kSuiteAbout[ui.suite.value] ?? "";
@@ -573,6 +627,8 @@ events.onEvent = (event) => {
 events.onOpen = () => void loadJobs();
 
 async function main(): Promise<void> {
+  ui.remoteTest.addEventListener("click", () => void testRemote());
+  ui.remotes.addEventListener("change", refreshSummary);
   refreshSuiteKind();
   tokenRequired()
     .then((required) => {
