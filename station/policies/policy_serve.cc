@@ -64,18 +64,24 @@ class Served {
     object_state_size_ = sim::object_state(sim::World(sim::load_scene(info_.scene))).size();
   }
 
-  json info() const {
-    return {{"id", info_.id},
-            {"method", policy::to_string(info_.config.method)},
+  // what both protocols say of the checkpoint
+  json checkpoint_facts() const {
+    return {{"method", policy::to_string(info_.config.method)},
             {"mode", policy::to_string(info_.config.mode)},
             {"scene", info_.scene},
             {"frame_size", info_.frame_size},
             {"object_state_size", object_state_size_},
             {"language", policy::takes_language(info_.config.method)},
-            {"goals", policy::takes_goals(info_.config.method)},
-            {"sessions", true},
-            {"max_sessions", kMaxSessions},
-            {"endpoints", {"POST /act", "POST /reset", "POST /query", "GET /info"}}};
+            {"goals", policy::takes_goals(info_.config.method)}};
+  }
+
+  json info() const {
+    json j = checkpoint_facts();
+    j["id"] = info_.id;
+    j["sessions"] = true;
+    j["max_sessions"] = kMaxSessions;
+    j["endpoints"] = {"POST /act", "POST /reset", "POST /query", "GET /info"};
+    return j;
   }
 
   // OpenVLA's /act: the instruction comes with every observation
@@ -110,20 +116,14 @@ class Served {
   // What an openpi client is told first: the checkpoint, and the keys it reads.
   json openpi_metadata() const {
     const bool pixels = info_.config.mode == policy::ObservationMode::kPixels;
-    return {{"protocol", "openpi"},
-            {"name", info_.id},
-            {"action_dim", 7},
-            {"method", policy::to_string(info_.config.method)},
-            {"mode", policy::to_string(info_.config.mode)},
-            {"scene", info_.scene},
-            {"frame_size", info_.frame_size},
-            {"object_state_size", object_state_size_},
-            {"language", policy::takes_language(info_.config.method)},
-            {"goals", policy::takes_goals(info_.config.method)},
-            {"sessions", false},
-            {"reads",
-             {"observation/state", pixels ? "observation/image" : "observation/object_state",
-              "prompt", pixels ? "goal/image" : "goal/object_state", "goal/state"}}};
+    json j = checkpoint_facts();
+    j["protocol"] = "openpi";
+    j["name"] = info_.id;
+    j["action_dim"] = 7;
+    j["sessions"] = false;
+    j["reads"] = {"observation/state", pixels ? "observation/image" : "observation/object_state", "prompt",
+                  pixels ? "goal/image" : "goal/object_state", "goal/state"};
+    return j;
   }
 
   // An openpi observation of session `id` (one per connection): the session conditioned on what
