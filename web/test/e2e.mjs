@@ -286,9 +286,6 @@ async function run(browser, base, runId) {
   await page.selectOption("#task", kTask);
   await waitFor("the task reset", () =>
     page.getAttribute("#seed-current", "data-task").then((t) => t === kTask));
-  // where the seed in use starts the arm: every Start begins here again
-  const eeFresh = await waitFor("the end effector at the seed's start", () => readEe(page));
-  const freshSeed = (await page.textContent("#seed-current")).trim();
 
   stage = "policy episode";
   await waitFor("the Policy driver enabled (a checkpoint is loaded)", () => page.isEnabled("#driver-policy"));
@@ -346,8 +343,11 @@ async function run(browser, base, runId) {
   await page.check("#driver-teleop");
   await page.click("#start");
   await waitFor("a teleop demo", () => page.getAttribute("#episode-info", "data-driver").then((d) => d === "teleop"));
+  // the seed this Start reset to (the policy episode's end may have moved the seed in use on)
+  const demoSeed = (await page.textContent("#seed-current")).trim();
+  const eeDemoStart = await readEe(page);
   await page.keyboard.down("KeyR");
-  await waitFor("the arm moved up", () => readEe(page).then((ee) => (distance(ee, eeFresh) > 0.01 ? ee : null)), 20_000, 100);
+  await waitFor("the arm moved up", () => readEe(page).then((ee) => (distance(ee, eeDemoStart) > 0.01 ? ee : null)), 20_000, 100);
   await page.keyboard.up("KeyR");
   await page.click("#discard-demo");
   await waitFor("the demo discarded", () => page.getAttribute("#episode-info", "data-driver").then((d) => d === ""));
@@ -356,12 +356,12 @@ async function run(browser, base, runId) {
   await page.click("#start");
   await waitFor("the next demo", () => page.getAttribute("#episode-info", "data-driver").then((d) => d === "teleop"));
   // the status that shows the reset may reach the seed line a moment after the arm: both are waited for
-  const eeStart = await waitFor(`the end effector back at the start of seed '${freshSeed}', and that seed in use`, () =>
+  const eeStart = await waitFor(`the end effector back at the start of seed '${demoSeed}', and that seed in use`, () =>
     readEe(page).then(async (ee) => {
       const seed = (await page.textContent("#seed-current")).trim();
-      return distance(ee, eeFresh) < 1e-4 && seed === freshSeed ? ee : { ok: false, ee, seed };
+      return distance(ee, eeDemoStart) < 1e-4 && seed === demoSeed ? ee : { ok: false, ee, seed };
     }), 5_000, 50);
-  log(`started again at ${JSON.stringify(eeStart)} (the seed's start ${JSON.stringify(eeFresh)})`);
+  log(`started again at ${JSON.stringify(eeStart)} (seed ${demoSeed} starts at ${JSON.stringify(eeDemoStart)})`);
   await page.click("#discard-demo");
   await waitFor("the demo discarded", () => page.getAttribute("#episode-info", "data-driver").then((d) => d === ""));
 
